@@ -46,10 +46,16 @@ noisy data), iterated:
   The rate ramp R is treated like the other terms (its share of σ² given
   the EDF of the stochastic type at that slope).
 * **Points.** The curve (after a leading filter hump, see
-  :func:`~imuchar_helpers.analysis.noise_terms.analysis_range`) to its last
-  τ, thinned to ``FIT_POINTS_PER_DECADE`` (5) τ per decade for the fit:
-  neighbouring points of a dense grid are correlated above 0.9 and add
-  ill-conditioning, not information. Residuals are given on every point.
+  :func:`~imuchar_helpers.analysis.noise_terms.analysis_range`) thinned to
+  ``FIT_POINTS_PER_DECADE`` (5) τ per decade for the fit: neighbouring points
+  of a dense grid are correlated above 0.9 and add ill-conditioning, not
+  information. Points with fewer than ``MIN_FIT_EDF`` (2) equivalent degrees
+  of freedom (the last one or two τ, near half the record) are left out of
+  the fit: below two degrees of freedom the χ² density of σ̂² is unbounded at
+  zero, and the long lower tail of ln σ̂² is far outside the normal
+  approximation the GLS makes (in one of 30 simulated 5 h records such a
+  low point whitened to a residual of −13 and dominated χ²). Residuals are given
+  on every point, these included.
 * **Fit.** Q², N², B², K², R² and the GM variances s² are linear in σ²; with
   the covariance fixed, starting values come from non-negative least squares
   on the whitened linear system, each GM correlation time profiled on a log
@@ -61,12 +67,21 @@ noisy data), iterated:
   (iteratively reweighted GLS).
 * **Selection.** Every candidate (white noise N always, plus any of Q, B, K,
   R and 0 to ``max_gauss_markov`` GM processes) is scored on one common
-  covariance (that of the best full power-law fit) by the Bayesian
-  information criterion BIC = χ² + k·ln n_eff (Schwarz 1978) with
-  n_eff = n²/Σρ²ᵢⱼ the effective number of independent points; the lowest BIC
-  wins. The whole curve to the last τ (N − 2m ≥ 1) takes part, so a rate
-  random walk of 20–30 deg/h/√h in a 5 h record is found from its long-τ
-  points.
+  covariance (that of the best full power-law fit) by χ² + k·c with
+  c = 3.84, the 95 % point of χ²₁ (a generalized information criterion,
+  Nishii 1984): a term enters only where the likelihood-ratio test of its
+  parameter passes at the 5 % level. The lowest score wins. Two rules keep
+  the candidates identifiable: a rate ramp R only together with the rate
+  random walk K beneath it (the marginality principle for the polynomial
+  σ²(τ) = Σ a_k τᵏ, Nelder 1977), and a candidate whose fitted GM
+  correlation time goes to the edge of its range is left out (its τc is not
+  resolved: at the long edge the process is a random-walk line, at the short
+  edge a white-noise line, which K or N already describe). Long-τ points
+  keep their true, small EDF, so a rate random walk of 20–30 deg/h/√h in a
+  5 h record is found from them. BIC with an effective number of points
+  (k·ln n_eff, n_eff ≈ 10 on a 5 h record) was tried first: its per-term
+  penalty of about 2.4 (a 12 % test) let spurious ramps, quantization and
+  slow GM terms take the long end from K in 7–37 % of the validation records.
 * **Intervals.** 68 % (the ADEV result's confidence) intervals from the GLS
   covariance (J'Σ⁻¹J)⁻¹ of the log parameters, i.e. multiplicative
   intervals value·exp(±z·sd/2) on each coefficient and exp(±z·sd) on τc,
@@ -84,9 +99,10 @@ Known limits (measured, see ``make validate``): at the last two or three τ
 records each of white, flicker and random-walk noise), so those points are
 under-weighted, which is conservative; a rate ramp R is given the scatter of
 the stochastic type at its slope, though a true ramp has none; and on a 5 h
-record the long end cannot always tell a rate random walk from a ramp or a
-slow Gauss-Markov process, so K of 20–30 deg/h/√h is selected in most
-records, not all (the validation table gives the share).
+record the long end cannot always tell a rate random walk from a slow
+Gauss-Markov process, and K's spread is about 20 %, so K of 20–30 deg/h/√h
+is resolved and within 35 % in most records, not all (the validation table
+gives the share).
 
 The estimator is of the same family as the GMWM of Guerrier, Skaloud,
 Stebler and Victoria-Feser (2013), whose Haar wavelet variance is half the
@@ -110,7 +126,9 @@ References
    82(3), 1995.
 .. [6] C. A. Greenhall, W. J. Riley, "Uncertainty of stability variances
    based on finite differences", Proc. 35th PTTI, 2003.
-.. [7] G. Schwarz, "Estimating the dimension of a model", Ann. Statist. 6(2), 1978.
+.. [7] R. Nishii, "Asymptotic properties of criteria for selection of variables in multiple
+   regression", Ann. Statist. 12(2), 1984.
+.. [8] J. A. Nelder, "A reformulation of linear models", J. R. Statist. Soc. A 140(1), 1977.
 """
 
 from __future__ import annotations
@@ -689,6 +707,18 @@ class _Problem:
         return _Fit(terms, coefficients, gms, chi2)
 
 
+#: Criterion penalty per parameter: the 95 % point of χ²₁, so a term enters only where a likelihood-ratio test
+#: of one added parameter passes at the 5 % level (the generalized information criterion of Nishii 1984).
+SELECTION_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
+
+#: Points fitted have at least this many equivalent degrees of freedom. Below two, the χ² density of σ̂² is
+#: unbounded at zero and ln σ̂² has a long lower tail that the GLS's normal approximation of ln χ²_ν badly
+#: understates (a single low last point whitened to |r| > 10); such points keep their residual, outside the fit.
+MIN_FIT_EDF = 2.0
+
+#: A Gauss-Markov correlation time fitted within this factor of its range's edge is not resolved by the data.
+_TC_EDGE = 1.01
+
 #: The fit uses at most this many τ points per decade (adjacent dense points are nearly redundant).
 FIT_POINTS_PER_DECADE = 5
 
@@ -746,6 +776,8 @@ def _parse_candidates(candidates, max_gauss_markov: int) -> list[tuple[tuple, in
         for n_gm in range(max_gauss_markov + 1):
             for r in range(len(extras) + 1):
                 for subset in itertools.combinations(extras, r):
+                    if "R" in subset and "K" not in subset:
+                        continue  # marginality: the τ² term only with the τ term beneath it
                     terms = tuple(t for t in TERM_NAMES if t == "N" or t in subset)
                     out.append((terms, n_gm))
         return out
@@ -794,8 +826,9 @@ def fit_selected_model(
         Sampling rate of the rate data, Hz.
     candidates : sequence of str or of term tuples, optional
         Models to try, e.g. ``["N+B+K", "N+K+GM", "N+K+GM+GM"]``. Default:
-        N plus every subset of {Q, B, K, R}, each with 0..``max_gauss_markov``
-        Gauss-Markov processes (48 models for 2).
+        N plus every subset of {Q, B, K, R} that has K wherever it has R,
+        each with 0..``max_gauss_markov`` Gauss-Markov processes (36 models
+        for 2).
     max_gauss_markov : int, default 2
         Most Gauss-Markov processes in a candidate (0, 1 or 2).
     rate_unit : str, default "deg/s"
@@ -826,10 +859,13 @@ def fit_selected_model(
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     specs = _parse_candidates(candidates, int(max_gauss_markov))
     thin = _thin(one.tau_s)
-    problem = _Problem(_subset(one, thin), fs)
-    # Every τ of the range, for the residuals: Greenhall EDF interpolated (in log τ) from the fitted points.
+    table = _edf_table(one.m[thin], _record_length(one), one.overlapping)
+    # Fitted: the thinned τ whose EDF is at least MIN_FIT_EDF (at least three points); all τ get residuals.
+    fitted = (one.edf[thin] >= MIN_FIT_EDF) | (np.arange(thin.size) < 3)
+    problem = _Problem(_subset(one, thin[fitted]), fs, edf_table=table[:, fitted])
+    # Every τ of the range, for the residuals: Greenhall EDF interpolated (in log τ) from the thinned points.
     log_tau = np.log(one.tau_s)
-    every_table = np.exp(np.array([np.interp(log_tau, log_tau[thin], np.log(row)) for row in problem.edf_table]))
+    every_table = np.exp(np.array([np.interp(log_tau, log_tau[thin], np.log(row)) for row in table]))
     every = _Problem(one, fs, spectral=False, edf_table=every_table)
     units = _term_units(rate_unit)
 
@@ -845,15 +881,21 @@ def fit_selected_model(
     common = problem.covariance(_nonzero(pilot))
 
     n = problem.tau.size
-    n_eff = max(float(n * n / np.sum(common.rho**2)), 2.0)
-    penalty = math.log(n_eff)
-    scored = []
+    penalty = SELECTION_PENALTY
+    scored, at_edge = [], []
     for terms, n_gm in specs:
         k = len(terms) + 2 * n_gm
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        scored.append((fit.chi2 + k * penalty, fit, terms, n_gm, k))
+        entry = (fit.chi2 + k * penalty, fit, terms, n_gm, k)
+        if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
+            at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
+        else:
+            scored.append(entry)
+    n_at_edge = len(at_edge)
+    if not scored:  # only candidates whose τc sits at the range's edge (a user's list of Gauss-Markov models)
+        scored, n_at_edge = at_edge, 0
     if not scored:
         raise ImucharError(
             f"fit_selected_model: every candidate has as many parameters as the {n} τ points fitted; "
@@ -909,11 +951,13 @@ def fit_selected_model(
     name = _candidate_name(terms, n_gm)
     dropped = len(model_terms) < len(terms) or len(gm_terms) < n_gm
     selected_by = (
-        f"BIC = χ² + k·ln(n_eff) of a GLS fit to ln AVAR, n_eff = {n_eff:.1f} effectively independent τ points "
-        f"(of {n}); all {len(scored)} candidates scored on one covariance (that of the fullest model): {name} has the "
-        f"lowest BIC ({ranked[0][0]:.1f}"
+        f"χ² + {penalty:.2f}·k of a GLS fit to ln AVAR on {n} τ points (each added parameter must pass a "
+        f"likelihood-ratio test at the 5 % level); all {len(scored)} candidates scored on one covariance (that of the "
+        f"fullest model): {name} has the lowest criterion ({ranked[0][0]:.1f}"
         + (f"; next {_candidate_name(runner[2], runner[3])} at {runner[0]:.1f}" if runner else "")
         + ")"
+        + (f"; {n_at_edge} candidate(s) whose Gauss-Markov τc went to the edge of its range "
+           f"({problem.tc_bounds[0]:.3g}–{problem.tc_bounds[1]:.3g} s) left out, their τc unresolved" if n_at_edge else "")
         + ("; terms fitted to a negligible size dropped" if dropped else "")
         + (f"; {range_note}" if range_note else "")
     )

@@ -80,7 +80,42 @@ def test_white_flicker_random_walk_is_selected_and_recovered():
     for term in model.terms.values():
         assert term.lower <= term.value <= term.upper
     assert model.fit_quality.adequate
-    assert sum(c.selected for c in model.candidates) == 1 and "BIC" in model.selected_by
+    assert sum(c.selected for c in model.candidates) == 1 and "likelihood-ratio test" in model.selected_by
+
+
+def test_default_candidates_have_a_ramp_only_over_a_random_walk():
+    """Marginality: R (τ² in σ²) never without K (τ) beneath it; 12 power-law sets × 0..2 GM = 36 models."""
+    from imuchar_helpers.analysis.noise_model import _parse_candidates
+
+    specs = _parse_candidates(None, 2)
+    assert len(specs) == 36 and len(set(specs)) == 36
+    assert all("K" in terms for terms, _ in specs if "R" in terms)
+    assert all("N" in terms for terms, _ in specs)
+
+
+def test_points_under_two_degrees_of_freedom_are_not_fitted_but_get_residuals():
+    """The last τ (EDF ≈ 1, near half the record) stays out of the fit; it still has a residual."""
+    from imuchar_helpers.analysis.noise_model import MIN_FIT_EDF, _thin
+    from imuchar_helpers.analysis.noise_terms import _one_channel, analysis_range
+
+    result, model = _fit(_rate(0.5, K=50.0 / 216000, seed=7))
+    one, _ = analysis_range(_one_channel(result, None)[0], tau_range_s="auto")
+    thin = _thin(one.tau_s)
+    fitted = int(np.sum(one.edf[thin] >= MIN_FIT_EDF))
+    assert fitted < thin.size  # the grid reaches points with EDF < 2
+    n_par = len(model.terms) + 2 * len(model.gauss_markov)
+    assert model.fit_quality.dof == fitted - n_par
+    residuals = np.asarray(model.fit_quality.normalised_residuals)
+    assert residuals.size == result.tau_s.size and np.isfinite(residuals[-1])
+
+
+def test_a_gauss_markov_whose_correlation_time_runs_to_the_edge_is_left_out():
+    """White noise plus a strong random walk, 1 h: a GM could only mimic K with τc at its longest; N+K wins."""
+    K = 100.0 / 216000
+    _, model = _fit(_rate(1.0, K=K, seed=8), candidates=["N+K", "N+GM"])
+    assert set(model.terms) == {"N", "K"} and not model.gauss_markov, model.selected_by
+    assert "left out, their τc unresolved" in model.selected_by
+    assert model.terms["K"].value == pytest.approx(K, rel=0.4)
 
 
 def test_gauss_markov_bump_is_found():
