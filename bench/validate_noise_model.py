@@ -10,7 +10,7 @@ written as markdown (``imuchar_helpers/data/noise_model_validation.md`` by defau
 
 Usage::
 
-    python bench/validate_noise_model.py [--seeds 30] [--hours 5] [--fs 100] [--out imuchar_helpers/data/noise_model_validation.md]
+    python bench/validate_noise_model.py [--seeds 60] [--hours 5] [--fs 100] [--out imuchar_helpers/data/noise_model_validation.md]
 
 Exit status 1 when a target is missed (coverage outside 55–85 %, bias of N
 ≥ 5 % or of a resolved B or K ≥ 10 %, or a "done when" check fails).
@@ -198,8 +198,8 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         "Bias and spread are the mean − 1 and the standard deviation of estimate/truth over the records where the term",
         "was selected; coverage is the share of those records whose 68 % interval holds the truth",
         "(target 55–85 %; bias under 5 % for N, under 10 % for B and K). A term's bias is conditional on its",
-        "selection: a record whose random walk happens to come out small over 5 h drops K (BIC prefers the smaller",
-        "model, or a Gauss-Markov or ramp term takes the long end), which lifts the mean of the records that keep it.",
+        "selection: a record whose random walk happens to come out small over 5 h drops K (the criterion prefers the",
+        "smaller model, or a Gauss-Markov term takes the long end), which lifts the mean of the records that keep it.",
         "",
         "| case | term | selected | bias | spread | 68 % coverage |",
         "|---|---|---|---|---|---|",
@@ -242,7 +242,7 @@ def _update_readme(path: Path, text: str) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=30, help="records per case (default 30)")
+    parser.add_argument("--seeds", type=int, default=60, help="records per case (default 60)")
     parser.add_argument("--hours", type=float, default=5.0, help="record length, h (default 5)")
     parser.add_argument("--fs", type=float, default=100.0, help="sampling rate, Hz (default 100)")
     parser.add_argument("--cases", default="all", help="comma-separated case numbers (1-based) or 'all'")

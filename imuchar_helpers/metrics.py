@@ -50,7 +50,7 @@ from imuchar_helpers.errors import ImucharError
 
 #: The version of the metrics format, written into every metrics file. Raise it when a
 #: key changes meaning or shape (adding an optional key does not need a new version).
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 #: The JSON Schema every metrics file validates against (package data).
 SCHEMA_PATH = Path(__file__).resolve().parent / "data" / "metrics.schema.json"
 #: The per-axis bias and std keys of each sensor (the readers' units: deg/s and m/s²).

@@ -136,8 +136,8 @@ def test_the_issue_10_structures_are_allowed():
 @pytest.mark.parametrize(
     "change, pattern",
     [
-        (lambda d: d.pop("format_version"), r"no format_version, but this imuchar reads format 1; rebuild the run"),
-        (lambda d: d.update(format_version=99), r"format_version 99, but this imuchar reads format 1"),
+        (lambda d: d.pop("format_version"), r"no format_version, but this imuchar reads format 2; rebuild the run"),
+        (lambda d: d.update(format_version=99), r"format_version 99, but this imuchar reads format 2"),
         (lambda d: d.update(fleet_lot="A"), r"at the top level: Additional properties are not allowed \('fleet_lot' was unexpected\).*metrics\.schema\.json"),
         (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"value": -0.1}), r"\['x'\]\['arw_deg_rt_hr'\]\['value'\]"),
         (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"sigma": 1.0}), r"'sigma' was unexpected"),

@@ -67,10 +67,14 @@ noisy data), iterated:
   (iteratively reweighted GLS).
 * **Selection.** Every candidate (white noise N always, plus any of Q, B, K,
   R and 0 to ``max_gauss_markov`` GM processes) is scored on one common
-  covariance (that of the best full power-law fit) by χ² + k·c with
-  c = 3.84, the 95 % point of χ²₁ (a generalized information criterion,
-  Nishii 1984): a term enters only where the likelihood-ratio test of its
-  parameter passes at the 5 % level. The lowest score wins. Two rules keep
+  covariance (that of the best full power-law fit) by χ² plus a penalty
+  per parameter (a generalized information criterion, Nishii 1984) that
+  makes the choice a likelihood-ratio test at the 5 % level for each term:
+  2.71 per variance (Q², N², B², K², R², a GM's s²), the 5 % critical value
+  for a variance tested at zero, on the edge of its parameter space, where
+  the null law of the statistic is ½χ²₀ + ½χ²₁ (Self and Liang 1987), and
+  3.84 (the 95 % point of χ²₁) per GM correlation time. The lowest score
+  wins. Two rules keep
   the candidates identifiable: a rate ramp R only together with the rate
   random walk K beneath it (the marginality principle for the polynomial
   σ²(τ) = Σ a_k τᵏ, Nelder 1977), and a candidate whose fitted GM
@@ -94,14 +98,15 @@ noisy data), iterated:
   the normalised residual Φ⁻¹(F_χ²ν(ν σ̂²/σ²_model)) (exact for the marginal
   χ² law of each point); runs of |residual| > 2 are the misfit τ ranges.
 
-Known limits (measured, see ``make validate``): at the last two or three τ
-(ν < 3) the χ² law overstates the scatter of ln σ̂² by 1.5–2× (300 simulated
-records each of white, flicker and random-walk noise), so those points are
-under-weighted, which is conservative; a rate ramp R is given the scatter of
-the stochastic type at its slope, though a true ramp has none; and on a 5 h
-record the long end cannot always tell a rate random walk from a slow
-Gauss-Markov process, and K's spread is about 20 %, so K of 20–30 deg/h/√h
-is resolved and within 35 % in most records, not all (the validation table
+Known limits (measured, see ``make validate``): near ν ≈ 2 the χ² law
+overstates the scatter of ln σ̂² by about 1.3× and its mean shift by about
+0.1 (300 simulated random-walk records), so those points are slightly
+under-weighted and pull the model up a little; a rate ramp R is given the
+scatter of the stochastic type at its slope, though a true ramp has none;
+and on a 5 h record the long end cannot always tell a rate random walk from
+a slow Gauss-Markov process or from a realization whose walk happens to
+stay small, and K's spread is about 20 %, so K of 20–30 deg/h/√h is
+resolved and within 35 % in most records, not all (the validation table
 gives the share).
 
 The estimator is of the same family as the GMWM of Guerrier, Skaloud,
@@ -129,6 +134,8 @@ References
 .. [7] R. Nishii, "Asymptotic properties of criteria for selection of variables in multiple
    regression", Ann. Statist. 12(2), 1984.
 .. [8] J. A. Nelder, "A reformulation of linear models", J. R. Statist. Soc. A 140(1), 1977.
+.. [9] S. G. Self, K.-Y. Liang, "Asymptotic properties of maximum likelihood estimators and
+   likelihood ratio tests under nonstandard conditions", JASA 82(398), 1987.
 """
 
 from __future__ import annotations
@@ -295,7 +302,7 @@ class FitQuality:
 
 @dataclass(frozen=True)
 class CandidateFit:
-    """One model tried: its terms, number of Gauss-Markov processes, parameters, χ² and criterion (BIC)."""
+    """One model tried: its terms, number of Gauss-Markov processes, parameters, χ² and selection criterion."""
 
     name: str
     terms: tuple
@@ -312,7 +319,7 @@ class CandidateFit:
             "n_gauss_markov": int(self.n_gauss_markov),
             "n_parameters": int(self.n_parameters),
             "chi2": _plain(self.chi2),
-            "bic": _plain(self.criterion),
+            "criterion": _plain(self.criterion),
             "selected": bool(self.selected),
         }
 
@@ -331,7 +338,7 @@ class NoiseModel:
         Its Gauss-Markov processes, by increasing τc.
     fit_quality : FitQuality
     candidates : tuple of CandidateFit
-        Every model tried, with its χ² and BIC.
+        Every model tried, with its χ² and selection criterion.
     selected_by : str
         Which criterion chose the model and why it won.
     tau_range_s : (float, float)
@@ -707,9 +714,12 @@ class _Problem:
         return _Fit(terms, coefficients, gms, chi2)
 
 
-#: Criterion penalty per parameter: the 95 % point of χ²₁, so a term enters only where a likelihood-ratio test
-#: of one added parameter passes at the 5 % level (the generalized information criterion of Nishii 1984).
-SELECTION_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
+#: Criterion penalty of a variance parameter (Q², N², B², K², R², a GM's s²): the 90 % point of χ²₁, the 5 %
+#: critical value of the likelihood-ratio test of a variance at zero, whose null law is ½χ²₀ + ½χ²₁ because the
+#: parameter sits on the edge of its space (Chernoff 1954; Self and Liang 1987).
+VARIANCE_PENALTY = float(scipy.stats.chi2.ppf(0.90, 1))
+#: Penalty of a GM correlation time (an interior parameter, absent under the null): the 95 % point of χ²₁.
+TAU_C_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
 
 #: Points fitted have at least this many equivalent degrees of freedom. Below two, the χ² density of σ̂² is
 #: unbounded at zero and ln σ̂² has a long lower tail that the GLS's normal approximation of ln χ²_ν badly
@@ -881,14 +891,13 @@ def fit_selected_model(
     common = problem.covariance(_nonzero(pilot))
 
     n = problem.tau.size
-    penalty = SELECTION_PENALTY
     scored, at_edge = [], []
     for terms, n_gm in specs:
         k = len(terms) + 2 * n_gm
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        entry = (fit.chi2 + k * penalty, fit, terms, n_gm, k)
+        entry = (fit.chi2 + (k - n_gm) * VARIANCE_PENALTY + n_gm * TAU_C_PENALTY, fit, terms, n_gm, k)
         if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
             at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
         else:
@@ -951,9 +960,10 @@ def fit_selected_model(
     name = _candidate_name(terms, n_gm)
     dropped = len(model_terms) < len(terms) or len(gm_terms) < n_gm
     selected_by = (
-        f"χ² + {penalty:.2f}·k of a GLS fit to ln AVAR on {n} τ points (each added parameter must pass a "
-        f"likelihood-ratio test at the 5 % level); all {len(scored)} candidates scored on one covariance (that of the "
-        f"fullest model): {name} has the lowest criterion ({ranked[0][0]:.1f}"
+        f"χ² + {VARIANCE_PENALTY:.2f} per variance and {TAU_C_PENALTY:.2f} per correlation time of a GLS fit to ln AVAR "
+        f"on {n} τ points (each added term must pass a likelihood-ratio test at the 5 % level); all {len(scored)} "
+        f"candidates scored on one covariance (that of the fullest model): {name} has the lowest criterion "
+        f"({ranked[0][0]:.1f}"
         + (f"; next {_candidate_name(runner[2], runner[3])} at {runner[0]:.1f}" if runner else "")
         + ")"
         + (f"; {n_at_edge} candidate(s) whose Gauss-Markov τc went to the edge of its range "
