@@ -30,7 +30,9 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import flicker_noise, gauss_markov_noise, random_walk_noise, white_noise
-from imuchar_helpers.analysis.noise_model import fit_selected_model
+import scipy.stats
+
+from imuchar_helpers.analysis.noise_model import fit_selected_model, precision_limit
 from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H
 
 DEG_H = 1.0 / 3600.0  # deg/h in deg/s
@@ -60,6 +62,12 @@ class Case:
         if self.gm_sigma:
             parts.append(f"GM σ {self.gm_sigma / DEG_H:.3g} deg/h, τc {self.gm_tau_c:g} s")
         return ", ".join(parts)
+
+    def precision_limit(self, n: int, fs: float) -> dict[str, float]:
+        """The Whittle Cramér-Rao bound on the relative spread of each term (names as in the table)."""
+        gms = [(self.gm_sigma, self.gm_tau_c)] if self.gm_sigma else []
+        limit = precision_limit(n, fs, Q=self.Q, N=self.N, B=self.B, K=self.K, gauss_markov=gms)
+        return {key.replace("GM1 ", "GM "): value for key, value in limit.items()}
 
     def record(self, n: int, fs: float, seed: int) -> np.ndarray:
         rng = np.random.default_rng([20261215, seed, sum(map(ord, self.name))])
@@ -136,6 +144,7 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
             gm_ok += found or not model.fit_quality.adequate
         within.append(checks)
         bounds_hold.append([hit for _, hit in checks.values()])
+    limit = case.precision_limit(n, fs)
     rows = []
     for name, tally in tallies.items():
         ratio = np.array(tally.ratio)
@@ -144,6 +153,7 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
             "resolved": tally.resolved / seeds,
             "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
             "spread": float(ratio.std(ddof=1)) if ratio.size > 1 else math.nan,
+            "limit": limit.get(name, math.nan),
             "coverage": float(np.mean(tally.covered)) if tally.covered else math.nan,
         })
 
@@ -161,9 +171,17 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         done["K resolved and within 35 %"] = share("K", 0.35)
     if case.gm_sigma:
         done["GM found (τc within 50 %) or adequate = false"] = gm_ok / seeds
-    return {"case": case, "rows": rows, "done": done, "selected": selected.most_common(3),
+    # The best share within 35 % that any unbiased estimator reaches: ln(K̂/K) normal with the Whittle bound's sd.
+    best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"]) - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) \
+        if case.K else math.nan
+    return {"case": case, "rows": rows, "done": done, "best_k_within": best_k, "selected": selected.most_common(3),
             "fit_s": float(np.median(fit_seconds)),
             "fit_s_max": float(np.max(fit_seconds))}
+
+
+def k_target(best: float) -> float:
+    """The share of records with K within 35 % required: 90 %, or 5 points under what the Whittle bound allows."""
+    return min(0.9, best - 0.05) if math.isfinite(best) else 0.9
 
 
 def check(outcomes: list[dict]) -> list[str]:
@@ -180,7 +198,8 @@ def check(outcomes: list[dict]) -> list[str]:
             if limit is not None and abs(row["bias"]) >= limit:
                 failures.append(f"{name}: {row['term']} bias {row['bias']:+.1%} not under {limit:.0%}")
         done = outcome["done"]
-        for key, floor in (("N within 5 %", 0.95), ("B within 15 %", 0.9), ("K resolved and within 35 %", 0.9),
+        for key, floor in (("N within 5 %", 0.95), ("B within 15 %", 0.9),
+                           ("K resolved and within 35 %", k_target(outcome["best_k_within"])),
                            ("bounds hold the truth (all terms)", 0.5),
                            ("GM found (τc within 50 %) or adequate = false", 0.95)):
             if key in done and done[key] < floor:
@@ -201,18 +220,25 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         "selection: a record whose random walk happens to come out small over 5 h drops K (the criterion prefers the",
         "smaller model, or a Gauss-Markov term takes the long end), which lifts the mean of the records that keep it.",
         "",
-        "| case | term | selected | bias | spread | 68 % coverage |",
-        "|---|---|---|---|---|---|",
+        "The Whittle bound is the smallest relative spread any unbiased estimator can reach on such a record",
+        "(`precision_limit`: the Cramér-Rao bound from the periodogram's Fisher information); spread against it is",
+        "the estimator's efficiency. Where the bound itself puts K outside ±35 % too often (a weak random walk under",
+        "a high floor), the target for \"K resolved and within 35 %\" is 5 points under the share the bound allows.",
+        "",
+        "| case | term | selected | bias | spread | Whittle bound | 68 % coverage |",
+        "|---|---|---|---|---|---|---|",
     ]
     for outcome in outcomes:
         for row in outcome["rows"]:
             lines.append(
                 f"| {outcome['case'].name} | {row['term']} | {row['resolved']:.0%} | {row['bias']:+.1%} | "
-                f"{row['spread']:.1%} | {row['coverage']:.0%} |"
+                f"{row['spread']:.1%} | {row['limit']:.1%} | {row['coverage']:.0%} |"
             )
     lines += ["", "Acceptance checks (share of records):", ""]
     for outcome in outcomes:
         checks = "; ".join(f"{k}: {v:.0%}" for k, v in outcome["done"].items())
+        if math.isfinite(outcome["best_k_within"]):
+            checks += f" (the Whittle bound allows {outcome['best_k_within']:.0%})"
         often = ", ".join(f"{name} ×{count}" for name, count in outcome["selected"])
         lines.append(f"- **{outcome['case'].name}** ({outcome['case'].describe()}): {checks}; selected most often: "
                      f"{often}; fit with selection {outcome['fit_s']:.2f} s median, {outcome['fit_s_max']:.2f} s max "
@@ -258,8 +284,10 @@ def main(argv=None) -> int:
         print(f"{case.name} ({case.describe()}): {time.perf_counter() - start:.0f} s", flush=True)
         for row in outcome["rows"]:
             print(f"  {row['term']:6s} selected {row['resolved']:4.0%}  bias {row['bias']:+6.1%}  "
-                  f"spread {row['spread']:5.1%}  coverage {row['coverage']:4.0%}")
-        print("  " + "; ".join(f"{k}: {v:.0%}" for k, v in outcome["done"].items()))
+                  f"spread {row['spread']:5.1%} (bound {row['limit']:5.1%})  coverage {row['coverage']:4.0%}")
+        print("  " + "; ".join(f"{k}: {v:.0%}" for k, v in outcome["done"].items())
+              + (f" (the Whittle bound allows {outcome['best_k_within']:.0%} within 35 %)"
+                 if math.isfinite(outcome["best_k_within"]) else ""))
         print("  models selected most often: " + ", ".join(f"{name} ×{count}" for name, count in outcome["selected"]))
     failures = check(outcomes)
     text = markdown(outcomes, args.seeds, args.hours, args.fs, failures)

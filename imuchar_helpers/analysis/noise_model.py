@@ -218,6 +218,73 @@ def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float) -> np.ndarray:
     return float(sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s))
 
 
+def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: float = 0.0, K: float = 0.0,
+                    R: float = 0.0, gauss_markov=()) -> dict[str, float]:
+    """The best relative precision any estimator can reach on a record: the Whittle Cramér-Rao bound.
+
+    For a Gaussian record of ``n`` samples at ``fs`` Hz with the given terms
+    (IEEE 952 coefficients in the rate unit: Q in U·s, N in U/√s... as
+    :func:`fit_selected_model` reports them; ``gauss_markov`` a sequence of
+    ``(sigma, tau_c_s)``), the periodogram ordinates at the Fourier
+    frequencies f_j = j·fs/n are asymptotically independent with
+    E = S(f_j) and Var(ln) = 1, so the Fisher information of the log
+    coefficients is Σ_j ∇ln S(f_j) ∇ln S(f_j)ᵀ (Whittle 1953; Brockwell and
+    Davis 1991, sec. 10.8). Its inverse bounds the variance of any unbiased
+    estimator. The two-sided rate spectra are N², B²/(2π f), (K/2π)²/f²,
+    (2π f)²·Q²/fs, R²/(2π f)³ and 2σ²τc/(1 + (2π f τc)²), which give the
+    Allan variances of :data:`_SHAPES` and :func:`gauss_markov_avar`.
+
+    Returns
+    -------
+    dict
+        Standard deviation of ln(estimate/truth) per term present (``"Q"``,
+        ``"N"``, ``"B"``, ``"K"``, ``"R"``, ``"GM1 σ"``, ``"GM1 τc"``, ...): the
+        smallest relative spread of that term.
+
+    Examples
+    --------
+    White noise alone: σ is known to 1/√(2n), whatever its level.
+
+    >>> limit = precision_limit(20_000, 100.0, N=0.01)
+    >>> round(limit["N"] * (2 * 20_000) ** 0.5, 3)
+    1.0
+    """
+    n = int(n)
+    fs = positive_number(fs, "precision_limit: fs [Hz]")
+    if n < 4:
+        raise ImucharError(f"precision_limit: n = {n}; give at least 4 samples")
+    f = np.arange(1, n // 2 + 1) * (fs / n)
+    w = 2.0 * math.pi * f
+    parts = {}
+    if Q:
+        parts["Q"] = w**2 * Q**2 / fs
+    if N:
+        parts["N"] = np.full_like(f, N**2)
+    if B:
+        parts["B"] = B**2 / w
+    if K:
+        parts["K"] = K**2 / w**2
+    if R:
+        parts["R"] = R**2 / w**3
+    tau_parts = {}
+    for g, (sigma, tau_c) in enumerate(gauss_markov, start=1):
+        x = (w * tau_c) ** 2
+        parts[f"GM{g} σ"] = 2.0 * sigma**2 * tau_c / (1.0 + x)
+        tau_parts[f"GM{g} τc"] = parts[f"GM{g} σ"] * (1.0 - x) / (1.0 + x)  # ∂S/∂ln τc
+    if not parts:
+        raise ImucharError("precision_limit: give at least one nonzero term")
+    total = sum(parts.values())
+    gradients = {name: part / total for name, part in parts.items()} | {
+        name: part / total for name, part in tau_parts.items()}
+    names = list(gradients)
+    g = np.array([gradients[name] for name in names])
+    information = g @ g.T
+    covariance = np.linalg.pinv(information)
+    # θ = ln(coefficient²) for the variances (ln σ = θ/2), θ = ln τc for a correlation time.
+    return {name: float(math.sqrt(max(covariance[i, i], 0.0)) * (1.0 if name.endswith("τc") else 0.5))
+            for i, name in enumerate(names)}
+
+
 def _gm_shape(tau: np.ndarray, tau_c: float) -> np.ndarray:
     x = tau / tau_c
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):

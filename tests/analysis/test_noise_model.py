@@ -22,6 +22,7 @@ from imuchar_helpers.analysis.noise_model import (
     fit_selected_model,
     gauss_markov_avar,
     overbound,
+    precision_limit,
 )
 from imuchar_helpers.analysis.noise_terms import fit_noise_model
 from imuchar_helpers.errors import ImucharError
@@ -282,3 +283,20 @@ def test_an_unconstrained_interval_is_unbounded_not_an_overflow():
 
     assert noise_model._exp(1.0) == math.e
     assert noise_model._exp(800.0) == math.inf and 5.0 * noise_model._exp(-800.0) == 0.0
+
+
+def test_precision_limit_bounds_the_estimators_spread_and_grows_with_the_floor():
+    """The Whittle bound on K: the fitted K's spread over 30 records is at or above it, and within 2× of it."""
+    N, K, fs, hours = 0.15 / 60, 100.0 / 216000, FS, 0.5
+    n = int(hours * 3600 * fs)
+    ratios = []
+    for seed in range(30):
+        _, model = _fit(_rate(hours, N=N, K=K, seed=100 + seed), candidates=["N+K"])
+        ratios.append(model.terms["K"].value / K)
+    spread = float(np.std(np.log(ratios), ddof=1))
+    bound = precision_limit(n, fs, N=N, K=K)["K"]
+    assert 0.75 * bound <= spread <= 2.0 * bound, (spread, bound)
+    # a flicker floor under the random walk hides part of it: the bound widens
+    assert precision_limit(n, fs, N=N, B=20.0 * DEG_H, K=K)["K"] > 1.2 * bound
+    with pytest.raises(ImucharError, match="at least one nonzero term"):
+        precision_limit(n, fs)
