@@ -30,7 +30,7 @@ from imuchar_helpers.analysis.quality import SpikeReport, despike, detect_spikes
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.exports import kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
-from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
 UNITS = {"gyro": "gyro_deg_s", "accel": "accel_m_s2"}
@@ -181,8 +181,33 @@ def _plain(x):
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
+def stated_rate(data: RunData) -> float | None:
+    """The rate the run's layout states (``[layout] sample_rate_hz``, rate source "layout override"), else None.
+
+    Where a layout states the rate, that rate is the run's (chapter 1 reports it): the
+    Allan deviation and its noise model use it rather than a rate recomputed from a time
+    column that may be on a wrong scale (a logger's clock a few % off, a wrong unit).
+    """
+    return float(data.sample_rate_hz) if data.rate_source == RATE_OVERRIDE else None
+
+
+def on_stated_rate(time_s: np.ndarray, fs_hz: float | None) -> np.ndarray:
+    """``time_s`` rescaled about its first sample so that its mean rate is ``fs_hz`` (unchanged when None).
+
+    The steps keep their relative jitter, so the ``"resample"`` treatment still places each
+    sample where its clock says, on the stated rate's time scale.
+    """
+    times = np.asarray(time_s, dtype=float)
+    if fs_hz is None or times.size < 2 or times[-1] <= times[0]:
+        return times
+    mean_rate = (times.size - 1) / float(times[-1] - times[0])
+    if abs(mean_rate - fs_hz) <= 1e-12 * fs_hz:
+        return times
+    return times[0] + (times - times[0]) * (mean_rate / fs_hz)
+
+
 def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None, sampling: str = "index",
-                   taus="dense", robust: bool = False) -> SensorAllan:
+                   taus="dense", robust: bool = False, fs_hz: float | None = None) -> SensorAllan:
     """Allan deviation, selected noise model, overbound and cross-checks of one sensor's axes.
 
     Parameters
@@ -198,6 +223,10 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     robust : bool
         Replace isolated spikes (:func:`imuchar_helpers.analysis.quality.detect_spikes`) by
         interpolation before the Allan deviation, so a bad sample cannot dominate it.
+    fs_hz : float, optional
+        The run's stated rate, Hz (:func:`stated_rate`): τ, the noise model and the exports'
+        rate follow it instead of the time column's mean rate (the times are rescaled to it,
+        :func:`on_stated_rate`). Default: the time column's mean rate.
     """
     values = np.asarray(values, dtype=float)
     values = values[:, None] if values.ndim == 1 else values
@@ -207,7 +236,7 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     resolution = tuple(detect_resolution(values[:, i], unit=RATE_UNIT[sensor]) for i in range(len(axes)))
     if robust:
         values = np.column_stack([despike(values[:, i], spikes[i].indices) for i in range(len(axes))])
-    rate, fs = uniform_rate(time_s, values, method=sampling)
+    rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz), values, method=sampling, fs=fs_hz)
     result = allan_deviation(rate, fs, taus=taus, noise_model="auto")
     units = UNITS[sensor]
     one = [result.channel(i) if result.adev.ndim == 2 else result for i in range(len(axes))]
@@ -221,9 +250,11 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
 
 
 def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False) -> dict[tuple[str, str], SensorAllan]:
-    """:func:`analyse_sensor` for every device and sensor of a run."""
+    """:func:`analyse_sensor` for every device and sensor of a run, at the layout's stated rate where it states one."""
+    fs_hz = stated_rate(data)
     return {(device, sensor): analyse_sensor(data.time_s, data.values(device, sensor), device=device, sensor=sensor,
-                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=robust)
+                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=robust,
+                                             fs_hz=fs_hz)
             for device in data.devices for sensor in data.sensors(device)}
 
 
@@ -551,18 +582,22 @@ def thesis_arw_sentence(analyses: dict) -> str:
     return "\n\n".join(out)
 
 
-def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5, 1.0, 10.0, 100.0)) -> pd.DataFrame:
+def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5, 1.0, 10.0, 100.0),
+                    fs_hz: float | None = None) -> pd.DataFrame:
     """ADEV with the two treatments of jittered steps, at a few τ: resampled to a uniform grid, and index-based.
 
     Parameters
     ----------
     values : numpy.ndarray
         (n,) or (n, k) rates; the first column is used.
+    fs_hz : float, optional
+        The run's stated rate (:func:`stated_rate`), as in :func:`analyse_sensor`.
     """
     x = values[:, 0] if values.ndim == 2 else values
+    time_s = on_stated_rate(time_s, fs_hz)
     out = {}
     for method in ("resample", "index"):
-        rate, fs = uniform_rate(time_s, x, method=method)
+        rate, fs = uniform_rate(time_s, x, method=method, fs=fs_hz)
         result = allan_deviation(rate, fs, taus=np.asarray(taus_s, dtype=float))
         out[method] = pd.Series(result.adev, index=result.tau_s)
     frame = pd.DataFrame(out)

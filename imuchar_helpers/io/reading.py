@@ -113,6 +113,8 @@ class RunData:
 
 #: Beyond these magnitudes (after unit scaling) a value is no sensor's reading: a wrong unit or column.
 PLAUSIBLE_LIMIT = {"gyro": 1e5, "accel": 1e6}  # deg/s (about 280 rev/s), m/s² (about 100 000 g)
+#: The rate source of a run whose layout states its rate (``[layout] sample_rate_hz``).
+RATE_OVERRIDE = "layout override"
 #: Rate override against the time column: a warning above the first, an error above the second (relative).
 RATE_WARNING, RATE_ERROR = 0.01, 0.10
 #: Median time steps outside this range, s, are a warning that the time unit is likely wrong.
@@ -450,7 +452,7 @@ def read_run(path: str | Path, layout: Layout, *, devices: tuple[str, ...] | Non
     else:
         time_s = np.arange(n) / layout.sample_rate_hz
     if layout.sample_rate_hz is not None:
-        rate, rate_source = layout.sample_rate_hz, "layout override"
+        rate, rate_source = layout.sample_rate_hz, RATE_OVERRIDE
         if time_index is not None:
             repairs += _rate_override_warnings(time_s, rate, path, layout)
     else:
@@ -634,5 +636,5 @@ def _rate_override_warnings(time_s: np.ndarray, rate: float, path: Path, layout:
         )
     if off > RATE_WARNING:
         return [f"{layout.path}: sample_rate_hz = {rate:g} in [layout] is {100 * off:.1f} % from the time column's "
-                f"{derived:.6g} Hz; the override is the run's rate, but chapters that resample on the time column (the Allan deviation) use the time column: fix whichever is wrong"]
+                f"{derived:.6g} Hz; the override is the run's rate (the Allan deviation's τ follows it), the time column only orders and spaces the samples: fix whichever is wrong"]
     return []

@@ -160,15 +160,18 @@ def test_robust_option_removes_a_spike_from_the_curve():
     np.testing.assert_allclose(robust.result.adev[:, 0], clean.result.adev[:, 0], rtol=0.02)  # ... unless removed
 
 
-def _fixture(tmp_path, minutes=15):
+def _fixture(tmp_path, minutes=15, *, clock=1.0, stated_rate_hz=None):
+    """A static run at FS; its time column runs ``clock`` times fast, and the layout may state the rate."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
     n = int(minutes * 60 * FS)
     rng = np.random.default_rng(11)
-    t = np.arange(n) / FS
+    t = np.arange(n) / FS / clock
     gyro = [white_noise(n, FS, 0.2 / 60, rng=rng) + 0.02 for _ in range(3)]
     accel = [white_noise(n, FS, 2e-3, rng=rng) + g for g in (0.0, 0.0, 9.80665)]
     frame = pd.DataFrame({"t_s": t, "gx": gyro[0], "gy": gyro[1], "gz": gyro[2], "ax": accel[0], "ay": accel[1], "az": accel[2]})
     frame.to_csv(tmp_path / "long.csv", index=False, float_format="%.9g")
-    (tmp_path / "long.toml").write_text(textwrap.dedent("""
+    stated = f"[layout]\nsample_rate_hz = {stated_rate_hz!r}\n" if stated_rate_hz else ""
+    (tmp_path / "long.toml").write_text(stated + textwrap.dedent("""
         [time]
         column = "t_s"
         unit = "s"
@@ -188,6 +191,55 @@ def _fixture(tmp_path, minutes=15):
         datasheets = {{ epson = "{ROOT / 'data/datasheets/epson.toml'}" }}
     """))
     return tmp_path / "runs.toml", gyro
+
+
+@pytest.mark.parametrize("sampling", ["index", "resample"])
+def test_a_stated_rate_sets_the_tau_axis_and_the_noise_model(tmp_path, sampling):
+    """A layout's sample_rate_hz is the Allan deviation's rate, not the time column's (here on a clock 5 % fast)."""
+    from imuchar_helpers.chapters.context import load_chapter_run
+
+    manifest, _ = _fixture(tmp_path / "stated", minutes=11, clock=1.05, stated_rate_hz=FS)
+    _, _, stated, _ = load_chapter_run(manifest, "long", "02_allan_variance")
+    assert stated.rate_source == "layout override" and ar.stated_rate(stated) == FS
+    manifest, _ = _fixture(tmp_path / "true", minutes=11)
+    _, _, true, _ = load_chapter_run(manifest, "long", "02_allan_variance")
+    assert ar.stated_rate(true) is None
+    a = ar.analyse_run(stated, taus="octave", sampling=sampling)[("epson", "gyro")]
+    b = ar.analyse_run(true, taus="octave", sampling=sampling)[("epson", "gyro")]
+    assert a.fs_hz == pytest.approx(FS, rel=1e-12)
+    assert a.result.tau_s[0] == pytest.approx(1 / FS, rel=1e-9)
+    np.testing.assert_allclose(a.result.tau_s, b.result.tau_s, rtol=1e-9)
+    np.testing.assert_allclose(a.result.adev, b.result.adev, rtol=1e-4)  # the CSV keeps 9 digits of time
+    assert a.model[0].terms["N"].value == pytest.approx(b.model[0].terms["N"].value, rel=1e-4)
+    effect = ar.sampling_effect(stated.time_s, stated.values("epson", "gyro"), taus_s=(1.0, 10.0), fs_hz=ar.stated_rate(stated))
+    truth = ar.sampling_effect(true.time_s, true.values("epson", "gyro"), taus_s=(1.0, 10.0))
+    np.testing.assert_allclose(effect.to_numpy(), truth.to_numpy(), rtol=1e-4)
+
+
+def test_a_stated_rate_without_a_time_column(tmp_path):
+    """No time column: the samples sit on the stated rate's grid, and τ starts at one step of it."""
+    from imuchar_helpers.io.layout import load_layout
+    from imuchar_helpers.io.reading import read_run
+
+    _fixture(tmp_path, minutes=11)
+    lines = (tmp_path / "long.toml").read_text().splitlines()
+    (tmp_path / "rate.toml").write_text("[layout]\nsample_rate_hz = 12.5\n" + "\n".join(lines[lines.index("[devices.epson.gyro]"):]))
+    data = read_run(tmp_path / "long.csv", load_layout(tmp_path / "rate.toml"))
+    a = ar.analyse_run(data, taus="octave")[("epson", "gyro")]
+    assert a.fs_hz == 12.5 and a.result.tau_s[0] == pytest.approx(1 / 12.5)
+
+
+@pytest.mark.notebook
+def test_allan_chapter_uses_the_layouts_stated_rate(tmp_path):
+    """The chapter's metrics and Kalibr export carry the layout's rate, not the 5 %-fast time column's."""
+    manifest, _ = _fixture(tmp_path, minutes=11, clock=1.05, stated_rate_hz=FS)
+    out = tmp_path / "reports"
+    assert run_chapter(manifest, out, "long", "02_allan_variance")
+    metrics = json.loads((out / "long" / "metrics" / "02_allan_variance.json").read_text())
+    assert metrics["allan"]["fs_hz"] == pytest.approx(FS, rel=1e-12)
+    assert yaml.safe_load((out / "long" / "exports" / "epson_imu.yaml").read_text())["update_rate"] == pytest.approx(FS)
+    effect = pd.read_csv(out / "long" / "tables" / "02_allan_variance_sampling_effect.csv")
+    assert effect.iloc[:, 0].tolist() == pytest.approx([0.1, 0.5, 1.0, 10.0, 100.0])
 
 
 @pytest.mark.notebook
