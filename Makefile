@@ -20,6 +20,9 @@ export IMUCHAR_OUT := $(value OUT)
 export IMUCHAR_FILE := $(or $(value FILE),$(value CSV))
 export IMUCHAR_RATE := $(value RATE)
 export IMUCHAR_MAKE := $(MAKE)
+# How many chapters make report runs at once: JOBS=N, else the caller's -jN, else the machine's cores (the build checks it).
+# A sub-make (make quick's report) keeps its parent's JOBS through the environment.
+export IMUCHAR_JOBS := $(or $(value JOBS),$(value IMUCHAR_JOBS))
 # Make would otherwise export every command-line variable (expanded: RUNS='$(shell ...)' would run) to recipes and sub-makes.
 unexport $(foreach v,$(.VARIABLES),$(if $(filter command line,$(origin $(v))),$(v)))
 MAKEOVERRIDES :=
@@ -37,6 +40,7 @@ help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | awk -F'\t' '{printf "  make %-10s %s\n", $$1, $$2}'
 	@echo
 	@printf '  variables: RUNS=%s (the run manifest)  OUT=%s (the report folder)\n' "$$IMUCHAR_RUNS" "$$IMUCHAR_OUT"
+	@printf '             JOBS=%s (chapters make report runs at once; default: the -j given, else one per core, %s here; JOBS=1: serial)\n' "$${IMUCHAR_JOBS:-(unset)}" "$$(nproc 2>/dev/null || echo 1)"
 
 setup: $(STAMP) ## create .venv from the pinned lock
 
@@ -55,7 +59,7 @@ $(REPLICA_STAMP): imuchar_helpers/replica.py imuchar_helpers/analysis/noise.py i
 	@touch $@
 
 # One build per OUT at a time (a lock in OUT/.build); the build stops if this make is killed. See imuchar_helpers/build/build.py.
-report: $(STAMP) $(REPLICA_STAMP) ## execute every chapter of every run in RUNS and write OUT/index.html
+report: $(STAMP) $(REPLICA_STAMP) ## execute every chapter of every run in RUNS (one per core at once; JOBS=N) and write OUT/index.html
 	+@IMUCHAR_PARENT_PID=$$PPID "$$PY" -m imuchar_helpers.build report
 
 pdf: report ## the whole companion (front page and every chapter) as OUT/report.pdf, printed by headless chromium

@@ -40,6 +40,7 @@ import threading
 import time
 import traceback
 from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path
 
 import imuchar_helpers.progress as progress
@@ -60,6 +61,8 @@ HELPER_SUFFIXES = (".py", ".toml", ".j2", ".json")
 CHAPTER_NEEDS = {"05_gyro_model": ("02_allan_variance",)}
 #: The build's own folder inside OUT (the plan, stamps, logs, the lock).
 BUILD_DIR = ".build"
+#: The chapters the plan's make runs at once, from the Makefile's JOBS (see :func:`make_jobs`).
+JOBS_ENV = "IMUCHAR_JOBS"
 
 
 def helper_sources() -> list[Path]:
@@ -594,6 +597,82 @@ def _jobserver_fds() -> tuple[int, ...]:
     return fds
 
 
+#: The caller's -j (``-j4``, or a bare ``-j``: no limit) and jobserver in MAKEFLAGS.
+_J_FLAG = re.compile(r"(?:^|\s)-j(\d*)(?=\s|$)")
+_JOBSERVER_FLAG = re.compile(r"\s*--jobserver-(?:auth|fds)=\S+")
+
+
+def default_jobs() -> int:
+    """The cores this process may run on (its CPU affinity where the system says, else ``os.cpu_count()``)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except (AttributeError, OSError):
+        return max(os.cpu_count() or 1, 1)
+
+
+def check_jobs(value: str) -> int:
+    """``JOBS`` as a positive whole number, else one line saying what to give."""
+    text = str(value).strip()
+    if not text.isascii() or not text.isdigit() or int(text) < 1:
+        raise ImucharError(f"JOBS={value!r} is not a positive whole number of chapters to run at once; "
+                           f"give e.g. JOBS=2, JOBS=1 for a serial build, or leave JOBS out to use the machine's {default_jobs()} cores")
+    return int(text)
+
+
+@dataclass(frozen=True)
+class MakeJobs:
+    """How the plan's make runs its chapters in parallel.
+
+    Attributes
+    ----------
+    makeflags : str
+        MAKEFLAGS for the plan's make (the caller's flags, without a jobserver it does not share).
+    arguments : tuple of str
+        Extra arguments (``("-j2",)``), or () when the caller's -j or jobserver decides.
+    jobserver : bool
+        Whether the plan's make shares the caller's jobserver (its -j slots).
+    jobs : int or None
+        Chapters at a time; None for a bare ``-j`` (no limit).
+    why : str
+        Where the number came from, for the build's log line.
+    """
+
+    makeflags: str
+    arguments: tuple[str, ...]
+    jobserver: bool
+    jobs: int | None
+    why: str
+
+
+def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobserver_open: bool = True) -> MakeJobs:
+    """The plan's make's parallelism from the caller's MAKEFLAGS and ``JOBS`` (``$IMUCHAR_JOBS``).
+
+    In order: ``JOBS=N`` when given (``JOBS=1``: serial); else the caller's ``-jN``
+    (``make -j1 report`` is serial, ``make -j2 report`` shares its jobserver); else as many
+    chapters at a time as the machine has cores (``cpus``, default :func:`default_jobs`).
+
+    Raises
+    ------
+    ImucharError
+        ``JOBS`` is not a positive whole number.
+    """
+    flags = makeflags.split(" -- ", 1)[0]
+    if jobs is not None and str(jobs).strip():
+        n = check_jobs(jobs)
+        flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
+        return MakeJobs(flags, (f"-j{n}",), False, n, f"JOBS={n}")
+    given = _J_FLAG.search(flags)
+    shared = bool(_JOBSERVER_FLAG.search(flags))
+    if given:
+        n = int(given.group(1)) if given.group(1) else None
+        if shared and not jobserver_open:  # a recipe without "+": the slots are not ours, keep the number
+            flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
+            return MakeJobs(flags, (f"-j{n}",) if n else ("-j",), False, n, f"make -j{n or ''}")
+        return MakeJobs(flags.strip(), (), shared, n, f"make -j{n or ''}")
+    n = cpus or default_jobs()
+    return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 or make -j1 for a serial build")
+
+
 def _die_with_parent() -> None:
     """In the plan's make (between fork and exec): receive SIGTERM when this build's process dies, however it dies."""
     try:
@@ -630,6 +709,10 @@ def report(runs_path: Path, out_root: Path) -> int:
     """
     out_root = check_out(out_root)
     parent = int(os.environ.get("IMUCHAR_PARENT_PID", "0") or 0)
+    fds = _jobserver_fds()
+    # Keep make's flags (-j, the jobserver) but none of the caller's variable definitions, which make would expand.
+    jobs = make_jobs(os.environ.get("MAKEFLAGS", ""), os.environ.get(JOBS_ENV), jobserver_open=bool(fds))
+    fds = fds if jobs.jobserver else ()
     with OutLock(out_root):
         from imuchar_helpers.build import distributed, estimate
 
@@ -638,12 +721,11 @@ def report(runs_path: Path, out_root: Path) -> int:
         if distributed.wanted():  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
             return distributed.build_with_dask(runs_path, out_root)
         planned = plan(runs_path, out_root)
-        command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "--no-print-directory", "-C", str(planned.parent),
-                   "-f", planned.name, "all"]
-        fds = _jobserver_fds()
+        _say(f"jobs   {jobs.jobs or 'any number of'} chapter(s) at a time ({jobs.why})")
+        command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "--no-print-directory", *jobs.arguments,
+                   "-C", str(planned.parent), "-f", planned.name, "all"]
         env = dict(os.environ)
-        # Keep make's flags (-j, the jobserver) but none of the caller's variable definitions, which make would expand.
-        env["MAKEFLAGS"] = env.get("MAKEFLAGS", "").split(" -- ", 1)[0]
+        env["MAKEFLAGS"] = jobs.makeflags
         env.pop("MAKEOVERRIDES", None)
         env.pop("MFLAGS", None)
         child = subprocess.Popen(command, pass_fds=fds, env=env, start_new_session=True, preexec_fn=_die_with_parent)

@@ -90,7 +90,7 @@ def estimate(runs_path: Path, out_root: Path) -> list[str]:
         lines.append(f"estimate {run.id}: {rows:,} rows ({how}) × {channels} channels, chapters "
                      f"{' '.join(c[:2] for c in run.chapters)}: about {_duration(seconds)}")
     if len(lines) > 1:
-        lines.append(f"estimate all: about {_duration(total)} one after the other (make -j2 shares it over two cores)")
+        lines.append(f"estimate all: about {_duration(total)} one after the other (the build shares it over its jobs)")
     return lines
 
 
