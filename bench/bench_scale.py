@@ -36,23 +36,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYOUT = """[layout]
-name = "bench6"
-description = "synthetic six-channel static IMU for the scale benchmark"
-header = true
+sys.path.insert(0, str(ROOT / "tests"))
+from helpers import imu_layout  # noqa: E402  (the tests' layout text, shared)
 
-[time]
-column = "t_s"
-unit = "s"
-
-[devices.imu.gyro]
-columns = ["gx", "gy", "gz"]
-unit = "deg/s"
-
-[devices.imu.accel]
-columns = ["ax", "ay", "az"]
-unit = "m/s^2"
-"""
+LAYOUT = imu_layout(name="bench6", description="synthetic six-channel static IMU for the scale benchmark", time_column="t_s",
+                    time_unit="s", gyro_unit="deg/s", accel_unit="m/s^2")
 
 
 def write_record(path: Path, hours: float, rate_hz: float, *, seed: int = 24) -> int:

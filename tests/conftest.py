@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import imu_layout  # noqa: F401  (the tests import it from here)
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
 
@@ -30,23 +32,8 @@ def samsung_gyro_rad_s() -> np.ndarray:
     return np.radians(run.values("phone", "gyro"))
 
 
-SIMPLE_LAYOUT = """
-[layout]
-name = "simple"
-header = true
-
-[time]
-column = "t_ms"
-unit = "ms"
-
-[devices.imu.gyro]
-columns = ["gx", "gy", "gz"]
-unit = "rad/s"
-
-[devices.imu.accel]
-columns = ["ax", "ay", "az"]
-unit = "g"
-"""
+#: The layout of :func:`write_simple_csv`'s runs: time in ms, gyro in rad/s, accelerometer in g.
+SIMPLE_LAYOUT = imu_layout(name="simple")
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, imu_layout
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.build.build import run_chapter
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
@@ -170,18 +170,8 @@ def _fixture(tmp_path, minutes=15, *, clock=1.0, stated_rate_hz=None):
     accel = [white_noise(n, FS, 2e-3, rng=rng) + g for g in (0.0, 0.0, 9.80665)]
     frame = pd.DataFrame({"t_s": t, "gx": gyro[0], "gy": gyro[1], "gz": gyro[2], "ax": accel[0], "ay": accel[1], "az": accel[2]})
     frame.to_csv(tmp_path / "long.csv", index=False, float_format="%.9g")
-    stated = f"[layout]\nsample_rate_hz = {stated_rate_hz!r}\n" if stated_rate_hz else ""
-    (tmp_path / "long.toml").write_text(stated + textwrap.dedent("""
-        [time]
-        column = "t_s"
-        unit = "s"
-        [devices.epson.gyro]
-        columns = ["gx", "gy", "gz"]
-        unit = "deg/s"
-        [devices.epson.accel]
-        columns = ["ax", "ay", "az"]
-        unit = "m/s^2"
-    """))
+    (tmp_path / "long.toml").write_text(imu_layout(time_column="t_s", time_unit="s", sample_rate_hz=stated_rate_hz, device="epson",
+                                                   gyro_unit="deg/s", accel_unit="m/s^2"))
     (tmp_path / "runs.toml").write_text(textwrap.dedent(f"""
         [[runs]]
         id = "long"
@@ -222,8 +212,8 @@ def test_a_stated_rate_without_a_time_column(tmp_path):
     from imuchar_helpers.io.reading import read_run
 
     _fixture(tmp_path, minutes=11)
-    lines = (tmp_path / "long.toml").read_text().splitlines()
-    (tmp_path / "rate.toml").write_text("[layout]\nsample_rate_hz = 12.5\n" + "\n".join(lines[lines.index("[devices.epson.gyro]"):]))
+    (tmp_path / "rate.toml").write_text(imu_layout(time_column=None, sample_rate_hz=12.5, device="epson", gyro_unit="deg/s",
+                                                   accel_unit="m/s^2"))
     data = read_run(tmp_path / "long.csv", load_layout(tmp_path / "rate.toml"))
     a = ar.analyse_run(data, taus="octave")[("epson", "gyro")]
     assert a.fs_hz == 12.5 and a.result.tau_s[0] == pytest.approx(1 / 12.5)

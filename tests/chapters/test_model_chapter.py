@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, imu_layout
 from test_device_neutral import thesis_phrases
 from imuchar_helpers.chapters import model as mr
 from imuchar_helpers.chapters import model_demos as md
@@ -253,23 +253,7 @@ def test_gyroparams_equivalent_is_in_matlab_units():
 # ============================================================== the notebook
 
 
-FIXTURE_LAYOUT = """
-[layout]
-name = "model-fixture"
-header = true
-
-[time]
-column = "t_ms"
-unit = "ms"
-
-[devices.imu.gyro]
-columns = ["gx", "gy", "gz"]
-unit = "deg/s"
-
-[devices.imu.accel]
-columns = ["ax", "ay", "az"]
-unit = "g"
-"""
+FIXTURE_LAYOUT = imu_layout(name="model-fixture", gyro_unit="deg/s")
 
 #: The Allan chapter's values the fixture pretends were measured (deg/√h; BI and RRW not resolved).
 FAKE_ARW = (0.21, 0.19, 0.2)

@@ -1,0 +1,28 @@
+"""Test and benchmark helpers that need no pytest: the layouts of the small synthetic CSV runs.
+
+``tests/conftest.py`` re-exports them for the tests; ``bench/bench_scale.py`` imports them too,
+so every synthetic run is described by the same layout text.
+"""
+
+from __future__ import annotations
+
+
+def imu_layout(*, name: str | None = None, description: str | None = None, time_column: str | None = "t_ms",
+               time_unit: str = "ms", sample_rate_hz: float | None = None, device: str = "imu", gyro_unit: str = "rad/s",
+               accel_unit: str = "g") -> str:
+    """The TOML of a layout for a CSV with a header, a time column and one device's ``gx gy gz`` and ``ax ay az``.
+
+    Parameters
+    ----------
+    time_column : str or None
+        The time column's name; None for a table without one (then give ``sample_rate_hz``).
+    sample_rate_hz : float, optional
+        ``[layout] sample_rate_hz``: the rate the layout states (it overrides the time column's).
+    """
+    meta = [f'name = "{name}"'] if name else []
+    meta += [f'description = "{description}"'] if description else []
+    meta += ["header = true"] + ([f"sample_rate_hz = {sample_rate_hz!r}"] if sample_rate_hz is not None else [])
+    time = f'[time]\ncolumn = "{time_column}"\nunit = "{time_unit}"\n\n' if time_column is not None else ""
+    return ("[layout]\n" + "\n".join(meta) + "\n\n" + time
+            + f'[devices.{device}.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit = "{gyro_unit}"\n\n'
+            + f'[devices.{device}.accel]\ncolumns = ["ax", "ay", "az"]\nunit = "{accel_unit}"\n')
