@@ -81,7 +81,7 @@ import pandas as pd
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.outputs import sha256_file
-from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.reading import RunData, sample_rate
 from imuchar_helpers.io.recording import read_recording
 
 #: Bump when the cache's content or layout changes.
@@ -464,12 +464,6 @@ def _convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit:
                 part.seek(_NPY_HEADER_BYTES)
                 shutil.copyfileobj(part, handle, 16 << 20)
             out.path.unlink()
-    if layout.sample_rate_hz is not None:
-        rate, rate_source = layout.sample_rate_hz, "layout override"
-    else:
-        span = last_t - first_t if n > 1 else 0.0
-        if span <= 0:
-            raise ImucharError(f"{path}: only {n} sample(s) with distinct times; a run needs at least two samples")
-        rate, rate_source = (n - 1) / span, "mean time step"
+    rate, rate_source = sample_rate(layout, n, first_t, last_t, source=path)
     columns = [(device, sensor, axis) for device, sensor, axis, *_ in wanted]
     return n, columns, rate, rate_source, []

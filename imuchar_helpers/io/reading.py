@@ -96,7 +96,10 @@ class RunData:
         return tuple(dict.fromkeys(self.channels[device].columns.get_level_values(0)))
 
     def axes(self, device: str, sensor: str) -> tuple[str, ...]:
-        """The axes of ``device``'s ``sensor`` that the run carries, in column order (e.g. ``("x", "y", "z")`` or ``("z",)``)."""
+        """The axes of ``device``'s ``sensor`` that the run carries, x, y, z first (e.g. ``("x", "y", "z")`` or ``("z",)``).
+
+        The columns are in that order whatever the layout's (:func:`imuchar_helpers.io.layout.load_layout` sorts them).
+        """
         return tuple(self.channels[device][sensor].columns)
 
     def values(self, device: str, sensor: str) -> np.ndarray:
@@ -451,19 +454,40 @@ def read_run(path: str | Path, layout: Layout, *, devices: tuple[str, ...] | Non
         repairs += _time_unit_warnings(time_s, raw_time, path, time_index, layout)
     else:
         time_s = np.arange(n) / layout.sample_rate_hz
-    if layout.sample_rate_hz is not None:
-        rate, rate_source = layout.sample_rate_hz, RATE_OVERRIDE
-        if time_index is not None:
-            repairs += _rate_override_warnings(time_s, rate, path, layout)
-    else:
-        span = time_s[-1] - time_s[0] if n > 1 else 0.0
-        if span <= 0:
-            raise ImucharError(f"{path}: only {n} sample(s) with distinct times; a run needs at least two samples")
-        rate, rate_source = (n - 1) / span, "mean time step"
+    rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=path)
+    if rate_source == RATE_OVERRIDE and time_index is not None:
+        repairs += _rate_override_warnings(time_s, rate, path, layout)
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=2)
     return RunData(source=path, time_s=np.ascontiguousarray(time_s, dtype=float), channels=frame,
                    sample_rate_hz=float(rate), rate_source=rate_source, warnings=tuple(repairs), sha256=digest)
+
+
+def sample_rate(layout: Layout, n: int, first_s: float, last_s: float, *, source, step_name: str = "mean time step") -> tuple[float, str]:
+    """A run's rate and its source: the layout's ``sample_rate_hz`` (:data:`RATE_OVERRIDE`), else (n − 1)/span of its times.
+
+    Every reader (CSV, cache, bags, logs, tables) sets :attr:`RunData.sample_rate_hz` through this.
+
+    Parameters
+    ----------
+    n : int
+        The number of samples.
+    first_s, last_s : float
+        The first and last sample times, s.
+    step_name : str
+        The rate's source when it comes from the times ("mean time step", "mean header-stamp step").
+
+    Raises
+    ------
+    ImucharError
+        No override, and fewer than two samples with distinct times.
+    """
+    if layout.sample_rate_hz is not None:
+        return float(layout.sample_rate_hz), RATE_OVERRIDE
+    span = float(last_s - first_s) if n > 1 else 0.0
+    if span <= 0:
+        raise ImucharError(f"{source}: only {n} sample(s) with distinct times; a run needs at least two samples")
+    return (n - 1) / span, step_name
 
 
 def _named(header: list[str] | None, index: int) -> str:

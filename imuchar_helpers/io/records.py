@@ -23,7 +23,7 @@ import pandas as pd
 
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import Layout
-from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.reading import RunData, sample_rate
 
 _FIELD_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
@@ -141,13 +141,7 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
     frame = pd.DataFrame({key: np.asarray(values, dtype=float)[order] for key, values in columns.items()})
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["device", "sensor", "axis"])
     time_s = np.ascontiguousarray(time_s[order])
-    if layout.sample_rate_hz is not None:
-        rate, rate_source = layout.sample_rate_hz, "layout override"
-    else:
-        span = time_s[-1] - time_s[0] if n > 1 else 0.0
-        if span <= 0:
-            raise ImucharError(f"{source}: only {n} sample(s) with distinct times; a run needs at least two samples")
-        rate, rate_source = (n - 1) / span, step_name
+    rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=source, step_name=step_name)
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=3)
     return RunData(source=source, time_s=time_s, channels=frame, sample_rate_hz=float(rate), rate_source=rate_source,

@@ -133,3 +133,22 @@ def test_real_samsung_recording_reads_with_its_layout():
     means = run.values("phone", "gyro").mean(axis=0)
     np.testing.assert_allclose(np.radians(means), [-0.01334, -0.00872, -0.03452], atol=5e-5)
     assert math.isclose(run.values("phone", "accel")[:, 2].mean(), 10.028, abs_tol=1e-3)
+
+
+def test_one_rate_rule_for_every_reader(tmp_path):
+    """The layout's sample_rate_hz is the rate (source "layout override"); else (n − 1)/span, named by the reader."""
+    from imuchar_helpers.io.layout import load_layout
+    from imuchar_helpers.io.reading import RATE_OVERRIDE, sample_rate
+
+    from conftest import imu_layout
+
+    (tmp_path / "timed.toml").write_text(imu_layout())
+    (tmp_path / "stated.toml").write_text(imu_layout(sample_rate_hz=50.0))
+    timed, stated = load_layout(tmp_path / "timed.toml"), load_layout(tmp_path / "stated.toml")
+    assert sample_rate(timed, 401, 10.0, 30.0, source="f") == (20.0, "mean time step")
+    assert sample_rate(timed, 401, 10.0, 30.0, source="f", step_name="mean header-stamp step")[1] == "mean header-stamp step"
+    assert sample_rate(stated, 401, 10.0, 30.0, source="f") == (50.0, RATE_OVERRIDE)
+    with pytest.raises(ImucharError, match=r"^f: only 1 sample\(s\) with distinct times"):
+        sample_rate(timed, 1, 3.0, 3.0, source="f")
+    with pytest.raises(ImucharError, match="only 5 sample"):
+        sample_rate(timed, 5, 3.0, 3.0, source="f")
