@@ -79,9 +79,8 @@ def axes_in(channels, device: str, sensor: str) -> tuple[str, ...]:
     return tuple(a for a in AXES if a in present) + tuple(a for a in present if a not in AXES)
 
 
-def axes_of(data, device: str, sensor: str) -> tuple[str, ...]:
-    """The axes of ``device``'s ``sensor`` that the run carries, in axis order (see :func:`axes_in`)."""
-    return axes_in(data.channels, device, sensor)
+#: The axes of a run's device's sensor: :meth:`RunData.axes <imuchar_helpers.io.reading.RunData.axes>`, under its former name.
+axes_of = RunData.axes
 
 
 def formatted(frame, fmt=None):
@@ -156,7 +155,7 @@ class ChapterContext:
         """What the run's devices carry, e.g. "imu: gyro (x, y, z), accelerometer (z)"."""
         parts = []
         for device in self.devices:
-            sensors = [f"{SENSOR_NAMES.get(s, s)} ({', '.join(md_text(a) for a in axes_of(self.data, device, s))})"
+            sensors = [f"{SENSOR_NAMES.get(s, s)} ({', '.join(md_text(a) for a in self.data.axes(device, s))})"
                        for s in self.data.sensors(device)]
             parts.append(f"{md_text(device)}: {', '.join(sensors)}")
         return "; ".join(parts)

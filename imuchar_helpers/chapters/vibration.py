@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from imuchar_helpers.chapters.context import axes_in, axes_of
+from imuchar_helpers.chapters.context import axes_in
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2
 from imuchar_helpers.analysis.segmentation import EXCITATION, QUIESCENT, Segment, SegmentationResult, find_segments, stitch
@@ -94,7 +94,7 @@ class RecordSegmentation:
 
 def accelerometer_devices(data, axis: str | None = None) -> tuple[str, ...]:
     """The devices of ``data`` (a RunData) with an accelerometer (on ``axis``, when given), in layout order."""
-    return tuple(d for d in data.devices if "accel" in data.sensors(d) and (axis is None or axis in axes_of(data, d, "accel")))
+    return tuple(d for d in data.devices if "accel" in data.sensors(d) and (axis is None or axis in data.axes(d, "accel")))
 
 
 def _levels_by_label(run, excitation: Sequence[Segment]) -> dict[str, float]:
@@ -150,7 +150,7 @@ def segment_record(
         raise ImucharError(f"{where}: vibration_axis={axis!r}; set it to 'x', 'y' or 'z' in the run manifest")
     candidates = accelerometer_devices(data, axis)
     if not candidates:
-        have = "; ".join(f"{d} accel ({', '.join(axes_of(data, d, 'accel'))})" for d in accelerometer_devices(data)) or "none"
+        have = "; ".join(f"{d} accel ({', '.join(data.axes(d, 'accel'))})" for d in accelerometer_devices(data)) or "none"
         raise ImucharError(
             f"{where}: no device of {data.source} has an accelerometer on the vibrated axis {axis} (accelerometers: {have}); "
             "the runs are found from the accelerometer on the vibrated axis, so map that axis in the layout or set "
