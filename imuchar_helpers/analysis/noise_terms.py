@@ -327,9 +327,9 @@ def local_slopes(result: AllanResult, *, channel=None) -> tuple[np.ndarray, np.n
     Parameters
     ----------
     result : AllanResult
-        The Allan deviation.
+        The Allan deviation; its equivalent degrees of freedom set the standard errors.
     channel : int, optional
-        Column of a multi-channel result.
+        Which column of a multi-channel result (required then).
 
     Returns
     -------
