@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -12,6 +13,75 @@ from imuchar_helpers.plotting.common import AXES, envelope, use_report_style
 
 RAW_COLOR = "#1f77b4"
 DEBIASED_COLOR = "#d62728"
+CLIPPED_COLOR = "0.85"
+
+
+@dataclass(frozen=True)
+class StaticLimits:
+    """y-limits of a series from its quiet part, where motion would otherwise set them.
+
+    Attributes
+    ----------
+    low, high : float
+        The limits, in the series' unit.
+    clipped : numpy.ndarray
+        Per envelope point, whether it reaches beyond the limits (motion, drawn clipped).
+    full_low, full_high : float
+        The whole series' range, which the limits leave out.
+    """
+
+    low: float
+    high: float
+    clipped: np.ndarray
+    full_low: float
+    full_high: float
+
+
+def static_limits(lo: np.ndarray, hi: np.ndarray, *, spread: float = 3.0, ratio: float = 3.0, pad: float = 0.15,
+                  chunks: int = 200, min_run: int = 3) -> StaticLimits | None:
+    """y-limits from the quiet stretches of a min/max envelope, or None when no motion dominates the range.
+
+    The envelope points are taken in about ``chunks`` groups; a group whose range
+    (max − min) is at most ``spread`` times the median group's range is quiet (the
+    static record's noise; a record is static for most of its length). When the whole
+    series spans more than ``ratio`` times the quiet groups' range, motion (a handling
+    or a shake at the start) would set the y-limits and flatten the static part, so
+    the limits are the quiet range widened by ``pad`` of it on each side, and the
+    points beyond them are marked as clipped. Only sustained motion is clipped: unless
+    ``min_run`` consecutive points reach beyond the limits, the loud points are isolated
+    spikes, which the figure keeps in view (None).
+
+    Parameters
+    ----------
+    lo, hi : numpy.ndarray
+        The envelope's minimum and maximum per point (:func:`imuchar_helpers.plotting.common.envelope`);
+        the same array twice for a series drawn sample by sample.
+    """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    if lo.size < 2 * 8:
+        return None
+    group = max(8 if lo is hi or np.array_equal(lo, hi) else 1, lo.size // chunks)
+    starts = np.arange(0, lo.size, group)
+    group_lo, group_hi = np.minimum.reduceat(lo, starts), np.maximum.reduceat(hi, starts)
+    width = group_hi - group_lo
+    quiet = width <= spread * float(np.median(width))
+    quiet_lo, quiet_hi = float(group_lo[quiet].min()), float(group_hi[quiet].max())
+    full_lo, full_hi = float(lo.min()), float(hi.max())
+    quiet_range = quiet_hi - quiet_lo
+    if full_hi - full_lo <= ratio * quiet_range or quiet_range <= 0:
+        return None
+    low, high = quiet_lo - pad * quiet_range, quiet_hi + pad * quiet_range
+    beyond = (hi > high) | (lo < low)
+    if _longest_run(beyond) < min_run:  # isolated spikes, not motion: they stay in view
+        return None
+    return StaticLimits(low, high, beyond, full_lo, full_hi)
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    """The length of the longest run of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int((ends - starts).max()) if starts.size else 0
 
 
 class _Elapsed:
@@ -52,7 +122,10 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
     Returns
     -------
     matplotlib.figure.Figure
-        Two columns (raw, bias removed) by one row per axis.
+        Two columns (raw, bias removed) by one row per axis. Where motion (a handling at
+        the start of a short log) would set an axis's y-limits, they come from its static
+        part (:func:`static_limits`), the clipped motion is shaded grey and the title
+        gives the whole range.
     """
     use_report_style()
     if hasattr(values, "columns"):  # a frame: one column per axis, read one at a time (no copy of the whole block)
@@ -75,6 +148,7 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
         bias = float(series.mean())
         # The envelope of series − bias is the envelope of series, shifted: subtraction keeps the order.
         tc, raw_lo, raw_hi = envelope(t, series, max_points=max_points)
+        limits = static_limits(raw_lo, raw_hi)  # where motion would set the y-limits, the static part's instead
         for col, (color, label) in enumerate(((RAW_COLOR, "raw"), (DEBIASED_COLOR, "bias removed"))):
             ax = panels[row, col]
             lo, hi = (raw_lo, raw_hi) if col == 0 else (raw_lo - bias, raw_hi - bias)
@@ -91,10 +165,17 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
                 ax.plot(t[starts + window // 2], running, color="black", lw=1.0, label=f"{smooth_s:g} s running mean")
             ax.axhline(bias if col == 0 else 0.0, color="black", lw=0.6, ls="--")
             ax.set_ylabel(f"{sensor} {axis} [{unit}]")
+            note = ""
+            if limits is not None:
+                shift = 0.0 if col == 0 else bias
+                ax.set_ylim(limits.low - shift, limits.high - shift)
+                ax.fill_between(tc, 0, 1, where=limits.clipped, transform=ax.get_xaxis_transform(), color=CLIPPED_COLOR,
+                                lw=0, zorder=0, step="mid", label="motion beyond the limits (clipped)")
+                note = f" (static part; all {limits.full_low - shift:.3g} … {limits.full_high - shift:.3g})"
             if col == 1:
-                ax.set_title(f"{axis}: bias {bias:+.5g} {unit} removed")
+                ax.set_title(f"{axis}: bias {bias:+.5g} {unit} removed{note}")
             else:
-                ax.set_title(f"{axis}: raw")
+                ax.set_title(f"{axis}: raw{note}")
             ax.legend(loc="upper right", fontsize=8)
     for ax in panels[-1]:
         ax.set_xlabel(t.label)

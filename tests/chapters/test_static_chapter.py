@@ -55,3 +55,56 @@ def test_the_raw_figure_has_one_row_per_axis(axes):
     assert len(fig.axes) == 2 * len(axes)
     assert [ax.get_ylabel() for ax in fig.axes[::2]] == [f"gyro {a} [deg/s]" for a in axes]
     matplotlib.pyplot.close("all")
+
+
+def _handled_then_still(n: int = 20_000, fs: float = 250.0, *, motion_s: float = 5.0, seed: int = 2):
+    """A short log that starts with seconds of motion (±100 deg/s) before a still gyro (0.05 ± 0.01 deg/s)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs
+    x = 0.05 + 0.01 * rng.standard_normal(n)
+    moving = (t > 1.0) & (t < 1.0 + motion_s)
+    x[moving] += 100.0 * np.sin(2 * np.pi * 1.3 * t[moving]) * rng.uniform(0.5, 1.0, moving.sum())
+    return t, x, moving
+
+
+@pytest.mark.parametrize("max_points", [4000, 40_000])  # envelope bins, and a series drawn sample by sample
+def test_motion_at_the_start_does_not_set_the_y_limits(max_points):
+    from imuchar_helpers.plotting.common import envelope
+    from imuchar_helpers.plotting.static import static_limits
+
+    t, x, moving = _handled_then_still()
+    tc, lo, hi = envelope(t, x, max_points=max_points)
+    limits = static_limits(lo, hi)
+    still = x[~moving]
+    assert limits is not None and limits.low < still.min() and limits.high > still.max()  # the whole static part shows ...
+    assert limits.high - limits.low < 3 * (still.max() - still.min())  # ... filling the panel
+    assert limits.full_low < -50 and limits.full_high > 50
+    assert limits.clipped.any() and np.all((tc[limits.clipped] > 0.9) & (tc[limits.clipped] < 6.1))  # only the motion clipped
+
+
+def test_a_still_record_keeps_its_whole_range():
+    from imuchar_helpers.plotting.common import envelope
+    from imuchar_helpers.plotting.static import static_limits
+
+    rng = np.random.default_rng(3)
+    t = np.arange(200_000) / 100.0
+    drift = 0.02 * np.sin(2 * np.pi * t / t[-1])  # a slow bias drift under the noise is part of the static record
+    spiky = 0.05 + 0.01 * rng.standard_normal(t.size) + drift
+    spiky[[5_000, 90_000]] += 0.5  # two isolated spikes stay in view
+    for series in (0.05 + 0.01 * rng.standard_normal(t.size) + drift, spiky):
+        assert static_limits(*envelope(t, series)[1:]) is None
+
+
+def test_the_figure_shows_the_static_part_and_says_the_motion_is_clipped():
+    t, x, moving = _handled_then_still()
+    fig = plot_raw_and_debiased(t, x[:, None], device="px4", sensor="gyro", unit="deg/s")
+    raw, debiased = fig.axes[0], fig.axes[1]
+    low, high = raw.get_ylim()
+    assert low < x[~moving].min() and high > x[~moving].max() and high - low < 0.2
+    bias = x.mean()
+    assert debiased.get_ylim() == pytest.approx((low - bias, high - bias))
+    assert "static part; all" in raw.get_title() and "static part; all" in debiased.get_title()
+    assert any("clipped" in text.get_text() for text in raw.get_legend().get_texts())
+    still = plot_raw_and_debiased(t[~moving], x[~moving][:, None], device="px4", sensor="gyro", unit="deg/s")
+    assert "static part" not in still.axes[0].get_title()
+    matplotlib.pyplot.close("all")
