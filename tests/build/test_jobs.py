@@ -112,3 +112,10 @@ def test_make_report_with_an_invalid_jobs_fails_in_one_line(tmp_path):
     assert errors == ["error: JOBS='two' is not a positive whole number of chapters to run at once; give e.g. JOBS=2, "
                       f"JOBS=1 for a serial build, or leave JOBS out to use the machine's {build.default_jobs()} cores"]
     assert "Traceback" not in result.stdout + result.stderr
+    hostile = "$(shell touch pwned-jobs) `touch pwned-tick`"
+    result, called = _report(tmp_path, f"JOBS={hostile}")
+    assert result.returncode != 0 and called == [] and f"error: JOBS={hostile!r} is not a positive whole number" in result.stderr
+    assert not list(ROOT.glob("pwned*")) and not list(tmp_path.glob("pwned*"))  # the text reached the build verbatim, unexpanded
+    help_text = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "help", f"JOBS={hostile}"], capture_output=True,
+                               text=True, env=_env(), timeout=60).stdout
+    assert f"JOBS={hostile} (chapters" in help_text and not list(ROOT.glob("pwned*"))
