@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import imu_layout  # noqa: F401  (the tests import it from here)
+from helpers import imu_layout, sensors_toml  # noqa: F401  (the tests import them from here)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
@@ -71,25 +71,11 @@ def simple_run(tmp_path, simple_layout):
 
 
 #: A ``sensor_msgs/Imu`` bag layout (``.format(device=..., extra=...)``; ``extra`` goes under [layout]).
-ROSBAG_IMU_LAYOUT = """[layout]
-format = "rosbag"
-{extra}
-[devices.{device}.gyro]
-columns = ["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]
-unit = "rad/s"
-[devices.{device}.accel]
-columns = ["linear_acceleration.x", "linear_acceleration.y", "linear_acceleration.z"]
-unit = "m/s^2"
-"""
+ROSBAG_IMU_LAYOUT = '[layout]\nformat = "rosbag"\n{extra}\n' + sensors_toml(
+    "{device}", gyro_columns=[f"angular_velocity.{a}" for a in "xyz"], accel_columns=[f"linear_acceleration.{a}" for a in "xyz"],
+    accel_unit="m/s^2")
 
 #: A PX4 ``sensor_combined`` ULog layout (``.format(device=..., extra=...)``).
-ULOG_COMBINED_LAYOUT = """[layout]
-format = "ulog"
-{extra}
-[devices.{device}.gyro]
-columns = ["gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"]
-unit = "rad/s"
-[devices.{device}.accel]
-columns = ["accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"]
-unit = "m/s^2"
-"""
+ULOG_COMBINED_LAYOUT = '[layout]\nformat = "ulog"\n{extra}\n' + sensors_toml(
+    "{device}", gyro_columns=[f"gyro_rad[{i}]" for i in range(3)], accel_columns=[f"accelerometer_m_s2[{i}]" for i in range(3)],
+    accel_unit="m/s^2")
