@@ -191,14 +191,16 @@ def stated_rate(data: RunData) -> float | None:
     return float(data.sample_rate_hz) if data.rate_source == RATE_OVERRIDE else None
 
 
-def on_stated_rate(time_s: np.ndarray, fs_hz: float | None) -> np.ndarray:
+def on_stated_rate(time_s: np.ndarray, fs_hz: float | None, sampling: str = "resample") -> np.ndarray:
     """``time_s`` rescaled about its first sample so that its mean rate is ``fs_hz`` (unchanged when None).
 
     The steps keep their relative jitter, so the ``"resample"`` treatment still places each
-    sample where its clock says, on the stated rate's time scale.
+    sample where its clock says, on the stated rate's time scale. The ``"index"`` treatment
+    reads only the order of the times, so they are returned as they are (a long memory-mapped
+    record is not copied).
     """
     times = np.asarray(time_s, dtype=float)
-    if fs_hz is None or times.size < 2 or times[-1] <= times[0]:
+    if fs_hz is None or sampling != "resample" or times.size < 2 or times[-1] <= times[0]:
         return times
     mean_rate = (times.size - 1) / float(times[-1] - times[0])
     if abs(mean_rate - fs_hz) <= 1e-12 * fs_hz:
@@ -236,7 +238,7 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     resolution = tuple(detect_resolution(values[:, i], unit=RATE_UNIT[sensor]) for i in range(len(axes)))
     if robust:
         values = np.column_stack([despike(values[:, i], spikes[i].indices) for i in range(len(axes))])
-    rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz), values, method=sampling, fs=fs_hz)
+    rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, sampling), values, method=sampling, fs=fs_hz)
     result = allan_deviation(rate, fs, taus=taus, noise_model="auto")
     units = UNITS[sensor]
     one = [result.channel(i) if result.adev.ndim == 2 else result for i in range(len(axes))]
@@ -594,10 +596,9 @@ def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5,
         The run's stated rate (:func:`stated_rate`), as in :func:`analyse_sensor`.
     """
     x = values[:, 0] if values.ndim == 2 else values
-    time_s = on_stated_rate(time_s, fs_hz)
     out = {}
     for method in ("resample", "index"):
-        rate, fs = uniform_rate(time_s, x, method=method, fs=fs_hz)
+        rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, method), x, method=method, fs=fs_hz)
         result = allan_deviation(rate, fs, taus=np.asarray(taus_s, dtype=float))
         out[method] = pd.Series(result.adev, index=result.tau_s)
     frame = pd.DataFrame(out)

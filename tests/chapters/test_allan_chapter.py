@@ -206,6 +206,17 @@ def test_a_stated_rate_sets_the_tau_axis_and_the_noise_model(tmp_path, sampling)
     np.testing.assert_allclose(effect.to_numpy(), truth.to_numpy(), rtol=1e-4)
 
 
+def test_the_times_are_rescaled_to_the_stated_rate_only_for_resampling():
+    rng = np.random.default_rng(4)
+    t = 100.0 + np.cumsum(rng.uniform(0.04, 0.06, 1000))  # a jittered clock at about 20 Hz
+    index = ar.on_stated_rate(t, 25.0, "index")
+    assert np.shares_memory(index, t)  # index sampling reads only the order: a long record is not copied
+    scaled = ar.on_stated_rate(t, 25.0, "resample")
+    assert scaled[0] == t[0] and (scaled.size - 1) / (scaled[-1] - scaled[0]) == pytest.approx(25.0, rel=1e-12)
+    np.testing.assert_allclose(np.diff(scaled) / np.diff(t), np.diff(scaled).mean() / np.diff(t).mean(), rtol=1e-9)  # jitter kept
+    assert np.shares_memory(ar.on_stated_rate(t, None, "resample"), t)  # no stated rate: the times as they are
+
+
 def test_a_stated_rate_without_a_time_column(tmp_path):
     """No time column: the samples sit on the stated rate's grid, and τ starts at one step of it."""
     from imuchar_helpers.io.layout import load_layout
