@@ -648,7 +648,8 @@ def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobs
     """The plan's make's parallelism from the caller's MAKEFLAGS and ``JOBS`` (``$IMUCHAR_JOBS``).
 
     In order: ``JOBS=N`` when given (``JOBS=1``: serial); else the caller's ``-jN``
-    (``make -j1 report`` is serial, ``make -j2 report`` shares its jobserver); else as many
+    (``make -j1 report`` is serial, ``make -j2 report`` shares its jobserver, passed down as
+    descriptors, ``jobserver_open``, or as GNU make 4.4's named pipe); else as many
     chapters at a time as the machine has cores (``cpus``, default :func:`default_jobs`).
 
     Raises
@@ -665,7 +666,8 @@ def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobs
     shared = bool(_JOBSERVER_FLAG.search(flags))
     if given:
         n = int(given.group(1)) if given.group(1) else None
-        if shared and not jobserver_open:  # a recipe without "+": the slots are not ours, keep the number
+        fifo = "--jobserver-auth=fifo:" in flags  # GNU make 4.4's named jobserver: open by path, no descriptors needed
+        if shared and not jobserver_open and not fifo:  # a recipe without "+": the slots are not ours, keep the number
             flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
             return MakeJobs(flags, (f"-j{n}",) if n else ("-j",), False, n, f"make -j{n or ''}")
         return MakeJobs(flags.strip(), (), shared, n, f"make -j{n or ''}")

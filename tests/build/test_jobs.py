@@ -44,6 +44,8 @@ def test_the_callers_j_is_respected():
     assert unlimited.arguments == () and unlimited.jobs is None
     closed = build.make_jobs(" -j4 --jobserver-auth=3,4", None, cpus=2, jobserver_open=False)
     assert closed.arguments == ("-j4",) and not closed.jobserver and closed.makeflags == ""
+    fifo = build.make_jobs(" -j4 --jobserver-auth=fifo:/tmp/GMfifo1", None, cpus=2, jobserver_open=False)  # GNU make 4.4
+    assert fifo.arguments == () and fifo.jobserver and fifo.makeflags == "-j4 --jobserver-auth=fifo:/tmp/GMfifo1"
     assert build.make_jobs("s -- RUNS=-j1", None, cpus=2).arguments == ("-j2",)  # a variable's text is not a flag
 
 
