@@ -38,6 +38,21 @@ hold, exact for piecewise-linear input) has no delay and a ``sinc²(f/fs)``
 droop, so it tracks sinusoids in phase; ``"bilinear"`` (Tustin, prewarped at
 ωn) is offered for comparison. The tests check each of these statements.
 
+Long records
+------------
+A stationary record longer than :data:`STREAM_ABOVE_SAMPLES` samples simulated
+without its components (what the gyro-model chapter does at the run's own
+length and rate) is made block by block (:data:`STREAM_BLOCK` rows) into a
+memory-mapped scratch ``.npy`` (unlinked at once, so nothing is left behind:
+its disk space goes with the last reference to the array), so the memory it
+needs does not grow with the record. White noise and the rate random walk are
+drawn from the same streams in the same order, so without flicker the record
+is bit for bit the one the whole-array path gives; the flicker comes from
+:class:`~imuchar_helpers.analysis.noise.FlickerStream` (Kasdin's filter,
+approximated to about 1 % in Allan deviation, see there), its record mean
+removed in a second pass over the file. Shorter records take the whole-array
+path, unchanged.
+
 Determinism
 -----------
 Every random term of every axis draws from its own stream,
@@ -58,7 +73,9 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
 
@@ -100,6 +117,10 @@ _OFF_TERMS = ("white", "flicker", "rrw", "bias", "dynamics", "quantization", "sa
 
 #: Rows per block of the quantizer and saturation pass (elementwise, so blocks change nothing).
 _OUTPUT_BLOCK = 1 << 18
+#: Stationary records longer than this (samples), without components, are simulated block by block into a scratch file.
+STREAM_ABOVE_SAMPLES = 1 << 22
+#: Rows per block of the streamed simulation (8 MiB per axis).
+STREAM_BLOCK = 1 << 20
 
 
 # --------------------------------------------------------------------------- helpers
@@ -159,6 +180,26 @@ def _check_seed(seed) -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ImucharError(f"seed must be a non-negative integer, got {seed!r}; pass e.g. seed=0")
     return int(seed)
+
+
+def _columns(axes) -> list:
+    chosen = [axes] if isinstance(axes, str) else list(axes)
+    if not chosen or any(a not in AXES for a in chosen) or len(set(chosen)) != len(chosen):
+        raise ImucharError(f"axes={axes!r}: give distinct axes among {', '.join(AXES)}, e.g. ('x',)")
+    return [AXES.index(a) for a in chosen]
+
+
+def _scratch_array(shape, scratch_dir) -> np.ndarray:
+    """A float64 array of ``shape`` in a memory-mapped ``.npy`` scratch file, unlinked at once (Linux keeps the mapping)."""
+    handle, path = tempfile.mkstemp(prefix="imuchar-sim-", suffix=".npy", dir=scratch_dir)
+    os.close(handle)
+    try:
+        return np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=shape)
+    finally:
+        try:
+            os.unlink(path)
+        except OSError:  # pragma: no cover - a platform that keeps open files: left to the temp folder's cleaning
+            pass
 
 
 def _n_samples(duration_s: float, fs: float) -> int:
@@ -525,8 +566,10 @@ class SimulatedGyro:
     ----------
     time_s : (n,) numpy.ndarray
         Sample times, s, from 0 at 1/fs spacing.
-    rate_deg_s : (n, 3) numpy.ndarray
-        Gyro output (x, y, z), deg/s, quantized and saturated.
+    rate_deg_s : (n, k) numpy.ndarray
+        Gyro output, one column per axis of ``axes`` (x, y, z unless fewer
+        were asked for), deg/s, quantized and saturated; a read-only
+        memory-mapped scratch array for a long streamed record.
     fs_hz : float
         Sampling rate, Hz.
     seed : int
@@ -540,6 +583,8 @@ class SimulatedGyro:
         (true rate through scale/cross coupling and dynamics), ``"bias"``,
         ``"white"``, ``"flicker"``, ``"rrw"`` (each present only when on) and
         ``"analog"`` (their sum). Empty when ``keep_components=False``.
+    axes : tuple of str
+        The axes of ``rate_deg_s``'s columns.
     """
 
     time_s: np.ndarray
@@ -549,6 +594,7 @@ class SimulatedGyro:
     params: GyroParams
     discretization: str
     components_deg_s: Mapping[str, np.ndarray] = field(default_factory=dict)
+    axes: tuple = AXES
 
     @property
     def n_samples(self) -> int:
@@ -563,7 +609,7 @@ class SimulatedGyro:
     def to_frame(self) -> pd.DataFrame:
         """The record as columns ``time_s``, ``gyro_x_deg_s``, ``gyro_y_deg_s``, ``gyro_z_deg_s``."""
         data = {"time_s": np.array(self.time_s)}
-        for i, axis in enumerate(AXES):
+        for i, axis in enumerate(self.axes):
             data[f"gyro_{axis}_deg_s"] = np.array(self.rate_deg_s[:, i])
         return pd.DataFrame(data)
 
@@ -710,21 +756,117 @@ class GyroModel:
         )
 
     def simulate_static(
-        self, duration_s: float, fs: float, *, seed: int, accel=None, temperature_c=None, keep_components: bool = True
+        self, duration_s: float, fs: float, *, seed: int, accel=None, temperature_c=None, keep_components: bool = True,
+        axes: Sequence[str] = AXES, stream_above: int = STREAM_ABOVE_SAMPLES, block_rows: int = STREAM_BLOCK,
+        scratch_dir=None,
     ) -> SimulatedGyro:
         """Simulate a stationary record (true rate zero) of ``duration_s`` seconds at ``fs`` Hz.
 
         ``accel`` may be a 3-vector (constant specific force, m/s², e.g. gravity
         ``(0, 0, 9.80665)`` on a flat table) or an n×3 array.
+
+        Parameters
+        ----------
+        axes : sequence of str
+            The axes to return (of x, y, z); each axis's noise is its own stream, so
+            an axis comes out the same whichever others are asked for.
+        stream_above : int
+            Without components, a record of more samples than this is simulated block by block into a
+            memory-mapped scratch file (see the module docstring, "Long records"); tests pass a small value.
+        block_rows : int
+            Rows per block of the streamed path (the record does not depend on it).
+        scratch_dir : str or os.PathLike, optional
+            Folder of the streamed path's scratch files (default: the system's temp folder).
         """
         fs = _positive(fs, "fs")
         n = _n_samples(duration_s, fs)
+        columns = _columns(axes)
         if accel is not None:
             accel = np.asarray(accel, dtype=float)
             if accel.shape == (3,):
                 accel = np.broadcast_to(accel, (n, 3))
-        return self.simulate(
+        if not keep_components and n > int(stream_above):
+            return self._simulate_static_streamed(n, fs, _check_seed(seed), accel, temperature_c, columns,
+                                                  int(block_rows), scratch_dir)
+        sim = self.simulate(
             np.zeros((n, 3)), fs, seed=seed, accel=accel, temperature_c=temperature_c, keep_components=keep_components
+        )
+        if columns == [0, 1, 2]:
+            return sim
+        return replace(sim, rate_deg_s=_frozen(sim.rate_deg_s[:, columns]), axes=tuple(AXES[c] for c in columns),
+                       components_deg_s=MappingProxyType({k: _frozen(v[:, columns]) for k, v in sim.components_deg_s.items()}))
+
+    def _simulate_static_streamed(self, n: int, fs: float, seed: int, accel, temperature_c, columns: list,
+                                  block_rows: int, scratch_dir) -> SimulatedGyro:
+        """The stationary record block by block into memory-mapped scratch arrays (see "Long records")."""
+        if block_rows < 1:
+            raise ImucharError(f"block_rows must be at least 1, got {block_rows}")
+        p = self.params
+        if accel is not None and accel.shape != (n, 3):
+            raise ImucharError(f"accel must be a 3-vector or an n×3 array with n = {n}, got shape {accel.shape}")
+        temp = None if temperature_c is None else np.asarray(temperature_c, dtype=float)
+        if temp is not None and temp.ndim and temp.shape != (n,):
+            raise ImucharError(f"temperature_c must be a finite scalar or {n} values (one per sample), got shape {temp.shape}")
+        density, flicker, walk = p.noise_density_deg_rt_s, p.bias_instability_deg_s, p.rrw_deg_s_rt_s
+        white_rng = {c: _rng(seed, "white", c) for c in columns if density[c] > 0}
+        flicker_streams = {c: noise.FlickerStream(fs, float(flicker[c]), n, rng=_rng(seed, "flicker", c))
+                           for c in columns if flicker[c] > 0}
+        walk_rng = {c: _rng(seed, "rrw", c) for c in columns if walk[c] > 0}
+        walk_carry = {c: 0.0 for c in walk_rng}
+        walk_first = {}
+        flicker_sums = np.zeros(len(columns))
+        output = _scratch_array((n, len(columns)), scratch_dir)
+        time_s = _scratch_array((n,), scratch_dir)
+
+        def finish(values):
+            return saturate(quantize(values, p.resolution_deg_s), p.range_deg_s, resolution_deg_s=p.resolution_deg_s)
+
+        for start in range(0, n, block_rows):
+            m = min(block_rows, n - start)
+            rows = slice(start, start + m)
+            time_s[rows] = np.arange(start, start + m) / fs
+            analog = np.zeros((m, len(columns)))
+            bias = self._bias(m, None if accel is None else accel[rows], None if temp is None else (temp if not temp.ndim else temp[rows]))
+            if bias is not None:
+                analog += bias[:, columns]
+            del bias
+            # the terms in the whole-array path's order (white, flicker, rrw), each axis from its own stream
+            for i, c in enumerate(columns):
+                if c in white_rng:
+                    analog[:, i] += density[c] * np.sqrt(fs) * white_rng[c].standard_normal(m)
+            for i, c in enumerate(columns):
+                if c in flicker_streams:
+                    samples = flicker_streams[c].take(m)
+                    flicker_sums[i] += float(samples.sum())
+                    analog[:, i] += samples
+            for i, c in enumerate(columns):
+                if c in walk_rng:
+                    steps = walk[c] / np.sqrt(fs) * walk_rng[c].standard_normal(m)
+                    walk_first.setdefault(c, float(steps[0]))
+                    running = np.empty(m + 1)
+                    running[0] = walk_carry[c]
+                    running[1:] = steps
+                    np.cumsum(running, out=running)  # the whole record's cumsum, one block at a time
+                    walk_carry[c] = float(running[-1])
+                    analog[:, i] += running[1:] - walk_first[c]
+            output[rows] = analog if flicker_streams else finish(analog)
+        if flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
+            mean = flicker_sums / n
+            for start in range(0, n, block_rows):
+                rows = slice(start, start + block_rows)
+                output[rows] = finish(output[rows] - mean)
+        output.flush()
+        output.flags.writeable = False
+        time_s.flags.writeable = False
+        return SimulatedGyro(
+            time_s=time_s,
+            rate_deg_s=output,
+            fs_hz=fs,
+            seed=seed,
+            params=p,
+            discretization="none" if p.natural_frequency_hz is None else self.discretization,
+            components_deg_s=MappingProxyType({}),
+            axes=tuple(AXES[c] for c in columns),
         )
 
     def _bias(self, n: int, accel, temperature_c) -> np.ndarray | None:

@@ -273,11 +273,14 @@ class FlickerStream:
 
     Approximation error, measured (``tests/analysis/test_noise_stream.py``
     pins it): the same white noise through both generators, 2²¹ samples, 8
-    seeds: the output differs from Kasdin's by 1.3 % rms of its std; the
-    Allan deviation of the stream against Kasdin's on the same seeds is within
-    0.5 % at every τ from τ0 to the record / 8, and within 4 % of the IEEE 952
-    floor 0.6643·B from 10·τ0 to the record / 8 (which Kasdin's own output
-    reaches within 3 % over that range, its scatter included).
+    seeds. The outputs differ by 2.6–3.2 % rms of their std. The Allan
+    deviation of the stream, averaged over the seeds, is 0.989–1.003 of
+    Kasdin's at every octave τ from τ0 to the record / 8 (single seeds
+    0.989–1.010; the −1.1 % is at τ0…4τ0, where the finest grid's
+    interpolation still shows). Against the IEEE 952 floor 0.6643·B the
+    stream's mean is 0.976–1.076 from 4τ0 to the record / 8 and Kasdin's own
+    0.975–1.075: the spread is the seeds' scatter at long τ, common to both;
+    at τ0 both discrete generators sit above the floor (1.19 and 1.20).
 
     Parameters
     ----------
