@@ -23,7 +23,8 @@ from imuchar_helpers.analysis.gyro_model import (
     GyroParams,
 )
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
-from imuchar_helpers.chapters.model import CONFIDENCE, ChapterSettings, DeviceModel, _adev, derived_seed, quantizer_arw_deg_rt_hr
+from imuchar_helpers.chapters.model import ChapterSettings, DeviceModel
+from imuchar_helpers.chapters.model_simulation import CONFIDENCE, _adev, derived_seed, quantizer_arw_deg_rt_hr
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,8 +104,10 @@ def term_by_term(params: GyroParams, duration_s: float, fs: float, *, seed: int,
     cases["full model"] = p
     curves = {}
     for label, case in cases.items():
-        sim = GyroModel(case).simulate_static(duration_s, fs, seed=seed, keep_components=False)
+        # the x axis alone (its own stream: the same samples as x of a three-axis run); a long record is streamed
+        sim = GyroModel(case).simulate_static(duration_s, fs, seed=seed, keep_components=False, axes=("x",))
         curves[label] = _adev(np.asarray(sim.rate_deg_s[:, 0]), fs)
+        del sim
     tau_first = 1.0 / fs
     tau_last = float(next(iter(curves.values())).tau_s[-1])
     tau = np.geomspace(tau_first, tau_last, 200)

@@ -1,0 +1,327 @@
+"""Chapter 5's simulation and round trip: each parameter set simulated, its terms recovered and judged.
+
+Part of :mod:`imuchar_helpers.chapters.model` (which re-exports every name here):
+the chapter's Allan settings, the seeds, the simulation of one stationary record
+per (device, parameter set) and what the Allan helpers recover from it, and the
+round trip's verdicts (the conventions are in that module's docstring).
+
+Memory: a record at the run's own length and rate is simulated by
+:meth:`~imuchar_helpers.analysis.gyro_model.GyroModel.simulate_static`, which
+above ``STREAM_ABOVE_SAMPLES`` samples writes it block by block into a
+memory-mapped scratch file (removed when the record is dropped, here at the end
+of :func:`simulate_and_recover`); only the device's own axes are simulated, and
+every statistic of the record is taken in blocks, so a 24 h, 1 kHz record adds
+no full-length array of anonymous memory.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+import imuchar_helpers.progress as progress
+from imuchar_helpers.analysis.allan import AllanResult, allan_deviation
+from imuchar_helpers.analysis.gyro_model import ARW_PER_N, STREAM_ABOVE_SAMPLES, GyroModel, GyroParams
+from imuchar_helpers.analysis.noise_terms import NoiseTerm, fit_noise_model, slope_method
+from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.units import AXES
+
+if TYPE_CHECKING:  # pragma: no cover
+    from imuchar_helpers.chapters.model import ChapterSettings, DeviceModel
+
+__all__ = [
+    "CONFIDENCE",
+    "TERMS",
+    "ESTIMATORS",
+    "derived_seed",
+    "Simulation",
+    "simulate_and_recover",
+    "simulate_sources",
+    "quantizer_arw_deg_rt_hr",
+    "expected_terms",
+    "judge",
+    "round_trip_table",
+    "round_trip_metrics",
+]
+
+#: Two-sided confidence of every Allan bound and noise-term bound in this chapter.
+CONFIDENCE = 0.95
+#: τ grid and EDF noise model of every Allan deviation in this chapter.
+ADEV_TAUS = "octave"
+ADEV_NOISE_MODEL = "auto"
+#: The noise terms of the model: metrics key -> (IEEE 952 symbol, name, unit, GyroParams field).
+TERMS = {
+    "arw_deg_rt_hr": ("N", "ARW", "deg/√h", "arw_deg_rt_hr"),
+    "bias_instability_deg_hr": ("B", "bias instability", "deg/h", "bias_instability_deg_hr"),
+    "rrw_deg_hr_rt_hr": ("K", "RRW", "deg/h/√h", "rrw_deg_hr_rt_hr"),
+}
+ESTIMATORS = {"fit": fit_noise_model, "slope": slope_method}
+
+
+def _adev(rate, fs: float) -> AllanResult:
+    """The chapter's one Allan-deviation call (settings in the module docstring)."""
+    return allan_deviation(rate, fs, taus=ADEV_TAUS, noise_model=ADEV_NOISE_MODEL, confidence=CONFIDENCE)
+
+
+def derived_seed(seed: int, device: str, source: str) -> int:
+    """The seed of one (device, source) simulation, derived from the master seed.
+
+    ``SeedSequence([seed, crc32(device), crc32(source)])``: independent streams
+    for each device and source (or any other label, e.g. ``"terms"``), the
+    same whatever the order of the devices.
+    """
+    key = [int(seed), zlib.crc32(device.encode("utf-8")), zlib.crc32(source.encode("utf-8"))]
+    return int(np.random.SeedSequence(key).generate_state(1)[0])
+
+
+# --------------------------------------------------------------------------- simulation and round trip
+
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """One simulated record of a device from one parameter set, and what the Allan helpers make of it.
+
+    Attributes
+    ----------
+    device, source : str
+        Device id and parameter set ("datasheet" or "measured").
+    seed : int
+        The seed that reproduces the record (``GyroModel(params).simulate_static(duration, fs, seed=seed)``).
+    params : GyroParams
+        The parameters simulated.
+    fs_hz, duration_s : float
+        Rate (Hz) and length (s) simulated.
+    adev : AllanResult
+        Allan deviation of the record (3 channels, deg/s).
+    terms : mapping of str to tuple of NoiseTerms
+        Per estimator ("fit", "slope"), the terms of x, y, z.
+    mean_deg_s, std_deg_s : (3,) numpy.ndarray
+        Record mean and sample standard deviation per axis, deg/s.
+    max_abs_deg_s : float
+        Largest |output| of the record, deg/s (against the range: saturation).
+    axes : tuple of str
+        The axes kept (the device's gyro axes): the channels of ``adev``, ``terms``, mean and std.
+    """
+
+    device: str
+    source: str
+    seed: int
+    params: GyroParams
+    fs_hz: float
+    duration_s: float
+    adev: AllanResult
+    terms: Mapping
+    mean_deg_s: np.ndarray
+    std_deg_s: np.ndarray
+    max_abs_deg_s: float
+    axes: tuple = AXES
+
+
+def simulate_and_recover(params: GyroParams, duration_s: float, fs: float, *, seed: int, device: str = "sim",
+                         source: str = "datasheet", axes: Sequence[str] = AXES,
+                         stream_above: int = STREAM_ABOVE_SAMPLES) -> Simulation:
+    """Simulate a stationary record and recover its noise terms with both estimators.
+
+    Parameters
+    ----------
+    params : GyroParams
+        The model.
+    duration_s : float
+        Record length, s.
+    fs : float
+        Rate, Hz.
+    seed : int
+        Seed of this record.
+    device, source : str
+        Labels.
+    axes : sequence of str
+        The axes to simulate and keep of the model's three (a device's gyro axes); each axis is its own
+        stream, so an axis reads the same whichever others are simulated.
+    stream_above : int
+        Records of more samples are simulated block by block into a memory-mapped scratch file
+        (:meth:`GyroModel.simulate_static`); tests pass a small value.
+    """
+    with progress.step(f"simulate {device} ({source} set)", samples=len(axes) * int(round(duration_s * fs))):
+        sim = GyroModel(params).simulate_static(duration_s, fs, seed=seed, keep_components=False, axes=tuple(axes),
+                                                stream_above=stream_above)
+    rate = np.asarray(sim.rate_deg_s)
+    adev = _adev(rate, fs)
+    terms = {name: tuple(fn(adev, channel=i, units="gyro_deg_s") for i in range(len(axes))) for name, fn in ESTIMATORS.items()}
+    moments = np.array([block_mean_std(rate[:, i]) for i in range(rate.shape[1])])  # in blocks: no n×3 temporaries
+    largest = max(max(float(rate[s:s + BLOCK].max()), -float(rate[s:s + BLOCK].min())) for s in block_starts(rate.shape[0], BLOCK))
+    duration = sim.duration_s
+    del rate, sim  # a streamed record's scratch file goes with it
+    return Simulation(device, source, int(seed), params, float(fs), duration, adev, terms, moments[:, 0],
+                      moments[:, 1], largest, tuple(axes))
+
+
+def simulate_sources(model: "DeviceModel", settings: "ChapterSettings") -> dict:
+    """Simulate each parameter set of ``model`` (seeds from :func:`derived_seed`); ``{source: Simulation}``."""
+    return {
+        source: simulate_and_recover(
+            model.params[source], settings.duration_s, settings.fs_hz,
+            seed=derived_seed(settings.seed, model.device, source), device=model.device, source=source, axes=model.axes,
+        )
+        for source in model.sources
+    }
+
+
+def quantizer_arw_deg_rt_hr(resolution_deg_s: float, fs: float) -> float:
+    """ARW-equivalent of rounding each rate sample to the LSB, deg/√h.
+
+    Rounding adds an error uniform on ±LSB/2 (variance q²/12), white from
+    sample to sample when the input noise spans more than about one LSB
+    (Widrow). White rate noise of sample variance q²/12 at ``fs`` has density
+    N_q = q/√(12·fs) deg/√s, so ARW_q = 60·q/√(12·fs).
+
+    Parameters
+    ----------
+    resolution_deg_s : float
+        LSB q, deg/s (0: no quantizer).
+    fs : float
+        Sampling rate, Hz.
+    """
+    return ARW_PER_N * float(resolution_deg_s) / math.sqrt(12.0 * float(fs))
+
+
+def expected_terms(params: GyroParams, fs: float) -> dict:
+    """What each term should read in a simulated record: ``{axis: {term: (input, expected)}}``.
+
+    The expected ARW is √(ARW² + ARW_q²) with ARW_q from
+    :func:`quantizer_arw_deg_rt_hr`; bias instability and RRW are expected as
+    put in. Values in the units of :data:`TERMS`.
+    """
+    arw_q = quantizer_arw_deg_rt_hr(params.resolution_deg_s, fs)
+    out = {}
+    for i, axis in enumerate(AXES):
+        row = {}
+        for key, (_, _, _, attr) in TERMS.items():
+            value = float(getattr(params, attr)[i])
+            expected = math.hypot(value, arw_q) if key == "arw_deg_rt_hr" else value
+            row[key] = (value, expected)
+        out[axis] = row
+    return out
+
+
+def judge(expected: float, term: NoiseTerm) -> tuple[bool, str]:
+    """Pass or fail one recovered term against the value expected in the record.
+
+    Parameters
+    ----------
+    expected : float
+        The value expected (0 for an absent term), in the term's unit.
+    term : NoiseTerm
+        The recovered term with its bounds, same unit.
+
+    Returns
+    -------
+    (passed, verdict) : (bool, str)
+        ``verdict`` is one of "inside the bounds", "outside the bounds",
+        "not resolved, within the upper bound", "not resolved, upper bound below
+        the input", "absent, not detected", "absent, but detected".
+    """
+    if expected == 0:
+        if not term.resolved:
+            return True, "absent, not detected"
+        if term.lower is not None and term.lower <= 0:
+            return True, "inside the bounds"
+        return False, "absent, but detected"
+    if not term.resolved:
+        if term.upper is not None and expected <= term.upper:
+            return True, "not resolved, within the upper bound"
+        return False, "not resolved, upper bound below the input"
+    if term.lower is None or term.upper is None:
+        return False, "no bounds to test against"
+    inside = term.lower <= expected <= term.upper
+    return inside, "inside the bounds" if inside else "outside the bounds"
+
+
+def round_trip_table(simulations: Sequence[Simulation], *, estimator: str) -> pd.DataFrame:
+    """Every term put in against the term recovered, with bounds and a pass or fail.
+
+    Parameters
+    ----------
+    simulations : sequence of Simulation
+        From :func:`simulate_sources` (any devices and sources).
+    estimator : {"fit", "slope"}
+        Which recovered terms to judge.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (device, source, axis, term): ``input`` (the parameter),
+        ``expected`` (what the record should read, see :func:`expected_terms`),
+        ``recovered``, ``lower``, ``upper`` (NaN when absent), ``pass`` (bool),
+        ``verdict`` and ``unit``.
+    """
+    if estimator not in ESTIMATORS:
+        raise ImucharError(f"estimator={estimator!r} is not known; use one of {', '.join(ESTIMATORS)}")
+    rows = []
+    for sim in simulations:
+        expected = expected_terms(sim.params, sim.fs_hz)
+        for i, axis in enumerate(sim.axes):
+            report = sim.terms[estimator][i].report()
+            for key, (_, name, unit, _) in TERMS.items():
+                term = report[key]
+                value_in, value_expected = expected[axis][key]
+                passed, verdict = judge(value_expected, term)
+                rows.append({
+                    "device": sim.device, "source": sim.source, "estimator": estimator, "axis": axis, "term": name,
+                    "unit": unit, "input": value_in, "expected": value_expected,
+                    "recovered": np.nan if term.value is None else term.value,
+                    "lower": np.nan if term.lower is None else term.lower,
+                    "upper": np.nan if term.upper is None else term.upper,
+                    "pass": bool(passed), "verdict": verdict, "seed": sim.seed,
+                })
+    return pd.DataFrame(rows)
+
+
+def round_trip_metrics(models: Sequence["DeviceModel"], simulations: Mapping, estimator: str) -> dict:
+    """The ``model`` metrics: ``{device: {"input": {source: params}, "recovered": {source: {axis: {term: ...}}}}}``.
+
+    Each recovered term carries ``value``, ``lower``, ``upper``, ``pass``,
+    plus ``input``, ``expected`` and ``verdict``; ``recovered_by_estimator``
+    holds the same for both estimators and ``seeds`` each record's seed.
+    """
+    out = {}
+    for model in models:
+        sims = simulations[model.device]
+        by_estimator = {}
+        for name in ESTIMATORS:
+            table = round_trip_table(list(sims.values()), estimator=name)
+            nested: dict = {}
+            for row in table.to_dict("records"):
+                key = next(k for k, v in TERMS.items() if v[1] == row["term"])
+                nested.setdefault(row["source"], {}).setdefault(row["axis"], {})[key] = {
+                    "value": _plain(row["recovered"]),
+                    "lower": _plain(row["lower"]),
+                    "upper": _plain(row["upper"]),
+                    "pass": bool(row["pass"]),
+                    "input": float(row["input"]),
+                    "expected": float(row["expected"]),
+                    "verdict": row["verdict"],
+                }
+            by_estimator[name] = nested
+        out[model.device] = {
+            "input": {source: model.params[source].to_dict() for source in model.sources},
+            "recovered": by_estimator[estimator],
+            "recovered_by_estimator": by_estimator,
+            "estimator": estimator,
+            "confidence": CONFIDENCE,
+            "measured_from": model.measured_from,
+            "seeds": {source: sim.seed for source, sim in sims.items()},
+            "duration_s": next(iter(sims.values())).duration_s,
+            "fs_hz": next(iter(sims.values())).fs_hz,
+        }
+    return out
+
+
+def _plain(value) -> float | None:
+    return None if value is None or not math.isfinite(float(value)) else float(value)
