@@ -13,10 +13,22 @@ RssAnon and the largest single process, and the exponent k of
 ``time ∝ N^k`` and ``memory ∝ N^k`` between the lengths measured. It exits 1
 if a budget given with ``--budget-gb`` is exceeded.
 
+The chapters default to 01, 02 and 05. Chapter 05 (the gyro model) simulates
+each gyro twice at the run's own length and rate (datasheet and measured sets)
+plus the x axis once per term for its term-by-term figure; above 2²² samples
+(70 min at 1 kHz) those records are simulated block by block into memory-mapped
+scratch files (``analysis/gyro_model.py``, "Long records"), so its memory stays
+flat while its time grows with the record.
+
 Usage::
 
     python bench/bench_scale.py --hours 1 3 6 --rate 1000 --chapters 01_static_bias 02_allan_variance
-    python bench/bench_scale.py --hours 24 --rate 1000 --budget-gb 4   # the 24 h goal
+    python bench/bench_scale.py --hours 1 6 --rate 1000 --chapters 01_static_bias 02_allan_variance 05_gyro_model
+    python bench/bench_scale.py --hours 24 --rate 1000 --budget-gb 4 \
+        --chapters 01_static_bias 02_allan_variance 05_gyro_model   # the 24 h goal
+
+The record is written as a CSV (not timed: only the build is), which the first
+chapter converts in chunks into the read-once cache, as a user's CSV would be.
 
 The records are written to ``--work`` (default ``/tmp/imuchar-bench-scale``)
 and removed afterwards unless ``--keep``.

@@ -70,12 +70,10 @@ from imuchar_helpers.chapters.model_simulation import (  # noqa: F401  (re-expor
     simulate_and_recover,
     simulate_sources,
 )
+from imuchar_helpers.chapters.model_simulation import __all__ as _simulation_names
 
-__all__ = [
-    "CONFIDENCE",
-    "TERMS",
+__all__ = [  # and every name of model_simulation, re-exported
     "SOURCES",
-    "ESTIMATORS",
     "ChapterSettings",
     "chapter_settings",
     "measured_metrics",
@@ -85,16 +83,8 @@ __all__ = [
     "device_models",
     "ModelAnalysis",
     "analyse_model",
-    "derived_seed",
-    "Simulation",
-    "simulate_and_recover",
-    "simulate_sources",
-    "quantizer_arw_deg_rt_hr",
-    "expected_terms",
-    "judge",
-    "round_trip_table",
-    "round_trip_metrics",
     "gyroparams_equivalent",
+    *_simulation_names,
 ]
 
 SOURCES = ("datasheet", "measured")
