@@ -100,6 +100,7 @@ class TreeSampler(threading.Thread):
         self.pid, self.interval_s = pid, interval_s
         self.peak_total_kb = 0
         self.peak_single = (0, "")
+        self.peak_chapter: dict[str, int] = {}  # chapter -> peak RssAnon of its launcher and kernel together, kB
         self.stop = threading.Event()
 
     @staticmethod
@@ -133,10 +134,20 @@ class TreeSampler(threading.Thread):
                     members.add(child)
                     frontier.append(child)
         rows = []
+        names = {pid: self._cmdline(pid) or info.get(pid, {}).get("Name", "") for pid in members}
         for pid in members:
             anon = info.get(pid, {}).get("RssAnon", "0 kB").split()[0]
-            rows.append((pid, int(anon), self._cmdline(pid) or info.get(pid, {}).get("Name", "")))
+            rows.append((pid, int(anon), names[pid], self._chapter_of(pid, parents, names)))
         return rows
+
+    @staticmethod
+    def _chapter_of(pid: int, parents: dict, names: dict) -> str | None:
+        """The chapter whose ``build chapter`` process is ``pid`` or an ancestor of it (its kernel), else None."""
+        while pid in names:
+            if names[pid].startswith("--chapter "):
+                return names[pid].split()[1]
+            pid = parents.get(pid, -1)
+        return None
 
     @staticmethod
     def _cmdline(pid: int) -> str:
@@ -155,9 +166,15 @@ class TreeSampler(threading.Thread):
             rows = self._tree()
             total = sum(r[1] for r in rows)
             self.peak_total_kb = max(self.peak_total_kb, total)
-            biggest = max(rows, key=lambda r: r[1], default=(0, 0, ""))
+            biggest = max(rows, key=lambda r: r[1], default=(0, 0, "", None))
             if biggest[1] > self.peak_single[0]:
                 self.peak_single = (biggest[1], biggest[2])
+            chapters: dict[str, int] = {}
+            for row in rows:
+                if row[3] is not None:
+                    chapters[row[3]] = chapters.get(row[3], 0) + row[1]
+            for chapter, kb in chapters.items():
+                self.peak_chapter[chapter] = max(self.peak_chapter.get(chapter, 0), kb)
             self.stop.wait(self.interval_s)
 
 
@@ -219,7 +236,8 @@ def main(argv=None) -> int:
         ok = code == 0 and "FAILED" not in log
         failed |= not ok
         rows.append((hours, n, csv.stat().st_size, written_s, seconds, sampler.peak_total_kb / 2**20,
-                     sampler.peak_single[0] / 2**20, sampler.peak_single[1], ok))
+                     sampler.peak_single[0] / 2**20, sampler.peak_single[1], ok,
+                     {c: kb / 2**20 for c, kb in sorted(sampler.peak_chapter.items())}))
         print(f"  {tag}: {seconds:.1f} s, peak RssAnon {sampler.peak_total_kb / 2**20:.2f} GB"
               f"{'' if ok else '  BUILD FAILED'}", flush=True)
         if not ok:
@@ -229,9 +247,12 @@ def main(argv=None) -> int:
             shutil.rmtree(out, ignore_errors=True)
     print(f"\nbuild of chapters {' '.join(args.chapters)} (make -j{args.jobs}), six channels at {args.rate:g} Hz")
     print(f"{'record':>7} {'rows':>12} {'CSV GB':>7} | {'build s':>8} {'peak RssAnon GB':>16} {'largest process':>16}  which")
-    for hours, n, size, _, seconds, total, single, name, ok in rows:
+    for hours, n, size, _, seconds, total, single, name, ok, _ in rows:
         print(f"{hours:>6g}h {n:>12,} {size / 1e9:>7.2f} | {seconds:>8.1f} {total:>16.2f} {single:>16.2f}  {name}"
               f"{'' if ok else '  (FAILED)'}")
+    print("peak RssAnon per chapter (its launcher and kernel), GB:")
+    for hours, *_, per_chapter in rows:
+        print(f"{hours:>6g}h  " + "  ".join(f"{chapter} {gb:.2f}" for chapter, gb in per_chapter.items()))
     if len(rows) >= 2:
         n_rows = [r[1] for r in rows]
         print(f"scaling: time ∝ N^{_exponent(n_rows, [r[4] for r in rows]):.2f}, "

@@ -8,6 +8,11 @@ the Allan deviation of the output shows that term exactly:
 * flicker (bias instability) ``B`` (unit): flat floor σ = √(2 ln 2/π)·B ≈ 0.6643·B;
 * rate random walk ``K`` (unit/s/√s): σ(τ) = K·√(τ/3).
 
+:func:`flicker_noise` filters the whole record in one FFT; for records too long
+for that, :class:`FlickerStream` gives the same flicker (the same white noise
+through an approximation of the same filter, within about 1 % in Allan
+deviation) block by block in memory that does not grow with the record.
+
 References
 ----------
 .. [1] N. J. Kasdin and T. Walter, "Discrete simulation of power law noise",
