@@ -115,3 +115,26 @@ def test_streamed_simulation_recovers_its_terms():
     near = (adev.tau_s >= 0.1) & (adev.tau_s <= 300)
     assert np.all((adev.lower[near] <= theory[near]) & (theory[near] <= adev.upper[near]))
     np.testing.assert_allclose(adev.adev[adev.tau_s <= 10], theory[adev.tau_s <= 10], rtol=0.03)
+
+
+def test_allan_deviation_of_a_mapped_record_makes_no_full_length_copy(tmp_path, monkeypatch):
+    """What chapter 05 does with a streamed record: the ADEV reads the mapped file, its phase goes to a scratch file."""
+    import tracemalloc
+
+    from imuchar_helpers.analysis import allan
+
+    n = 1 << 21
+    mapped = np.lib.format.open_memmap(tmp_path / "rate.npy", mode="w+", dtype=np.float64, shape=(n, 3))
+    for start in range(0, n, 1 << 18):
+        mapped[start:start + (1 << 18)] = np.random.default_rng(start).standard_normal((1 << 18, 3))
+    mapped.flags.writeable = False
+    monkeypatch.setattr(allan, "PHASE_IN_MEMORY_BYTES", 1 << 20)
+    allan_deviation(mapped[:10_000], 100.0, noise_model="auto", confidence=0.95)  # compile and import first
+    tracemalloc.start()
+    try:
+        result = allan_deviation(mapped, 100.0, noise_model="auto", confidence=0.95)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < n * 8 / 4  # well under one full-length float64 channel (16 MiB)
+    assert result.adev.shape[1] == 3 and abs(result.adev[0, 0] - 1.0) < 0.01
