@@ -39,29 +39,16 @@ import numpy as np
 
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
 from imuchar_helpers.metrics import read_metrics
-from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H
+from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2 as G
 
 ROOT = Path(__file__).resolve().parents[1]
-G = 9.80665
 DEG_H = 1.0 / 3600.0
 
-LAYOUT = """[layout]
-name = "known6"
-description = "synthetic six-channel static IMU with known noise terms"
-header = true
+sys.path.insert(0, str(ROOT / "tests"))
+from helpers import imu_layout  # noqa: E402  (the tests' layout text, shared)
 
-[time]
-column = "t_s"
-unit = "s"
-
-[devices.imu.gyro]
-columns = ["gx", "gy", "gz"]
-unit = "deg/s"
-
-[devices.imu.accel]
-columns = ["ax", "ay", "az"]
-unit = "m/s^2"
-"""
+LAYOUT = imu_layout(name="known6", description="synthetic six-channel static IMU with known noise terms",
+                    time_column="t_s", time_unit="s", gyro_unit="deg/s", accel_unit="m/s^2")
 
 
 @dataclass(frozen=True)
