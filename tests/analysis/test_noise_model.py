@@ -256,7 +256,7 @@ def test_methods_note_carries_the_validation_table():
     note = methods_note()
     assert note.startswith("**Noise model.**")
     if VALIDATION_PATH.exists():
-        assert "| case | term | selected | bias | spread | 68 % coverage |" in note
+        assert "| case | term | selected | bias | spread | Whittle bound | 68 % coverage |" in note
     else:
         assert "make validate" in note
 

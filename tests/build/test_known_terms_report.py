@@ -10,6 +10,7 @@ values in its ``metrics.json`` are checked against the truth. ``make validate``
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,7 @@ pytestmark = pytest.mark.slow
 def _validate_report():
     spec = importlib.util.spec_from_file_location("validate_report", ROOT / "bench" / "validate_report.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 

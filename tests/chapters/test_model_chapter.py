@@ -231,7 +231,7 @@ def test_measured_metrics_reads_the_allan_chapters_file(tmp_path):
     read = mr.measured_metrics(tmp_path)
     assert read.axis("epson", "gyro", "x").bias == 0.03 and read.to_json() == written
     (tmp_path / "metrics" / "02_allan_variance.json").write_text(json.dumps({"devices": {"epson": {}}}))
-    with pytest.raises(ImucharError, match="02_allan_variance.json: no format_version, but this imuchar reads format 1"):
+    with pytest.raises(ImucharError, match=f"02_allan_variance.json: no format_version, but this imuchar reads format {FORMAT_VERSION}"):
         mr.measured_metrics(tmp_path)
     (tmp_path / "metrics" / "02_allan_variance.json").write_text("{not json")
     with pytest.raises(ImucharError, match="02_allan_variance.json: not valid JSON"):
