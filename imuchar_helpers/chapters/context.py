@@ -79,10 +79,6 @@ def axes_in(channels, device: str, sensor: str) -> tuple[str, ...]:
     return tuple(a for a in AXES if a in present) + tuple(a for a in present if a not in AXES)
 
 
-#: The axes of a run's device's sensor: :meth:`RunData.axes <imuchar_helpers.io.reading.RunData.axes>`, under its former name.
-axes_of = RunData.axes
-
-
 def formatted(frame, fmt=None):
     """A table for display: ``fmt`` a format string ("{:.4f}"), a precision (int), a per-column dict,
     a callable that styles the frame, or None (the frame as it is); NaN shows as "–"."""

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from imuchar_helpers.chapters.context import axes_of
+from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
 from imuchar_helpers.units import AXES
 from imuchar_helpers.analysis.allan import AllanResult, uniform_rate
 from imuchar_helpers.analysis.windowed import BLOCK, block_starts
@@ -368,10 +368,12 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
         metrics = RunMetrics.excerpt(metrics, where=f"metrics/{ALLAN_METRICS}")
     sampling = (metrics.allan or {}).get("sampling") if metrics is not None else None
     for device in settings.devices:
-        axes = axes_of(data, device, "gyro")
+        axes = data.axes(device, "gyro")
         # a view of the memory-mapped cache (the channels' frame wraps it without a copy), never a second copy
         rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
-        adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling)
+        # a layout's stated rate is the run's, as in the Allan chapter (the time column only orders the samples)
+        time_s = on_stated_rate(data.time_s, stated_rate(data), sampling or "resample")
+        adev, grid_note = measured_adev(time_s, rate, data.sample_rate_hz, sampling=sampling)
         chapter_terms = metrics.devices.get(device, {}).get("gyro") if metrics is not None else None
         if chapter_terms is not None:
             for axis in axes:

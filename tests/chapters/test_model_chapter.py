@@ -438,3 +438,29 @@ def test_a_run_without_gyros_is_told_how_to_leave_the_chapter_out():
                    rate_source="mean time step")
     with pytest.raises(ImucharError, match=r"acc\.csv: the run has no gyro .* chapters = \[\"01_static_bias\", \"02_allan_variance\"\]"):
         mr.chapter_settings(data, "all", 0.0, 0.0, 1, "fit")
+
+
+@pytest.mark.parametrize("sampling", [None, "index", "resample"])
+def test_a_stated_rate_is_the_measured_curves_rate(sampling):
+    """A layout's sample_rate_hz sets the measured Allan curve, whatever the time column says (here 5 % fast)."""
+    from types import SimpleNamespace
+
+    from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
+
+    fs, n = 20.0, 24_000
+    rate = GyroModel(datasheet_params("epson")).simulate_static(n / fs, fs, seed=6).rate_deg_s
+    channels = pd.DataFrame({("imu", "gyro", axis): rate[:, i] for i, axis in enumerate("xyz")})
+    channels.columns = pd.MultiIndex.from_tuples(channels.columns, names=["device", "sensor", "axis"])
+    jitter = np.random.default_rng(2).normal(0.0, 1e-3 / fs, n)
+    true_time = np.arange(n) / fs + jitter
+    curves = []
+    for time_s, source in ((true_time / 1.05, RATE_OVERRIDE), (true_time, "mean time step")):
+        data = RunData(source=Path("imu.csv"), time_s=time_s, channels=channels, sample_rate_hz=fs, rate_source=source)
+        ctx = SimpleNamespace(data=data, run=SimpleNamespace(datasheets={}))
+        metrics = None if sampling is None else {"format_version": FORMAT_VERSION, "allan": {"sampling": sampling}}
+        (model,) = mr.device_models(ctx, mr.chapter_settings(data, "all", 0.0, 0.0, 3, "fit"), metrics)
+        curves.append(model.adev)
+    stated, true = curves
+    np.testing.assert_allclose(stated.tau_s, true.tau_s, rtol=1e-12)
+    # resampling reads the clock: the stated rate rescales it to within its jitter (without it, 22 % off)
+    np.testing.assert_allclose(stated.adev, true.adev, rtol=1e-3 if sampling == "resample" else 1e-9)
