@@ -17,14 +17,7 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.metrics import RunMetrics
 from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H
 
-__all__ = [
-    "ARW_PER_N",
-    "BI_PER_B",
-    "RRW_PER_K",
-    "SIMULINK_NATURAL_FREQUENCY_HZ",
-    "SIMULINK_DAMPING",
-    "GyroParams",
-]
+__all__ = ["ARW_PER_N", "BI_PER_B", "RRW_PER_K", "SIMULINK_NATURAL_FREQUENCY_HZ", "SIMULINK_DAMPING", "GyroParams"]
 
 ARW_PER_N = 60.0  # deg/√h per deg/√s
 BI_PER_B = 3600.0  # deg/h per deg/s

@@ -73,6 +73,14 @@ def _columns(axes) -> list:
     return [AXES.index(a) for a in chosen]
 
 
+def _n_samples(duration_s: float, fs: float) -> int:
+    duration_s = _positive(duration_s, "duration_s")
+    n = int(round(duration_s * fs))
+    if n < 2:
+        raise ImucharError(f"duration_s={duration_s} at fs={fs} Hz gives {n} samples; simulate at least 2")
+    return n
+
+
 def _scratch_array(shape, scratch_dir) -> np.ndarray:
     """A float64 array of ``shape`` in a memory-mapped ``.npy`` scratch file, unlinked at once (Linux keeps the mapping)."""
     handle, path = tempfile.mkstemp(prefix="imuchar-sim-", suffix=".npy", dir=scratch_dir)
@@ -84,14 +92,6 @@ def _scratch_array(shape, scratch_dir) -> np.ndarray:
             os.unlink(path)
         except OSError:  # pragma: no cover - a platform that keeps open files: left to the temp folder's cleaning
             pass
-
-
-def _n_samples(duration_s: float, fs: float) -> int:
-    duration_s = _positive(duration_s, "duration_s")
-    n = int(round(duration_s * fs))
-    if n < 2:
-        raise ImucharError(f"duration_s={duration_s} at fs={fs} Hz gives {n} samples; simulate at least 2")
-    return n
 
 
 # --------------------------------------------------------------------------- simulation
