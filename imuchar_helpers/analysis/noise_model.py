@@ -1249,8 +1249,9 @@ def methods_note() -> str:
         "are fitted to the whole reliable Allan curve by generalized least squares on ln AVAR: each point's variance "
         "from Greenhall's equivalent degrees of freedom at the model's own noise type, the correlation between "
         "overlapping estimates at different τ from the model's spectrum. Every combination of terms is tried and "
-        "the one with the lowest Bayesian information criterion is published; its χ² against the measured curve "
-        "says whether it fits, and τ ranges where the data leave the model's band are named. The overbound "
+        "a term is kept only where a likelihood-ratio test at the 5 % level supports it (a variance tested at zero, "
+        "on the edge of its range); the model so chosen is published, its χ² against the measured curve says "
+        "whether it fits, and τ ranges where the data leave the model's band are named. The overbound "
         "inflates white noise, random walk and the Gauss-Markov terms just enough to lie above the measured upper "
         "confidence bound at every τ.\n\n"
     )
