@@ -81,6 +81,11 @@ def _n_samples(duration_s: float, fs: float) -> int:
     return n
 
 
+def _output_stage(params, analog: np.ndarray) -> np.ndarray:
+    """The digital output of an analog rate block: quantized to the LSB, then clipped to the range."""
+    return saturate(quantize(analog, params.resolution_deg_s), params.range_deg_s, resolution_deg_s=params.resolution_deg_s)
+
+
 def _scratch_array(shape, scratch_dir) -> np.ndarray:
     """A float64 array of ``shape`` in a memory-mapped ``.npy`` scratch file, unlinked at once (Linux keeps the mapping)."""
     handle, path = tempfile.mkstemp(prefix="imuchar-sim-", suffix=".npy", dir=scratch_dir)
@@ -280,7 +285,7 @@ class GyroModel:
         output = analog if not keep_components else np.empty_like(analog)
         for start in range(0, n, _OUTPUT_BLOCK):
             block = slice(start, start + _OUTPUT_BLOCK)
-            output[block] = saturate(quantize(analog[block], p.resolution_deg_s), p.range_deg_s, resolution_deg_s=p.resolution_deg_s)
+            output[block] = _output_stage(p, analog[block])
         if keep_components:
             components["analog"] = analog
         kept = {k: _frozen(v) for k, v in components.items()} if keep_components else {}
@@ -357,9 +362,6 @@ class GyroModel:
         output = _scratch_array((n, len(columns)), scratch_dir)
         time_s = _scratch_array((n,), scratch_dir)
 
-        def finish(values):
-            return saturate(quantize(values, p.resolution_deg_s), p.range_deg_s, resolution_deg_s=p.resolution_deg_s)
-
         for start in range(0, n, block_rows):
             m = min(block_rows, n - start)
             rows = slice(start, start + m)
@@ -372,7 +374,7 @@ class GyroModel:
             # the terms in the whole-array path's order (white, flicker, rrw), each axis from its own stream
             for i, c in enumerate(columns):
                 if c in white_rng:
-                    analog[:, i] += density[c] * np.sqrt(fs) * white_rng[c].standard_normal(m)
+                    analog[:, i] += noise.white_noise(m, fs, float(density[c]), rng=white_rng[c])
             for i, c in enumerate(columns):
                 if c in flicker_streams:
                     samples = flicker_streams[c].take(m)
@@ -388,12 +390,12 @@ class GyroModel:
                     np.cumsum(running, out=running)  # the whole record's cumsum, one block at a time
                     walk_carry[c] = float(running[-1])
                     analog[:, i] += running[1:] - walk_first[c]
-            output[rows] = analog if flicker_streams else finish(analog)
+            output[rows] = analog if flicker_streams else _output_stage(p, analog)
         if flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
             mean = flicker_sums / n
             for start in range(0, n, block_rows):
                 rows = slice(start, start + block_rows)
-                output[rows] = finish(output[rows] - mean)
+                output[rows] = _output_stage(p, output[rows] - mean)
         output.flush()
         output.flags.writeable = False
         time_s.flags.writeable = False

@@ -274,10 +274,9 @@ def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: flo
     if not parts:
         raise ImucharError("precision_limit: give at least one nonzero term")
     total = sum(parts.values())
-    gradients = {name: part / total for name, part in parts.items()} | {
-        name: part / total for name, part in tau_parts.items()}
+    gradients = {name: part / total for name, part in (parts | tau_parts).items()}
     names = list(gradients)
-    g = np.array([gradients[name] for name in names])
+    g = np.array(list(gradients.values()))
     information = g @ g.T
     covariance = np.linalg.pinv(information)
     # θ = ln(coefficient²) for the variances (ln σ = θ/2), θ = ln τc for a correlation time.
@@ -642,7 +641,6 @@ class _Covariance:
     bias_log: np.ndarray  # E[ln σ̂² − ln σ²]
     model: np.ndarray
     edf: np.ndarray
-    rho: np.ndarray
 
 
 class _Problem:
@@ -673,7 +671,7 @@ class _Problem:
         return parts
 
     def covariance(self, fit: _Fit):
-        """Covariances of the Allan variance at ``fit``: (linear Cholesky, log Cholesky, log bias, model, EDF, ρ).
+        """Covariances of the Allan variance at ``fit``: (linear Cholesky, log Cholesky, log bias, model, EDF).
 
         Linear: Σ_ij = ρ_ij·(2/ν_i)^½(2/ν_j)^½·σ²_i σ²_j. Log: ln σ̂²_i − ln σ²_i has mean
         ψ(ν/2) − ln(ν/2) and variance ψ'(ν/2) (ln of χ²_ν/ν), with the same correlations.
@@ -688,7 +686,7 @@ class _Problem:
         sd_log = np.sqrt(scipy.special.polygamma(1, edf / 2.0))
         chol_log = _cholesky(rho * np.outer(sd_log, sd_log))
         bias_log = scipy.special.digamma(edf / 2.0) - np.log(edf / 2.0)
-        return _Covariance(chol, chol_log, bias_log, model, edf, rho)
+        return _Covariance(chol, chol_log, bias_log, model, edf)
 
     def refine(self, start: _Fit, cov: "_Covariance") -> tuple[_Fit, np.ndarray, np.ndarray]:
         """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""

@@ -238,7 +238,8 @@ def _step_mean_std(time_s) -> tuple[float, float]:
     return mean, float(np.sqrt(squares / max(n, 1)))
 
 
-def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None) -> tuple[AllanResult, str]:
+def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None,
+                  rate_stated: bool = False) -> tuple[AllanResult, str]:
     """Allan deviation of a measured (n, 3) gyro record at ``fs`` Hz, and how the record was gridded.
 
     With ``sampling`` ("index" or "resample", the Allan chapter's choice,
@@ -249,17 +250,22 @@ def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None)
     which conserves the integrated angle but averages neighbouring samples, so
     the first few τ points of its Allan curve come out low.
 
+    With ``rate_stated`` (``fs`` is the layout's stated rate), the times are
+    rescaled to ``fs`` where the record is resampled, as in the Allan chapter;
+    the time column then only places the samples relative to each other.
+
     Returns
     -------
     (AllanResult, str)
         The result (deg/s) and one sentence on the gridding.
     """
     step_mean, step_std = _step_mean_std(time_s)
+    stated = fs if rate_stated else None
     jitter = float(step_std / step_mean) if len(time_s) > 1 else 0.0
     if sampling is not None:
         if sampling not in ("index", "resample"):
             raise ImucharError(f"metrics/{ALLAN_METRICS}: allan.sampling={sampling!r} is not 'index' or 'resample'; rebuild chapter 02")
-        uniform, fs_uniform = uniform_rate(time_s, rate_deg_s, method=sampling, fs=fs)
+        uniform, fs_uniform = uniform_rate(on_stated_rate(time_s, stated, sampling), rate_deg_s, method=sampling, fs=fs)
         how = ("the samples are treated as equally spaced at the mean rate" if sampling == "index"
                else "the record is put on a uniform grid (angle-conserving resampling), which pulls the first few τ points down")
         return _adev(uniform, fs_uniform), f"its time steps vary by {100 * jitter:.3g} % of their mean and, as in the Allan chapter, {how}"
@@ -267,7 +273,7 @@ def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None)
         uniform, fs_uniform = uniform_rate(time_s, rate_deg_s, method="index", fs=fs)
         note = f"its time steps are uniform (they vary by less than {100 * UNIFORM_JITTER:g} % of their mean), so the samples are used as they are"
     else:
-        uniform, fs_uniform = uniform_rate(time_s, rate_deg_s, fs=fs)
+        uniform, fs_uniform = uniform_rate(on_stated_rate(time_s, stated, "resample"), rate_deg_s, fs=fs)
         note = (f"its time steps vary by {100 * jitter:.3g} % of their mean, so it was put on a uniform grid first "
                 f"(angle-conserving resampling), which averages neighbouring samples and pulls the first few τ points "
                 f"of its Allan curve down: compare the curves from τ ≈ 1 s up")
@@ -371,9 +377,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
         axes = data.axes(device, "gyro")
         # a view of the memory-mapped cache (the channels' frame wraps it without a copy), never a second copy
         rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
-        # a layout's stated rate is the run's, as in the Allan chapter (the time column only orders the samples)
-        time_s = on_stated_rate(data.time_s, stated_rate(data), sampling or "resample")
-        adev, grid_note = measured_adev(time_s, rate, data.sample_rate_hz, sampling=sampling)
+        adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
+                                        rate_stated=stated_rate(data) is not None)
         chapter_terms = metrics.devices.get(device, {}).get("gyro") if metrics is not None else None
         if chapter_terms is not None:
             for axis in axes:
