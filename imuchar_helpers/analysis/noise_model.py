@@ -60,9 +60,12 @@ noisy data), iterated:
   the covariance fixed, starting values come from non-negative least squares
   on the whitened linear system, each GM correlation time profiled on a log
   grid; then all parameters (log variances, log τc) are fitted by GLS on
-  ln σ̂² − E[ln(χ²_ν/ν)] (the log of a χ²_ν/ν variable has mean
-  ψ(ν/2) − ln(ν/2) and variance ψ'(ν/2), so the few-EDF long-τ points are
-  neither biased nor over-weighted), ``scipy.optimize.least_squares``. The
+  ln σ̂² − E[ln σ̂²/σ²], ``scipy.optimize.least_squares``, with variance
+  ψ'(ν/2) (that of ln χ²_ν/ν). The mean shift E[ln σ̂²/σ²] is the χ²_ν law's
+  ψ(ν/2) − ln(ν/2) where ν > 40, and below that the exact value for the
+  estimator's own law, a weighted sum of χ²₁ (:mod:`~imuchar_helpers.analysis.avar_law`):
+  at ν ≈ 2 for a random walk the χ² value is 0.13 too low, which lifted
+  the long end by 13 %. The
   covariance is rebuilt from the fitted model and the fit repeated
   (iteratively reweighted GLS).
 * **Selection.** Every candidate (white noise N always, plus any of Q, B, K,
@@ -86,9 +89,13 @@ noisy data), iterated:
   (k·ln n_eff, n_eff ≈ 10 on a 5 h record) was tried first: its per-term
   penalty of about 2.4 (a 12 % test) let spurious ramps, quantization and
   slow GM terms take the long end from K in 7–37 % of the validation records.
-* **Intervals.** 68 % (the ADEV result's confidence) intervals from the GLS
-  covariance (J'Σ⁻¹J)⁻¹ of the log parameters, i.e. multiplicative
-  intervals value·exp(±z·sd/2) on each coefficient and exp(±z·sd) on τc,
+* **Values and intervals.** ln θ̂ is about normal and unbiased, so exp(ln θ̂)
+  is the median of the estimate and its mean is θ·exp(s²/2) for a standard
+  deviation s of ln θ̂ (Finney 1941): 3–4 % high for a rate random walk known
+  to 25 %. The published value is the median times exp(−s²/2) (mean-unbiased;
+  s capped at 1), and 68 % (the ADEV result's confidence) intervals come from
+  the GLS covariance (J'Σ⁻¹J)⁻¹ of the log parameters, i.e. multiplicative
+  intervals median·exp(±z·sd/2) on each coefficient and exp(±z·sd) on τc,
   the covariance scaled by max(1, χ²/dof) (the quasi-likelihood dispersion,
   McCullagh and Nelder 1989 sec. 9.2). Their coverage is measured by
   ``make validate`` (``bench/validate_noise_model.py``), whose table is in
@@ -99,9 +106,8 @@ noisy data), iterated:
   χ² law of each point); runs of |residual| > 2 are the misfit τ ranges.
 
 Known limits (measured, see ``make validate``): near ν ≈ 2 the χ² law
-overstates the scatter of ln σ̂² by about 1.3× and its mean shift by about
-0.1 (300 simulated random-walk records), so those points are slightly
-under-weighted and pull the model up a little; a rate ramp R is given the
+overstates the scatter of ln σ̂² by about 1.3× (300 simulated random-walk
+records), so those points are slightly under-weighted; a rate ramp R is given the
 scatter of the stochastic type at its slope, though a true ramp has none;
 and on a 5 h record the long end cannot always tell a rate random walk from
 a slow Gauss-Markov process or from a realization whose walk happens to
@@ -136,6 +142,8 @@ References
 .. [8] J. A. Nelder, "A reformulation of linear models", J. R. Statist. Soc. A 140(1), 1977.
 .. [9] S. G. Self, K.-Y. Liang, "Asymptotic properties of maximum likelihood estimators and
    likelihood ratio tests under nonstandard conditions", JASA 82(398), 1987.
+.. [10] D. J. Finney, "On the distribution of a variate whose logarithm is normally distributed",
+   J. R. Statist. Soc. Suppl. 7(2), 1941.
 """
 
 from __future__ import annotations
@@ -154,6 +162,7 @@ import scipy.optimize
 import scipy.special
 import scipy.stats
 
+from imuchar_helpers.analysis import avar_law
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_terms import TERM_NAMES, _SHAPES, _UNIT_SYSTEMS, _one_channel, _subset, analysis_range
 from imuchar_helpers.errors import ImucharError, positive_number
@@ -549,6 +558,25 @@ def _edf_table(ms: np.ndarray, n_phase: int, overlapping: bool) -> np.ndarray:
     return table
 
 
+#: Points with N/m at most this (EDF under about 40) take the exact law of ln σ̂² (:mod:`avar_law`); beyond it the
+#: χ²_ν law's ψ(ν/2) − ln(ν/2) is within 0.002 of it.
+EXACT_LAW_MAX_RATIO = 40.0
+
+
+def _log_bias_table(ms: np.ndarray, n_phase: int, overlapping: bool, edf_table: np.ndarray) -> np.ndarray:
+    """E[ln σ̂² − ln σ²] for α = 2, 1, 0, −1, −2 (rows) at each m: exact for the few-EDF points, else χ²_ν's."""
+    table = avar_law.chi2_log_bias(edf_table)
+    if not overlapping:
+        return table
+    for j, m in enumerate(ms):
+        if (n_phase - 1) / m > EXACT_LAW_MAX_RATIO:
+            continue
+        for a, alpha in enumerate(_ALPHAS):
+            if alpha in avar_law.LAW_ALPHAS:
+                table[a, j] = avar_law.log_bias(int(alpha), int(m), int(n_phase))
+    return table
+
+
 def _model_alpha(parts: dict[str, np.ndarray], tau: np.ndarray) -> np.ndarray:
     """Continuous noise exponent α per τ from the model's local variance slope s = d ln σ²/d ln τ."""
     total = sum(parts.values())
@@ -564,11 +592,16 @@ def _model_alpha(parts: dict[str, np.ndarray], tau: np.ndarray) -> np.ndarray:
 
 def _edf_for_alpha(table: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """ln EDF interpolated linearly between the integer α rows of ``table``."""
+    return np.exp(_for_alpha(np.log(table), alpha))
+
+
+def _for_alpha(table: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """``table`` (rows α = 2..−2) interpolated linearly in α at each column's ``alpha``."""
     grid = np.array(_ALPHAS, dtype=float)[::-1]  # increasing: −2..2
-    rows = np.log(table[::-1])
+    rows = table[::-1]
     out = np.empty(alpha.size)
     for j, a in enumerate(alpha):
-        out[j] = math.exp(np.interp(a, grid, rows[:, j]))
+        out[j] = np.interp(a, grid, rows[:, j])
     return out
 
 
@@ -646,13 +679,15 @@ class _Covariance:
 class _Problem:
     """One channel's fit data: τ, measured AVAR, EDF tables, spectral grid."""
 
-    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None):
+    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None, bias_table=None):
         self.tau = one.tau_s.astype(float)
         self.avar = one.avar.astype(float)
         self.n_terms = one.n_terms
         self.edf_data = one.edf.astype(float)
         self.n_phase = _record_length(one)
         self.edf_table = _edf_table(one.m, self.n_phase, one.overlapping) if edf_table is None else edf_table
+        self.bias_table = (_log_bias_table(one.m, self.n_phase, one.overlapping, self.edf_table)
+                           if bias_table is None else bias_table)
         self.spectral = _Spectral(self.tau, fs, one.n_terms) if spectral else None
         self.columns = {name: _SHAPES[name](self.tau) for name in TERM_NAMES}
         lo, hi = self.tau[0], self.tau[-1]
@@ -678,14 +713,15 @@ class _Problem:
         """
         parts = self.parts(fit)
         model = np.maximum(sum(parts.values()), np.finfo(float).tiny)
-        edf = _edf_for_alpha(self.edf_table, _model_alpha(parts, self.tau))
+        alpha = _model_alpha(parts, self.tau)
+        edf = _edf_for_alpha(self.edf_table, alpha)
         psd = self.spectral.psd(fit.coefficients, fit.gms)
         rho = self.spectral.correlation(psd)
         sd = model * np.sqrt(2.0 / edf)
         chol = _cholesky(rho * np.outer(sd, sd))
         sd_log = np.sqrt(scipy.special.polygamma(1, edf / 2.0))
         chol_log = _cholesky(rho * np.outer(sd_log, sd_log))
-        bias_log = scipy.special.digamma(edf / 2.0) - np.log(edf / 2.0)
+        bias_log = _for_alpha(self.bias_table, alpha)
         return _Covariance(chol, chol_log, bias_log, model, edf)
 
     def refine(self, start: _Fit, cov: "_Covariance") -> tuple[_Fit, np.ndarray, np.ndarray]:
@@ -937,11 +973,12 @@ def fit_selected_model(
     table = _edf_table(one.m[thin], _record_length(one), one.overlapping)
     # Fitted: the thinned τ whose EDF is at least MIN_FIT_EDF (at least three points); all τ get residuals.
     fitted = (one.edf[thin] >= MIN_FIT_EDF) | (np.arange(thin.size) < 3)
-    problem = _Problem(_subset(one, thin[fitted]), fs, edf_table=table[:, fitted])
+    bias = _log_bias_table(one.m[thin][fitted], _record_length(one), one.overlapping, table[:, fitted])
+    problem = _Problem(_subset(one, thin[fitted]), fs, edf_table=table[:, fitted], bias_table=bias)
     # Every τ of the range, for the residuals: Greenhall EDF interpolated (in log τ) from the thinned points.
     log_tau = np.log(one.tau_s)
     every_table = np.exp(np.array([np.interp(log_tau, log_tau[thin], np.log(row)) for row in table]))
-    every = _Problem(one, fs, spectral=False, edf_table=every_table)
+    every = _Problem(one, fs, spectral=False, edf_table=every_table, bias_table=avar_law.chi2_log_bias(every_table))
     units = _term_units(rate_unit)
 
     # Pilot: the fullest power-law model, diagonal start, then covariance rounds on the log scale.
@@ -996,9 +1033,10 @@ def fit_selected_model(
     for j, name in enumerate(terms):
         if name in fit.at_floor:
             continue
-        value = math.sqrt(fit.coefficients[name])
+        median = math.sqrt(fit.coefficients[name])
         half = 0.5 * z * sd[j]
-        model_terms[name] = ModelTerm(value, value * _exp(-half), value * _exp(half), units[name])
+        model_terms[name] = ModelTerm(median * _mean_factor(0.5 * sd[j]), median * _exp(-half), median * _exp(half),
+                                      units[name])
     gm_terms = []
     n_t = len(terms)
     for g, (variance, tau_c) in enumerate(fit.gms):
@@ -1007,8 +1045,8 @@ def fit_selected_model(
         sigma = math.sqrt(variance)
         half, spread = 0.5 * z * sd[n_t + g], z * sd[n_t + n_gm + g]
         gm_terms.append(GaussMarkovTerm(
-            sigma, sigma * _exp(-half), sigma * _exp(half),
-            tau_c, tau_c * _exp(-spread), tau_c * _exp(spread), units["B"],
+            sigma * _mean_factor(0.5 * sd[n_t + g]), sigma * _exp(-half), sigma * _exp(half),
+            tau_c * _mean_factor(sd[n_t + n_gm + g]), tau_c * _exp(-spread), tau_c * _exp(spread), units["B"],
         ))
 
     # Normalised residuals on every τ of the range (the fit used a thinned grid).
@@ -1045,6 +1083,22 @@ def fit_selected_model(
         tau_range_s=(float(one.tau_s[0]), float(one.tau_s[-1])),
         rate_unit=rate_unit,
     )
+
+
+#: The log-normal mean correction is applied up to this standard deviation of ln(value) (a factor e).
+MEAN_CORRECTION_MAX_SD = 1.0
+
+
+def _mean_factor(sd_log: float) -> float:
+    """exp(−s²/2): turns the median exp(ln θ̂) of a log-normal estimate into one whose mean is unbiased.
+
+    The GLS on ln σ² gives ln θ̂ about normal and unbiased, so θ̂ = exp(ln θ̂) is median-unbiased and its mean
+    is θ·exp(s²/2) (Finney 1941): +3.7 % for a rate random walk known to 27 %. The published value divides it
+    out; beyond ``MEAN_CORRECTION_MAX_SD`` the normal law of ln θ̂ is not to be trusted and the factor stops there.
+    The interval (median·exp(∓z s)) is left as it is.
+    """
+    s = min(float(sd_log), MEAN_CORRECTION_MAX_SD) if math.isfinite(sd_log) else MEAN_CORRECTION_MAX_SD
+    return math.exp(-0.5 * s * s)
 
 
 def _nonzero(fit: _Fit) -> _Fit:

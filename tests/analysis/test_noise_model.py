@@ -84,6 +84,23 @@ def test_white_flicker_random_walk_is_selected_and_recovered():
     assert sum(c.selected for c in model.candidates) == 1 and "likelihood-ratio test" in model.selected_by
 
 
+def test_published_value_is_the_mean_unbiased_one_inside_its_median_interval():
+    """value = median·exp(−s²/2) with s the sd of ln(value): below the interval's geometric centre by that factor."""
+    import scipy.stats
+
+    N, B, K = 0.15 / 60, 5.0 * DEG_H, 100.0 / 216000
+    result, model = _fit(_rate(1.0, N=N, B=B, K=K, seed=1))
+    z = float(scipy.stats.norm.ppf(0.5 + result.confidence / 2.0))
+    for name, term in model.terms.items():
+        median = math.sqrt(term.lower * term.upper)
+        s = math.log(term.upper / term.lower) / (2.0 * z)
+        assert term.value == pytest.approx(median * math.exp(-0.5 * min(s, 1.0) ** 2), rel=1e-9), name
+    k = model.terms["K"]
+    assert k.value < math.sqrt(k.lower * k.upper) * 0.997  # K known to about 10 %: a correction of about 0.6 %
+    assert model.terms["N"].value == pytest.approx(math.sqrt(model.terms["N"].lower * model.terms["N"].upper),
+                                                   rel=1e-4)
+
+
 def test_default_candidates_have_a_ramp_only_over_a_random_walk():
     """Marginality: R (τ² in σ²) never without K (τ) beneath it; 12 power-law sets × 0..2 GM = 36 models."""
     from imuchar_helpers.analysis.noise_model import _parse_candidates
