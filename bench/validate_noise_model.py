@@ -10,7 +10,7 @@ written as markdown (``imuchar_helpers/data/noise_model_validation.md`` by defau
 
 Usage::
 
-    python bench/validate_noise_model.py [--seeds 60] [--hours 5] [--fs 100] [--out imuchar_helpers/data/noise_model_validation.md]
+    python bench/validate_noise_model.py [--seeds 200] [--hours 5] [--fs 100] [--out imuchar_helpers/data/noise_model_validation.md]
 
 Exit status 1 when a target is missed (coverage outside 55–85 %, bias of N
 ≥ 5 % or of a resolved B or K ≥ 10 %, or a "done when" check fails).
@@ -236,9 +236,12 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
             )
     lines += ["", "Acceptance checks (share of records):", ""]
     for outcome in outcomes:
-        checks = "; ".join(f"{k}: {v:.0%}" for k, v in outcome["done"].items())
-        if math.isfinite(outcome["best_k_within"]):
-            checks += f" (the Whittle bound allows {outcome['best_k_within']:.0%})"
+        best = outcome["best_k_within"]
+        checks = "; ".join(
+            f"{k}: {v:.0%}" + (f" (the Whittle bound allows {best:.0%})" if k.startswith("K ") and math.isfinite(best)
+                               else "")
+            for k, v in outcome["done"].items()
+        )
         often = ", ".join(f"{name} ×{count}" for name, count in outcome["selected"])
         lines.append(f"- **{outcome['case'].name}** ({outcome['case'].describe()}): {checks}; selected most often: "
                      f"{often}; fit with selection {outcome['fit_s']:.2f} s median, {outcome['fit_s_max']:.2f} s max "
@@ -268,7 +271,7 @@ def _update_readme(path: Path, text: str) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=60, help="records per case (default 60)")
+    parser.add_argument("--seeds", type=int, default=200, help="records per case (default 200: a share of records is then known to about ±3 points)")
     parser.add_argument("--hours", type=float, default=5.0, help="record length, h (default 5)")
     parser.add_argument("--fs", type=float, default=100.0, help="sampling rate, Hz (default 100)")
     parser.add_argument("--cases", default="all", help="comma-separated case numbers (1-based) or 'all'")
