@@ -38,6 +38,9 @@ MAX_TERMS = 320
 #: At least this many sub-samples per m (the Riemann sum's resolution of dᵢ's correlation).
 PER_M = 8
 
+#: Decimals kept of E[ln σ̂²/σ²] (thread-count independent; see :func:`log_bias`).
+BIAS_DECIMALS = 9
+
 _U = np.linspace(-25.0, 35.0, 1501)  # ln t grid for the Frullani integral
 _T = np.exp(_U)
 
@@ -104,7 +107,9 @@ def log_bias(alpha: int, m: int, n_phase: int) -> float:
     >>> round(float(chi2_log_bias(edf(weights(0, 1000, 3001)))), 3)
     -0.419
     """
-    return log_mean(weights(alpha, m, n_phase))
+    # Rounded: the eigenvalues' last bits depend on the BLAS thread count, and a build gives the same bytes on any
+    # machine; 1e-9 is far below anything the fit resolves.
+    return round(log_mean(weights(alpha, m, n_phase)), BIAS_DECIMALS)
 
 
 def chi2_log_bias(nu) -> np.ndarray:

@@ -69,3 +69,17 @@ def test_unknown_noise_type_is_an_error():
 
 def test_chi2_log_bias_is_digamma_form():
     assert float(avar_law.chi2_log_bias(2.0)) == pytest.approx(float(scipy.special.digamma(1.0)))
+
+
+def test_the_law_does_not_depend_on_the_blas_thread_count():
+    """A build gives the same bytes on any machine: the eigenvalues' last bits do not reach the value."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from imuchar_helpers.analysis import avar_law as L; "
+            "print(' '.join(repr(L.log_bias(a, m, 13001)) for a in (0, -1, -2) for m in (400, 2000, 6000)))")
+    here = " ".join(repr(avar_law.log_bias(a, m, 13001)) for a in (0, -1, -2) for m in (400, 2000, 6000))
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    one_thread = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert one_thread.stdout.strip() == here
