@@ -76,8 +76,13 @@ noisy data), iterated:
   2.71 per variance (Q², N², B², K², R², a GM's s²), the 5 % critical value
   for a variance tested at zero, on the edge of its parameter space, where
   the null law of the statistic is ½χ²₀ + ½χ²₁ (Self and Liang 1987), and
-  3.84 (the 95 % point of χ²₁) per GM correlation time. The lowest score
-  wins. Two rules keep
+  3.84 (the 95 % point of χ²₁) per GM correlation time. The rate ramp R is
+  held to the 1 % test (5.41): at the long end R and K are nearly collinear,
+  and a spurious ramp (about 6 % of the validation records without one) took K
+  with it (K at 0–0.4 of the truth), which makes a filter trust the gyro
+  too much, while a missed ramp only lifts K. With it, K within 35 % of the
+  truth went from 86 to 89 % of 90 Gauss-Markov records; a ramp that dominates
+  the long end is still found. The lowest score wins. Two rules keep
   the candidates identifiable: a rate ramp R only together with the rate
   random walk K beneath it (the marginality principle for the polynomial
   σ²(τ) = Σ a_k τᵏ, Nelder 1977), and a candidate whose fitted GM
@@ -106,8 +111,12 @@ noisy data), iterated:
   χ² law of each point); runs of |residual| > 2 are the misfit τ ranges.
 
 Known limits (measured, see ``make validate``): near ν ≈ 2 the χ² law
-overstates the scatter of ln σ̂² by about 1.3× (300 simulated random-walk
-records), so those points are slightly under-weighted; a rate ramp R is given the
+overstates the variance of ln σ̂² (2.8 against an exact 1.6 for a random walk
+at T/3), so those points are under-weighted. The exact variance (from the
+same weights, by the Mellin transform of the Laplace transform) was tried and
+made K no better (spread 15.8 → 17.1 % on 40 records, K within 35 % unchanged on 90
+weak-K records): ln σ̂² has a long lower tail there that a normal quasi-likelihood
+does not see, and the larger χ² variance tempers it. A rate ramp R is given the
 scatter of the stochastic type at its slope, though a true ramp has none;
 and on a 5 h record the long end cannot always tell a rate random walk from
 a slow Gauss-Markov process or from a realization whose walk happens to
@@ -819,6 +828,10 @@ class _Problem:
 #: critical value of the likelihood-ratio test of a variance at zero, whose null law is ½χ²₀ + ½χ²₁ because the
 #: parameter sits on the edge of its space (Chernoff 1954; Self and Liang 1987).
 VARIANCE_PENALTY = float(scipy.stats.chi2.ppf(0.90, 1))
+#: Penalty of the rate ramp R²: the 1 % test of a variance at zero (98 % point of χ²₁). At the long end R and K
+#: are nearly collinear, and a spurious ramp takes K with it (a filter then trusts the gyro too much), where a
+#: missed ramp only lifts K (conservative); the ramp is held to the stricter test.
+RAMP_PENALTY = float(scipy.stats.chi2.ppf(0.98, 1))
 #: Penalty of a GM correlation time (an interior parameter, absent under the null): the 95 % point of χ²₁.
 TAU_C_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
 
@@ -999,7 +1012,8 @@ def fit_selected_model(
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        entry = (fit.chi2 + (k - n_gm) * VARIANCE_PENALTY + n_gm * TAU_C_PENALTY, fit, terms, n_gm, k)
+        penalty = (k - n_gm) * VARIANCE_PENALTY + n_gm * TAU_C_PENALTY + ("R" in terms) * (RAMP_PENALTY - VARIANCE_PENALTY)
+        entry = (fit.chi2 + penalty, fit, terms, n_gm, k)
         if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
             at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
         else:
@@ -1063,8 +1077,9 @@ def fit_selected_model(
     name = _candidate_name(terms, n_gm)
     dropped = len(model_terms) < len(terms) or len(gm_terms) < n_gm
     selected_by = (
-        f"χ² + {VARIANCE_PENALTY:.2f} per variance and {TAU_C_PENALTY:.2f} per correlation time of a GLS fit to ln AVAR "
-        f"on {n} τ points (each added term must pass a likelihood-ratio test at the 5 % level); all {len(scored)} "
+        f"χ² + {VARIANCE_PENALTY:.2f} per variance ({RAMP_PENALTY:.2f} for the ramp R) and {TAU_C_PENALTY:.2f} per "
+        f"correlation time of a GLS fit to ln AVAR on {n} τ points (each added term must pass a likelihood-ratio test "
+        f"at the 5 % level, the ramp at 1 %); all {len(scored)} "
         f"candidates scored on one covariance (that of the fullest model): {name} has the lowest criterion "
         f"({ranked[0][0]:.1f}"
         + (f"; next {_candidate_name(runner[2], runner[3])} at {runner[0]:.1f}" if runner else "")

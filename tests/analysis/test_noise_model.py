@@ -101,6 +101,22 @@ def test_published_value_is_the_mean_unbiased_one_inside_its_median_interval():
                                                    rel=1e-4)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_ramp_that_dominates_the_long_end_is_found_under_the_stricter_test(seed):
+    """R such that its σ² at T/3 is 100× the random walk's: selected (RAMP_PENALTY, a 1 % test) and within 35 %."""
+    from imuchar_helpers.analysis.noise_model import RAMP_PENALTY, VARIANCE_PENALTY
+
+    assert RAMP_PENALTY > VARIANCE_PENALTY
+    N, B, K, hours = 0.15 / 60, 5.0 * DEG_H, 25.0 / 216000, 2.0
+    ramp = 10.0 * K * math.sqrt(2.0 / (hours * 3600.0))  # R τ/√2 = 10·K √(τ/3) at τ = T/3
+    rate = _rate(hours, N=N, B=B, K=K, seed=seed)
+    rate += ramp * np.arange(rate.size) / FS
+    _, model = _fit(rate)
+    assert "R" in model.terms and "K" in model.terms
+    assert model.terms["R"].value == pytest.approx(ramp, rel=0.35)
+    assert "the ramp at 1 %" in model.selected_by
+
+
 def test_default_candidates_have_a_ramp_only_over_a_random_walk():
     """Marginality: R (τ² in σ²) never without K (τ) beneath it; 12 power-law sets × 0..2 GM = 36 models."""
     from imuchar_helpers.analysis.noise_model import _parse_candidates
