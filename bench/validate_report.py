@@ -11,10 +11,13 @@ ARW, VRW, bias instability and rate random walk with their bounds, against
 the truth. This checks the whole path a user's number takes (CSV reader, unit
 conversion, the Allan chapter's options, the selected model, the metrics
 contract), where ``validate_noise_model.py`` checks the estimator alone.
+Six records by default: the checks are shares of axes, and on the nine gyro
+axes of three records a share of 90 % would allow no miss at all, where the
+estimator alone keeps K within 35 % in 98 % of such axes.
 
 Usage::
 
-    python bench/validate_report.py [--records 3] [--hours 5] [--fs 100] [--work DIR] [--keep]
+    python bench/validate_report.py [--records 6] [--hours 5] [--fs 100] [--work DIR] [--keep]
 
 Exit status 1 when a check fails (N and VRW within 5 % on every axis; B
 within 15 %, K resolved and within 35 %, each on at least 90 % of axes; the
@@ -147,7 +150,8 @@ def verdicts(rows: list[dict]) -> dict[str, tuple[float, float]]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--records", type=int, default=3, help="records (runs) to build (default 3)")
+    parser.add_argument("--records", type=int, default=6,
+                        help="records (runs) to build (default 6: 18 gyro axes, so that a 90 %% share allows one miss)")
     parser.add_argument("--hours", type=float, default=5.0, help="record length, h (default 5)")
     parser.add_argument("--fs", type=float, default=100.0, help="sampling rate, Hz (default 100)")
     parser.add_argument("--jobs", type=int, default=2, help="make -j (default 2)")
