@@ -29,7 +29,7 @@ from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
 from imuchar_helpers.io.layout import Layout, load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
-from imuchar_helpers.analysis.quality import check_not_constant, saturation_warnings, unit_warnings
+from imuchar_helpers.analysis.quality import check_not_constant, motion_warnings, saturation_warnings, unit_warnings
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.recording import read_recording
 from imuchar_helpers.units import AXES
@@ -202,11 +202,12 @@ def load_chapter_run(manifest: str | Path, run_id: str, chapter: str, *,
             f"{run.csv}: the record lasts {duration:.1f} s ({len(data)} samples) but {chapter} needs at least "
             f"{need:g} s and 10 samples: {why}; record a longer run"
         )
-    with progress.step("input checks (constant, saturated, units)", samples=data.channels.size):
+    with progress.step("input checks (constant, saturated, units, motion)", samples=data.channels.size):
         check_not_constant(data.channels, source=str(run.csv))
         repairs += saturation_warnings(data.channels, source=str(run.csv))
         declared = {(device, sensor): spec.unit for device, sensors in layout.devices.items() for sensor, spec in sensors.items()}
         repairs += unit_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static", declared=declared)
+        repairs += motion_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static")
     return run, layout, data, tuple(repairs)
 
 

@@ -158,3 +158,52 @@ def test_spikes_are_found_and_replaced_but_steps_are_not_spikes():
     assert detect_spikes(0.01 * rng.standard_normal(100_000)).count == 0
     table = spike_table(_channels(d_gyro_x=x))
     assert table.loc[("d", "gyro", "x"), "spikes"] == 2
+
+
+# --------------------------------------------------------------------------- a static run that moves
+
+
+def test_a_static_run_that_turns_is_a_warning_with_its_seconds():
+    from imuchar_helpers.analysis.quality import motion_warnings
+
+    fs, n = 100.0, 60_000  # 600 s
+    rng = np.random.default_rng(3)
+    t = np.arange(n) / fs
+    turn = 30.0 * ((t >= 120.0) & (t < 150.0))  # a 30 s turn at 30 deg/s about z
+    channels = _channels(d_gyro_x=0.05 * rng.standard_normal(n), d_gyro_y=0.05 * rng.standard_normal(n),
+                         d_gyro_z=0.05 * rng.standard_normal(n) + turn)
+    (message,) = motion_warnings(channels, fs, source="f.csv", static=True)
+    assert message.startswith("f.csv: d gyro turns in 30 of 600 s (5%, the first from 120 s) of this static run")
+    assert "cut the record to its still part" in message
+    assert motion_warnings(channels, fs, source="f.csv", static=False) == []
+
+
+def test_a_still_gyro_with_drift_and_a_spike_does_not_warn():
+    """Bias drift (a random walk of 0.3 deg/s over the record), flicker and one huge spike are not motion."""
+    from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise
+    from imuchar_helpers.analysis.quality import motion_warnings
+
+    fs, n = 100.0, 360_000  # 1 h
+    rng = np.random.default_rng(4)
+    columns = {}
+    for axis in "xyz":
+        x = 0.1 * rng.standard_normal(n) + flicker_noise(n, fs, 0.01, rng=rng) + random_walk_noise(n, fs, 0.3 / 60, rng=rng)
+        columns[f"d_gyro_{axis}"] = x
+    columns["d_gyro_z"][1000] += 5000.0  # one 1 s mean moves by 50 deg/s: a spike, not a turn
+    assert motion_warnings(_channels(**columns), fs, source="f.csv", static=True) == []
+
+
+@pytest.mark.shared
+def test_the_real_phone_record_is_still_and_the_real_px4_log_turns(samsung_gyro_rad_s, shared_data):
+    from imuchar_helpers.analysis.quality import moving_windows
+
+    still = moving_windows(np.degrees(samsung_gyro_rad_s), 10)  # the 6 h phone record at 10 Hz
+    assert still.size > 20_000 and not still.any()
+    path = shared_data / "logformats" / "pyulog_sample.ulg"
+    if not path.is_file():
+        pytest.skip(f"{path} not found")
+    from pyulog import ULog
+
+    data = ULog(str(path)).get_dataset("sensor_combined").data
+    gyro = np.degrees(np.column_stack([data[f"gyro_rad[{i}]"] for i in range(3)]).astype(np.float64))
+    assert moving_windows(gyro, 250).sum() >= 2
