@@ -7,8 +7,8 @@ The overlapping estimate at τ = m·τ0 from N + 1 phase points is a quadratic f
 so σ̂²/σ² is distributed as Σ λₖ zₖ², a weighted sum of independent χ²₁ variables whose weights λₖ are
 the eigenvalues of the (normalised) covariance matrix of the dᵢ. The usual χ²_ν law with Greenhall's EDF ν
 (Greenhall and Riley 2003; NIST SP 1065 §5.3) matches its mean and variance but not its logarithm's mean:
-for random-walk rate noise at τ ≈ T/3 (ν ≈ 2.5) the true E[ln σ̂²/σ²] is about 0.1 above ψ(ν/2) − ln(ν/2),
-so a fit on ln σ̂² corrected by the χ² value lifts the long end by 10 % and K by about 5 %.
+for random-walk rate noise at τ ≈ T/3 (ν ≈ 1.4) the true E[ln σ̂²/σ²] is −0.66 where ψ(ν/2) − ln(ν/2) says
+−0.86, so a fit on ln σ̂² corrected by the χ² value lifts those points by about 20 %.
 
 :func:`log_bias` computes E[ln σ̂²/σ²] from the weights themselves:
 

@@ -157,6 +157,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -688,15 +689,15 @@ class _Covariance:
 class _Problem:
     """One channel's fit data: τ, measured AVAR, EDF tables, spectral grid."""
 
-    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None, bias_table=None):
+    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None):
         self.tau = one.tau_s.astype(float)
         self.avar = one.avar.astype(float)
         self.n_terms = one.n_terms
         self.edf_data = one.edf.astype(float)
         self.n_phase = _record_length(one)
+        self.m = one.m
+        self.overlapping = one.overlapping
         self.edf_table = _edf_table(one.m, self.n_phase, one.overlapping) if edf_table is None else edf_table
-        self.bias_table = (_log_bias_table(one.m, self.n_phase, one.overlapping, self.edf_table)
-                           if bias_table is None else bias_table)
         self.spectral = _Spectral(self.tau, fs, one.n_terms) if spectral else None
         self.columns = {name: _SHAPES[name](self.tau) for name in TERM_NAMES}
         lo, hi = self.tau[0], self.tau[-1]
@@ -707,6 +708,11 @@ class _Problem:
         else:
             self.tc_grid = np.array([])
         self.tc_bounds = (grid_lo, grid_hi)
+
+    @functools.cached_property
+    def bias_table(self) -> np.ndarray:
+        """E[ln σ̂² − ln σ²] per α row and τ (built on the first covariance: a residuals-only problem never needs it)."""
+        return _log_bias_table(self.m, self.n_phase, self.overlapping, self.edf_table)
 
     def parts(self, fit: _Fit) -> dict[str, np.ndarray]:
         parts = {name: fit.coefficients[name] * self.columns[name] for name in fit.terms}
@@ -834,6 +840,12 @@ VARIANCE_PENALTY = float(scipy.stats.chi2.ppf(0.90, 1))
 RAMP_PENALTY = float(scipy.stats.chi2.ppf(0.98, 1))
 #: Penalty of a GM correlation time (an interior parameter, absent under the null): the 95 % point of χ²₁.
 TAU_C_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
+
+
+def _penalty(terms: tuple, n_gm: int) -> float:
+    """The criterion's penalty of a candidate: one per variance (the ramp's stricter), one per correlation time."""
+    variances = sum(RAMP_PENALTY if t == "R" else VARIANCE_PENALTY for t in terms) + n_gm * VARIANCE_PENALTY
+    return variances + n_gm * TAU_C_PENALTY
 
 #: Points fitted have at least this many equivalent degrees of freedom. Below two, the χ² density of σ̂² is
 #: unbounded at zero and ln σ̂² has a long lower tail that the GLS's normal approximation of ln χ²_ν badly
@@ -986,12 +998,11 @@ def fit_selected_model(
     table = _edf_table(one.m[thin], _record_length(one), one.overlapping)
     # Fitted: the thinned τ whose EDF is at least MIN_FIT_EDF (at least three points); all τ get residuals.
     fitted = (one.edf[thin] >= MIN_FIT_EDF) | (np.arange(thin.size) < 3)
-    bias = _log_bias_table(one.m[thin][fitted], _record_length(one), one.overlapping, table[:, fitted])
-    problem = _Problem(_subset(one, thin[fitted]), fs, edf_table=table[:, fitted], bias_table=bias)
+    problem = _Problem(_subset(one, thin[fitted]), fs, edf_table=table[:, fitted])
     # Every τ of the range, for the residuals: Greenhall EDF interpolated (in log τ) from the thinned points.
     log_tau = np.log(one.tau_s)
     every_table = np.exp(np.array([np.interp(log_tau, log_tau[thin], np.log(row)) for row in table]))
-    every = _Problem(one, fs, spectral=False, edf_table=every_table, bias_table=avar_law.chi2_log_bias(every_table))
+    every = _Problem(one, fs, spectral=False, edf_table=every_table)
     units = _term_units(rate_unit)
 
     # Pilot: the fullest power-law model, diagonal start, then covariance rounds on the log scale.
@@ -1012,8 +1023,7 @@ def fit_selected_model(
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        penalty = (k - n_gm) * VARIANCE_PENALTY + n_gm * TAU_C_PENALTY + ("R" in terms) * (RAMP_PENALTY - VARIANCE_PENALTY)
-        entry = (fit.chi2 + penalty, fit, terms, n_gm, k)
+        entry = (fit.chi2 + _penalty(terms, n_gm), fit, terms, n_gm, k)
         if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
             at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
         else:

@@ -92,12 +92,16 @@ def saturation_warnings(channels: pd.DataFrame, *, source: str) -> list[str]:
     return messages
 
 
-def moving_windows(x: np.ndarray, window: int) -> np.ndarray:
-    """Which ``window``-sample means of gyro axes ``x`` (samples × axes, deg/s) turn (see ``MOTION_RATE_DEG_S``)."""
-    n = x.shape[0] // window
+def moving_windows(axes, window: int) -> np.ndarray:
+    """Which ``window``-sample means of the gyro ``axes`` (1-D arrays, deg/s) turn (see ``MOTION_RATE_DEG_S``).
+
+    Each axis is averaged on a reshaped view of its own samples: no copy of the record.
+    """
+    axes = list(axes)
+    n = axes[0].size // window
     if n < 2:
         return np.zeros(0, dtype=bool)
-    means = x[: n * window].reshape(n, window, x.shape[1]).mean(axis=1)
+    means = np.column_stack([x[: n * window].reshape(n, window).mean(axis=1, dtype=float) for x in axes])
     deviation = np.abs(means - np.median(means, axis=0))
     spread = 1.4826 * np.median(deviation, axis=0)
     return np.any(deviation > np.maximum(MOTION_RATE_DEG_S, MOTION_MAD_FACTOR * spread), axis=1)
@@ -119,7 +123,8 @@ def motion_warnings(channels: pd.DataFrame, sample_rate_hz: float, *, source: st
     for device in dict.fromkeys(channels.columns.get_level_values(0)):
         if "gyro" not in set(channels[device].columns.get_level_values(0)):
             continue
-        moving = moving_windows(channels[device]["gyro"].to_numpy(dtype=float), window)
+        gyro = channels[device]["gyro"]
+        moving = moving_windows((gyro[axis].to_numpy() for axis in gyro.columns), window)
         count = int(moving.sum())
         if count < 2 or count < MOTION_SHARE * moving.size:
             continue

@@ -197,7 +197,7 @@ def test_a_still_gyro_with_drift_and_a_spike_does_not_warn():
 def test_the_real_phone_record_is_still_and_the_real_px4_log_turns(samsung_gyro_rad_s, shared_data):
     from imuchar_helpers.analysis.quality import moving_windows
 
-    still = moving_windows(np.degrees(samsung_gyro_rad_s), 10)  # the 6 h phone record at 10 Hz
+    still = moving_windows(np.degrees(samsung_gyro_rad_s).T, 10)  # the 6 h phone record at 10 Hz
     assert still.size > 20_000 and not still.any()
     path = shared_data / "logformats" / "pyulog_sample.ulg"
     if not path.is_file():
@@ -206,4 +206,4 @@ def test_the_real_phone_record_is_still_and_the_real_px4_log_turns(samsung_gyro_
 
     data = ULog(str(path)).get_dataset("sensor_combined").data
     gyro = np.degrees(np.column_stack([data[f"gyro_rad[{i}]"] for i in range(3)]).astype(np.float64))
-    assert moving_windows(gyro, 250).sum() >= 2
+    assert moving_windows(gyro.T, 250).sum() >= 2
