@@ -110,9 +110,8 @@ lock: ## re-pin requirements.lock from pyproject.toml (needs the package registr
 	@rm -rf .lock-venv
 	@echo "requirements.lock updated; update environment.yml to match"
 
-clean: ## remove the reports (keeps .venv and the generated data)
-	@case "$$IMUCHAR_OUT" in ""|.|./|/|..|../|~) echo "make clean: OUT='$$IMUCHAR_OUT' is not a report folder; give OUT=reports"; exit 2;; esac; \
-	  rm -rf -- "$$IMUCHAR_OUT"
+clean: ## remove the report folder OUT, only if a build made it (keeps .venv and the generated data)
+	@$(if $(wildcard $(PY)),$(PY),$(PYTHON)) -m imuchar_helpers.io.out_folder clean
 
 clean-all: clean ## also remove the generated data and .venv
 	rm -rf data/replica $(VENV)

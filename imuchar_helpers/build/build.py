@@ -50,6 +50,7 @@ from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, canonical_json
 from imuchar_helpers.io.reading import check_source
+from imuchar_helpers.io.out_folder import check_out, mark_out
 from imuchar_helpers.build.report import PROJECT_ROOT, display_path, merge_metrics, read_status, write_index, write_status
 
 NOTEBOOKS = PROJECT_ROOT / "notebooks"
@@ -88,21 +89,6 @@ def done_stamp(out_root: Path, run_id: str, chapter: str) -> Path:
 
 def log_path(out_root: Path, run_id: str, chapter: str) -> Path:
     return build_dir(out_root) / "logs" / run_id / f"{chapter}.log"
-
-
-def check_out(out_root: str | Path | None) -> Path:
-    """The report folder, or one line when it is empty or unusable."""
-    text = "" if out_root is None else str(out_root)
-    if not text.strip():
-        raise ImucharError("OUT is empty; give the report folder, e.g. make report OUT=reports")
-    if "\n" in text or "\0" in text:
-        raise ImucharError(f"OUT {text!r} holds a line break or NUL; choose a plain folder name")
-    path = Path(text)
-    if path.resolve() in (Path("/"), Path.home().resolve(), PROJECT_ROOT.resolve()):
-        raise ImucharError(f"OUT={text} is {path.resolve()}; give the report folder its own folder, e.g. OUT=reports")
-    if path.exists() and not path.is_dir():
-        raise ImucharError(f"OUT={text} is a file, not a folder; choose another OUT=")
-    return path
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -710,6 +696,7 @@ def report(runs_path: Path, out_root: Path) -> int:
     ``kill -9``, so no orphaned build races the next one.
     """
     out_root = check_out(out_root)
+    mark_out(out_root)
     parent = int(os.environ.get("IMUCHAR_PARENT_PID", "0") or 0)
     fds = _jobserver_fds()
     # Keep make's flags (-j, the jobserver) but none of the caller's variable definitions, which make would expand.

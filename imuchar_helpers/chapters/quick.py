@@ -27,6 +27,7 @@ from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.layout_guess import LayoutGuess, guess
 from imuchar_helpers.io.manifest import CHAPTERS_BY_KIND
+from imuchar_helpers.io.out_folder import check_out, mark_out
 from imuchar_helpers.io.outputs import atomic_write_text
 from imuchar_helpers.io.recording import read_recording
 
@@ -84,7 +85,7 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     if result.needs_rate:
         raise ImucharError(f"{path}: the file has no time column, and its rate cannot be read from the numbers; "
                            f"give the rate it was recorded at: make quick FILE=... RATE=<Hz>")
-    out.mkdir(parents=True, exist_ok=True)
+    mark_out(check_out(out))
     layout_path = out / f"{run_id}.layout.toml"
     atomic_write_text(layout_path, result.toml)
     layout = load_layout(layout_path)
