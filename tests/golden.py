@@ -2,8 +2,19 @@
 
 The snapshot is the run's merged ``metrics.json`` without ``provenance`` (the
 commit and the package versions change with every commit, not with the
-numbers). Numbers are compared with a relative tolerance (floating-point
-order of summation may differ between machines), everything else exactly.
+numbers). Numbers are compared with a relative tolerance that fits how well
+each is conditioned, everything else (names, selections, verdicts, counts) exactly:
+
+* published values, intervals and every other number: ``RTOL`` (1e-6). Across
+  machines they agree to about 5e-9 (an AMD EPYC against the snapshot's machine);
+* the noise model's diagnostics, every number under ``candidates`` and the
+  ``chi2``, ``criterion`` and ``p_value`` of a fit: ``RTOL_DIAGNOSTIC`` (1e-3).
+  A candidate that is not selected may be ill-conditioned (a Gauss-Markov time at
+  the edge of its range, two nearly collinear terms), and the optimizer stops on
+  its flat χ² valley at a point that depends on the CPU's floating-point kernels:
+  the same snapshot gave χ² 898.4117 on an AMD EPYC against 898.4204 (1.6e-5).
+  1e-3 is sixty times that, and still far below what any change of the model, its
+  weights or its data moves a χ² by.
 
 Refresh it after a change you meant, and commit the file with the change::
 
@@ -23,6 +34,11 @@ GOLDEN = Path(__file__).resolve().parent / "golden" / "replica-static.metrics.js
 VOLATILE = ("provenance",)
 RTOL = 1e-6
 ATOL = 1e-12
+#: Tolerance of the noise model's diagnostics (see the module's docstring).
+RTOL_DIAGNOSTIC = 1e-3
+#: Keys whose numbers are diagnostics wherever they sit, and keys under which every number is one.
+DIAGNOSTIC_KEYS = ("chi2", "criterion", "p_value")
+DIAGNOSTIC_SUBTREES = ("candidates",)
 
 
 def snapshot(document: dict) -> dict:
@@ -33,7 +49,7 @@ def differences(got, want, path: str = "", *, limit: int = 20) -> list[str]:
     """Where ``got`` differs from ``want``: numbers beyond RTOL/ATOL, anything else unequal (at most ``limit``)."""
     out: list[str] = []
 
-    def walk(a, b, where):
+    def walk(a, b, where, rtol=RTOL):
         if len(out) >= limit:
             return
         if isinstance(a, dict) and isinstance(b, dict):
@@ -41,12 +57,13 @@ def differences(got, want, path: str = "", *, limit: int = 20) -> list[str]:
                 if key not in a or key not in b:
                     out.append(f"{where}[{key!r}]: {'missing' if key not in a else 'not in the golden file'}")
                 else:
-                    walk(a[key], b[key], f"{where}[{key!r}]")
+                    loose = key in DIAGNOSTIC_KEYS or key in DIAGNOSTIC_SUBTREES
+                    walk(a[key], b[key], f"{where}[{key!r}]", RTOL_DIAGNOSTIC if loose else rtol)
         elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
             for i, (x, y) in enumerate(zip(a, b)):
-                walk(x, y, f"{where}[{i}]")
+                walk(x, y, f"{where}[{i}]", rtol)
         elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) and not isinstance(b, bool):
-            if not math.isclose(a, b, rel_tol=RTOL, abs_tol=ATOL):
+            if not math.isclose(a, b, rel_tol=rtol, abs_tol=ATOL):
                 out.append(f"{where}: {a!r}, golden {b!r}")
         elif a != b:
             out.append(f"{where}: {str(a)[:80]!r}, golden {str(b)[:80]!r}")
