@@ -91,6 +91,22 @@ def wanted() -> bool:
     return bool(os.environ.get(SCHEDULER_ENV) or os.environ.get("DASK"))
 
 
+def local_workers() -> int:
+    """``$DASK_WORKERS`` (default 2) as a count of local worker processes; one line when it is not a whole number ≥ 1.
+
+    Zero workers would leave every task waiting for ever, so it is refused before a cluster starts.
+    """
+    text = os.environ.get(LOCAL_WORKERS_ENV, "2").strip() or "2"
+    try:
+        workers = int(text)
+    except ValueError:
+        workers = 0
+    if workers < 1 or workers > 256:
+        raise ImucharError(f"{LOCAL_WORKERS_ENV}={text[:20]!r} is not a number of local workers (a whole number from 1 to 256); "
+                           f"set e.g. {LOCAL_WORKERS_ENV}=2")
+    return workers
+
+
 def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = None, *, local: bool = False) -> int:
     """The whole build on the cluster at ``scheduler`` (default ``$SCHEDULER``), or on a local one (``local``)."""
     try:
@@ -103,7 +119,7 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
         if scheduler:
             with Client(scheduler, timeout="30s") as client:
                 return build_on_cluster(runs_path, out_root, client)
-        workers = int(os.environ.get(LOCAL_WORKERS_ENV, "2"))
+        workers = local_workers()
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
                 Client(cluster) as client:
             return build_on_cluster(runs_path, out_root, client)

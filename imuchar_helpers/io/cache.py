@@ -359,7 +359,7 @@ def _convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit:
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    from imuchar_helpers.io import reading
+    from imuchar_helpers.io import reading, validation
 
     chosen = devices if devices is not None else tuple(layout.devices)
     for device in chosen:
@@ -377,7 +377,9 @@ def _convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit:
             for axis, column in zip(spec.axes, spec.columns):
                 what = f"{device} {sensor} {axis}"
                 index = reading._column_index(column, header, n_columns, path=path, layout=layout, what=what)
-                used.setdefault(index, what)
+                if index in used:
+                    raise validation.mapped_twice(layout.path, f"column {index + 1}{reading._named(header, index)}", used[index], what)
+                used[index] = what
                 wanted.append((device, sensor, axis, index, spec.to_si, spec.unit))
     first_data_line = skipped + (1 if layout.header else 0) + 1
     read_options = pacsv.ReadOptions(skip_rows=skipped + (1 if layout.header else 0),
@@ -446,16 +448,20 @@ def _convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit:
         result = _convert_in_chunks(path, layout, devices, folder, limit=_last_line_start(path))
         repair = f"{path} line {drop_line}: truncated last line dropped (it had fewer columns than the rest)"
         warnings.warn(repair, ImucharWarning, stacklevel=2)
-        return result[:4] + ([repair],)
+        return result[:4] + ([repair] + list(result[4]),)
     if n == 0:
         raise ImucharError(f"{path}: the file has a header but no data rows; record data or point the manifest at the right file")
     if time_index is None:
         t = np.arange(n) / layout.sample_rate_hz
         np.save(folder / "time.npy", t)
         first_t, last_t = float(t[0]), float(t[-1])
-    if repeated:
-        warnings.warn(f"{path} line {first_repeat}: {repeated} repeated timestamp(s); kept, and counted in the timing diagnostics",
-                      ImucharWarning, stacklevel=2)
+    rate, rate_source = sample_rate(layout, n, first_t, last_t, source=path)
+    # The same checks as every reader's (validation.check_time), on the memory-mapped time base; repeated stamps among them.
+    repairs = validation.check_time(path, layout, np.load(folder / "time.npy", mmap_mode="r"), rate_hz=rate, rate_source=rate_source,
+                                    stamped=time_index is not None, unit=layout.time_unit,
+                                    locate=lambda row: f"line {first_data_line + row}")
+    for message in repairs:
+        warnings.warn(message, ImucharWarning, stacklevel=2)
     # The channels side by side, one row each: the header, then each channel's raw bytes in turn.
     with open(folder / "channels.npy", "wb") as handle:
         handle.write(_npy_header({"descr": "<f8", "fortran_order": False, "shape": (len(wanted), n)}))
@@ -464,6 +470,5 @@ def _convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit:
                 part.seek(_NPY_HEADER_BYTES)
                 shutil.copyfileobj(part, handle, 16 << 20)
             out.path.unlink()
-    rate, rate_source = sample_rate(layout, n, first_t, last_t, source=path)
     columns = [(device, sensor, axis) for device, sensor, axis, *_ in wanted]
-    return n, columns, rate, rate_source, []
+    return n, columns, rate, rate_source, repairs

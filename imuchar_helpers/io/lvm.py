@@ -17,6 +17,10 @@ wins; :attr:`LvmRecord.fs_source` says which was used, and a disagreement of
 more than 1 % between the rate used and a channel's header Δt raises an
 :class:`~imuchar_helpers.errors.ImucharWarning`.
 
+A file that ends without a line end was cut mid-line (an interrupted copy or
+a power cut): its last line is dropped with a warning, never read as a number
+cut short.
+
 Only single-segment files with ``X_Columns`` ``No`` are read (what LabVIEW's
 "Write To Measurement File" writes by default); others raise
 :class:`~imuchar_helpers.errors.ImucharError`.
@@ -95,6 +99,9 @@ class LvmRecord:
 
 
 def _read_lines(path: Path) -> list[str]:
+    from imuchar_helpers.io.validation import regular_file
+
+    regular_file(path, "a LabVIEW measurement (.lvm) file")
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -105,7 +112,12 @@ def _read_lines(path: Path) -> list[str]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")  # LabVIEW on Windows writes the ANSI code page
-    return text.splitlines()
+    lines = text.splitlines()
+    if raw and not raw.endswith((b"\n", b"\r")) and lines:
+        warnings.warn(f"{path.name} line {len(lines)}: the file ends mid-line (no line end: cut off while it was written or "
+                      "copied); that last line is dropped, copy the file again if you can", ImucharWarning, stacklevel=3)
+        lines = lines[:-1]
+    return lines
 
 
 def _number(cell: str, decimal: str, path: Path, line_no: int, column: str) -> float:
@@ -195,10 +207,9 @@ def read_lvm(path, *, fs_hz: float | None = None) -> LvmRecord:
 def _header_markers(path: Path, lines: list[str]) -> list[int]:
     """The indices of the two ``***End_of_Header***`` lines, after checking the file says it is an LVM file."""
     if not lines or not lines[0].startswith("LabVIEW Measurement"):
-        found = lines[0][:40] if lines else ""
-        raise ImucharError(
-            f"{path} line 1: not a LabVIEW measurement file (starts {found!r}, not 'LabVIEW Measurement')"
-        )
+        # What it starts with is not quoted: a file that is not an LVM file may hold anything.
+        raise ImucharError(f"{path} line 1: not a LabVIEW measurement file (it does not start with 'LabVIEW Measurement'); "
+                           "point the run at the .lvm file, or fix the layout's format")
     markers = [i for i, line in enumerate(lines) if line.split(",")[0].split("\t")[0].strip() == END_OF_HEADER]
     if len(markers) < 2:
         raise ImucharError(f"{path} line {len(lines)}: expected two '{END_OF_HEADER}' lines, found {len(markers)}")

@@ -5,7 +5,10 @@ A layout with ``format = "parquet"`` maps columns as a CSV layout does: names
 ``[layout] sample_rate_hz``. A time column of Arrow's timestamp or duration type
 carries its own unit (the layout's ``unit`` is then not used). The decisions are
 the CSV reader's: null, NaN or inf in a used column and time that goes backwards
-are errors; repeated timestamps are kept and counted.
+are errors; repeated timestamps are kept and counted; and every sample passes
+:mod:`imuchar_helpers.io.validation` (value limits, which catch a corrupt data
+page's absurd values, time unit, jumps, rate changes, the rate override). Pages
+written with checksums are verified as they are read.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Column, Layout
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
+from imuchar_helpers.io.validation import regular_file
 
 _ARROW_UNIT_TO_S = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
@@ -60,15 +64,13 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     ImucharError
         One line naming the file, the column and the fix.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ImucharError(f"{path}: file not found; check the run's csv path in the manifest (relative to the manifest's folder)")
+    path = regular_file(path, "a Parquet file")
     chosen = chosen_devices(path, layout, devices)
     wanted = wanted_columns(layout, chosen)
     try:
-        handle = pq.ParquetFile(path)
+        handle = pq.ParquetFile(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({exc}); check that the file is complete or the layout's format") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({str(exc)[:120]}); check that the file is complete or the layout's format") from None
     names = list(handle.schema_arrow.names)
     mapped = {(device, sensor, axis): _name(column, names, path=path, layout=layout, what=f"{device} {sensor} {axis}")
               for device, sensor, axis, column, _ in wanted}
@@ -76,20 +78,26 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     try:
         table = handle.read(columns=sorted(set(mapped.values()) | ({time_name} if time_name else set())))
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({exc}); check that the file is complete") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({str(exc)[:120]}); the file is damaged: copy it again") from None
     n = table.num_rows
     if n == 0:
         raise ImucharError(f"{path}: the table has no rows; record data or point the manifest at the right file")
     columns = {key: _numbers(table, name, path=path, what=" ".join(key)) * to_si
                for (device, sensor, axis, _, to_si), (key, name) in zip(wanted, mapped.items())}
+    unit, unit_fixed = layout.time_unit, None
     if time_name is not None:
         time_s = _numbers(table, time_name, path=path, what="time")
         kind = table.column(time_name).type
         if not (pa.types.is_timestamp(kind) or pa.types.is_duration(kind)):
             time_s = time_s * layout.time_unit_to_s
+        else:
+            unit = kind.unit
+            unit_fixed = (f"the column's type ({kind}) gives its unit, so the program that wrote the table stored the times "
+                          "in the wrong unit: write them again, or remove [time] and set [layout] sample_rate_hz")
         time_source = "time column"
     else:
         time_s = np.arange(n) / layout.sample_rate_hz
         time_source = "sample_rate_hz (no time column)"
     return assemble(path, layout, time_s, columns, names={k: f"column '{v}'" for k, v in mapped.items()},
-                    time_source=time_source, step_name="mean time step", order_by_time=False)
+                    time_source=time_source, step_name="mean time step", order_by_time=False, stamped=time_name is not None,
+                    unit=unit, unit_fixed=unit_fixed, time_name=None if time_name is None else f"column '{time_name}'")

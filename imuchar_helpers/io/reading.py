@@ -45,6 +45,7 @@ import pyarrow.csv as pacsv
 from imuchar_helpers.io.config import suggest
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import Column, Layout
+from imuchar_helpers.io.validation import PLAUSIBLE_LIMIT, RATE_ERROR, RATE_WARNING, check_time, limit_message, mapped_twice, quoted  # noqa: F401
 from imuchar_helpers.units import AXES, SI_UNITS, TIME_UNITS_TO_S  # noqa: F401  (AXES: chapters.allan imports it from here)
 
 
@@ -114,14 +115,8 @@ class RunData:
         return self.time_s.size
 
 
-#: Beyond these magnitudes (after unit scaling) a value is no sensor's reading: a wrong unit or column.
-PLAUSIBLE_LIMIT = {"gyro": 1e5, "accel": 1e6}  # deg/s (about 280 rev/s), m/s² (about 100 000 g)
 #: The rate source of a run whose layout states its rate (``[layout] sample_rate_hz``).
 RATE_OVERRIDE = "layout override"
-#: Rate override against the time column: a warning above the first, an error above the second (relative).
-RATE_WARNING, RATE_ERROR = 0.01, 0.10
-#: Median time steps outside this range, s, are a warning that the time unit is likely wrong.
-PLAUSIBLE_STEP_S = (1e-5, 10.0)
 
 _KIND = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
          stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
@@ -274,7 +269,7 @@ def _preamble(path: Path, layout: Layout) -> tuple[int, list[str] | None, int]:
                     header = [cell.strip() for cell in row]
                     if all(cell and _is_number(cell) for cell in header):
                         raise ImucharError(
-                            f"{path} line {reader.line_num}: the header row is all numbers ({', '.join(header[:4])}"
+                            f"{path} line {reader.line_num}: the header row is all numbers ({quoted(', '.join(header[:4]))}"
                             f"{' ...' if len(header) > 4 else ''}), so the file has no header; set header = false in "
                             f"[layout] of {layout.path.name} and give the columns as 1-based indices"
                         )
@@ -284,7 +279,7 @@ def _preamble(path: Path, layout: Layout) -> tuple[int, list[str] | None, int]:
         fault = _bytes_fault(path)
         if fault:
             raise ImucharError(fault) from None
-        raise ImucharError(f"{path}: line {skipped + 1} is not CSV ({exc}); check the layout's delimiter") from None
+        raise ImucharError(f"{path}: line {skipped + 1} is not CSV ({quoted(exc)}); check the layout's delimiter") from None
     except (OSError, EOFError, zlib.error) as exc:
         raise ImucharError(_gzip_reason(path, exc)) from None
     if layout.header and header is None:
@@ -306,11 +301,29 @@ def _column_index(column: Column, header: list[str] | None, n_columns: int, *, p
     if header is None:
         raise ImucharError(f"{layout.path}: {what} is given by name ('{column}') but the layout says header = false; use a 1-based column index")
     if column not in header:
+        names = set(_layout_names(layout))
+        if not set(header) & names:
+            line = layout.delimiter.join(header)
+            other = next((d for d in (",", ";", "\t", "|", " ") if d != layout.delimiter and set(c.strip() for c in line.split(d)) & names), None)
+            if other is not None:
+                raise ImucharError(f"{path}: column '{column}' ({what}) is not in the header (only one column was found: check the "
+                                   f"layout's delimiter; the header is separated by {other!r}, the layout {layout.path.name} says "
+                                   f"{layout.delimiter!r})")
+            # Nothing of the layout is in this first line: it may not be a recording at all, so none of it is quoted.
+            raise ImucharError(f"{path}: none of the columns of the layout {layout.path.name} (such as '{column}') is in the file's "
+                               "first line, so it is not the header this layout describes; point the run at the recording, or "
+                               "fix the layout's column names or delimiter")
         hint = suggest(column, header, cutoff=0.6,
-                       otherwise=f"the header has {', '.join(header[:12])}{' ...' if len(header) > 12 else ''}")
+                       otherwise=f"the header has {quoted(', '.join(header[:12]))}{' ...' if len(header) > 12 else ''}")
         delim = " (only one column was found: check the layout's delimiter)" if len(header) == 1 else ""
         raise ImucharError(f"{path}: column '{column}' ({what}) is not in the header{delim}; {hint}; fix the layout {layout.path.name}")
     return header.index(column)
+
+
+def _layout_names(layout: Layout) -> list[str]:
+    """Every column name the layout maps (time included)."""
+    names = [layout.time_column] if isinstance(layout.time_column, str) else []
+    return names + [c for device in layout.devices.values() for spec in device.values() for c in spec.columns if isinstance(c, str)]
 
 
 def _diagnose(path: Path, layout: Layout, skipped: int, used: dict[int, str], n_columns: int) -> tuple[str, int | None]:
@@ -344,8 +357,11 @@ def _diagnose(path: Path, layout: Layout, skipped: int, used: dict[int, str], n_
             for index, what in used.items():
                 cell = row[index].strip()
                 if cell and not _is_number(cell):
+                    if line == first_data_line:  # no row read yet: perhaps not a recording, so its text is not quoted
+                        return (f"{path} line {line}, column {index + 1} ({what}): the first data row is not numbers; "
+                                "point the run at the recording, or check the layout's header and column map", None)
                     return (
-                        f"{path} line {line}, column {index + 1} ({what}): '{cell}' is not a number; "
+                        f"{path} line {line}, column {index + 1} ({what}): {quoted(cell)} is not a number; "
                         "fix the cell or check the layout's column map",
                         None,
                     )
@@ -413,8 +429,7 @@ def read_run(path: str | Path, layout: Layout, *, devices: tuple[str, ...] | Non
 
     def claim(index: int, what: str) -> None:
         if index in used:
-            raise ImucharError(f"{layout.path}: column {index + 1}{_named(header, index)} is mapped twice, as {used[index]} and as "
-                               f"{what}; each column holds one quantity: fix the layout's column map")
+            raise mapped_twice(layout.path, f"column {index + 1}{_named(header, index)}", used[index], what)
         used[index] = what
 
     time_index = None
@@ -451,16 +466,20 @@ def read_run(path: str | Path, layout: Layout, *, devices: tuple[str, ...] | Non
         time_s = raw_time * layout.time_unit_to_s
         _check_scaled(time_s, raw_time, path, first_data_line, time_index, "time", "time", layout.time_unit)
         _check_time(time_s, raw_time, path, first_data_line, time_index, layout.time_unit)
-        repairs += _time_unit_warnings(time_s, raw_time, path, time_index, layout)
     else:
         time_s = np.arange(n) / layout.sample_rate_hz
     rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=path)
-    if rate_source == RATE_OVERRIDE and time_index is not None:
-        repairs += _rate_override_warnings(time_s, rate, path, layout)
+    repairs += check_time(path, layout, time_s, rate_hz=rate, rate_source=rate_source, stamped=time_index is not None,
+                          unit=layout.time_unit, locate=csv_locator(path, first_data_line))
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=2)
     return RunData(source=path, time_s=np.ascontiguousarray(time_s, dtype=float), channels=frame,
                    sample_rate_hz=float(rate), rate_source=rate_source, warnings=tuple(repairs), sha256=digest)
+
+
+def csv_locator(path: Path, first_data_line: int):
+    """``locate`` for :mod:`imuchar_helpers.io.validation`: a data row's index as "line N" of the file."""
+    return lambda row: f"line {_row_lines(path, first_data_line, [row])[0]}"
 
 
 def sample_rate(layout: Layout, n: int, first_s: float, last_s: float, *, source, step_name: str = "mean time step") -> tuple[float, str]:
@@ -585,10 +604,7 @@ def _check_scaled(values: np.ndarray, raw: np.ndarray, path: Path, first_data_li
             return
         first = int(np.argmax(bad))
         line = _row_lines(path, first_data_line, [first])[0]
-        raise ImucharError(
-            f"{path} line {line}, column {index + 1} ({what}): {raw[first]:.6g} {unit} is {abs(values[first]):.3g} {SI_UNITS[sensor]}, "
-            f"beyond any {sensor} (limit {limit:g} {SI_UNITS[sensor]}); check the layout's unit ('{unit}') and column map"
-        )
+        raise ImucharError(f"{path} line {line}, column {index + 1} ({what}): " + limit_message(sensor, float(values[first]), f"{raw[first]:.6g} {unit}"))
     if bad.any():
         first = int(np.argmax(bad))
         line = _row_lines(path, first_data_line, [first])[0]
@@ -617,48 +633,3 @@ def _check_time(time_s: np.ndarray, raw: np.ndarray, path: Path, first_data_line
             f"{path} line {line}, column {index + 1} (time): time goes backwards "
             f"({time_s[first - 1]:.6g} s then {time_s[first]:.6g} s); sort the rows by time or split the file into runs"
         )
-    repeated = int((steps == 0).sum())
-    if repeated:
-        first = int(np.argmax(steps == 0)) + 1
-        line = _row_lines(path, first_data_line, [first])[0]
-        warnings.warn(
-            f"{path} line {line}: {repeated} repeated timestamp(s); kept, and counted in the timing diagnostics",
-            ImucharWarning,
-            stacklevel=3,
-        )
-
-
-def _time_unit_warnings(time_s: np.ndarray, raw: np.ndarray, path: Path, index: int, layout: Layout) -> list[str]:
-    """A warning when the declared time unit gives steps no IMU log has (over 10 s or under 10 µs), naming the likely unit."""
-    steps = np.diff(raw)
-    steps = steps[steps > 0]
-    if steps.size == 0:
-        return []
-    raw_step = float(np.median(steps))
-    step_s = raw_step * layout.time_unit_to_s
-    low, high = PLAUSIBLE_STEP_S
-    if low <= step_s <= high:
-        return []
-    likely = min(TIME_UNITS_TO_S, key=lambda u: abs(math.log10(raw_step * TIME_UNITS_TO_S[u] / 0.01)))
-    hint = (f"if the column is in {likely}, set unit = \"{likely}\" in [time] of {layout.path.name}"
-            if likely != layout.time_unit else "check the time column")
-    return [f"{path}, column {index + 1} (time): with unit '{layout.time_unit}' the median time step is {step_s:.3g} s "
-            f"(a {1.0 / step_s:.3g} Hz record), which no IMU log has; {hint}"]
-
-
-def _rate_override_warnings(time_s: np.ndarray, rate: float, path: Path, layout: Layout) -> list[str]:
-    """The layout's sample_rate_hz against the time column: a warning above 1 %, an error above 10 %."""
-    span = float(time_s[-1] - time_s[0]) if time_s.size > 1 else 0.0
-    if span <= 0:
-        return []
-    derived = (time_s.size - 1) / span
-    off = abs(rate - derived) / derived
-    if off > RATE_ERROR:
-        raise ImucharError(
-            f"{layout.path}: sample_rate_hz = {rate:g} in [layout] but the time column of {path.name} gives {derived:.6g} Hz "
-            f"({rate / derived:.3g}× apart); remove the override, or fix the [time] unit"
-        )
-    if off > RATE_WARNING:
-        return [f"{layout.path}: sample_rate_hz = {rate:g} in [layout] is {100 * off:.1f} % from the time column's "
-                f"{derived:.6g} Hz; the override is the run's rate (the Allan deviation's τ follows it), the time column only orders and spaces the samples: fix whichever is wrong"]
-    return []

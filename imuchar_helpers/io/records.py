@@ -1,11 +1,13 @@
 """What every non-CSV reader shares: devices chosen, field paths, time put in order, a RunData assembled.
 
-The CSV reader (:mod:`imuchar_helpers.io.reading`) has its own line-exact checks;
-the bag, ULog, LVM and Parquet readers hand their columns here so that every
-format gets the same decisions:
+The CSV reader (:mod:`imuchar_helpers.io.reading`) finds its lines itself;
+the bag, ULog, LVM and Parquet readers hand their columns here, and every
+reader's samples then pass the same checks (:mod:`imuchar_helpers.io.validation`):
 
 * errors: a NaN or inf value in a used field (naming the field and the first
-  sample), fewer than two samples with distinct times;
+  sample), fewer than two samples with distinct times, and every error of
+  :mod:`~imuchar_helpers.io.validation` (a field mapped twice, values beyond any
+  sensor, an implausible time unit, jumps, a changing rate, a wrong rate override);
 * repaired with a warning: samples out of time order (a bag's messages arrive
   out of header-stamp order; they are sorted and counted), repeated timestamps
   (kept and counted by the timing diagnostics), as the CSV reader does.
@@ -24,6 +26,7 @@ import pandas as pd
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.reading import RunData, sample_rate
+from imuchar_helpers.io.validation import check_mapping, check_time, check_values
 
 _FIELD_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
@@ -88,16 +91,14 @@ def put_in_time_order(time_s: np.ndarray, *, source: Path, what: str) -> tuple[n
                         f"{time_s[first]:.9g} s after {time_s[first - 1]:.9g} s); sorted by time, and counted in the timing diagnostics")
     else:
         order = np.arange(time_s.size)
-    repeated = int((np.diff(time_s[order]) == 0).sum())
-    if repeated:
-        messages.append(f"{source}: {repeated} repeated timestamp(s); kept, and counted in the timing diagnostics")
-    return order, messages
+    return order, messages  # repeated times are counted by validation.check_time
 
 
 def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[tuple[str, str, str], np.ndarray], *,
              names: Mapping[tuple[str, str, str], str], time_source: str, step_name: str,
              clocks: Mapping[str, np.ndarray] | None = None, repairs: Sequence[str] = (), what: str = "sample",
-             order_by_time: bool = True) -> RunData:
+             order_by_time: bool = True, stamped: bool = True, unit: str | None = None, unit_fixed: str | None = None,
+             time_name: str | None = None, stamp_rate_hz: float | None = None, stamps: str = "time column") -> RunData:
     """A :class:`RunData` from a reader's columns (already in deg/s or m/s²), in time order.
 
     Parameters
@@ -113,7 +114,14 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
     order_by_time : bool
         Sort out-of-order samples with a warning (bags, logs); when False, a backwards step is an error
         (tables, which the CSV reader treats so too).
+    stamped, unit, unit_fixed, stamp_rate_hz, stamps : optional
+        For :func:`imuchar_helpers.io.validation.check_time`: whether ``time_s`` are the recording's stamps,
+        the unit the layout declared, the fix when the format fixes the unit, the stamps' rate when ``time_s``
+        was remade from an override, and what the stamps are called.
+    time_name : str, optional
+        The time's column or field, checked not to be mapped as a channel too.
     """
+    check_mapping(layout.path, names, time_name)
     time_s = np.asarray(time_s, dtype=float)
     n = time_s.size
     bad = ~np.isfinite(time_s)
@@ -136,12 +144,14 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
             raise ImucharError(f"{source}: time goes backwards at sample {first + 1} ({time_s[first - 1]:.6g} s then "
                                f"{time_s[first]:.6g} s); sort the rows by time or split the file into runs")
         order = np.arange(n)
-        if (steps == 0).any():
-            repairs.append(f"{source}: {int((steps == 0).sum())} repeated timestamp(s); kept, and counted in the timing diagnostics")
     frame = pd.DataFrame({key: np.asarray(values, dtype=float)[order] for key, values in columns.items()})
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["device", "sensor", "axis"])
     time_s = np.ascontiguousarray(time_s[order])
     rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=source, step_name=step_name)
+    locate = lambda i: f"{what} {i + 1}"  # noqa: E731
+    check_values(source, {key: frame[key].to_numpy() for key in columns}, names, locate=locate)
+    repairs += check_time(source, layout, time_s, rate_hz=rate, rate_source=rate_source, stamped=stamped, unit=unit,
+                          unit_fixed=unit_fixed, locate=locate, stamp_rate_hz=stamp_rate_hz, what=stamps)
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=3)
     return RunData(source=source, time_s=time_s, channels=frame, sample_rate_hz=float(rate), rate_source=rate_source,

@@ -30,7 +30,15 @@ Decisions (tested in ``tests/io/test_rosbag.py``):
   the receive time is used, with a warning; some stamps zero and others not is
   an error that asks for ``[time] source = "receive"``;
 * several Imu topics and no ``topic``: an error listing them with their counts
-  and rates; the reader never picks one silently.
+  and rates; the reader never picks one silently;
+* several publishers on the topic (ROS 1 connections from different nodes,
+  distinct ``header.frame_id``, or header stamps that go back in more than
+  :data:`MAX_INTERLEAVED` of the messages as received: two stamp sequences
+  interleaved) are refused with one line, never merged into one faster stream;
+* a bag whose index counts another number of messages on the topic than it
+  holds is a warning; a FIFO or device given as the bag or inside a ROS 2 bag's
+  folder is refused before anything opens it; then every sample passes
+  :mod:`imuchar_helpers.io.validation`.
 
 References
 ----------
@@ -53,11 +61,17 @@ from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.records import assemble, chosen_devices, field_path, get_field, wanted_columns
+from imuchar_helpers.io.validation import quoted, regular_file
 
 #: The message types listed as IMU topics (ROS 2 spelling and ROS 1 spelling).
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 #: The suffixes of bag files (a ROS 2 bag may also be named by its folder).
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
+#: Header stamps going back in more than this share of the messages (as received) are two publishers interleaved.
+MAX_INTERLEAVED = 0.05
+#: A bag's stamps are nanoseconds: the fix when their rate is implausible.
+_STAMP_FIX = ("a bag's header stamps are nanoseconds, so the publisher stamped them wrong: set [time] source = \"receive\" "
+              "in the layout to use the bag's receive time")
 
 
 @dataclass(frozen=True)
@@ -92,20 +106,29 @@ def bag_location(path: str | Path) -> Path:
         nor a ``.db3``/``.mcap`` file beside one.
     """
     path = Path(path)
+    regular_file(path, "a ROS bag", folder_ok=True)
     if path.is_dir():
-        if not (path / "metadata.yaml").is_file():
+        if not (path / "metadata.yaml").exists():
             raise ImucharError(f"{path}: a folder but not a ROS 2 bag (no metadata.yaml in it); point the run at the bag's folder or its .bag file")
+        _regular_inside(path)
         return path
-    if not path.exists():
-        raise ImucharError(f"{path}: file not found; check the run's csv path in the manifest (relative to the manifest's folder)")
     if path.suffix == ".bag":
         return path
     if path.suffix in (".db3", ".mcap"):
+        if (path.parent / "metadata.yaml").exists():
+            _regular_inside(path.parent)
         if not (path.parent / "metadata.yaml").is_file():
             raise ImucharError(f"{path}: a ROS 2 {path.suffix} file needs its bag's metadata.yaml beside it; "
                                "keep the bag folder whole (or re-record with ros2 bag record) and point the run at the folder")
         return path.parent
     raise ImucharError(f"{path}: not a ROS bag (a .bag file, or a ROS 2 bag folder, .db3 or .mcap); check the path or the layout's format")
+
+
+def _regular_inside(folder: Path) -> None:
+    """Every file of a ROS 2 bag's folder (metadata.yaml and the storage files) regular: a FIFO inside is never opened."""
+    for entry in sorted(folder.iterdir()):
+        if entry.name == "metadata.yaml" or entry.suffix in (".db3", ".mcap", ".zstd", ".db3-shm", ".db3-wal"):
+            regular_file(entry, f"a file of the ROS 2 bag {folder.name}")
 
 
 @contextmanager
@@ -204,9 +227,12 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
             info = TopicInfo(layout.topic, connections[layout.topic][0].msgtype, 0, float("nan"), 0.0)
         else:
             info = choose_topic(path, bag_topics(path), layout.topic, where=where)
+        on_topic = connections[info.topic]
+        _one_node(path, info.topic, on_topic)
         receive, stamps, values = [], [], {column: [] for column in paths}
+        frames: dict[str, int] = {}
         has_header = True
-        for connection, timestamp, raw in reader.messages(connections=connections[info.topic]):
+        for connection, timestamp, raw in reader.messages(connections=on_topic):
             message = reader.deserialize(raw, connection.msgtype)
             receive.append(timestamp)
             if has_header:
@@ -216,6 +242,8 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
                     has_header = False
                 else:
                     stamps.append(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+                    frame = str(getattr(header, "frame_id", ""))
+                    frames[frame] = frames.get(frame, 0) + 1
             for column, tokens in paths.items():
                 try:
                     values[column].append(float(get_field(message, tokens)))
@@ -226,9 +254,18 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
                                        "\"angular_velocity.x\"") from None
     if len(receive) < 2:
         raise ImucharError(f"{path}: topic {info.topic} holds {len(receive)} message(s); a run needs at least two samples")
+    indexed = sum(int(getattr(c, "msgcount", 0) or 0) for c in on_topic)
+    index_note = ([f"{path}: the bag's index counts {indexed} messages on {info.topic} but {len(receive)} were read (a damaged "
+                   "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag reindex)"]
+                  if indexed and indexed != len(receive) else [])
+    if len(frames) > 1:
+        listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(), key=lambda kv: -kv[1])[:4])
+        raise ImucharError(f"{path}: topic {info.topic} carries {len(frames)} sensors (header.frame_id {listed}{' ...' if len(frames) > 4 else ''}); "
+                           "several publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag "
+                           "by frame_id (rosbag filter / ros2 bag filter) and read each part as its own run")
 
     receive_s = np.asarray(receive, dtype=np.int64) / 1e9
-    repairs: list[str] = []
+    repairs: list[str] = index_note
     clocks: dict[str, np.ndarray] = {}
     stamps_ns = np.asarray(stamps, dtype=np.int64) if has_header else None
     if layout.time_source == "receive":
@@ -249,7 +286,26 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
         else:
             time_s, time_source, step_name = stamps_ns / 1e9, "header stamp", "mean header-stamp step"
             clocks["receive time"] = receive_s
+            back = int((np.diff(stamps_ns) < 0).sum())
+            if back > MAX_INTERLEAVED * (len(receive) - 1):
+                raise ImucharError(f"{path}: the header stamps on {info.topic} go back in {back} of {len(receive)} messages as received: "
+                                   "two stamp sequences interleave (several publishers on one topic, or two clocks); record each "
+                                   "publisher on its own topic, or set [time] source = \"receive\" if one node re-stamps them")
     columns = {(device, sensor, axis): np.asarray(values[column]) * to_si for device, sensor, axis, column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {info.topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=time_source, step_name=step_name,
-                    clocks=clocks, repairs=repairs, what="message")
+                    clocks=clocks, repairs=repairs, what="message", unit_fixed=_STAMP_FIX if time_source == "header stamp" else
+                    "the bag's receive times are nanoseconds: check the recording", stamps=time_source)
+
+
+def _one_node(path: Path, topic: str, connections) -> None:
+    """ROS 1 connections on ``topic`` from more than one node (``callerid``): refused, they are several publishers."""
+    nodes = {}
+    for connection in connections:
+        caller = getattr(getattr(connection, "ext", None), "callerid", None)
+        if caller and int(getattr(connection, "msgcount", 1) or 0):
+            nodes[caller] = nodes.get(caller, 0) + int(getattr(connection, "msgcount", 0) or 0)
+    if len(nodes) > 1:
+        listed = ", ".join(f"{quoted(node, 40)} ({count} messages)" for node, count in sorted(nodes.items())[:4])
+        raise ImucharError(f"{path}: topic {topic} has {len(nodes)} publishers ({listed}); several publishers on one topic cannot be "
+                           "one run: record each on its own topic, or split the bag by publisher (rosbag filter) and read each part as its own run")

@@ -23,7 +23,11 @@ Decisions: samples out of timestamp order are sorted and counted (a warning),
 repeated timestamps kept and counted; the logger's own dropout records inside
 the topic's time span are reported as a warning (their samples are missing and
 show as gaps in the timing diagnostics); several instances of the topic and no
-``instance`` is an error listing them with their counts and rates.
+``instance`` is an error listing them with their counts and rates. A log that
+pyulog flags as corrupt (``file_corruption``: damaged messages it skipped) and a
+log cut short (its last message incomplete: an interrupted copy) are warnings;
+then every sample passes :mod:`imuchar_helpers.io.validation` (a time unit
+declared wrong, such as µs stamps read as ms, is an error naming the unit).
 
 References
 ----------
@@ -42,6 +46,7 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.validation import regular_file
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
 
 #: Topics that carry IMU samples in PX4 logs, in the order a guess prefers them.
@@ -63,15 +68,36 @@ class UlogTopic:
         return f"{self.name} instance {self.instance} ({self.count} samples, {rate})"
 
 
+class _WatchedFile:
+    """A read-only file that remembers whether a read came back short of what was asked (a file cut mid-message)."""
+
+    def __init__(self, handle):
+        self.handle = handle
+        self.short = False
+
+    def read(self, size=-1):
+        data = self.handle.read(size)
+        if size is not None and size > 0:
+            self.short = 0 < len(data) < size
+        return data
+
+    def __getattr__(self, name):
+        return getattr(self.handle, name)
+
+
 def _load(path: Path, topics: Sequence[str] | None = None):
     from pyulog import ULog
 
-    if not path.is_file():
-        raise ImucharError(f"{path}: file not found; check the run's csv path in the manifest (relative to the manifest's folder)")
+    regular_file(path, "a PX4 ULog (.ulg) file")
     try:
-        return ULog(str(path), message_name_filter_list=list(topics) if topics else None)
+        with open(path, "rb") as handle:
+            watched = _WatchedFile(handle)
+            log = ULog(watched, message_name_filter_list=list(topics) if topics else None)
     except Exception as exc:  # pyulog raises many types on damaged input; the user needs one line
-        raise ImucharError(f"{path}: cannot be read as a PX4 ULog ({type(exc).__name__}: {exc}); check that the file is a complete .ulg") from None
+        raise ImucharError(f"{path}: cannot be read as a PX4 ULog ({type(exc).__name__}: {str(exc)[:120]}); "
+                           "check that the file is a complete .ulg") from None
+    log.imuchar_cut = watched.short
+    return log
 
 
 def _topic(data) -> UlogTopic:
@@ -131,6 +157,12 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
     if time_s.size < 2:
         raise ImucharError(f"{path}: {topic} holds {time_s.size} sample(s); a run needs at least two samples")
     repairs = []
+    if log.file_corruption:
+        repairs.append(f"{path}: the log is corrupt (pyulog found damaged messages and skipped them); samples around them are "
+                       "missing and show as gaps in the timing diagnostics: copy the log again from the logger's card if you can")
+    if getattr(log, "imuchar_cut", False):
+        repairs.append(f"{path}: the log is cut short (its last message is incomplete: an interrupted copy or a power cut); "
+                       "the samples before it are used: copy the log again from the logger's card if you can")
     start, stop = time_s.min() / layout.time_unit_to_s, time_s.max() / layout.time_unit_to_s
     dropouts = [d.duration for d in log.dropouts if d.duration > 0 and start <= d.timestamp <= stop] if time_field == "timestamp" else []
     if dropouts:
@@ -139,4 +171,5 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
     columns = {(device, sensor, axis): np.asarray(fields[column], dtype=np.float64) * to_si for device, sensor, axis, column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=f"{topic} {time_field}",
-                    step_name=f"mean {time_field} step", repairs=repairs)
+                    step_name=f"mean {time_field} step", repairs=repairs, unit=layout.time_unit,
+                    time_name=f"field {time_field!r} of {topic}", stamps=f"{time_field} field")

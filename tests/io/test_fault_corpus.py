@@ -142,8 +142,9 @@ FAULTS = [
     Fault("backwards-time", "error", r"line 101, column 1 \(time\): time goes backwards .*sort the rows", csv=lambda p: _cell(p, 100, 1, "10.0")),
     Fault("counter-wrap", "error", r"the time counter wraps around .*32-bit counter.*unwrap it", csv=_wrap),
     Fault("repeated-timestamp", "warning", r"line 7: 1 repeated timestamp", csv=lambda p: _cell(p, 6, 1, _lines(p)[5].split(",")[0])),
-    Fault("ms-declared-s", "warning", r"with unit 's' the median time step is 50 s .*set unit = \"ms\"", layout=_layout('unit = "ms"', 'unit = "s"')),
-    Fault("ms-declared-ns", "warning", r"with unit 'ns' .*set unit = \"ms\"", layout=_layout('unit = "ms"', 'unit = "ns"')),
+    Fault("ms-declared-s", "error", r"with time column unit 's' the median time step is 50 s, a 0\.02 Hz record.*set unit = \"ms\"",
+          layout=_layout('unit = "ms"', 'unit = "s"')),
+    Fault("ms-declared-ns", "error", r"with time column unit 'ns' .*set unit = \"ms\"", layout=_layout('unit = "ms"', 'unit = "ns"')),
     Fault("too-few-samples", "error", r"only 1 sample\(s\)", csv=lambda p: _put(p, _lines(p)[:2])),
     # --- the layout
     Fault("tab-written-as-backslash-t", "error", r"delimiter = '\\t' in \[layout\] is not a tab but 2 characters; write delimiter = \"\\t\"",
