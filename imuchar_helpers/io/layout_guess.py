@@ -35,6 +35,7 @@ import numpy as np
 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.reading import _open_text
+from imuchar_helpers.io.validation import guess_time_unit, regular_file
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2, PLAUSIBLE_ARW_DEG_RT_HR, gyro_unit_evidence
 
 _GYRO_WORDS = ("gyro", "gyr", "gyroscope", "omega", "angvel", "angular", "ang", "rate", "rot", "w", "g")
@@ -157,8 +158,26 @@ def _is_time_name(name: str) -> str | None:
     return None
 
 
-def _time_unit_from_values(column: np.ndarray) -> tuple[str, str]:
-    """A time column's unit from its values: epoch magnitudes first, then the step that gives a typical IMU rate."""
+def _total_rows(path: Path, fmt: str, seen: int) -> float | None:
+    """About how many rows the table has (for the time unit's plausible span); None when it cannot be told cheaply."""
+    try:
+        if fmt == "parquet":
+            import pyarrow.parquet as pq
+
+            return float(pq.ParquetFile(path).metadata.num_rows)
+        if fmt == "csv" and path.suffix != ".gz":
+            with open(path, "rb") as handle:
+                head = handle.read(1 << 20)
+            lines = head.count(b"\n")
+            return float(max(lines, seen)) if len(head) < (1 << 20) else path.stat().st_size * lines / len(head) if lines else None
+    except (OSError, ValueError, ImportError):
+        return None
+    return float(seen) if fmt == "lvm" else None
+
+
+def _time_unit_from_values(column: np.ndarray, n_rows: float | None = None) -> tuple[str, str]:
+    """A time column's unit from its values: epoch magnitudes first, then the rules of
+    :func:`imuchar_helpers.io.validation.guess_time_unit` (a plausible rate, and a plausible span of ``n_rows``)."""
     first = float(np.nanmedian(column[: min(column.size, 50)]))
     for unit, epoch in (("s", 1e9), ("ms", 1e12), ("us", 1e15), ("ns", 1e18)):
         if 0.8 * epoch < abs(first) < 4 * epoch:
@@ -168,8 +187,12 @@ def _time_unit_from_values(column: np.ndarray) -> tuple[str, str]:
     if step <= 0:
         return "s", "nothing (the column does not increase): CHECK"
     factors = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
-    unit = min(factors, key=lambda u: abs(math.log(1.0 / (step * factors[u]) / _TYPICAL_RATE_HZ)))
-    return unit, f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}"
+    unit = guess_time_unit(step, n_rows) or guess_time_unit(step)
+    if unit is None:
+        unit = min(factors, key=lambda u: abs(math.log(1.0 / (step * factors[u]) / _TYPICAL_RATE_HZ)))
+        return unit, f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}, though no unit gives an IMU's rate: CHECK"
+    span = f", {n_rows * step * factors[unit]:.4g} s in all" if n_rows else ""
+    return unit, f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}{span}"
 
 
 def _accel_unit(block: np.ndarray) -> tuple[str, str]:
@@ -258,7 +281,8 @@ def _guess_table(path: Path, fmt: str, names: list[str], values: np.ndarray, *, 
                     time_index, column_basis = i, "the first column that increases on every row"
                     break
         if time_index is not None and time_unit is None:
-            time_unit, time_basis = _time_unit_from_values(values[:, time_index]) if values.shape[0] > 2 else ("s", "nothing: CHECK")
+            time_unit, time_basis = (_time_unit_from_values(values[:, time_index], _total_rows(path, fmt, values.shape[0]))
+                                     if values.shape[0] > 2 else ("s", "nothing: CHECK"))
     rate = rate_hz
     if rate_known is not None:
         rate = rate_known[0]
@@ -541,6 +565,7 @@ def guess(path: str | Path, *, rows: int = 2000, rate_hz: float | None = None) -
     path = Path(path)
     if not path.exists():
         raise ImucharError(f"{path}: file not found; give the recording to guess a layout from")
+    regular_file(path, "a recording", folder_ok=True)  # a FIFO or device is refused before anything opens it
     if rate_hz is not None and not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
         raise ImucharError(f"the rate {rate_hz!r} is not a positive number of Hz; give RATE=100 for 100 Hz")
     fmt = recording_format(path)

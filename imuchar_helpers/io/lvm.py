@@ -319,10 +319,13 @@ def _time_column_step(path: Path, column: np.ndarray, name: str, line_numbers: l
     steps = np.diff(column)
     if steps.size == 0:
         raise ImucharError(f"{path} line {line_numbers[0]}: a single complete row; a rate cannot be estimated")
-    if np.any(steps <= 0):
-        bad = line_numbers[1 + int(np.argmax(steps <= 0))]
-        raise ImucharError(f"{path} line {bad}: the {name!r} column does not increase; check the file")
-    median_step = float(np.median(steps))
+    if np.any(steps < 0):  # the same message as every reader's (io/validation.py); repeated times are counted there
+        i = 1 + int(np.argmax(steps < 0))
+        raise ImucharError(f"{path} line {line_numbers[i]}: time goes backwards ({column[i - 1]:.6g} s then {column[i]:.6g} s); "
+                           "sort the rows by time or split the file into runs")
+    if not np.any(steps > 0):
+        raise ImucharError(f"{path} line {line_numbers[0]}: the {name!r} column never increases; check the file")
+    median_step = float(np.median(steps[steps > 0]))
     regular = np.max(np.abs(steps - median_step)) <= 0.05 * median_step
     return float((column[-1] - column[0]) / (column.size - 1)) if regular else median_step
 

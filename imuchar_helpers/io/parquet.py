@@ -25,7 +25,7 @@ from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Column, Layout
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
-from imuchar_helpers.io.validation import regular_file
+from imuchar_helpers.io.validation import quoted, regular_file
 
 _ARROW_UNIT_TO_S = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
@@ -70,7 +70,7 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     try:
         handle = pq.ParquetFile(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({str(exc)[:120]}); check that the file is complete or the layout's format") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); check that the file is complete or the layout's format") from None
     names = list(handle.schema_arrow.names)
     mapped = {(device, sensor, axis): _name(column, names, path=path, layout=layout, what=f"{device} {sensor} {axis}")
               for device, sensor, axis, column, _ in wanted}
@@ -78,7 +78,7 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     try:
         table = handle.read(columns=sorted(set(mapped.values()) | ({time_name} if time_name else set())))
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({str(exc)[:120]}); the file is damaged: copy it again") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); the file is damaged: copy it again") from None
     n = table.num_rows
     if n == 0:
         raise ImucharError(f"{path}: the table has no rows; record data or point the manifest at the right file")

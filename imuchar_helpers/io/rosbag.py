@@ -147,7 +147,7 @@ def _opened(path: Path):
     except ImucharError:
         raise
     except Exception as exc:  # rosbags raises many types on damaged input; the user needs one line
-        raise ImucharError(f"{path}: cannot be read as a ROS bag ({type(exc).__name__}: {exc}); check that the recording is complete") from None
+        raise ImucharError(f"{path}: cannot be read as a ROS bag ({type(exc).__name__}: {quoted(exc, 120)}); check that the recording is complete") from None
     finally:
         if reader is not None and reader.stack is not None:
             reader.close()

@@ -46,7 +46,7 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.reading import RunData
-from imuchar_helpers.io.validation import regular_file
+from imuchar_helpers.io.validation import quoted, regular_file
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
 
 #: Topics that carry IMU samples in PX4 logs, in the order a guess prefers them.
@@ -94,7 +94,7 @@ def _load(path: Path, topics: Sequence[str] | None = None):
             watched = _WatchedFile(handle)
             log = ULog(watched, message_name_filter_list=list(topics) if topics else None)
     except Exception as exc:  # pyulog raises many types on damaged input; the user needs one line
-        raise ImucharError(f"{path}: cannot be read as a PX4 ULog ({type(exc).__name__}: {str(exc)[:120]}); "
+        raise ImucharError(f"{path}: cannot be read as a PX4 ULog ({type(exc).__name__}: {quoted(exc, 120)}); "
                            "check that the file is a complete .ulg") from None
     log.imuchar_cut = watched.short
     return log

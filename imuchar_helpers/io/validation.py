@@ -290,7 +290,8 @@ def _rate_change(source: Path, time_s: np.ndarray, step: float, n: int, *, locat
     if not changed.any():
         return
     part = int(np.argmax(changed))
-    raise ImucharError(f"{source}: the rate changes inside the record, from {1.0 / reference:.4g} Hz to {1.0 / means[part]:.4g} Hz "
+    most = means[int(np.argmax(np.abs(means - reference)))]
+    raise ImucharError(f"{source}: the rate changes inside the record, from {1.0 / reference:.4g} Hz to {1.0 / most:.4g} Hz "
                        f"by {locate(int(edges[part]))} (part {part + 1} of {RATE_PARTS}); split the recording where the rate "
                        "changes into separate runs, one rate each")
 
