@@ -110,11 +110,15 @@ def value_fault(values: np.ndarray, sensor: str) -> int | None:
     return None
 
 
-def limit_message(sensor: str, value_si: float, raw: str) -> str:
-    """``"... is 4.01e+04 deg/s, beyond any gyro (limit 3e+04 deg/s); ..."`` with the fix for a unit or a corrupt file."""
+def limit_message(sensor: str, value_si: float, raw: str | None = None) -> str:
+    """``"700 rad/s is 4.01e+04 deg/s, beyond any gyro (limit 30000 deg/s); ..."`` with the fix for a unit or a corrupt file.
+
+    ``raw`` is the value as written with its unit; without it the value is given in deg/s or m/s² only.
+    """
     limit = PLAUSIBLE_LIMIT[sensor]
     unit = SI_UNITS[sensor]
-    return (f"{raw} is {abs(value_si):.3g} {unit}, beyond any {sensor} (limit {limit:g} {unit}); check the layout's unit and "
+    said = f"{raw} is {abs(value_si):.3g} {unit}," if raw else f"{value_si:.3g} {unit} is"
+    return (f"{said} beyond any {sensor} (limit {limit:g} {unit}); check the layout's unit and "
             "column map, and if they are right the recording is corrupt there: copy it again from the logger")
 
 
@@ -129,8 +133,7 @@ def check_values(source: Path, columns: Mapping[tuple[str, str, str], np.ndarray
         if not math.isfinite(value):
             raise ImucharError(f"{source}: {names[key]} ({' '.join(key)}) is NaN or infinite at {locate(first)}; "
                                "remove those samples before analysis")
-        raise ImucharError(f"{source} {locate(first)}: {names[key]} ({' '.join(key)}) "
-                           + limit_message(key[1], value, f"{value:.6g} {SI_UNITS[key[1]]}"))
+        raise ImucharError(f"{source} {locate(first)}: {names[key]} ({' '.join(key)}): " + limit_message(key[1], value))
 
 
 def _step_summary(time_s: np.ndarray) -> dict:

@@ -113,7 +113,7 @@ class Fault:
 FAULTS = [
     Fault("good", "works", ""),
     Fault("gyro-beyond-any-sensor", "error",
-          r"\(imu gyro x\)[^;]* is 4\.01e\+04 deg/s, beyond any gyro \(limit 30000 deg/s\); check the layout's unit and column "
+          r"\(imu gyro x\)[^;]*4\.01e\+04 deg/s,? (is )?beyond any gyro \(limit 30000 deg/s\); check the layout's unit and column "
           r"map, and if they are right the recording is corrupt there: copy it again", record=_spike),
     Fault("rate-override-50-percent-off", "error",
           r"sample_rate_hz = 150 in \[layout\] but the .* gives 100 Hz \(1\.5× apart\); remove the override, or fix the \[time\] unit",
