@@ -118,6 +118,8 @@ FAULTS = [
     Fault("rate-override-50-percent-off", "error",
           r"sample_rate_hz = 150 in \[layout\] but the .* gives 100 Hz \(1\.5× apart\); remove the override, or fix the \[time\] unit",
           rate=150.0),
+    Fault("rate-override-25-percent-off", "error", r"sample_rate_hz = 125 in \[layout\] but the .* gives 100 Hz \(1\.25× apart\)",
+          rate=125.0),
     Fault("rate-override-5-percent-off", "warning", r"sample_rate_hz = 105 in \[layout\] is 5\.0 % from the .*100 Hz; .*fix whichever is wrong",
           rate=105.0),
     Fault("ms-declared-s-median-step-exactly-10-s", "error",
@@ -274,4 +276,16 @@ def test_fault_table(tmp_path, monkeypatch, fault, reader):
 def test_the_table_covers_every_reader_and_fault():
     covered = {(f.name, r) for f in FAULTS for r in f.readers}
     assert {r for _, r in covered} == set(READERS)
-    assert len(FAULTS) >= 14 and len(covered) >= 80
+    assert len(FAULTS) >= 15 and len(covered) >= 90
+
+
+@pytest.mark.parametrize("reader", ["csv", "chunked", "parquet"])
+def test_a_ten_minute_pause_inside_a_twenty_minute_record_is_not_a_66_hz_run(tmp_path, monkeypatch, reader):
+    """20 minutes of samples at 100 Hz with a 10-minute pause after the first 10: the span's rate would be 66.7 Hz."""
+    t = 1000.0 + np.arange(120_000) / 100.0
+    t[60_000:] += 600.0
+    fault = Fault("pause", "error", "", record=lambda: _with_t(t))
+    path, layout = write(reader, fault, tmp_path)
+    with pytest.raises(ImucharError, match=r"jumps by 600\.01 s \(6e\+04 steps of 0\.01 s\): the rate over the span would be "
+                                           r"66\.67 Hz against 100 Hz between samples; split the recording at the jump"):
+        read(reader, path, layout, tmp_path, monkeypatch)
