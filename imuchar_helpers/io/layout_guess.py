@@ -35,7 +35,7 @@ import numpy as np
 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.reading import _open_text
-from imuchar_helpers.io.validation import guess_time_unit, regular_file
+from imuchar_helpers.io.validation import guess_time_unit, regular_file, table_rows
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2, PLAUSIBLE_ARW_DEG_RT_HR, gyro_unit_evidence
 
 _GYRO_WORDS = ("gyro", "gyr", "gyroscope", "omega", "angvel", "angular", "ang", "rate", "rot", "w", "g")
@@ -158,23 +158,6 @@ def _is_time_name(name: str) -> str | None:
     return None
 
 
-def _total_rows(path: Path, fmt: str, seen: int) -> float | None:
-    """About how many rows the table has (for the time unit's plausible span); None when it cannot be told cheaply."""
-    try:
-        if fmt == "parquet":
-            import pyarrow.parquet as pq
-
-            return float(pq.ParquetFile(path).metadata.num_rows)
-        if fmt == "csv" and path.suffix != ".gz":
-            with open(path, "rb") as handle:
-                head = handle.read(1 << 20)
-            lines = head.count(b"\n")
-            return float(max(lines, seen)) if len(head) < (1 << 20) else path.stat().st_size * lines / len(head) if lines else None
-    except (OSError, ValueError, ImportError):
-        return None
-    return float(seen) if fmt == "lvm" else None
-
-
 def _time_unit_from_values(column: np.ndarray, n_rows: float | None = None) -> tuple[str, str]:
     """A time column's unit from its values: epoch magnitudes first, then the rules of
     :func:`imuchar_helpers.io.validation.guess_time_unit` (a plausible rate, and a plausible span of ``n_rows``)."""
@@ -281,7 +264,7 @@ def _guess_table(path: Path, fmt: str, names: list[str], values: np.ndarray, *, 
                     time_index, column_basis = i, "the first column that increases on every row"
                     break
         if time_index is not None and time_unit is None:
-            time_unit, time_basis = (_time_unit_from_values(values[:, time_index], _total_rows(path, fmt, values.shape[0]))
+            time_unit, time_basis = (_time_unit_from_values(values[:, time_index], table_rows(path, fmt, values.shape[0]))
                                      if values.shape[0] > 2 else ("s", "nothing: CHECK"))
     rate = rate_hz
     if rate_known is not None:

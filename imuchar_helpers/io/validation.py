@@ -353,3 +353,23 @@ def regular_file(path: str | Path, what: str = "a recording", *, folder_ok: bool
     kind = _KINDS.get(stat.S_IFMT(mode), "not a regular file")
     fix = "point the run at the file inside it" if stat.S_ISDIR(mode) else "copy the recording into a regular file"
     raise ImucharError(f"{path}: is {kind}, not {what}; {fix}")
+
+
+def table_rows(path: Path, fmt: str, seen: int) -> float | None:
+    """About how many rows a table (``fmt`` "csv", "parquet" or "lvm") has, for :func:`guess_time_unit`'s span; None when it cannot be told cheaply.
+
+    ``seen`` is how many rows were read (all of them for an LVM file or a small CSV).
+    """
+    try:
+        if fmt == "parquet":
+            import pyarrow.parquet as pq
+
+            return float(pq.ParquetFile(path).metadata.num_rows)
+        if fmt == "csv" and path.suffix != ".gz":
+            with open(path, "rb") as handle:
+                head = handle.read(1 << 20)
+            lines = head.count(b"\n")
+            return float(max(lines, seen)) if len(head) < (1 << 20) else path.stat().st_size * lines / len(head) if lines else None
+    except Exception:  # noqa: BLE001 - only an estimate: without it the span rule is left out
+        return None
+    return float(seen) if fmt == "lvm" else None

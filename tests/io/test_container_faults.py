@@ -324,3 +324,14 @@ def test_the_guessed_time_unit_follows_the_validation_rules(tmp_path, fs, unit, 
     assert f'unit = "{want}"  # GUESS' in result.toml, result.toml
     note = next(note for note in result.notes if note.startswith("time:"))
     assert f"{fs:.4g} Hz if in {want}" in note, note
+
+
+def test_a_bag_whose_index_counts_other_messages_than_it_holds_is_a_warning(tmp_path):
+    pytest.importorskip("rosbags")
+    path, layout = write("ros2", GOOD, tmp_path)
+    meta = path / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("message_count: 1200", "message_count: 1300"))
+    run, messages = read(path, layout)
+    assert len(run) == 1200
+    assert any(re.search(r"run_bag: the bag's index counts 1300 messages on /imu/data but 1200 were read \(a damaged or re-indexed "
+                         r"bag\); the messages read are used", m) for m in messages), messages
