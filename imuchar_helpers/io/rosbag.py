@@ -291,6 +291,7 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
                 raise ImucharError(f"{path}: the header stamps on {info.topic} go back in {back} of {len(receive)} messages as received: "
                                    "two stamp sequences interleave (several publishers on one topic, or two clocks); record each "
                                    "publisher on its own topic, or set [time] source = \"receive\" if one node re-stamps them")
+            _one_sequence(path, info.topic, np.sort(stamps_ns))
     columns = {(device, sensor, axis): np.asarray(values[column]) * to_si for device, sensor, axis, column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {info.topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=time_source, step_name=step_name,
@@ -309,3 +310,19 @@ def _one_node(path: Path, topic: str, connections) -> None:
         listed = ", ".join(f"{quoted(node, 40)} ({count} messages)" for node, count in sorted(nodes.items())[:4])
         raise ImucharError(f"{path}: topic {topic} has {len(nodes)} publishers ({listed}); several publishers on one topic cannot be "
                            "one run: record each on its own topic, or split the bag by publisher (rosbag filter) and read each part as its own run")
+
+
+def _one_sequence(path: Path, topic: str, stamps_ns: np.ndarray) -> None:
+    """Two regular stamp sequences merged in order (steps alternating a, P − a while every second stamp is P apart):
+    several publishers on one topic, refused. One stream's jitter leaves the two-step spread at least half the one-step's."""
+    if stamps_ns.size < 50:
+        return
+    seconds = (stamps_ns - stamps_ns[0]) / 1e9
+    one, two = np.diff(seconds), seconds[2:] - seconds[:-2]
+    spread_one, spread_two = float(np.std(one) / np.mean(one)), float(np.std(two) / np.mean(two))
+    short, long = np.percentile(one, [25, 75])
+    if spread_one > 0.2 and spread_two < spread_one / 4 and short > 0.05 * float(np.mean(one)):  # repeated stamps are not two sequences
+        raise ImucharError(f"{path}: the header stamps on {topic} are two interleaved sequences (steps alternate between "
+                           f"{1e3 * short:.3g} ms and {1e3 * long:.3g} ms while every second stamp is {1e3 * float(np.median(two)):.3g} ms "
+                           "on): several publishers on one topic cannot be one run; record each on its own topic, or split the bag "
+                           "by publisher and read each part as its own run")

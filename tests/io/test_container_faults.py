@@ -133,7 +133,7 @@ def _two_publishers(tmp_path, *, how: str):
 
     from test_rosbag import _imu, layout
 
-    ros1 = how != "interleaved"
+    ros1 = how not in ("interleaved", "in-order")
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     t0, step = 1_700_000_000_000_000_000, 4_000_000
     records = []
@@ -143,8 +143,9 @@ def _two_publishers(tmp_path, *, how: str):
             message = _imu(store, stamp, (0.01, 0.02, 0.03), (0.0, 0.0, 9.81), ros1=ros1)
             if how == "frame_id":
                 message.header.frame_id = f"imu_{sensor}"
-            # the first sensor's messages arrive 6 ms after their stamp, the second's 2 ms: stamps interleave as received
-            records.append((stamp + (6_000_000 if sensor == 0 else 2_000_000), sensor, message))
+            # "interleaved": the first sensor's messages arrive 6 ms after their stamp, the second's 2 ms, so stamps go back
+            # as received; "in-order": both arrive 2 ms after their stamp, so the merged stamps only alternate their steps
+            records.append((stamp + (6_000_000 if sensor == 0 and how == "interleaved" else 2_000_000), sensor, message))
     records.sort(key=lambda r: r[0])
     if ros1:
         from rosbags.rosbag1 import Writer
@@ -174,6 +175,8 @@ def _two_publishers(tmp_path, *, how: str):
                  r"one topic cannot be one run: record each sensor on its own topic, or split the bag by frame_id"),
     ("node", r"topic /imu/data has 2 publishers \('/driver_0' \(500 messages\), '/driver_1' \(500 messages\)\); several publishers"),
     ("interleaved", r"the header stamps on /imu/data go back in \d+ of 1000 messages as received: two stamp sequences interleave"),
+    ("in-order", r"the header stamps on /imu/data are two interleaved sequences \(steps alternate between 1\.3 ms and 2\.7 ms while "
+                 r"every second stamp is 4 ms on\): several publishers on one topic cannot be one run"),
 ])
 def test_several_publishers_on_one_topic_are_refused_with_one_line(tmp_path, how, pattern):
     path, layout = _two_publishers(tmp_path, how=how)
