@@ -239,13 +239,15 @@ def check_time(source: Path, layout, time_s: np.ndarray, *, rate_hz: float, rate
         raise ImucharError(f"{source}: with {what} unit '{unit or 's'}' the record spans {span / 86400:.4g} days "
                            f"({n} samples at {median_rate:.4g} Hz), longer than any IMU record ({MAX_RECORD_S / 86400:g} days); "
                            + unit_fix(step, unit, name, unit_fixed))
-    warnings_out += _jumps(source, layout, time_s, step, span, n, locate=locate, what=what)
+    jumps = _jumps(source, layout, time_s, step, span, n, locate=locate, what=what)
+    warnings_out += jumps
     _rate_change(source, time_s, step, n, locate=locate)
     if summary["zero"]:
         warnings_out.append(f"{source} {locate(summary['first_zero'])}: {summary['zero']} repeated timestamp(s); kept, and counted "
                             "in the timing diagnostics")
     if override:
-        warnings_out += _override(layout, rate_hz, stamp_rate_hz or (n - 1) / span, source, what)
+        # with jumps in the stamps their rate is the median step's (the span's is the jump's, not the override's, fault)
+        warnings_out += _override(layout, rate_hz, stamp_rate_hz or (median_rate if jumps else (n - 1) / span), source, what)
     return warnings_out
 
 

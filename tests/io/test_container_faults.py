@@ -205,23 +205,25 @@ def _within(seconds: float, call):
     return outcome.get("error")
 
 
-@pytest.mark.parametrize("reader", ["csv", "parquet", "lvm", "ros1", "ulog", "ros2-folder", "ros2-file", "new-layout"])
+@pytest.mark.parametrize("reader", ["csv", "parquet", "lvm", "ros1", "ulog", "ros2-folder", "ros2-file", "new-layout", "new-layout-ros2"])
 def test_a_fifo_is_refused_at_once_with_one_line(tmp_path, reader):
     if reader.startswith("ros"):
         pytest.importorskip("rosbags")
-    kind = {"ros2-folder": "ros2", "ros2-file": "ros2", "new-layout": "csv"}.get(reader, reader)
+    if reader.startswith("new-layout-ros"):
+        pytest.importorskip("rosbags")
+    kind = {"ros2-folder": "ros2", "ros2-file": "ros2", "new-layout": "csv", "new-layout-ros2": "ros2"}.get(reader, reader)
     path, layout = write(kind, GOOD, tmp_path)
     if kind == "ros2":
         (storage,) = list(path.glob("*.mcap"))
         storage.unlink()
         os.mkfifo(storage)
         fifo = storage
-        target = path if reader == "ros2-folder" else storage
+        target = storage if reader == "ros2-file" else path
     else:
         path.unlink()
         os.mkfifo(path)
         fifo = target = path
-    if reader == "new-layout":
+    if reader.startswith("new-layout"):
         from imuchar_helpers.io.layout_guess import guess
 
         error = _within(10, lambda: guess(target))

@@ -289,3 +289,16 @@ def test_a_ten_minute_pause_inside_a_twenty_minute_record_is_not_a_66_hz_run(tmp
     with pytest.raises(ImucharError, match=r"jumps by 600\.01 s \(6e\+04 steps of 0\.01 s\): the rate over the span would be "
                                            r"66\.67 Hz against 100 Hz between samples; split the recording at the jump"):
         read(reader, path, layout, tmp_path, monkeypatch)
+
+
+def test_an_override_beside_a_jump_is_checked_against_the_steps_not_the_span(tmp_path, monkeypatch):
+    t = base().t.copy()
+    t[600:] += 3600.0
+    right = Fault("jump-with-override", "warning", "", record=lambda: _with_t(t), rate=100.0)
+    run, messages = read("csv", *write("csv", right, tmp_path), tmp_path, monkeypatch)
+    assert run.sample_rate_hz == 100.0
+    assert any(re.search(r"jumps by 3600\.01 s .*; the samples either side are kept", m) for m in messages), messages
+    assert not any("sample_rate_hz" in m for m in messages), messages
+    wrong = Fault("jump-with-wrong-override", "error", "", record=lambda: _with_t(t), rate=150.0)
+    with pytest.raises(ImucharError, match=r"sample_rate_hz = 150 in \[layout\] but the time column of run\.csv gives 100 Hz"):
+        read("csv", *write("csv", wrong, tmp_path), tmp_path, monkeypatch)
