@@ -12,12 +12,13 @@ Decisions on imperfect files (tested in ``tests/test_reading.py``):
   with ``header = true``, a missing column, a column mapped twice, a non-numeric cell,
   empty cells, NaN or inf in a used column, a value that overflows or is beyond any
   sensor after unit scaling, time that goes backwards (a wrapping counter is named),
-  a rate override more than 10 % from the time column, a file that changes while it
-  is read;
+  a file that changes while it is read, and every error of
+  :mod:`imuchar_helpers.io.validation`, which every reader shares (a time unit that
+  gives no IMU's rate, naming the likely unit; jumps that move the rate; a rate that
+  changes; a rate override more than 10 % from the time column);
 * repaired or flagged with a warning: a truncated last line (dropped), repeated
   timestamps (kept and counted by the timing diagnostics), a rate override 1-10 % from
-  the time column, a time unit whose steps are over 10 s or under 10 µs (naming the
-  likely unit);
+  the time column, a jump that leaves the rate within 10 %;
 * simply work: a UTF-8 byte-order mark and Windows line endings.
 
 The sha256 in :attr:`RunData.sha256` is of the bytes the table was parsed from.

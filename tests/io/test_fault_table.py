@@ -106,6 +106,7 @@ class Fault:
     unit: str = "ms"  # the unit the time is written in (table / ULog) ...
     declared: str | None = None  # ... and the unit the layout declares (default: the same)
     gyro_twice: bool = False
+    gyro_by_index: bool = False  # gyro y mapped by the 1-based index of gyro x's column, x by its name
     readers: tuple[str, ...] = READERS
     other: dict = field(default_factory=dict)  # reader -> (outcome, pattern) where a format decides otherwise
 
@@ -145,6 +146,9 @@ FAULTS = [
           other={r: ("warning", r"1 (message|sample)\(s\) out of time order .*sorted by time") for r in ("ros1", "ros2", "ulog")}),
     Fault("one-column-mapped-twice", "error", r"is mapped twice, as imu gyro x and as imu gyro y; each column holds one quantity",
           gyro_twice=True),
+    Fault("one-column-mapped-twice-by-name-and-index", "error",
+          r"(column 2 \('gx'\)|column 'gx'|channel 'gx') is mapped twice, as imu gyro x and as imu gyro y; each column holds one "
+          r"quantity: fix the layout's column map", gyro_by_index=True, readers=TABLES),
 ]
 
 CASES = [pytest.param(fault, reader, id=f"{fault.name}-{reader}") for fault in FAULTS for reader in fault.readers]
@@ -184,6 +188,8 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         layout.write_text("[layout]\n" + fmt + ("header = true\n" if reader != "parquet" else "") + _meta(fault)
                           + f'\n[time]\ncolumn = "t"\nunit = "{declared}"\n\n'
                           + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro, accel_unit="m/s^2"))
+        if fault.gyro_by_index:  # t is column 1, gx column 2
+            layout.write_text(layout.read_text().replace('"gy"', "2"))
         if reader == "parquet":
             path = folder / "run.parquet"
             pq.write_table(pa.table(columns), path)
@@ -205,6 +211,8 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         gyro = ["gx", "gy", "gz"]
         layout.write_text('[layout]\nformat = "lvm"\n' + _meta(fault) + "\n"
                           + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro, accel_unit="m/s^2"))
+        if fault.gyro_by_index:  # an LVM file's channels are counted after its time column: gx is channel 1
+            layout.write_text(layout.read_text().replace('"gy"', "1"))
         return path, layout
     if reader in ("ros1", "ros2"):
         from test_rosbag import write_bag
