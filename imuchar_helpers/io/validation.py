@@ -50,7 +50,7 @@ PLAUSIBLE_RATE_HZ = (1.0, 1e5)
 MAX_RECORD_S = 14 * 86400.0
 #: Rate override against the time stamps, and the rate from the span against the median step's: warning, error (relative).
 RATE_WARNING, RATE_ERROR = 0.01, 0.10
-#: A step larger than this many median steps (and over 1 s... see :func:`check_time`) is a jump in time.
+#: A step larger than this many median steps is a gap; over 1 s too, a jump in time (see :func:`_jumps`).
 JUMP_STEPS = 10.0
 #: Two parts of a record whose mean steps differ by more than this (relative) are at different rates.
 RATE_CHANGE = 0.2
@@ -252,29 +252,36 @@ def check_time(source: Path, layout, time_s: np.ndarray, *, rate_hz: float, rate
 
 
 def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n: int, *, locate: Locate, what: str) -> list[str]:
-    """Jumps (steps over :data:`JUMP_STEPS` median steps and over 1 s): an error when they move the span's rate, else a warning."""
-    threshold = max(JUMP_STEPS * step, 1.0)
-    count, lost, largest, first = 0, 0.0, 0.0, None
-    for start in range(0, n - 1, _BLOCK):
-        block = np.diff(np.asarray(time_s[start:start + _BLOCK + 1], dtype=float))
-        big = block > threshold
-        if big.any():
-            if first is None:
-                first = start + int(np.argmax(big)) + 1
-                first_size = float(block[first - 1 - start])
-            count += int(big.sum())
-            lost += float((block[big] - step).sum())
-            largest = max(largest, float(block[big].max()))
-    if not count:
-        return []
+    """Gaps (steps over :data:`JUMP_STEPS` median steps): an error when together they move the span's rate more than
+    :data:`RATE_ERROR` from the median step's; else a warning for the jumps over 1 s (shorter gaps are the timing table's)."""
+    found = {}  # threshold -> [count, time without samples, largest, first index, first size]
+    for name, threshold in (("gap", JUMP_STEPS * step), ("jump", max(JUMP_STEPS * step, 1.0))):
+        found[name] = [0, 0.0, 0.0, None, 0.0]
+        for start in range(0, n - 1, _BLOCK):
+            block = np.diff(np.asarray(time_s[start:start + _BLOCK + 1], dtype=float))
+            big = block > threshold
+            if big.any():
+                tally = found[name]
+                if tally[3] is None:
+                    tally[3] = start + int(np.argmax(big)) + 1
+                    tally[4] = float(block[tally[3] - 1 - start])
+                tally[0] += int(big.sum())
+                tally[1] += float((block[big] - step).sum())
+                tally[2] = max(tally[2], float(block[big].max()))
     span_rate, median_rate = (n - 1) / span, 1.0 / step
     off = abs(span_rate - median_rate) / median_rate
-    said = (f"{source} {locate(first)}: the {what} jumps by {first_size:.6g} s ({first_size / step:.3g} steps of {step:.3g} s)"
-            + (f", {count} jumps in all (largest {largest:.6g} s, {lost:.6g} s without samples)" if count > 1 else ""))
-    if off > RATE_ERROR and layout.sample_rate_hz is None:
-        raise ImucharError(f"{said}: the rate over the span would be {span_rate:.4g} Hz against {median_rate:.4g} Hz between samples; "
-                           "split the recording at the jump into separate runs (or give the run's segments in the manifest)")
-    return [f"{said}; the samples either side are kept (the rate over the span is {100 * off:.2g} % from the median step's), "
+
+    def said(kind: str) -> str:
+        count, lost, largest, first, size = found[kind]
+        return (f"{source} {locate(first)}: the {what} jumps by {size:.6g} s ({size / step:.3g} steps of {step:.3g} s)"
+                + (f", {count} {kind}s in all (largest {largest:.6g} s, {lost:.6g} s without samples)" if count > 1 else ""))
+
+    if found["gap"][0] and off > RATE_ERROR and layout.sample_rate_hz is None:
+        raise ImucharError(f"{said('gap')}: the rate over the span would be {span_rate:.4g} Hz against {median_rate:.4g} Hz between "
+                           "samples; split the recording at the jump into separate runs (or give the run's segments in the manifest)")
+    if not found["jump"][0]:
+        return []
+    return [f"{said('jump')}; the samples either side are kept (the rate over the span is {100 * off:.2g} % from the median step's), "
             "and the timing diagnostics count it as a gap"]
 
 

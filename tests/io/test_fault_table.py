@@ -310,3 +310,18 @@ def test_an_override_beside_a_jump_is_checked_against_the_steps_not_the_span(tmp
     wrong = Fault("jump-with-wrong-override", "error", "", record=lambda: _with_t(t), rate=150.0)
     with pytest.raises(ImucharError, match=r"sample_rate_hz = 150 in \[layout\] but the time column of run\.csv gives 100 Hz"):
         read("csv", *write("csv", wrong, tmp_path), tmp_path, monkeypatch)
+
+
+def test_many_short_gaps_that_move_the_rate_are_an_error_and_a_few_say_nothing(tmp_path, monkeypatch):
+    """Gaps shorter than 1 s (50 lost samples each, 30 of them in a 1200-sample record) move the span's rate too."""
+    t = base(n=3000).t.copy()
+    for k in range(100, 3000, 100):
+        t[k:] += 0.5
+    lossy = Fault("short-gaps", "error", "", record=lambda: _with_t(t))
+    with pytest.raises(ImucharError, match=r"jumps by 0\.51 s \(51 steps of 0\.01 s\), 29 gaps in all .*: the rate over the span "
+                                           r"would be 67\.\d+ Hz against 100 Hz between samples"):
+        read("csv", *write("csv", lossy, tmp_path), tmp_path, monkeypatch)
+    t = base(n=3000).t.copy()
+    t[1500:] += 0.5
+    run, messages = read("csv", *write("csv", Fault("one-gap", "works", "", record=lambda: _with_t(t)), tmp_path), tmp_path, monkeypatch)
+    assert messages == [] and run.sample_rate_hz == pytest.approx(2999 / 30.49)
