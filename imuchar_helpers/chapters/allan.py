@@ -29,6 +29,7 @@ from imuchar_helpers.analysis.noise_terms import (FitTerms, NoiseTerm, NoiseTerm
 from imuchar_helpers.analysis.quality import SpikeReport, despike, detect_spikes
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.exports import kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
+from imuchar_helpers.chapters.filter_exports import device_filter_exports
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -729,7 +730,8 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
     return lines
 
 
-def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: dict, datasheet=None) -> dict[str, str]:
+def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: dict, datasheet=None,
+                   filter_rate_hz: float = 0.0) -> dict[str, str]:
     """Every export file of one device: ``{relative path: text}``.
 
     * ``exports/<device>_imu.yaml`` (Kalibr) with the published numbers, and
@@ -744,9 +746,21 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
     ----------
     constant_bias : dict
         ``{sensor: per-axis mean}`` in deg/s and m/s² (gravity is removed from the accelerometer's here).
+    filter_rate_hz : float
+        The rate of the filter the exports of :mod:`imuchar_helpers.chapters.filter_exports` assume (0: the sensor's).
     """
     gyro, accel = analyses.get((device, "gyro")), analyses.get((device, "accel"))
     out: dict[str, str] = {}
+    present = [a for a in (gyro, accel) if a is not None]
+    if present:
+        inflation = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k, v in b.inflation.items())
+                              for a in present for axis, b in zip(a.axes, a.bound))
+        headers = {"best": export_header(run_id, present, what="The published terms (metrics.json), best fit."),
+                   "overbound": export_header(run_id, present, what="The OVERBOUNDING model for filters: its Allan deviation "
+                                              "is at or above the measured curve's upper confidence bound at every fitted tau.")
+                   + [f"Inflation over the best fit: {inflation}."]}
+        out.update(device_filter_exports(device, gyro, accel, headers=headers, filter_rate_hz=filter_rate_hz,
+                                         datasheet=datasheet))
     if gyro and accel:
         both = [gyro, accel]
         out[f"exports/{device}_imu.yaml"] = kalibr_imu_yaml(

@@ -10,6 +10,7 @@ run in the manifest, so that ``make report`` reaches them::
     taus = "octave"              # "octave", "decade", "dense" or a list of τ in s, e.g. [1, 2, 4, 8]
     robust = true                # replace isolated spikes before the Allan deviation
     sampling = "resample"        # "index" or "resample"
+    filter_rate_hz = 200.0       # the rate the filter exports assume (0: the sensor's)
 
     [runs.vibration]             # chapters 03_sine_sweep and 04_random_vibration
     guard_s = 5.0
@@ -112,6 +113,7 @@ TABLES: dict[str, tuple[tuple[str, ...], dict[str, Option]]] = {
         "taus": Option("dense", '"octave", "decade", "dense" or an increasing list of τ in s', _taus),
         "robust": Option(False, "true or false", _boolean),
         "sampling": Option("index", '"index" or "resample"', _choice("index", "resample")),
+        "filter_rate_hz": Option(0.0, "a rate in Hz ≥ 0 (0: the sensor's own rate)", _number(0.0, strict=False)),
     }),
     "vibration": (("03_sine_sweep", "04_random_vibration"), {
         "segmentation_device": Option("", "a device name (\"\" for the first with an accelerometer)", _string),

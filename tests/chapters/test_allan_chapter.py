@@ -93,7 +93,8 @@ def test_axis_agnostic_one_and_two_axis_sensors():
     assert metrics["gyro"]["z"]["arw_deg_rt_hr"]["value"] == pytest.approx(0.3, rel=0.08)
     assert list(ar.model_table(analyses, "accel").index.get_level_values("axis")) == ["x", "y"]
     files = ar.device_exports("r", "d", analyses, constant_bias={"gyro": [0.0], "accel": [0.0, 0.0]})
-    assert set(files) == {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml"}  # MATLAB's objects are three-axis
+    assert {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml", "exports/d_vins.yaml", "exports/d_px4_overbound.params"} <= set(files)
+    assert not any(name.endswith(("gyroparams.m", "accelparams.m")) for name in files)  # MATLAB's objects are three-axis
     assert ar.summary_markdown(analyses, {}).count("fits") == 2
 
 
