@@ -29,6 +29,11 @@ def test_options_are_read_validated_and_passed_to_their_chapters_only(tmp_path):
     assert chapter_parameters(run.options, "01_static_bias") == {}
 
 
+def test_filter_rate_reaches_the_allan_chapter(tmp_path):
+    (run,) = load_manifest(_manifest(tmp_path, STATIC, "[runs.allan]\nfilter_rate_hz = 200\n"))
+    assert chapter_parameters(run.options, "02_allan_variance") == {"filter_rate_hz": 200.0}
+
+
 def test_a_tau_list_and_no_options_at_all(tmp_path):
     (run,) = load_manifest(_manifest(tmp_path, STATIC, "[runs.allan]\ntaus = [0.1, 1, 10.5]\n"))
     assert run.options["allan"]["taus"] == [0.1, 1.0, 10.5]
@@ -45,6 +50,8 @@ def test_a_tau_list_and_no_options_at_all(tmp_path):
         (STATIC, "[runs.allan]\ntaus = [1, 0.5]\n", r"taus = \[1, 0\.5\] .* an increasing list"),
         (STATIC, "[runs.allan]\nrobust = 'yes'\n", r"robust = 'yes' in run 'a'; it takes true or false"),
         (STATIC, "[runs.allan]\nsampling = 'spline'\n", r"sampling = 'spline' .* \"index\" or \"resample\""),
+        (STATIC, "[runs.allan]\nfilter_rate_hz = -200\n", r"filter_rate_hz = -200 in run 'a'; it takes a rate in Hz ≥ 0"),
+        (STATIC, "[runs.allan]\nfilter_rate_hz = '200 Hz'\n", r"filter_rate_hz = '200 Hz' .* a rate in Hz"),
         (STATIC, "[runs.model]\nestimater = 'fit'\n", r"did you mean 'estimator'\?"),
         (STATIC, "[runs.model]\nseed = -1\n", r"seed = -1 .* an integer ≥ 0"),
         (STATIC, "[runs.model]\nseed = 1.5\n", r"seed = 1\.5"),
