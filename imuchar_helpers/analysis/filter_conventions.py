@@ -284,7 +284,7 @@ def _walk_note(noise: SensorNoise) -> str:
 def _pair(program, name, noise, value_fn, unit, convention, formula, rate, role):
     if noise is None:
         sensor = "gyro" if ("rad" in unit or "deg" in unit) else "accel"
-        return Field(program, name, sensor, None, unit, convention, formula, rate, role, f"missing: the run has no {sensor}")
+        return Field(program, name, sensor, None, unit, convention, formula, rate, role, f"missing: no {sensor} terms for this device")
     value = value_fn(noise)
     note = _walk_note(noise) if role == "walk" else ""
     if role == "walk" and value is None:
@@ -394,7 +394,7 @@ def _kfgins(gyro, accel, f):
     def gm_field(name, noise, gm, scale, unit):
         if noise is None:
             sensor = "gyro" if "deg" in unit else "accel"
-            return Field("kfgins", name, sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma", f"missing: the run has no {sensor}")
+            return Field("kfgins", name, sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma", f"missing: no {sensor} terms for this device")
         if gm is None:
             return Field("kfgins", name, noise.sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma",
                          "the model has no bias term to map (no Gauss-Markov, B or K)")

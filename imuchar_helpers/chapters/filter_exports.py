@@ -102,6 +102,16 @@ def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
                        axis=f"N {white['axis']}" + ("" if walk is None else f", K {walk['axis']}"))
 
 
+def _noise_or_reason(analysis, variant: str) -> tuple[SensorNoise | None, str]:
+    """(the sensor's terms, "") or (None, why not): a sensor whose white noise is neither resolved nor bounded is left out."""
+    if analysis is None:
+        return None, ""
+    try:
+        return sensor_noise(analysis, variant), ""
+    except ImucharError as error:
+        return None, f"{analysis.device} {analysis.sensor} left out of the filter exports: {error}"
+
+
 def _rates(sensor_rate: float, filter_rate_hz: float) -> dict[str, float]:
     """The rate each program discretises at: ``filter_rate_hz`` when set, else the sensor's (the autopilots' own steps)."""
     chosen = float(filter_rate_hz) if filter_rate_hz else None
@@ -117,8 +127,8 @@ def device_fields(gyro, accel, *, variant: str = "best", filter_rate_hz: float =
     if not present:
         raise ImucharError("device_fields: the device has neither a gyro nor an accelerometer")
     sensor_rate = float(present[0].fs_hz)
-    g = sensor_noise(gyro, variant) if gyro is not None else None
-    a = sensor_noise(accel, variant) if accel is not None else None
+    g, _ = _noise_or_reason(gyro, variant)
+    a, _ = _noise_or_reason(accel, variant)
     g_max = None if datasheet is None or datasheet.gyro_range_deg_s is None else datasheet.gyro_range_deg_s * DEG_TO_RAD
     a_max = None if datasheet is None or datasheet.accel_range_g is None else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2
     rates = _rates(sensor_rate, filter_rate_hz)
@@ -171,8 +181,8 @@ def _header(program: str, header: list[str], fields: list[Field], sensor_rate: f
     missing = sorted({"gyroscope" if f.sensor == "gyro" else "accelerometer" for f in fields
                       if f.value is None and f.note.startswith("missing")})
     if missing:
-        lines.append(f"{mark} MISSING: this device has no {' or '.join(missing)} in the run; those fields are left out "
-                     f"(fill them from a datasheet).")
+        lines.append(f"{mark} MISSING: no {' or '.join(missing)} terms for this device (none in the run, or left out above); "
+                     f"those fields are left out (fill them from a datasheet).")
     return lines
 
 
@@ -296,6 +306,8 @@ def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rat
     sensor_rate = float((gyro or accel).fs_hz)
     out = {}
     for variant, suffix in VARIANTS.items():
+        reasons = [why for why in (_noise_or_reason(gyro, variant)[1], _noise_or_reason(accel, variant)[1]) if why]
+        header = list(headers[variant]) + [f"LEFT OUT: {why}" for why in reasons]
         fields = device_fields(gyro, accel, variant=variant, filter_rate_hz=filter_rate_hz, datasheet=datasheet)
         for program, program_fields_ in fields.items():
             if program == "matlab_ins":
@@ -303,7 +315,7 @@ def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rat
             name, _ = FILES[program]
             stem, ext = name.rsplit(".", 1)
             extra = fields["matlab_ins"] if program == "matlab_factor" else None
-            out[f"exports/{device}_{stem}{suffix}.{ext}"] = render(program, program_fields_, header=headers[variant],
+            out[f"exports/{device}_{stem}{suffix}.{ext}"] = render(program, program_fields_, header=header,
                                                                    sensor_rate=sensor_rate, extra=extra)
     return out
 

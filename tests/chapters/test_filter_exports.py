@@ -12,7 +12,7 @@ import yaml
 
 from imuchar_helpers.analysis.filter_conventions import PROGRAMS
 from imuchar_helpers.analysis.filter_simulation import fit_terms, simulate_noise
-from imuchar_helpers.analysis.noise import white_noise
+from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.chapters import filter_exports as fx
 
@@ -25,7 +25,7 @@ def _analyses(n=90_000, seed=4, sensors=("gyro", "accel"), axes=("x", "y", "z"))
     t = np.arange(n) / FS
     out = {}
     if "gyro" in sensors:
-        gyro = np.column_stack([white_noise(n, FS, 0.3 / 60, rng=rng) for _ in axes])
+        gyro = np.column_stack([white_noise(n, FS, 0.3 / 60, rng=rng) + flicker_noise(n, FS, 8 / 3600, rng=rng) for _ in axes])
         out[("imu", "gyro")] = ar.analyse_sensor(t, gyro, device="imu", sensor="gyro", axes=axes, taus="octave")
     if "accel" in sensors:
         accel = np.column_stack([white_noise(n, FS, 1e-3, rng=rng) for _ in axes])
@@ -59,6 +59,28 @@ def test_every_program_is_written_in_both_variants(both):
             assert "Convention (read in the program's own documentation and source)" in text
     assert "Inflation over the best fit" in files["exports/imu_vins_overbound.yaml"]
     assert "Inflation over the best fit" not in files["exports/imu_vins.yaml"]
+    # the gyro's flicker floor is said beside every random-walk field, never written into one
+    for path, field in (("vins", "gyr_w"), ("px4", "EKF2_GYR_B_NOISE"), ("orbslam3", "IMU.GyroWalk")):
+        text = files[f"exports/imu_{path}.{'params' if path == 'px4' else 'yaml'}"]
+        line = next(line for line in text.splitlines() if field in line and "flicker floor" in line)
+        assert "is not a random walk and is not in this field" in line
+    assert re.search(r"gbstd: .*rule [12]:", files["exports/imu_kfgins.yaml"])
+
+
+def test_a_sensor_without_white_noise_is_left_out_with_the_reason(both):
+    analyses, _ = both
+    import dataclasses
+
+    from imuchar_helpers.analysis.noise_terms import NoiseTerm
+
+    accel = analyses[("imu", "accel")]
+    broken = tuple(dataclasses.replace(t, N=NoiseTerm(None, None, None, t.raw("N").unit, "test", "no white noise"))
+                   for t in accel.selected)
+    accel = dataclasses.replace(accel, selected=broken)
+    files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], accel, headers={"best": ["Run: r."], "overbound": ["Run: r."]})
+    assert "LEFT OUT: imu accel left out of the filter exports" in files["exports/imu_vins.yaml"]
+    assert "acc_n: (no value" in files["exports/imu_vins.yaml"] and "gyr_n: " in files["exports/imu_vins.yaml"]
+    assert "LEFT OUT" not in files["exports/imu_vins_overbound.yaml"]  # the overbound still has the accelerometer's N
 
 
 def test_the_files_load_in_their_own_syntax(both):
@@ -144,7 +166,7 @@ def test_single_sensor_and_single_axis_runs_write_what_applies_and_say_what_is_m
     analyses = _analyses(sensors=("gyro",), axes=("z",))
     files = ar.device_exports("fog", "imu", analyses, constant_bias={"gyro": [0.0]})
     vins = files["exports/imu_vins.yaml"]
-    assert "MISSING: this device has no accelerometer" in vins
+    assert "MISSING: no accelerometer terms for this device" in vins
     assert set(yaml.safe_load(vins)) == {"gyr_n", "gyr_w"} and "# acc_n: (no value: missing" in vins
     assert "1\t1\tEKF2_ACC_NOISE" not in files["exports/imu_px4.params"]
     table = fx.estimator_table(analyses)
