@@ -266,6 +266,14 @@ def test_allan_chapter_executes_with_metrics_and_exports(tmp_path):
     assert "noise_model" in metrics["devices"]["epson"]["gyro"]["x"]
     curves = pd.read_csv(out / "long" / "exports" / "allan_gyro.csv")
     assert len(curves) > 10
+    # the estimators' exports and the chapter's table of them
+    assert metrics["allan"]["filter_rate_hz"] == 0.0
+    vins = yaml.safe_load((out / "long" / "exports" / "epson_vins_overbound.yaml").read_text())
+    assert set(vins) == {"acc_n", "gyr_n", "acc_w", "gyr_w"}
+    table = pd.read_csv(out / "long" / "tables" / "02_allan_variance_filter_exports.csv", dtype=str)
+    row = table[(table["device"] == "epson") & (table["field"] == "gyr_n")].iloc[0]
+    assert float(row["overbound"]) == pytest.approx(vins["gyr_n"], rel=1e-6)
+    assert "1\t1\tEKF2_GYR_NOISE\t" in (out / "long" / "exports" / "epson_px4.params").read_text()
     page = (out / "long" / "02_allan_variance.html").read_text()
     assert page.count("data:image/png;base64") >= 4  # ADEV per sensor and the model figure per device and sensor
     assert "Formula A2" not in page and "0.0486 deg/s" not in page  # not a thesis run: no thesis text
