@@ -289,6 +289,19 @@ def render(program: str, fields: list[Field], *, header: list[str], sensor_rate:
     return _ascii("\n".join(body) + "\n")
 
 
+def _axes_lines(*analyses) -> list[str]:
+    """A line per sensor measured on fewer than three axes: which axes the values come from, which they stand for."""
+    lines = []
+    for analysis in analyses:
+        if analysis is None or len(analysis.axes) >= 3:
+            continue
+        others = [axis for axis in ("x", "y", "z") if axis not in analysis.axes]
+        word = "gyro" if analysis.sensor == "gyro" else "accelerometer"
+        lines.append(f"AXES: the {word} was measured on axis {', '.join(analysis.axes)} only; where a program takes three "
+                     f"axes, the value written for {', '.join(others)} is that of the measured axis, not a measurement.")
+    return lines
+
+
 def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rate_hz: float = 0.0, datasheet=None) -> dict[str, str]:
     """Every filter export of one device, best fit and overbound: ``{"exports/<device>_<program><variant>.<ext>": text}``.
 
@@ -307,7 +320,7 @@ def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rat
     out = {}
     for variant, suffix in VARIANTS.items():
         reasons = [why for why in (_noise_or_reason(gyro, variant)[1], _noise_or_reason(accel, variant)[1]) if why]
-        header = list(headers[variant]) + [f"LEFT OUT: {why}" for why in reasons]
+        header = list(headers[variant]) + [f"LEFT OUT: {why}" for why in reasons] + _axes_lines(gyro, accel)
         fields = device_fields(gyro, accel, variant=variant, filter_rate_hz=filter_rate_hz, datasheet=datasheet)
         for program, program_fields_ in fields.items():
             if program == "matlab_ins":

@@ -167,6 +167,7 @@ def test_single_sensor_and_single_axis_runs_write_what_applies_and_say_what_is_m
     files = ar.device_exports("fog", "imu", analyses, constant_bias={"gyro": [0.0]})
     vins = files["exports/imu_vins.yaml"]
     assert "MISSING: no accelerometer terms for this device" in vins
+    assert "AXES: the gyro was measured on axis z only" in files["exports/imu_ros_imu_covariance.yaml"]
     assert set(yaml.safe_load(vins)) == {"gyr_n", "gyr_w"} and "# acc_n: (no value: missing" in vins
     assert "1\t1\tEKF2_ACC_NOISE" not in files["exports/imu_px4.params"]
     table = fx.estimator_table(analyses)
