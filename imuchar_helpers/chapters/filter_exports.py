@@ -169,6 +169,10 @@ def _rate_lines(program: str, fields: list[Field], sensor_rate: float, mark: str
                          f"recompute from each field's formula (manifest option [runs.allan] filter_rate_hz).")
     if not rates:
         lines.append("Rate: the densities do not depend on the rate; the program discretises them at the rate field given.")
+        given = {f.rate_hz for f in fields if f.rate_hz is not None and not f.role}
+        if any(abs(rate - sensor_rate) > 1e-9 * sensor_rate for rate in given):
+            lines.append(f"Rate: the rate field is the manifest's filter_rate_hz, not the sensor's {sensor_rate:.6g} Hz: it must "
+                         f"be the rate the program really receives the IMU at.")
     return [f"{mark} {line}" for line in lines]
 
 

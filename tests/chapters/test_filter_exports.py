@@ -160,6 +160,8 @@ def test_filter_rate_changes_the_discrete_fields_only(both):
     files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], analyses[("imu", "accel")],
                                      headers={"best": ["Run: r."], "overbound": ["Run: r."]}, filter_rate_hz=200.0)
     assert "not the sensor's 50 Hz" in files["exports/imu_vins.yaml"]
+    assert "the rate field is the manifest's filter_rate_hz" in files["exports/imu_orbslam3.yaml"]
+    assert "IMU.Frequency: 2.000000e+02" in files["exports/imu_orbslam3.yaml"]
 
 
 def test_single_sensor_and_single_axis_runs_write_what_applies_and_say_what_is_missing():
