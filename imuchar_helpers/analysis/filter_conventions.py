@@ -201,8 +201,8 @@ def floor_tau(white: float, flicker: float, walk: float | None, tau_range_s) -> 
     level = FLOOR_FACTOR * flicker
     low, high = float(tau_range_s[0]), float(tau_range_s[1])
     t1 = (white / level) ** 2
-    t2 = 3.0 * (level / walk) ** 2 if walk else high
-    return min(max(math.sqrt(t1 * min(t2, high) if t2 > 0 else t1 * high), low), high)
+    t2 = min(3.0 * (level / walk) ** 2, high) if walk else high
+    return min(max(math.sqrt(t1 * t2), low), high)
 
 
 def gauss_markov_form(noise: SensorNoise, *, tau_c_s: float | None = None) -> GaussMarkovForm | None:

@@ -149,3 +149,12 @@ def test_missing_sensor_and_bad_input_are_said():
         program_fields("vins", TRUTH["accel"], None, FS)
     with pytest.raises(ImucharError, match="positive density"):
         SensorNoise("gyro", white=0.0)
+
+
+def test_floor_tau_is_the_geometric_centre_of_the_floor():
+    white, flicker, walk = 1e-4, 2e-5, 1e-6
+    level = FLOOR_FACTOR * flicker
+    t1, t2 = (white / level) ** 2, 3 * (level / walk) ** 2
+    assert floor_tau(white, flicker, walk, (0.01, 1e6)) == pytest.approx(math.sqrt(t1 * t2))
+    assert floor_tau(white, flicker, None, (0.01, 1000.0)) == pytest.approx(math.sqrt(t1 * 1000.0))
+    assert floor_tau(1.0, flicker, None, (0.01, 1000.0)) == 1000.0  # a floor the white noise hides: the end of the range
