@@ -181,3 +181,15 @@ def test_notes_cover_every_program_and_say_which_variant_to_use():
     text = fx.notes_markdown()
     assert all(PROGRAMS[p] in text for p in PROGRAMS)
     assert "**Best fit**" in text and "**Overbound**" in text and "filter_rate_hz" in text
+
+
+def test_okvis_saturation_comes_from_the_datasheet(both):
+    from types import SimpleNamespace
+
+    analyses, _ = both
+    sheet = SimpleNamespace(gyro_range_deg_s=450.0, accel_range_g=18.0, name="bench", path=None)
+    files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], analyses[("imu", "accel")],
+                                     headers={"best": ["Run: r."], "overbound": ["Run: r."]}, datasheet=sheet)
+    okvis = yaml.safe_load(files["exports/imu_okvis.yaml"])["imu_parameters"]
+    assert okvis["g_max"] == pytest.approx(450.0 * RAD, rel=1e-6)
+    assert okvis["a_max"] == pytest.approx(18.0 * 9.80665, rel=1e-6)
