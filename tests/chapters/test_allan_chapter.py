@@ -93,7 +93,8 @@ def test_axis_agnostic_one_and_two_axis_sensors():
     assert metrics["gyro"]["z"]["arw_deg_rt_hr"]["value"] == pytest.approx(0.3, rel=0.08)
     assert list(ar.model_table(analyses, "accel").index.get_level_values("axis")) == ["x", "y"]
     files = ar.device_exports("r", "d", analyses, constant_bias={"gyro": [0.0], "accel": [0.0, 0.0]})
-    assert set(files) == {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml"}  # MATLAB's objects are three-axis
+    assert {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml", "exports/d_vins.yaml", "exports/d_px4_overbound.params"} <= set(files)
+    assert not any(name.endswith(("gyroparams.m", "accelparams.m")) for name in files)  # MATLAB's objects are three-axis
     assert ar.summary_markdown(analyses, {}).count("fits") == 2
 
 
@@ -265,6 +266,14 @@ def test_allan_chapter_executes_with_metrics_and_exports(tmp_path):
     assert "noise_model" in metrics["devices"]["epson"]["gyro"]["x"]
     curves = pd.read_csv(out / "long" / "exports" / "allan_gyro.csv")
     assert len(curves) > 10
+    # the estimators' exports and the chapter's table of them
+    assert metrics["allan"]["filter_rate_hz"] == 0.0
+    vins = yaml.safe_load((out / "long" / "exports" / "epson_vins_overbound.yaml").read_text())
+    assert set(vins) == {"acc_n", "gyr_n", "acc_w", "gyr_w"}
+    table = pd.read_csv(out / "long" / "tables" / "02_allan_variance_filter_exports.csv", dtype=str)
+    row = table[(table["device"] == "epson") & (table["field"] == "gyr_n")].iloc[0]
+    assert float(row["overbound"]) == pytest.approx(vins["gyr_n"], rel=1e-6)
+    assert "1\t1\tEKF2_GYR_NOISE\t" in (out / "long" / "exports" / "epson_px4.params").read_text()
     page = (out / "long" / "02_allan_variance.html").read_text()
     assert page.count("data:image/png;base64") >= 4  # ADEV per sensor and the model figure per device and sensor
     assert "Formula A2" not in page and "0.0486 deg/s" not in page  # not a thesis run: no thesis text
