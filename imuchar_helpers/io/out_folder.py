@@ -58,9 +58,8 @@ def _refuse_protected(text: str) -> Path:
 def check_out(out_root: str | Path | None) -> Path:
     """The report folder, or one line when it is empty or unusable.
 
-    Refused: an empty name, a line break or NUL, the project root, HOME or a parent of
-    either (``/`` included), a file, and an existing folder with files in it that no build
-    marked as its own (``OUT=data`` or ``OUT=src`` would mix the report into them).
+    Refused: an empty name, a line break or NUL, a name starting with ``~``, the project
+    root, HOME or a parent of either (``/`` included), and a file.
     """
     text = "" if out_root is None else str(out_root)
     if not text.strip():
@@ -71,15 +70,19 @@ def check_out(out_root: str | Path | None) -> Path:
     resolved = _refuse_protected(text)
     if path.exists() and not path.is_dir():
         raise ImucharError(f"OUT={text} is a file, not a folder; choose another OUT=")
-    if path.is_dir() and not is_marked(path) and any(path.iterdir()):
-        raise ImucharError(f"OUT={text} ({resolved}) holds files that no build made; "
-                           "choose a new or empty folder, e.g. OUT=reports")
     return path
 
 
 def mark_out(out_root: Path) -> Path:
-    """Create OUT if needed and mark it as a report folder (idempotent)."""
+    """Create OUT if needed and mark it as a report folder (idempotent).
+
+    An existing folder with files in it that no build marked is refused with one line: once
+    marked, ``make clean`` would delete it, and ``OUT=data`` would mix the report into data.
+    """
     out_root = Path(out_root)
+    if out_root.is_dir() and not is_marked(out_root) and any(out_root.iterdir()):
+        raise ImucharError(f"OUT={out_root} ({out_root.resolve()}) holds files that no build made; "
+                           "choose a new or empty folder, e.g. OUT=reports")
     out_root.mkdir(parents=True, exist_ok=True)
     marker = out_root / MARKER
     if not marker.is_file():

@@ -97,9 +97,12 @@ def test_a_build_refuses_a_folder_with_files_it_did_not_make(tmp_path):
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "paper.tex").write_text("x")
     with pytest.raises(ImucharError, match="no build made"):
-        out_folder.check_out(tmp_path / "mine")
-    out_folder.check_out(tmp_path / "new")  # a new folder is fine
+        out_folder.mark_out(tmp_path / "mine")
+    assert not (tmp_path / "mine" / out_folder.MARKER).exists()
+    out_folder.mark_out(tmp_path / "new")  # a new folder is fine
     (tmp_path / "empty").mkdir()
-    out_folder.check_out(tmp_path / "empty")  # and so is an empty one
-    out_folder.mark_out(tmp_path / "mine")  # once marked, it is a report folder
-    assert out_folder.check_out(tmp_path / "mine") == tmp_path / "mine"
+    out_folder.mark_out(tmp_path / "empty")  # and so is an empty one
+    (tmp_path / "old" / ".build").mkdir(parents=True)  # and an earlier build's folder
+    (tmp_path / "old" / ".build" / "plan.mk").write_text("all:\n")
+    out_folder.mark_out(tmp_path / "old")
+    assert all(out_folder.is_marked(tmp_path / name) for name in ("new", "empty", "old"))
