@@ -34,3 +34,23 @@ def sensors_toml(device: str, *, gyro_columns=("gx", "gy", "gz"), gyro_unit: str
         return f'[devices.{device}.{sensor}]\ncolumns = [{listed}]\nunit = "{unit}"\n'
 
     return table("gyro", gyro_columns, gyro_unit) + "\n" + table("accel", accel_columns, accel_unit)
+
+
+#: The layout of the real ADIS16405 records in ``../shared/data/adis16405_replicates`` (see its README).
+ADIS16405_LAYOUT = """[layout]
+name = "adis16405"
+header = true
+comment = "#"
+
+[time]
+column = "t_s"
+unit = "s"
+
+[devices.adis.gyro]
+columns = ["gyro_x_dps", "gyro_y_dps", "gyro_z_dps"]
+unit = "deg/s"
+
+[devices.adis.accel]
+columns = ["acc_x_g", "acc_y_g", "acc_z_g"]
+unit = "g"
+"""

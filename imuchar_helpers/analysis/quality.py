@@ -15,6 +15,7 @@ Decisions (documented in the README's "when something goes wrong"):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -269,3 +270,170 @@ def spike_table(channels: pd.DataFrame, *, threshold: float = SPIKE_THRESHOLD) -
                      "robust scale of step": report.scale,
                      "first at sample": int(report.indices[0]) if report.count else None})
     return pd.DataFrame(rows).set_index(["device", "sensor", "axis"])
+
+
+# --------------------------------------------------------------------------- outliers (the Allan chapter's robust option)
+
+#: Robust z-score beyond which a sample is an outlier. Gaussian noise exceeds 10 σ with probability 1.5e-23 per
+#: sample, so a day at 1 kHz (8.6e7 samples) holds none by chance: every sample beyond it is not that noise.
+OUTLIER_THRESHOLD = 10.0
+#: The centre the residuals are taken about: the median of each block of this many samples, linearly interpolated
+#: between the blocks' centres (a running median that follows slow drift, at O(N) cost, and that a cluster of bad
+#: samples cannot move; 1000 samples put its own noise at 1.25σ/√1000 ≈ 0.04σ).
+OUTLIER_CENTRE_BLOCK = 1000
+#: A run of at most this many consecutive samples beyond the threshold is isolated (a bad read, a bus error, a
+#: heavy-tailed sample spread over a few outputs by the part's filter) and is replaced; a longer run is an excursion
+#: of the level (a bump, a step, motion), which is counted and left in.
+OUTLIER_MAX_RUN = 3
+#: ... and whose neighbours on both sides are ordinary samples, within this share of the threshold of the centre
+#: (5 σ): near a step of level the running median lags, and samples there cross the threshold on and off; they are
+#: the step's, not outliers. Gaussian neighbours exceed 5 σ once in 1.7 million.
+NEIGHBOUR_SHARE = 0.5
+
+
+@dataclass(frozen=True)
+class OutlierReport:
+    """Samples of one channel beyond ``threshold`` robust σ of its running median.
+
+    ``indices`` are the isolated ones (runs of at most ``max_run`` samples between two ordinary neighbours), the
+    samples the robust option replaces; ``beyond`` counts every sample beyond the threshold, so ``beyond − count`` lie in longer
+    excursions and are left in. ``scale`` is the robust σ (channel unit): 1.4826 × the median absolute
+    residual about the running centre, or the residuals' standard deviation where that median is 0 (a channel
+    quantized more coarsely than its noise), as ``scale_method`` says.
+    """
+
+    channel: str
+    indices: np.ndarray
+    beyond: int
+    threshold: float
+    scale: float
+    scale_method: str
+    centre_block: int
+    max_run: int
+    excursions: int
+
+    @property
+    def count(self) -> int:
+        return int(self.indices.size)
+
+    @property
+    def left_in(self) -> int:
+        return int(self.beyond - self.indices.size)
+
+    def to_dict(self) -> dict:
+        return {"channel": self.channel, "beyond": int(self.beyond), "isolated": self.count, "left_in": self.left_in,
+                "excursions": int(self.excursions), "threshold_sigma": float(self.threshold), "robust_sigma": float(self.scale),
+                "scale_method": self.scale_method, "first_indices": [int(i) for i in self.indices[:10]]}
+
+
+def _running_centre(x: np.ndarray, block: int):
+    """(centres, medians): the median of each ``block`` samples and the block's centre index, for ``np.interp``."""
+    n = x.size
+    starts = np.arange(0, n, block)
+    medians = np.array([float(np.median(x[s:s + block])) for s in starts])
+    centres = np.minimum(starts + block, n) - 1
+    centres = 0.5 * (starts + centres)
+    return centres, medians
+
+
+def detect_outliers(x, *, threshold: float = OUTLIER_THRESHOLD, centre_block: int = OUTLIER_CENTRE_BLOCK,
+                    max_run: int = OUTLIER_MAX_RUN, channel: str = "") -> OutlierReport:
+    """Samples beyond ``threshold`` robust σ of the running median, and which of them are isolated.
+
+    The residual of each sample is its distance from the running centre (the medians of consecutive
+    ``centre_block``-sample blocks, linearly interpolated); the robust σ is 1.4826 × the median absolute
+    residual (the standard deviation for Gaussian noise, moved by no outlier). A sample is beyond when its
+    residual exceeds ``threshold`` σ; beyond samples in a run of at most ``max_run`` consecutive samples whose
+    neighbours on both sides lie within :data:`NEIGHBOUR_SHARE` of the threshold are isolated (an ``excursion``
+    otherwise: a bump, or the lag of the running median at a step of level). Unlike :func:`detect_spikes`, which compares the jump from both neighbours with the spread of
+    the sample-to-sample change (√2 σ for white noise, so a heavy-tailed sample 10 σ from the level jumps by
+    only about 7 of those), this looks at the value itself.
+
+    Parameters
+    ----------
+    x : array_like
+        One channel, any unit (a memory map is read in blocks).
+    threshold : float
+        Robust z-score, default :data:`OUTLIER_THRESHOLD` (10).
+    centre_block : int
+        Samples per block of the running median, default :data:`OUTLIER_CENTRE_BLOCK`.
+    max_run : int
+        Longest run of beyond samples that counts as isolated, default :data:`OUTLIER_MAX_RUN`.
+
+    Returns
+    -------
+    OutlierReport
+    """
+    x = np.asarray(x)
+    n = x.size
+    if not threshold > 0 or centre_block < 1 or max_run < 1:
+        raise ImucharError(f"detect_outliers: threshold must be > 0, centre_block and max_run ≥ 1 (got {threshold}, "
+                           f"{centre_block}, {max_run})")
+    empty = np.zeros(0, dtype=np.int64)
+    if n < 3:
+        return OutlierReport(channel, empty, 0, float(threshold), 0.0, "too short", int(centre_block), int(max_run), 0)
+    centres, medians = _running_centre(x, int(centre_block))
+    # one full-length temporary, |residual|, for the median (taken in place)
+    r = np.empty(n)
+    for s in block_starts(n, BLOCK):
+        piece = np.asarray(x[s:s + BLOCK], dtype=float)
+        r[s:s + piece.size] = np.abs(piece - np.interp(np.arange(s, s + piece.size), centres, medians))
+    mean_square = float(np.dot(r, r)) / n
+    scale = 1.4826 * float(np.median(r, overwrite_input=True))
+    method = "1.4826 × median absolute residual"
+    del r
+    if scale == 0:
+        scale = math.sqrt(mean_square)
+        method = "standard deviation of the residuals (the median absolute residual is 0: a coarsely quantized channel)"
+    if scale == 0:
+        return OutlierReport(channel, empty, 0, float(threshold), 0.0, method, int(centre_block), int(max_run), 0)
+    limit = threshold * scale
+    found = []
+    for s in block_starts(n, BLOCK):
+        piece = np.asarray(x[s:s + BLOCK], dtype=float)
+        residual = piece - np.interp(np.arange(s, s + piece.size), centres, medians)
+        found.append(np.flatnonzero(np.abs(residual) > limit) + s)
+    beyond = np.concatenate(found) if found else empty
+    if beyond.size == 0:
+        return OutlierReport(channel, empty, 0, float(threshold), float(scale), method, int(centre_block), int(max_run), 0)
+    breaks = np.flatnonzero(np.diff(beyond) > 1) + 1
+    run_start = np.concatenate([[0], breaks])
+    run_length = np.diff(np.concatenate([run_start, [beyond.size]]))
+    first, last = beyond[run_start], beyond[run_start + run_length - 1]
+    quiet = np.ones(first.size, dtype=bool)
+    for neighbour in (first - 1, last + 1):  # the samples that bridge the run must be ordinary ones
+        inside = (neighbour >= 0) & (neighbour < n)
+        at = neighbour[inside]
+        residual = np.abs(np.asarray(x[at], dtype=float) - np.interp(at, centres, medians))
+        quiet[inside] &= residual <= NEIGHBOUR_SHARE * limit
+    keep = (run_length <= max_run) & quiet
+    isolated = np.repeat(keep, run_length)
+    return OutlierReport(channel, beyond[isolated].astype(np.int64), int(beyond.size), float(threshold), float(scale), method,
+                         int(centre_block), int(max_run), int(np.count_nonzero(~keep)))
+
+
+def replace_outliers(x, indices) -> np.ndarray:
+    """A copy of ``x`` with the samples at ``indices`` (sorted; isolated runs) replaced by linear interpolation.
+
+    Each run of consecutive indices is bridged by the straight line between the samples just before and just
+    after it (the nearer one alone at either end of the record). No full-length index array is built.
+    """
+    out = np.array(x, dtype=float, copy=True)
+    indices = np.asarray(indices, dtype=np.int64)
+    if indices.size == 0:
+        return out
+    n = out.size
+    breaks = np.flatnonzero(np.diff(indices) > 1) + 1
+    starts = indices[np.concatenate([[0], breaks])]
+    ends = indices[np.concatenate([breaks - 1, [indices.size - 1]])]
+    left = np.repeat(starts - 1, np.diff(np.concatenate([[0], breaks, [indices.size]])))
+    right = np.repeat(ends + 1, np.diff(np.concatenate([[0], breaks, [indices.size]])))
+    left_ok, right_ok = left >= 0, right < n
+    lv = out[np.where(left_ok, left, 0)]
+    rv = out[np.where(right_ok, right, n - 1)]
+    lv = np.where(left_ok, lv, rv)
+    rv = np.where(right_ok, rv, lv)
+    span = np.where(left_ok & right_ok, right - left, 1)
+    weight = np.where(left_ok & right_ok, (indices - left) / span, 0.0)
+    out[indices] = lv + (rv - lv) * weight
+    return out

@@ -26,9 +26,11 @@ from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, uniform
 from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected_model, overbound
 from imuchar_helpers.analysis.noise_terms import (FitTerms, NoiseTerm, NoiseTerms, SlopeTerms, fit_noise_model, slope_method,
                                                   verdict)
-from imuchar_helpers.analysis.quality import SpikeReport, despike, detect_spikes
+from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, replace_outliers
 from imuchar_helpers.analysis.windowed import block_mean_std
-from imuchar_helpers.chapters.exports import kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
+from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # noqa: F401  (clean_run: the notebook's entry)
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.chapters.exports import export_resolution, kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -84,7 +86,7 @@ class SensorAllan:
     resolution: tuple  # Resolution per axis
     fs_hz: float
     sampling: str
-    spikes: tuple[SpikeReport, ...]
+    spikes: tuple[OutlierReport, ...]  # the outliers of each axis (isolated ones replaced when ``despiked``)
     despiked: bool
 
     def axis(self, i: int) -> AllanResult:
@@ -209,7 +211,8 @@ def on_stated_rate(time_s: np.ndarray, fs_hz: float | None, sampling: str = "res
 
 
 def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None, sampling: str = "index",
-                   taus="dense", robust: bool = False, fs_hz: float | None = None) -> SensorAllan:
+                   taus="dense", robust: bool = False, fs_hz: float | None = None,
+                   outliers: tuple[OutlierReport, ...] | None = None) -> SensorAllan:
     """Allan deviation, selected noise model, overbound and cross-checks of one sensor's axes.
 
     Parameters
@@ -223,8 +226,12 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     sampling : {"resample", "index"}
         How the non-uniform steps are treated (:func:`imuchar_helpers.analysis.allan.uniform_rate`).
     robust : bool
-        Replace isolated spikes (:func:`imuchar_helpers.analysis.quality.detect_spikes`) by
-        interpolation before the Allan deviation, so a bad sample cannot dominate it.
+        Replace every isolated outlier (:func:`imuchar_helpers.analysis.quality.detect_outliers`: beyond
+        10 robust σ of the running median, in runs of at most 3 samples) by interpolation before anything
+        else, so a bad sample cannot dominate the curve, the model or the resolution.
+    outliers : tuple of OutlierReport, optional
+        The outliers of each axis as :func:`~imuchar_helpers.chapters.cleaning.clean_run` found them; ``values``
+        are then taken as already cleaned where ``robust`` (the chapter cleans the run once, for every table).
     fs_hz : float, optional
         The run's stated rate, Hz (:func:`stated_rate`): τ, the noise model and the exports'
         rate follow it instead of the time column's mean rate (the times are rescaled to it,
@@ -234,10 +241,15 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     values = values[:, None] if values.ndim == 1 else values
     axes = tuple(axes) if axes is not None else ("x", "y", "z")[: values.shape[1]] if values.shape[1] <= 3 else \
         tuple(str(i) for i in range(values.shape[1]))
-    spikes = tuple(detect_spikes(values[:, i], channel=f"{device} {sensor} {axis}") for i, axis in enumerate(axes))
+    if outliers is None:
+        spikes = tuple(detect_outliers(values[:, i], channel=f"{device} {sensor} {axis}") for i, axis in enumerate(axes))
+        if robust and any(r.count for r in spikes):
+            values = np.column_stack([replace_outliers(values[:, i], spikes[i].indices) for i in range(len(axes))])
+    else:
+        spikes = tuple(outliers)
+        if len(spikes) != len(axes):
+            raise ImucharError(f"{device} {sensor}: {len(spikes)} outlier reports for {len(axes)} axes; pass one per axis")
     resolution = tuple(detect_resolution(values[:, i], unit=RATE_UNIT[sensor]) for i in range(len(axes)))
-    if robust:
-        values = np.column_stack([despike(values[:, i], spikes[i].indices) for i in range(len(axes))])
     rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, sampling), values, method=sampling, fs=fs_hz)
     result = allan_deviation(rate, fs, taus=taus, noise_model="auto")
     units = UNITS[sensor]
@@ -251,12 +263,19 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
                        tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust)
 
 
-def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False) -> dict[tuple[str, str], SensorAllan]:
-    """:func:`analyse_sensor` for every device and sensor of a run, at the layout's stated rate where it states one."""
-    fs_hz = stated_rate(data)
+def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False,
+                cleaned: CleanedRun | None = None) -> dict[tuple[str, str], SensorAllan]:
+    """:func:`analyse_sensor` for every device and sensor of a run, at the layout's stated rate where it states one.
+
+    With ``cleaned`` (:func:`~imuchar_helpers.chapters.cleaning.clean_run`, what the chapter's other tables read)
+    its series and outlier reports are used and ``data`` and ``robust`` are ignored; without it the run is
+    cleaned here when ``robust``.
+    """
+    cleaned = cleaned if cleaned is not None else clean_run(data, robust=robust)
+    data, fs_hz = cleaned.data, stated_rate(cleaned.data)
     return {(device, sensor): analyse_sensor(data.time_s, data.values(device, sensor), device=device, sensor=sensor,
-                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=robust,
-                                             fs_hz=fs_hz)
+                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=cleaned.robust,
+                                             fs_hz=fs_hz, outliers=cleaned.sensor_reports(device, sensor))
             for device in data.devices for sensor in data.sensors(device)}
 
 
@@ -783,16 +802,8 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
 
 
 def _resolution_for(analysis: SensorAllan, datasheet) -> tuple[float | None, str]:
-    """(LSB in deg/s or m/s², where it came from): the datasheet's, else the measured one (largest axis), else none."""
-    if datasheet is not None:
-        value = datasheet.gyro_resolution_deg_s if analysis.sensor == "gyro" else (
-            None if datasheet.accel_resolution_mg is None else datasheet.accel_resolution_mg * STANDARD_GRAVITY_M_S2 * 1e-3)
-        if value is not None:
-            return value, f"the datasheet's LSB ({datasheet.path or datasheet.name})"
-    measured = [r.lsb for r in analysis.resolution if r.lsb is not None]
-    if measured:
-        return max(measured), "the LSB measured in the recorded values"
-    return None, "unknown (no datasheet value, no quantization found in the data): 0, MATLAB's 'none'"
+    """(LSB in deg/s or m/s², where it came from): :func:`~imuchar_helpers.chapters.exports.export_resolution`."""
+    return export_resolution(analysis.sensor, datasheet, [r.lsb for r in analysis.resolution])
 
 
 # --------------------------------------------------------------------------- prose (thesis text only for thesis runs)

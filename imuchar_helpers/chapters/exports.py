@@ -30,6 +30,7 @@ import pandas as pd
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.analysis.noise_terms import NoiseTerms
+from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
 DEG_TO_RAD = math.pi / 180.0
 
@@ -313,6 +314,25 @@ def matlab_accelparams(
     return _matlab_params(accel_terms, "accel", constant_bias=constant_bias_m_s2, resolution=resolution_m_s2,
                           measurement_range=range_m_s2, axes_misalignment_pct=axes_misalignment_pct,
                           where="matlab_accelparams")
+
+
+def export_resolution(sensor: str, datasheet, measured_lsbs) -> tuple[float | None, str]:
+    """The ``Resolution`` every export and chapter writes: (LSB in deg/s or m/s², where it came from).
+
+    The datasheet's LSB where it states one, else the largest LSB measured in the recorded values (the Allan
+    chapter's ``resolution.lsb`` per axis, None where the data look continuous), else None (MATLAB's 0, "none").
+    The Allan chapter's ``gyroparams``/``accelparams`` and the gyro-model chapter's measured set both call this,
+    so they carry one number.
+    """
+    if datasheet is not None:
+        value = datasheet.gyro_resolution_deg_s if sensor == "gyro" else (
+            None if datasheet.accel_resolution_mg is None else datasheet.accel_resolution_mg * STANDARD_GRAVITY_M_S2 * 1e-3)
+        if value is not None:
+            return float(value), f"the datasheet's LSB ({datasheet.path or datasheet.name})"
+    measured = [float(v) for v in measured_lsbs if v is not None]
+    if measured:
+        return max(measured), "the LSB measured in the recorded values"
+    return None, "unknown (no datasheet value, no quantization found in the data): 0, MATLAB's 'none'"
 
 
 def _matlab_number(value: float) -> str:
