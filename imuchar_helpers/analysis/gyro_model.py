@@ -12,7 +12,7 @@ The chain, for an ``n×3`` true rate ``ω`` in deg/s sampled at ``fs``::
 
     u      = ω · Mᵀ                       (M: 3×3 scale factor & cross coupling)
     y      = H(u),  H(s) = ωn² / (s² + 2ζωn s + ωn²)    (per axis; optional)
-    analog = y + b + G·a + c_T·(T − T_ref) + w + f + r
+    analog = y + b + G·a + c_T·(T − T_ref) + w + f + r + q + Σ gm + R·(t − T/2)
     out    = saturate(quantize(analog, LSB), ±range)
 
 with ``b`` the constant bias, ``G`` the g-sensitivity (deg/s per m/s²) applied
@@ -22,7 +22,13 @@ terms, each from :mod:`imuchar_helpers.analysis.noise`:
 * ``w``: white rate noise of density N = ARW/60 deg/√s (σ(τ) = N/√τ);
 * ``f``: flicker noise with B = BI/3600 deg/s (Allan floor 0.6643·B); the
   generator removes the record mean, so this term never shifts the mean;
-* ``r``: rate random walk with K = RRW/216000 deg/s/√s (σ(τ) = K·√(τ/3)).
+* ``r``: rate random walk with K = RRW/216000 deg/s/√s (σ(τ) = K·√(τ/3));
+
+and the rest of the Allan chapter's published model, so that a measured set is simulated with every term:
+
+* ``q``: IEEE 952 angle quantization Q (deg), white angle noise differenced (σ²(τ) = 3Q²/τ²);
+* ``gm``: first-order Gauss-Markov processes (σ deg/s, τc s), exact recursion, stationary from the start;
+* a rate ramp R (deg/h²), deterministic and centred on the record's middle.
 
 Discretisation of H(s)
 ----------------------

@@ -25,7 +25,10 @@ RRW_PER_K = DEG_S_RT_S_TO_DEG_H_RT_H  # deg/h/√h per deg/s/√s
 SIMULINK_NATURAL_FREQUENCY_HZ = 190.0 / (2.0 * math.pi)  # block default ωn = 190 rad/s
 SIMULINK_DAMPING = 0.707  # block default ζ
 
-_OFF_TERMS = ("white", "flicker", "rrw", "bias", "dynamics", "quantization", "saturation")
+_OFF_TERMS = ("white", "flicker", "rrw", "angle_quantization", "gauss_markov", "ramp", "bias", "dynamics", "quantization",
+              "saturation")
+#: Units a Gauss-Markov σ may carry in metrics, and their factor to deg/s.
+_GM_UNITS = {"deg/s": 1.0, "rad/s": 180.0 / math.pi, "deg/h": 1.0 / 3600.0}
 
 
 def _vec3(value, name: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -39,6 +42,30 @@ def _vec3(value, name: str, *, nonnegative: bool = False) -> tuple[float, float,
     if nonnegative and np.any(arr < 0):
         raise ImucharError(f"GyroParams.{name} must be zero or positive, got {arr.tolist()}; use 0 to switch a term off")
     return tuple(float(v) for v in arr)
+
+
+def _gauss_markov(value) -> tuple:
+    """Per-axis Gauss-Markov processes: three tuples of (σ deg/s, τc s) pairs (one tuple for all axes is repeated)."""
+    if value is None or (isinstance(value, (tuple, list)) and len(value) == 0):
+        return ((), (), ())
+    axes = list(value)
+    if len(axes) != 3:
+        raise ImucharError(f"GyroParams.gauss_markov must hold one tuple of (sigma_deg_s, tau_c_s) pairs per axis x, y, z, "
+                           f"got {len(axes)} entries")
+    out = []
+    for axis, pairs in zip("xyz", axes):
+        row = []
+        for pair in pairs:
+            try:
+                sigma, tau_c = (float(v) for v in pair)
+            except (TypeError, ValueError):
+                raise ImucharError(f"GyroParams.gauss_markov {axis}: each process is a (sigma_deg_s, tau_c_s) pair, got {pair!r}") from None
+            if not (math.isfinite(sigma) and sigma >= 0 and math.isfinite(tau_c) and tau_c > 0):
+                raise ImucharError(f"GyroParams.gauss_markov {axis}: sigma must be ≥ 0 and tau_c > 0 (both finite), "
+                                   f"got ({sigma!r}, {tau_c!r})")
+            row.append((sigma, tau_c))
+        out.append(tuple(row))
+    return tuple(out)
 
 
 def _mat3(value, name: str) -> tuple[tuple[float, ...], ...]:
@@ -71,6 +98,14 @@ class GyroParams:
         Bias instability B, deg/h (flicker noise, Allan floor 0.6643·B; IEEE 952).
     rrw_deg_hr_rt_hr : (3,) float
         Rate random walk K, deg/h/√h (K/216000 in deg/s/√s).
+    quantization_deg : (3,) float
+        IEEE 952 angle quantization Q, deg: white angle noise of that standard deviation per sample, so the
+        rate is its difference times fs and σ²(τ) = 3Q²/τ² (not the output LSB, ``resolution_deg_s``).
+    rate_ramp_deg_hr2 : (3,) float
+        Rate ramp R, deg/h² (σ(τ) = R·τ/√2), drawn as R·(t − T/2) so the record mean is unchanged.
+    gauss_markov : three tuples of (σ deg/s, τc s)
+        First-order Gauss-Markov processes per axis (any number), as the Allan chapter selects them
+        (``noise_model.gauss_markov``).
     constant_bias_deg_s : (3,) float
         Constant (turn-on) bias, deg/s.
     g_sensitivity_deg_s_per_m_s2 : (3, 3) float
@@ -101,6 +136,9 @@ class GyroParams:
     arw_deg_rt_hr: tuple = (0.0, 0.0, 0.0)
     bias_instability_deg_hr: tuple = (0.0, 0.0, 0.0)
     rrw_deg_hr_rt_hr: tuple = (0.0, 0.0, 0.0)
+    quantization_deg: tuple = (0.0, 0.0, 0.0)
+    rate_ramp_deg_hr2: tuple = (0.0, 0.0, 0.0)
+    gauss_markov: tuple = ((), (), ())
     constant_bias_deg_s: tuple = (0.0, 0.0, 0.0)
     g_sensitivity_deg_s_per_m_s2: tuple = ((0.0,) * 3,) * 3
     scale_cross: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -114,8 +152,10 @@ class GyroParams:
 
     def __post_init__(self):
         set_ = object.__setattr__
-        for name in ("arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr"):
+        for name in ("arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr", "quantization_deg"):
             set_(self, name, _vec3(getattr(self, name), name, nonnegative=True))
+        set_(self, "rate_ramp_deg_hr2", _vec3(self.rate_ramp_deg_hr2, "rate_ramp_deg_hr2"))
+        set_(self, "gauss_markov", _gauss_markov(self.gauss_markov))
         for name in ("constant_bias_deg_s", "temp_bias_deg_s_per_c"):
             set_(self, name, _vec3(getattr(self, name), name))
         for name in ("g_sensitivity_deg_s_per_m_s2", "scale_cross"):
@@ -154,13 +194,41 @@ class GyroParams:
         """K per axis, deg/s/√s (= RRW/216000)."""
         return np.asarray(self.rrw_deg_hr_rt_hr) / RRW_PER_K
 
+    @property
+    def rate_ramp_deg_s2(self) -> np.ndarray:
+        """R per axis, deg/s² (= R[deg/h²]/3600²)."""
+        return np.asarray(self.rate_ramp_deg_hr2) / BI_PER_B**2
+
+    def allan_variance(self, tau_s, fs: float, axis: int = 0) -> np.ndarray:
+        """The model's Allan variance of axis ``axis`` at ``tau_s`` (deg/s)², term by term (IEEE 952 Annex C).
+
+        3Q²/τ² + N²/τ + (2 ln 2/π)·B² + K²τ/3 + R²τ²/2 + the Gauss-Markov processes' exact variance
+        (:func:`imuchar_helpers.analysis.noise_model.gauss_markov_avar`), plus the output quantizer's white
+        noise LSB²/12 per sample (density LSB/√(12·fs)) where a resolution is set. The dynamics, bias and
+        saturation are left out (a static record's noise does not see them).
+        """
+        from imuchar_helpers.analysis.noise_model import gauss_markov_avar
+
+        tau = np.asarray(tau_s, dtype=float)
+        q = float(self.quantization_deg[axis])
+        n = float(self.noise_density_deg_rt_s[axis])
+        b = float(self.bias_instability_deg_s[axis])
+        k = float(self.rrw_deg_s_rt_s[axis])
+        r = float(self.rate_ramp_deg_s2[axis])
+        white = n**2 + self.resolution_deg_s**2 / (12.0 * float(fs))
+        avar = 3.0 * q**2 / tau**2 + white / tau + (2.0 * math.log(2.0) / math.pi) * b**2 + k**2 * tau / 3.0 + r**2 * tau**2 / 2.0
+        for sigma, tau_c in self.gauss_markov[axis]:
+            avar = avar + gauss_markov_avar(tau, sigma, tau_c)
+        return avar
+
     def switched_off(self, *terms: str) -> GyroParams:
         """A copy with the named terms off.
 
         Parameters
         ----------
         *terms : str
-            Any of ``"white"``, ``"flicker"``, ``"rrw"``, ``"bias"`` (constant,
+            Any of ``"white"``, ``"flicker"``, ``"rrw"``, ``"angle_quantization"`` (Q),
+            ``"gauss_markov"``, ``"ramp"`` (R), ``"bias"`` (constant,
             g-sensitive and temperature bias), ``"dynamics"``, ``"quantization"``,
             ``"saturation"``.
         """
@@ -172,6 +240,12 @@ class GyroParams:
                 changes["bias_instability_deg_hr"] = 0.0
             elif term == "rrw":
                 changes["rrw_deg_hr_rt_hr"] = 0.0
+            elif term == "angle_quantization":
+                changes["quantization_deg"] = 0.0
+            elif term == "gauss_markov":
+                changes["gauss_markov"] = ((), (), ())
+            elif term == "ramp":
+                changes["rate_ramp_deg_hr2"] = 0.0
             elif term == "bias":
                 changes.update(constant_bias_deg_s=0.0, g_sensitivity_deg_s_per_m_s2=0.0, temp_bias_deg_s_per_c=0.0)
             elif term == "dynamics":
@@ -217,10 +291,13 @@ class GyroParams:
         """Parameters measured by the project, read from a run's metrics.
 
         Reads ``devices.<device>.gyro.<axis>`` for axis x, y, z (see
-        :mod:`imuchar_helpers.metrics`): the bias (becomes the constant bias)
-        and the terms ``arw_deg_rt_hr``, ``bias_instability_deg_hr``,
-        ``rrw_deg_hr_rt_hr``. An unresolved term (value None) switches that term
-        off on that axis; its ``reason`` is kept in :attr:`notes`.
+        :mod:`imuchar_helpers.metrics`): the bias (becomes the constant bias),
+        the terms ``arw_deg_rt_hr``, ``bias_instability_deg_hr``,
+        ``rrw_deg_hr_rt_hr`` and, where written, ``quantization_deg`` and
+        ``rate_ramp_deg_hr2``, and the Gauss-Markov processes of
+        ``noise_model.gauss_markov`` (σ and τc): every term of the published
+        model. An unresolved term (value None) switches that term off on that
+        axis; its ``reason`` is kept in :attr:`notes`.
 
         Parameters
         ----------
@@ -238,7 +315,9 @@ class GyroParams:
         run = metrics if isinstance(metrics, RunMetrics) else RunMetrics.excerpt(metrics)
         gyro = run.sensor(device, "gyro")
         terms = ("arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr")
-        values: dict[str, list[float]] = {name: [] for name in ("bias_deg_s", *terms)}
+        optional = ("quantization_deg", "rate_ramp_deg_hr2")
+        values: dict[str, list[float]] = {name: [] for name in ("bias_deg_s", *terms, *optional)}
+        processes = []
         notes = [f"measured values from {where}"]
         for axis in AXES:
             entry = gyro.get(axis)
@@ -254,6 +333,10 @@ class GyroParams:
                 values[term].append(0.0 if metric.value is None else float(metric.value))
                 if metric.value is None:
                     notes.append(f"{axis} {term} off: {metric.reason or 'no value measured (no reason given)'}")
+            for term in optional:  # terms of the selected model a metrics file of an older chapter may lack
+                metric = entry.term(term)
+                values[term].append(0.0 if metric is None or metric.value is None else float(metric.value))
+            processes.append(_processes(entry, f"{where}['{axis}']"))
         base = base or cls()
         return replace(
             base,
@@ -261,15 +344,32 @@ class GyroParams:
             arw_deg_rt_hr=tuple(values["arw_deg_rt_hr"]),
             bias_instability_deg_hr=tuple(values["bias_instability_deg_hr"]),
             rrw_deg_hr_rt_hr=tuple(values["rrw_deg_hr_rt_hr"]),
+            quantization_deg=tuple(values["quantization_deg"]),
+            rate_ramp_deg_hr2=tuple(values["rate_ramp_deg_hr2"]),
+            gauss_markov=tuple(processes),
             notes=base.notes + tuple(notes),
         )
 
     def to_dict(self) -> dict:
         """Plain JSON-able dict (lists of floats, ``None`` where a term is absent)."""
-        out = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, tuple):
-                value = [list(v) if isinstance(v, tuple) else v for v in value]
-            out[f.name] = value
-        return out
+        def plain(value):
+            return [plain(v) for v in value] if isinstance(value, tuple) else value
+
+        return {f.name: plain(getattr(self, f.name)) for f in fields(self)}
+
+
+def _processes(entry, where: str) -> tuple:
+    """The (σ deg/s, τc s) pairs of an axis's ``noise_model.gauss_markov`` (none without a noise model)."""
+    model = entry.noise_model
+    if model is None:
+        return ()
+    out = []
+    for k, gm in enumerate(model.gauss_markov, start=1):
+        unit = gm.get("unit", "deg/s") if isinstance(gm, Mapping) else None
+        sigma = gm.get("sigma") if isinstance(gm, Mapping) else None
+        tau_c = gm.get("tau_c_s") if isinstance(gm, Mapping) else None
+        if unit not in _GM_UNITS or sigma is None or tau_c is None:
+            raise ImucharError(f"{where}['noise_model']['gauss_markov'][{k - 1}] needs sigma, tau_c_s and a unit among "
+                               f"{', '.join(_GM_UNITS)}; got {gm!r}; rebuild chapter 02 of this run")
+        out.append((float(sigma) * _GM_UNITS[unit], float(tau_c)))
+    return tuple(out)

@@ -25,7 +25,7 @@ from imuchar_helpers.units import AXES
 
 __all__ = ["STREAM_ABOVE_SAMPLES", "STREAM_BLOCK", "GyroModel", "SimulatedGyro"]
 
-_TERM_STREAM = {"white": 0, "flicker": 1, "rrw": 2}
+_TERM_STREAM = {"white": 0, "flicker": 1, "rrw": 2, "angle": 3, "gm": 4}
 
 #: Rows per block of the quantizer and saturation pass (elementwise, so blocks change nothing).
 _OUTPUT_BLOCK = 1 << 18
@@ -56,8 +56,60 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _rng(seed: int, term: str, axis: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis)))
+def _rng(seed: int, term: str, axis: int, *more: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis, *more)))
+
+
+class _PublishedTerms:
+    """The terms of the published model beyond white, flicker and random walk, for one axis, drawn block by block.
+
+    * angle quantization Q: white angle noise θ of standard deviation Q per sample, the rate its difference
+      times fs (σ²(τ) = 3Q²/τ², IEEE 952 C.1.1); one draw ahead carried between blocks;
+    * Gauss-Markov processes (σ, τc): the exact first-order recursion x_k = φ x_{k−1} + σ√(1 − φ²)·w_k,
+      φ = exp(−1/(fs·τc)), started stationary (x_0 ~ N(0, σ²)), its state carried between blocks;
+    * rate ramp R: R·(t − T/2), deterministic, so the record mean is unchanged.
+
+    Each process draws from its own stream, so the record does not depend on the block size.
+    """
+
+    def __init__(self, params: GyroParams, axis: int, n: int, fs: float, seed: int):
+        self.fs, self.n = fs, n
+        self.q = float(params.quantization_deg[axis])
+        self.ramp = float(params.rate_ramp_deg_s2[axis])
+        self.q_rng = _rng(seed, "angle", axis) if self.q > 0 else None
+        self.q_last = None
+        self.gm = [(sigma, float(np.exp(-1.0 / (fs * tau_c))), _rng(seed, "gm", axis, g))
+                   for g, (sigma, tau_c) in enumerate(params.gauss_markov[axis]) if sigma > 0]
+        self.gm_state = [None] * len(self.gm)
+
+    @property
+    def active(self) -> bool:
+        return self.q > 0 or bool(self.gm) or self.ramp != 0
+
+    def take(self, start: int, m: int) -> dict[str, np.ndarray]:
+        """The next ``m`` samples (from sample ``start``) of each active term, deg/s."""
+        out = {}
+        if self.q_rng is not None:
+            fresh = self.q * self.q_rng.standard_normal(m + (1 if self.q_last is None else 0))
+            angle = fresh if self.q_last is None else np.concatenate([[self.q_last], fresh])
+            self.q_last = float(angle[-1])
+            out["angle_quantization"] = np.diff(angle) * self.fs
+        if self.gm:
+            total = np.zeros(m)
+            for g, (sigma, phi, rng) in enumerate(self.gm):
+                drive = sigma * np.sqrt(1.0 - phi * phi) * rng.standard_normal(m)
+                if self.gm_state[g] is None:
+                    drive[0] *= 1.0 / np.sqrt(1.0 - phi * phi)  # x_0 ~ N(0, σ²): stationary from the first sample
+                    zi = [0.0]
+                else:
+                    zi = [phi * self.gm_state[g]]
+                part, _ = signal.lfilter([1.0], [1.0, -phi], drive, zi=zi)
+                self.gm_state[g] = float(part[-1])
+                total += part
+            out["gauss_markov"] = total
+        if self.ramp != 0:
+            out["ramp"] = self.ramp * ((np.arange(start, start + m) - 0.5 * (self.n - 1)) / self.fs)
+        return out
 
 
 def _check_seed(seed) -> int:
@@ -125,7 +177,8 @@ class SimulatedGyro:
     components_deg_s : mapping of str to (n, 3) numpy.ndarray
         The parts of the output before quantization, deg/s: ``"rate_path"``
         (true rate through scale/cross coupling and dynamics), ``"bias"``,
-        ``"white"``, ``"flicker"``, ``"rrw"`` (each present only when on) and
+        ``"white"``, ``"flicker"``, ``"rrw"``, ``"angle_quantization"``,
+        ``"gauss_markov"``, ``"ramp"`` (each present only when on) and
         ``"analog"`` (their sum). Empty when ``keep_components=False``.
     axes : tuple of str
         The axes of ``rate_deg_s``'s columns.
@@ -282,6 +335,19 @@ class GyroModel:
                 components[term] = part
                 analog += part
 
+        published = [_PublishedTerms(p, axis, n, fs, seed) for axis in range(3)]
+        for axis, terms in enumerate(published):
+            if not terms.active:
+                continue
+            for name, samples in terms.take(0, n).items():
+                if keep_components:
+                    part = components.get(name)
+                    if part is None:
+                        part = components[name] = np.zeros((n, 3))
+                    part[:, axis] = samples
+                analog[:, axis] += samples
+            del samples
+
         output = analog if not keep_components else np.empty_like(analog)
         for start in range(0, n, _OUTPUT_BLOCK):
             block = slice(start, start + _OUTPUT_BLOCK)
@@ -357,6 +423,7 @@ class GyroModel:
                            for c in columns if flicker[c] > 0}
         walk_rng = {c: _rng(seed, "rrw", c) for c in columns if walk[c] > 0}
         walk_carry = {c: 0.0 for c in walk_rng}
+        published = {c: terms for c in columns if (terms := _PublishedTerms(p, c, n, fs, seed)).active}
         walk_first = {}
         flicker_sums = np.zeros(len(columns))
         output = _scratch_array((n, len(columns)), scratch_dir)
@@ -390,6 +457,10 @@ class GyroModel:
                     np.cumsum(running, out=running)  # the whole record's cumsum, one block at a time
                     walk_carry[c] = float(running[-1])
                     analog[:, i] += running[1:] - walk_first[c]
+            for i, c in enumerate(columns):
+                if c in published:
+                    for samples in published[c].take(start, m).values():
+                        analog[:, i] += samples
             output[rows] = analog if flicker_streams else _output_stage(p, analog)
         if flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
             mean = flicker_sums / n

@@ -45,6 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
+from imuchar_helpers.chapters.cleaning import clean_run
+from imuchar_helpers.chapters.exports import export_resolution, matlab_gyroparams
 from imuchar_helpers.units import AXES
 from imuchar_helpers.analysis.allan import AllanResult, uniform_rate
 from imuchar_helpers.analysis.windowed import BLOCK, block_starts
@@ -52,7 +54,7 @@ from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.metrics import RunMetrics, read_metrics
 from imuchar_helpers.analysis.gyro_model import GyroParams
-from imuchar_helpers.analysis.noise_terms import slope_method
+from imuchar_helpers.analysis.noise_terms import NoiseTerm, NoiseTerms, slope_method
 from imuchar_helpers.chapters.model_simulation import (  # noqa: F401  (re-exported: the chapter's one namespace)
     ADEV_NOISE_MODEL,
     ADEV_TAUS,
@@ -64,6 +66,7 @@ from imuchar_helpers.chapters.model_simulation import (  # noqa: F401  (re-expor
     derived_seed,
     expected_terms,
     judge,
+    published_agreement,
     quantizer_arw_deg_rt_hr,
     round_trip_metrics,
     round_trip_table,
@@ -84,11 +87,22 @@ __all__ = [  # and every name of model_simulation, re-exported
     "ModelAnalysis",
     "analyse_model",
     "gyroparams_equivalent",
+    "measured_gyroparams",
+    "MODEL_TERMS",
     *_simulation_names,
 ]
 
 SOURCES = ("datasheet", "measured")
 ALLAN_METRICS = "02_allan_variance.json"
+#: Every IEEE 952 term of the published model the measured set carries: metrics key -> (symbol, name, unit,
+#: factor from the raw coefficient in deg/s units). The round trip judges the three of :data:`TERMS`.
+MODEL_TERMS = {
+    "quantization_deg": ("Q", "angle quantization", "deg", 1.0),
+    "arw_deg_rt_hr": ("N", "ARW", "deg/√h", 60.0),
+    "bias_instability_deg_hr": ("B", "bias instability", "deg/h", 3600.0),
+    "rrw_deg_hr_rt_hr": ("K", "RRW", "deg/h/√h", 216000.0),
+    "rate_ramp_deg_hr2": ("R", "rate ramp", "deg/h²", 3600.0**2),
+}
 
 
 # --------------------------------------------------------------------------- settings
@@ -330,6 +344,15 @@ class DeviceModel:
         The gyro axes the run carries (one to three). The model is three-axis;
         an axis the run lacks repeats the first present axis's measured terms
         and is left out of every table, curve and metric.
+    published : dict
+        ``{axis: {metrics key: term}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote (empty
+        when the terms were measured here).
+    fit_tau_s : dict
+        ``{axis: (lo, hi)}``: the τ range the Allan chapter fitted its model over (empty when measured here).
+    left_out : tuple of str
+        One sentence per term of the published model (or of the export) the measured simulation leaves out, and why.
+    resolution_note : str
+        Where the measured set's LSB comes from (the rule every export follows).
     """
 
     device: str
@@ -341,6 +364,10 @@ class DeviceModel:
     datasheet: Datasheet | None = None
     grid_note: str = ""
     axes: tuple = AXES
+    published: Mapping = None
+    fit_tau_s: Mapping = None
+    left_out: tuple = ()
+    resolution_note: str = ""
 
     @property
     def sources(self) -> tuple:
@@ -373,6 +400,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     if metrics is not None and not isinstance(metrics, RunMetrics):
         metrics = RunMetrics.excerpt(metrics, where=f"metrics/{ALLAN_METRICS}")
     sampling = (metrics.allan or {}).get("sampling") if metrics is not None else None
+    if metrics is not None and (metrics.allan or {}).get("robust"):
+        data = clean_run(data, robust=True).data  # the series the Allan chapter fitted its model to
     for device in settings.devices:
         axes = data.axes(device, "gyro")
         # a view of the memory-mapped cache (the channels' frame wraps it without a copy), never a second copy
@@ -389,6 +418,11 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
                         f"(each a {{value, lower, upper, method, reason}} object); rebuild chapter 02 of this run"
                     )
             terms = {axis: {key: chapter_terms[axis].term(key).to_json() for key in TERMS} for axis in axes}
+            published = {axis: {key: chapter_terms[axis].term(key).to_json() for key in MODEL_TERMS
+                                if chapter_terms[axis].term(key) is not None} for axis in axes}
+            models_json = {axis: chapter_terms[axis].noise_model.to_json() for axis in axes
+                           if chapter_terms[axis].noise_model is not None}
+            lsbs = [(chapter_terms[axis].resolution or {}).get("lsb") for axis in axes]
             origin = f"the Allan chapter's metrics (metrics/{ALLAN_METRICS})"
         else:
             terms = measure_gyro_terms(adev, axes)
@@ -396,6 +430,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
                 "this chapter (the Allan chapter's values are not available): slope method on the run's "
                 f"overlapping Allan deviation at {data.sample_rate_hz:.4g} Hz, octave τ, {100 * CONFIDENCE:.0f} % bounds"
             )
+            published, models_json, lsbs = {}, {}, None
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
         del rate
         params = {}
@@ -406,16 +441,79 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
             params["datasheet"] = GyroParams.from_datasheet(sheet)
         # the model is three-axis: an axis the run lacks repeats the first present axis (and is reported nowhere)
         same = {axis: axis if axis in axes else axes[0] for axis in AXES}
-        entry = {"devices": {device: {"gyro": {axis: {"bias_deg_s": float(bias[axes.index(same[axis])]), **terms[same[axis]]}
-                                                for axis in AXES}}}}
-        measured = GyroParams.from_metrics(entry, device, base=params.get("datasheet"))
-        notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis")
+
+        def axis_entry(axis):
+            own = same[axis]
+            out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own], **published.get(own, {})}
+            return out | ({"noise_model": models_json[own]} if own in models_json else {})
+
+        entry = {"devices": {device: {"gyro": {axis: axis_entry(axis) for axis in AXES}}}}
+        base = params.get("datasheet")
+        resolution_note = "the datasheet's range and LSB" if base is not None else "no datasheet: no range, no quantizer"
+        if lsbs is not None:  # the LSB every export writes (the same rule, the same number)
+            lsb, where = export_resolution("gyro", sheet, lsbs)
+            base = replace(base or GyroParams(), resolution_deg_s=0.0 if lsb is None else lsb)
+            resolution_note = f"LSB {0.0 if lsb is None else lsb:.4g} deg/s: {where}, as in the exports"
+        measured = GyroParams.from_metrics(entry, device, base=base)
+        notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis", f"resolution: {resolution_note}")
         if len(axes) < 3:
             notes += (f"the run carries gyro {', '.join(axes)} only: the three-axis model repeats {axes[0]} on "
                       f"{', '.join(a for a in AXES if a not in axes)}, which no table, curve or metric reports",)
         params["measured"] = replace(measured, notes=measured.notes + notes)
-        models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes)))
+        fit_tau = {axis: tuple(models_json[axis]["tau_range_s"]) for axis in axes
+                   if axis in models_json and models_json[axis].get("tau_range_s") and None not in models_json[axis]["tau_range_s"]}
+        models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes), published, fit_tau,
+                                  _left_out(axes, published, models_json), resolution_note))
     return models
+
+
+def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
+    """Sentences naming each term of the selected model, or of the export, that the measured simulation does not carry."""
+    out = []
+    for axis in axes:
+        selected = set((models_json.get(axis) or {}).get("terms", {}))
+        for key, (symbol, name, unit, _) in MODEL_TERMS.items():
+            term = published.get(axis, {}).get(key)
+            if term is None or term.get("value") is not None:
+                continue
+            if symbol in selected:
+                out.append(f"{axis} {name} ({symbol}): in the selected model but not published ({term.get('reason') or 'no reason given'}); "
+                           f"left out of the simulation, as of metrics.json and the exports")
+            elif symbol == "K" and term.get("upper") is not None:
+                out.append(f"{axis} {name} (K): not in the selected model; the exports write its upper bound "
+                           f"{term['upper']:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
+                           f"the simulation leaves it out because the published model has none")
+    return tuple(out)
+
+
+def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
+    """The published terms of one axis as :class:`NoiseTerms` in deg/s units (raw coefficients), for the export's function."""
+    raw = {}
+    for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
+        term = published.get(key) or {}
+
+        def plain(value):
+            return None if value is None else float(value) / factor
+
+        raw[symbol] = NoiseTerm(plain(term.get("value")), plain(term.get("lower")), plain(term.get("upper")), "deg/s",
+                                term.get("method") or "published", term.get("reason"))
+    return NoiseTerms(units="gyro_deg_s", rate_unit="deg/s", channel=None, method="published", **raw)
+
+
+def measured_gyroparams(model: DeviceModel) -> dict | None:
+    """The measured set's MATLAB ``gyroparams``, written by the very function of the Allan chapter's export.
+
+    :func:`~imuchar_helpers.chapters.exports.matlab_gyroparams` on the published terms (an unresolved K as its
+    upper bound, an unresolved B as 0), the run's mean as ``ConstantBias``, the LSB and range of the measured
+    set (the exports' rule), so the chapter's table and ``<device>_gyroparams.m`` carry the same numbers.
+    None where the terms were measured here (no published model to export).
+    """
+    if not model.published:
+        return None
+    p = model.params["measured"]
+    terms = [_noise_terms(model.published[axis if axis in model.axes else model.axes[0]], axis) for axis in AXES]
+    return matlab_gyroparams(terms, constant_bias_deg_s=np.asarray(p.constant_bias_deg_s), resolution_deg_s=p.resolution_deg_s,
+                             range_deg_s=p.range_deg_s)
 
 
 # --------------------------------------------------------------------------- tables of the inputs
@@ -470,8 +568,13 @@ class ModelAnalysis:
     round_trips: Mapping
 
     def metrics(self) -> dict:
-        """The ``model`` metrics (:func:`round_trip_metrics` with the chosen estimator)."""
-        return {"model": round_trip_metrics(self.models, self.simulations, self.settings.estimator)}
+        """The ``model`` metrics (:func:`round_trip_metrics` with the chosen estimator), and per device
+        ``published_agreement``: the measured simulation against the published model's Allan deviation, per axis."""
+        out = round_trip_metrics(self.models, self.simulations, self.settings.estimator)
+        for row in published_agreement(self.models, self.simulations):
+            entry = {k: v for k, v in row.items() if k not in ("device", "axis")}
+            out[row["device"]].setdefault("published_agreement", {})[row["axis"]] = entry
+        return {"model": out}
 
 
 def analyse_model(ctx, settings: ChapterSettings, allan_metrics: Mapping | None) -> ModelAnalysis:

@@ -49,6 +49,8 @@ __all__ = [
     "judge",
     "round_trip_table",
     "round_trip_metrics",
+    "published_agreement",
+    "AGREEMENT_MAX_SHARE_OF_RECORD",
 ]
 
 #: Two-sided confidence of every Allan bound and noise-term bound in this chapter.
@@ -325,3 +327,44 @@ def round_trip_metrics(models: Sequence["DeviceModel"], simulations: Mapping, es
 
 def _plain(value) -> float | None:
     return None if value is None or not math.isfinite(float(value)) else float(value)
+
+
+#: The band the simulated "measured" curve is held to: the published model's ADEV inside the simulated point's own
+#: confidence interval (the chapter's 95 %), checked on the fitted τ up to a tenth of the record, where each octave
+#: point keeps about ten or more equivalent degrees of freedom.
+AGREEMENT_MAX_SHARE_OF_RECORD = 0.1
+
+
+def published_agreement(models: Sequence["DeviceModel"], simulations: Mapping) -> list[dict]:
+    """The measured set's simulated Allan deviation against the published model's, per device and axis.
+
+    Over the τ the Allan chapter fitted (up to :data:`AGREEMENT_MAX_SHARE_OF_RECORD` of the record): the largest
+    and median |σ_sim/σ_model − 1|, and at how many of those τ the model's ADEV (every term, the Gauss-Markov
+    processes and the quantizer's LSB²/12 included: :meth:`GyroParams.allan_variance`) lies inside the simulated
+    point's confidence interval.
+    """
+    out = []
+    for model in models:
+        sim = simulations.get(model.device, {}).get("measured")
+        if sim is None:
+            continue
+        p = model.params["measured"]
+        tau = sim.adev.tau_s
+        for j, axis in enumerate(model.axes):
+            lo, hi = (model.fit_tau_s or {}).get(axis, (float(tau[0]), float(tau[-1])))
+            hi = min(hi, AGREEMENT_MAX_SHARE_OF_RECORD * sim.duration_s)
+            pick = (tau >= lo * (1 - 1e-9)) & (tau <= hi * (1 + 1e-9))
+            if not pick.any():
+                continue
+
+            def column(a):
+                return (a[:, j] if a.ndim == 2 else a)[pick]
+
+            adev, lower, upper = column(sim.adev.adev), column(sim.adev.lower), column(sim.adev.upper)
+            want = np.sqrt(p.allan_variance(tau[pick], sim.fs_hz, axis=AXES.index(axis)))
+            off = np.abs(adev / want - 1.0)
+            out.append({"device": model.device, "axis": axis, "tau_s": [float(tau[pick][0]), float(tau[pick][-1])],
+                        "points": int(pick.sum()), "inside_band": int(np.count_nonzero((want >= lower) & (want <= upper))),
+                        "largest_rel_error": float(off.max()), "median_rel_error": float(np.median(off)),
+                        "gauss_markov_terms": len(p.gauss_markov[AXES.index(axis)]), "confidence": CONFIDENCE})
+    return out

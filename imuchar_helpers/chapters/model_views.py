@@ -16,7 +16,8 @@ import pandas as pd
 
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N
 from imuchar_helpers.analysis.windowed import block_mean_std
-from imuchar_helpers.chapters.model import CONFIDENCE, TERMS, DeviceModel, gyroparams_equivalent
+from imuchar_helpers.chapters.model import (CONFIDENCE, MODEL_TERMS, TERMS, DeviceModel, gyroparams_equivalent, measured_gyroparams,
+                                            published_agreement)
 from imuchar_helpers.metrics import RunMetrics
 from imuchar_helpers.units import AXES
 
@@ -90,13 +91,87 @@ def gyroparams_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
     rows = []
     for model in models:
         for source in model.sources:
-            for name, value in gyroparams_equivalent(model.params[source]).items():
+            exported = measured_gyroparams(model) if source == "measured" else None
+            values = gyroparams_equivalent(model.params[source]) if exported is None else {
+                name: exported[name] for name in units if name in exported}
+            if exported is not None:
+                values["AccelerationBias"] = gyroparams_equivalent(model.params[source])["AccelerationBias"]
+            for name, value in values.items():
                 if name == "AxesMisalignment":
                     value = [value[i][i] for i in range(3)]
                 values = value if isinstance(value, list) else [value] * 3
                 rows.append({"device": model.device, "source": source, "property": name, "unit": units[name],
                              **{axis: float(v) for axis, v in zip(AXES, values) if axis in model.axes}})
     return pd.DataFrame(rows).set_index(["device", "source", "property", "unit"])
+
+
+def published_model_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
+    """Every term of the published model per device and axis, and whether the measured simulation carries it.
+
+    One row per term of :data:`~imuchar_helpers.chapters.model.MODEL_TERMS` and per Gauss-Markov process: the
+    value chapter 2 published (metrics), the value simulated, and "simulated" or why not.
+    """
+    rows = []
+    for model in models:
+        if not model.published:
+            continue
+        p = model.params["measured"]
+        for axis in model.axes:
+            i = AXES.index(axis)
+            for key, (symbol, name, unit, _) in MODEL_TERMS.items():
+                term = model.published[axis].get(key) or {}
+                simulated = float(getattr(p, key)[i])
+                value = term.get("value")
+                status = "simulated" if value is not None else (
+                    next((t.split(": ", 1)[1] for t in model.left_out if t.startswith(f"{axis} ") and f"({symbol})" in t),
+                         "not in the selected model: left out"))
+                rows.append({"device": model.device, "axis": axis, "term": f"{name} ({symbol})", "unit": unit,
+                             "published": np.nan if value is None else float(value), "simulated": simulated, "status": status})
+            for k, (sigma, tau_c) in enumerate(p.gauss_markov[i], start=1):
+                rows.append({"device": model.device, "axis": axis, "term": f"Gauss-Markov {k} σ", "unit": "deg/h",
+                             "published": 3600.0 * sigma, "simulated": 3600.0 * sigma, "status": "simulated"})
+                rows.append({"device": model.device, "axis": axis, "term": f"Gauss-Markov {k} τc", "unit": "s",
+                             "published": tau_c, "simulated": tau_c, "status": "simulated"})
+    return pd.DataFrame(rows).set_index(["device", "axis", "term", "unit"]) if rows else pd.DataFrame()
+
+
+AGREEMENT_NOTE = (
+    "**One model.** The measured set's simulated Allan deviation against the published model's own (every term, the "
+    "Gauss-Markov processes and the output quantizer's LSB²/12 included), over the τ the Allan chapter fitted, up to a "
+    "tenth of the record: the simulation reproduces the published model when the model's curve lies inside the simulated "
+    f"point's {100 * CONFIDENCE:.0f} % confidence interval at about {100 * CONFIDENCE:.0f} % of the τ or more. Where the "
+    "measured curve departs from both, the published model does (its fit is judged in the Allan chapter), not the simulator."
+)
+
+
+def model_agreement_table(models: Sequence[DeviceModel], simulations: Mapping) -> pd.DataFrame:
+    """:func:`~imuchar_helpers.chapters.model_simulation.published_agreement` as a table, one row per device and axis."""
+    rows = [{"device": r["device"], "axis": r["axis"], "τ from [s]": r["tau_s"][0], "τ to [s]": r["tau_s"][1],
+             "points": r["points"], "inside the sim's band": r["inside_band"], "largest |sim/model − 1|": r["largest_rel_error"],
+             "median |sim/model − 1|": r["median_rel_error"], "Gauss-Markov terms": r["gauss_markov_terms"]}
+            for r in published_agreement(models, simulations)]
+    return pd.DataFrame(rows).set_index(["device", "axis"]) if rows else pd.DataFrame()
+
+
+def left_out_markdown(models: Sequence[DeviceModel]) -> str:
+    """What the measured simulation leaves out of the published model or the export, and why, as a Markdown list."""
+    lines = []
+    for model in models:
+        if not model.published:
+            lines.append(f"- **{model.device}**: the Allan chapter's model is not available, so the measured set holds the slope "
+                         "method's N, B and K only (no quantization Q, ramp R or Gauss-Markov term).")
+            continue
+        lines.append(f"- **{model.device}**: {model.resolution_note}." + (
+            "" if model.left_out else " Every term of the published model is simulated."))
+        lines += [f"  - {text}" for text in model.left_out]
+        p = model.params["measured"]
+        beyond = [name for name, present in (("the angle quantization Q", any(p.quantization_deg)),
+                                             ("the rate ramp R", any(p.rate_ramp_deg_hr2)),
+                                             ("Gauss-Markov processes", any(p.gauss_markov))) if present]
+        if beyond:
+            lines.append(f"  - MATLAB's `gyroparams` has no property for {' or '.join(beyond)}: simulated here, listed in the "
+                         "table above, and absent from `gyroparams.m` (its header names the selected model).")
+    return "\n".join(lines)
 
 
 def std_comparison_table(models: Sequence[DeviceModel], simulations: Mapping, data) -> pd.DataFrame:
