@@ -121,3 +121,30 @@ def test_the_phone_gauss_markov_term_is_simulated_and_needed(phone):
     with_gm = mr.published_agreement([model], {"phone": {"measured": phone.model.simulations["phone"]["measured"]}})[y]
     without = mr.published_agreement([model], {"phone": {"measured": bare}})[y]
     assert without["inside_band"] < with_gm["inside_band"] and without["largest_rel_error"] > 0.2
+
+
+@pytest.mark.notebook
+def test_the_notebooks_carry_one_model_on_the_real_phone_record(tmp_path):
+    """Chapters 2 and 5 built as `make report` builds them: chapter 5's saved gyroparams table is chapter 2's .m file."""
+    import json
+
+    import pandas as pd
+
+    from imuchar_helpers.build.build import run_chapter
+
+    out = tmp_path / "reports"
+    for chapter in ("02_allan_variance", "05_gyro_model"):
+        assert run_chapter(ROOT / "data/runs.toml", out, "samsung-s5-static", chapter)
+    folder = out / "samsung-s5-static"
+    exported = _m_values((folder / "exports" / "phone_gyroparams.m").read_text())
+    table = pd.read_csv(folder / "tables" / "05_gyro_model_gyroparams.csv")
+    measured = table[table["source"] == "measured"].set_index("property")
+    for name in ("NoiseDensity", "BiasInstability", "RandomWalk", "ConstantBias", "Resolution", "MeasurementRange"):
+        want = exported[name] * (3 if len(exported[name]) == 1 else 1)
+        assert [_printed(float(measured.loc[name, a])) for a in "xyz"] == [_printed(v) for v in want], name
+    model = json.loads((folder / "metrics" / "05_gyro_model.json").read_text())["model"]["phone"]
+    assert model["input"]["measured"]["gauss_markov"][1], "the y axis's Gauss-Markov process is simulated"
+    for axis, row in model["published_agreement"].items():
+        assert row["inside_band"] >= 0.85 * row["points"], (axis, row)
+    terms = pd.read_csv(folder / "tables" / "05_gyro_model_published_model.csv")
+    assert (terms["status"] != "simulated").any() and terms["status"].str.contains("upper bound").any()
