@@ -98,3 +98,20 @@ def test_real_records_outliers(shared_data, tmp_path):
     assert all(r.indices.size == 0 or r.indices.max() < 300 * 10 for r in found.reports.values())
     y = found.reports[("phone", "gyro", "y")]
     assert y.beyond > 100 and y.excursions >= 5  # the phone set down and settling: steps of level, left in
+
+
+def test_the_gyro_model_chapter_reads_the_series_the_allan_chapter_cleaned():
+    from types import SimpleNamespace
+
+    from imuchar_helpers.chapters import model as mr
+
+    spiky, _, injected = _spiky_run()
+    cleaned = ar.clean_run(spiky, robust=True).data
+    ctx = SimpleNamespace(data=spiky, run=SimpleNamespace(datasheets={}))
+    settings = mr.chapter_settings(spiky, "all", 0.0, 0.0, 3, "fit")
+    (robust,) = mr.device_models(ctx, settings, {"allan": {"robust": True, "sampling": "index"}})
+    (plain,) = mr.device_models(ctx, settings, {"allan": {"robust": False, "sampling": "index"}})
+    np.testing.assert_allclose(robust.bias_deg_s, cleaned.values("imu", "gyro").mean(axis=0), rtol=1e-12)
+    reference = mr.measured_adev(cleaned.time_s, cleaned.values("imu", "gyro"), FS, sampling="index")[0]
+    np.testing.assert_allclose(robust.adev.adev, reference.adev, rtol=1e-12)
+    assert plain.adev.adev[0, 0] > 1.5 * robust.adev.adev[0, 0]  # the raw record's outliers dominate its first τ
