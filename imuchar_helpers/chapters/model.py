@@ -16,10 +16,18 @@ Conventions used throughout
   on a uniform grid with :func:`imuchar_helpers.analysis.allan.uniform_rate` (its
   default, ``"resample"``); a uniformly sampled one is used as it is (see
   :func:`measured_adev`).
-* Noise terms are the three that :class:`~imuchar_helpers.analysis.gyro_model.GyroParams`
-  and MATLAB's ``gyroparams`` carry: ARW (deg/√h), bias instability (deg/h)
-  and rate random walk (deg/h/√h), in the metrics convention of the Allan
-  chapter: ``{axis: {term: {"value", "lower", "upper", "method", "reason"}}}``.
+* The measured set is the model the Allan chapter published (its metrics):
+  every IEEE 952 term of :data:`MODEL_TERMS` and the Gauss-Markov processes of
+  ``noise_model.gauss_markov``, the LSB its exports write
+  (:func:`~imuchar_helpers.chapters.exports.export_resolution`) and, where that
+  chapter was robust, the series it cleaned. Its ``gyroparams`` are written by
+  the export's own function (:func:`measured_gyroparams`); a term left out is
+  named with its reason (``DeviceModel.left_out``), and the simulated curve is
+  checked against the published model's (:func:`published_agreement`).
+* The round trip judges the three terms MATLAB's ``gyroparams`` carries: ARW
+  (deg/√h), bias instability (deg/h) and rate random walk (deg/h/√h), in the
+  metrics convention of the Allan chapter:
+  ``{axis: {term: {"value", "lower", "upper", "method", "reason"}}}``.
 * Round trip: a term passes when the value expected in the simulated record
   lies inside the recovered term's bounds. The expected ARW includes the white
   noise the output quantizer adds (see :func:`quantizer_arw_deg_rt_hr`); an
@@ -377,12 +385,15 @@ class DeviceModel:
 def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping | None) -> list[DeviceModel]:
     """Both parameter sets of every chosen device, and the measured Allan deviation.
 
-    The measured set takes ARW, bias instability and RRW from the Allan
-    chapter's ``metrics`` (or, when those are None or lack the device, from the
-    slope method applied here), the constant bias from the run's mean, and
-    range, LSB and dynamics from the datasheet set when there is one (none
-    otherwise: no saturation, no quantizer). A term the Allan analysis did not
-    resolve is off in the measured set (see ``GyroParams.from_metrics``).
+    The measured set takes every published term (Q, N, B, K, R and the
+    Gauss-Markov processes) from the Allan chapter's ``metrics`` (or, when those
+    are None or lack the device, N, B and K from the slope method applied here),
+    the constant bias from the run's mean (of the cleaned series where that
+    chapter's ``allan.robust`` is true), range and dynamics from the datasheet
+    set when there is one, and the LSB by the exports' rule (the datasheet's,
+    else the one measured in the data). A term the Allan analysis did not
+    resolve is off in the measured set (see ``GyroParams.from_metrics``) and
+    named in ``left_out``.
     The measured Allan curve treats the timestamps as the Allan chapter did
     (``metrics["allan"]["sampling"]``), or by :func:`measured_adev`'s rule.
 
