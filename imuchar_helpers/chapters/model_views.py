@@ -164,6 +164,11 @@ def left_out_markdown(models: Sequence[DeviceModel]) -> str:
         lines.append(f"- **{model.device}**: {model.resolution_note}." + (
             "" if model.left_out else " Every term of the published model is simulated."))
         lines += [f"  - {text}" for text in model.left_out]
+        if model.fit_tau_s:
+            ranges = ", ".join(f"{axis} {lo:.3g}–{hi:.3g} s" for axis, (lo, hi) in model.fit_tau_s.items())
+            lines.append(f"  - The published model was fitted over τ = {ranges}: outside that range the measured curve is not "
+                         "what the model describes (below it, for instance, a part's own low-pass filter and decimation), "
+                         "so there the simulation follows the model's terms, not the data.")
         p = model.params["measured"]
         beyond = [name for name, present in (("the angle quantization Q", any(p.quantization_deg)),
                                              ("the rate ramp R", any(p.rate_ramp_deg_hr2)),
