@@ -7,6 +7,7 @@ re-exports every public name here.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -60,13 +61,42 @@ def _rng(seed: int, term: str, axis: int, *more: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis, *more)))
 
 
+def _averaged_gauss_markov(sigma: float, tau_c: float, step: float) -> tuple[float, float, float, float]:
+    """(φ, θ, σ_e, σ_r): the ARMA(1,1) y_k = φ y_{k−1} + e_k + θ e_{k−1} of a Gauss-Markov process averaged over each step.
+
+    The mean over a step h of a process with autocovariance σ² e^{−|t|/τc} has, with a = h/τc and φ = e^{−a},
+    γ₀ = 2σ²(a − 1 + φ)/a² and γ_j = σ²(1 − φ)² φ^{j−1}/a² (j ≥ 1), the autocovariance of an ARMA(1,1) with that
+    φ; w_k = y_k − φ y_{k−1} is then an MA(1) whose lag-0 and lag-1 covariances give θ (the invertible root) and
+    σ_e². σ_r² = γ₀ − σ_e² is the variance of y's part that is independent of its own innovation, for a stationary
+    start. For τc ≫ h the samples are nearly the process's point values (variance → σ², σ_e → 0; θ tends to
+    2 − √3, the root of an averaged random walk); for τc ≪ h, white noise of variance 2σ²τc/h.
+    """
+    a = step / tau_c
+    phi = math.exp(-a)
+    one_minus_phi = -math.expm1(-a)
+    gamma0 = 2.0 * sigma**2 * (a + math.expm1(-a)) / a**2
+    gamma1 = sigma**2 * one_minus_phi**2 / a**2
+    g0 = gamma0 * (1.0 + phi * phi) - 2.0 * phi * gamma1
+    g1 = gamma1 - phi * gamma0
+    rho = g1 / g0 if g0 > 0 else 0.0
+    if abs(rho) < 1e-12:
+        theta, var_e = 0.0, g0
+    else:
+        rho = max(min(rho, 0.5), -0.5)
+        theta = (1.0 - math.sqrt(max(1.0 - 4.0 * rho * rho, 0.0))) / (2.0 * rho)
+        var_e = g1 / theta
+    return phi, theta, math.sqrt(max(var_e, 0.0)), math.sqrt(max(gamma0 - var_e, 0.0))
+
+
 class _PublishedTerms:
     """The terms of the published model beyond white, flicker and random walk, for one axis, drawn block by block.
 
     * angle quantization Q: white angle noise θ of standard deviation Q per sample, the rate its difference
       times fs (σ²(τ) = 3Q²/τ², IEEE 952 C.1.1); one draw ahead carried between blocks;
-    * Gauss-Markov processes (σ, τc): the exact first-order recursion x_k = φ x_{k−1} + σ√(1 − φ²)·w_k,
-      φ = exp(−1/(fs·τc)), started stationary (x_0 ~ N(0, σ²)), its state carried between blocks;
+    * Gauss-Markov processes (σ, τc): each output sample is the process's mean over its sampling interval
+      (a rate gyro's output is an averaged rate), exactly: :func:`_averaged_gauss_markov`'s ARMA(1,1), started
+      stationary, its state carried between blocks. Its Allan variance is then the continuous closed form
+      the Allan chapter fits at every τ ≥ 1/fs, whatever τc, a τc below the sample interval included;
     * rate ramp R: R·(t − T/2), deterministic, so the record mean is unchanged.
 
     Each process draws from its own stream, so the record does not depend on the block size.
@@ -78,9 +108,9 @@ class _PublishedTerms:
         self.ramp = float(params.rate_ramp_deg_s2[axis])
         self.q_rng = _rng(seed, "angle", axis) if self.q > 0 else None
         self.q_last = None
-        self.gm = [(sigma, float(np.exp(-1.0 / (fs * tau_c))), _rng(seed, "gm", axis, g))
+        self.gm = [(*_averaged_gauss_markov(sigma, tau_c, 1.0 / fs), _rng(seed, "gm", axis, g))
                    for g, (sigma, tau_c) in enumerate(params.gauss_markov[axis]) if sigma > 0]
-        self.gm_state = [None] * len(self.gm)
+        self.gm_state = [None] * len(self.gm)  # (y, e) of the last sample
 
     @property
     def active(self) -> bool:
@@ -96,15 +126,18 @@ class _PublishedTerms:
             out["angle_quantization"] = np.diff(angle) * self.fs
         if self.gm:
             total = np.zeros(m)
-            for g, (sigma, phi, rng) in enumerate(self.gm):
-                drive = sigma * np.sqrt(1.0 - phi * phi) * rng.standard_normal(m)
-                if self.gm_state[g] is None:
-                    drive[0] *= 1.0 / np.sqrt(1.0 - phi * phi)  # x_0 ~ N(0, σ²): stationary from the first sample
-                    zi = [0.0]
+            for g, (phi, theta, sd_e, sd_rest, rng) in enumerate(self.gm):
+                if self.gm_state[g] is None:  # stationary start: y₋₁ = e₋₁ + r, r independent of e₋₁
+                    e_prev = sd_e * rng.standard_normal()
+                    y_prev = e_prev + sd_rest * rng.standard_normal()
                 else:
-                    zi = [phi * self.gm_state[g]]
-                part, _ = signal.lfilter([1.0], [1.0, -phi], drive, zi=zi)
-                self.gm_state[g] = float(part[-1])
+                    y_prev, e_prev = self.gm_state[g]
+                e = sd_e * rng.standard_normal(m)
+                drive = e.copy()
+                drive[0] += theta * e_prev
+                drive[1:] += theta * e[:-1]
+                part, _ = signal.lfilter([1.0], [1.0, -phi], drive, zi=[phi * y_prev])
+                self.gm_state[g] = (float(part[-1]), float(e[-1]))
                 total += part
             out["gauss_markov"] = total
         if self.ramp != 0:

@@ -79,3 +79,17 @@ def test_from_metrics_reads_every_published_term():
     bad = {"devices": {"d": {"gyro": {"x": axis([{"sigma": 1.0, "tau_c_s": 2.0, "unit": "furlong"}]), "y": axis([]), "z": axis([])}}}}
     with pytest.raises(ImucharError, match="gauss_markov"):
         GyroParams.from_metrics(bad, "d")
+
+
+@pytest.mark.parametrize("tau_c", [0.003, 0.02, 1.0])
+def test_a_gauss_markov_process_is_averaged_over_each_sample_as_the_closed_form_assumes(tau_c):
+    """At τ0 too, and for a τc below the sample interval: the output is the mean rate over each interval."""
+    fs = 100.0
+    params = GyroParams(gauss_markov=(((0.05, tau_c),), (), ()))
+    sim = GyroModel(params).simulate_static(3_000.0, fs, seed=1, axes=("x",))
+    result = allan_deviation(np.asarray(sim.rate_deg_s)[:, 0], fs, taus="octave")
+    ratio = result.adev / np.sqrt(gauss_markov_avar(result.tau_s, 0.05, tau_c))
+    np.testing.assert_allclose(ratio[result.tau_s <= 1.0], 1.0, atol=0.01)
+    # the samples' variance is the averaged process's, below σ² by the averaging (σ² exactly only for τc ≫ 1/fs)
+    a = 1.0 / (fs * tau_c)
+    assert np.var(sim.rate_deg_s) == pytest.approx(2 * 0.05**2 * (a - 1 + np.exp(-a)) / a**2, rel=0.05)
