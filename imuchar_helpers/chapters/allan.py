@@ -787,6 +787,10 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
         sensor = analysis.sensor
         resolution, where = _resolution_for(analysis, datasheet)
         header = export_header(run_id, [analysis], what=f"Resolution: {where}.")
+        beyond = _beyond_params(analysis)
+        if beyond:
+            header.append(f"Not carried by {'gyroparams' if sensor == 'gyro' else 'accelparams'} (no such property): "
+                          f"{'; '.join(beyond)}. Model them as extra states; chapter 5 simulates them.")
         bias = np.asarray(constant_bias[sensor], dtype=float)
         if sensor == "gyro":
             rng = None if datasheet is None else datasheet.gyro_range_deg_s
@@ -798,6 +802,20 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
                                         range_m_s2=rng)
         name = "gyroparams" if sensor == "gyro" else "accelparams"
         out[f"exports/{device}_{name}.m"] = matlab_params_script(params, kind=sensor, header=header)
+    return out
+
+
+def _beyond_params(analysis: SensorAllan) -> list[str]:
+    """The published terms MATLAB's parameter objects have no property for: Q, R and the Gauss-Markov processes."""
+    out = []
+    unit = RATE_UNIT[analysis.sensor]
+    for axis, terms, model in zip(analysis.axes, analysis.selected, analysis.model):
+        for symbol in ("Q", "R"):
+            term = terms.raw(symbol)
+            if term.resolved:
+                out.append(f"{axis} {_TERM_WORD[symbol]} {term.value:.4g} {term.unit}")
+        for k, gm in enumerate(model.gauss_markov, start=1):
+            out.append(f"{axis} Gauss-Markov {k} (sigma {gm.sigma:.4g} {unit}, tau_c {gm.tau_c_s:.4g} s)")
     return out
 
 
