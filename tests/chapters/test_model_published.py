@@ -80,6 +80,8 @@ def test_the_gyroparams_table_is_the_export(record, request):
         row = measured.xs(name, level="property").iloc[0]
         want = exported[name] * (3 if len(exported[name]) == 1 else 1)
         assert [_printed(row[a]) for a in "xyz"] == [_printed(v) for v in want], name
+    if record == "phone":  # what gyroparams cannot carry is named in the file, and simulated by chapter 5
+        assert "Not carried by gyroparams (no such property): y Gauss-Markov 1 (sigma" in done.m_file
     if record == "adis":  # the LSB and the bound on K the issue found missing: 8.7e-4 rad/s and K > 0
         assert _printed(measured.xs("Resolution", level="property").iloc[0]["x"]) == "0.0008727"
         assert (measured.xs("RandomWalk", level="property").iloc[0] > 0).all()
