@@ -30,7 +30,7 @@ from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, rep
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # noqa: F401  (clean_run: the notebook's entry)
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.chapters.exports import export_resolution, kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
+from imuchar_helpers.chapters.exports import export_resolution, kalibr_imu_yaml, terms_beyond_params, matlab_accelparams, matlab_gyroparams, matlab_params_script
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -787,7 +787,8 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
         sensor = analysis.sensor
         resolution, where = _resolution_for(analysis, datasheet)
         header = export_header(run_id, [analysis], what=f"Resolution: {where}.")
-        beyond = _beyond_params(analysis)
+        beyond = terms_beyond_params(analysis.axes, analysis.selected, [m.gauss_markov for m in analysis.model],
+                                     unit=RATE_UNIT[sensor])
         if beyond:
             header.append(f"Not carried by {'gyroparams' if sensor == 'gyro' else 'accelparams'} (no such property): "
                           f"{'; '.join(beyond)}. Model them as extra states; chapter 5 simulates them.")
@@ -802,20 +803,6 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
                                         range_m_s2=rng)
         name = "gyroparams" if sensor == "gyro" else "accelparams"
         out[f"exports/{device}_{name}.m"] = matlab_params_script(params, kind=sensor, header=header)
-    return out
-
-
-def _beyond_params(analysis: SensorAllan) -> list[str]:
-    """The published terms MATLAB's parameter objects have no property for: Q, R and the Gauss-Markov processes."""
-    out = []
-    unit = RATE_UNIT[analysis.sensor]
-    for axis, terms, model in zip(analysis.axes, analysis.selected, analysis.model):
-        for symbol in ("Q", "R"):
-            term = terms.raw(symbol)
-            if term.resolved:
-                out.append(f"{axis} {_TERM_WORD[symbol]} {term.value:.4g} {term.unit}")
-        for k, gm in enumerate(model.gauss_markov, start=1):
-            out.append(f"{axis} Gauss-Markov {k} (sigma {gm.sigma:.4g} {unit}, tau_c {gm.tau_c_s:.4g} s)")
     return out
 
 

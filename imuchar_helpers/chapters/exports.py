@@ -335,6 +335,21 @@ def export_resolution(sensor: str, datasheet, measured_lsbs) -> tuple[float | No
     return None, "unknown (no datasheet value, no quantization found in the data): 0, MATLAB's 'none'"
 
 
+def terms_beyond_params(axes, selected, gauss_markov, *, unit: str) -> list[str]:
+    """The published terms MATLAB's ``gyroparams``/``accelparams`` have no property for, one phrase each.
+
+    ``selected`` holds each axis's published :class:`NoiseTerms` (its resolved Q and R are named) and
+    ``gauss_markov`` each axis's Gauss-Markov processes (objects with ``sigma`` in ``unit`` and ``tau_c_s``).
+    """
+    words = {"Q": "quantization Q", "R": "ramp R"}
+    out = []
+    for axis, terms, processes in zip(axes, selected, gauss_markov):
+        out += [f"{axis} {words[s]} {terms.raw(s).value:.4g} {terms.raw(s).unit}" for s in ("Q", "R") if terms.raw(s).resolved]
+        out += [f"{axis} Gauss-Markov {k} (sigma {gm.sigma:.4g} {unit}, tau_c {gm.tau_c_s:.4g} s)"
+                for k, gm in enumerate(processes, start=1)]
+    return out
+
+
 def _matlab_number(value: float) -> str:
     if math.isinf(value):
         return "Inf" if value > 0 else "-Inf"
