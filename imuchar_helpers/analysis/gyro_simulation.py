@@ -7,6 +7,7 @@ re-exports every public name here.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -25,7 +26,7 @@ from imuchar_helpers.units import AXES
 
 __all__ = ["STREAM_ABOVE_SAMPLES", "STREAM_BLOCK", "GyroModel", "SimulatedGyro"]
 
-_TERM_STREAM = {"white": 0, "flicker": 1, "rrw": 2}
+_TERM_STREAM = {"white": 0, "flicker": 1, "rrw": 2, "angle": 3, "gm": 4}
 
 #: Rows per block of the quantizer and saturation pass (elementwise, so blocks change nothing).
 _OUTPUT_BLOCK = 1 << 18
@@ -56,8 +57,92 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _rng(seed: int, term: str, axis: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis)))
+def _rng(seed: int, term: str, axis: int, *more: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis, *more)))
+
+
+def _averaged_gauss_markov(sigma: float, tau_c: float, step: float) -> tuple[float, float, float, float]:
+    """(φ, θ, σ_e, σ_r): the ARMA(1,1) y_k = φ y_{k−1} + e_k + θ e_{k−1} of a Gauss-Markov process averaged over each step.
+
+    The mean over a step h of a process with autocovariance σ² e^{−|t|/τc} has, with a = h/τc and φ = e^{−a},
+    γ₀ = 2σ²(a − 1 + φ)/a² and γ_j = σ²(1 − φ)² φ^{j−1}/a² (j ≥ 1), the autocovariance of an ARMA(1,1) with that
+    φ; w_k = y_k − φ y_{k−1} is then an MA(1) whose lag-0 and lag-1 covariances give θ (the invertible root) and
+    σ_e². σ_r² = γ₀ − σ_e² is the variance of y's part that is independent of its own innovation, for a stationary
+    start. For τc ≫ h the samples are nearly the process's point values (variance → σ², σ_e → 0; θ tends to
+    2 − √3, the root of an averaged random walk); for τc ≪ h, white noise of variance 2σ²τc/h.
+    """
+    a = step / tau_c
+    phi = math.exp(-a)
+    one_minus_phi = -math.expm1(-a)
+    gamma0 = 2.0 * sigma**2 * (a + math.expm1(-a)) / a**2
+    gamma1 = sigma**2 * one_minus_phi**2 / a**2
+    g0 = gamma0 * (1.0 + phi * phi) - 2.0 * phi * gamma1
+    g1 = gamma1 - phi * gamma0
+    rho = g1 / g0 if g0 > 0 else 0.0
+    if abs(rho) < 1e-12:
+        theta, var_e = 0.0, g0
+    else:
+        rho = max(min(rho, 0.5), -0.5)
+        theta = (1.0 - math.sqrt(max(1.0 - 4.0 * rho * rho, 0.0))) / (2.0 * rho)
+        var_e = g1 / theta
+    return phi, theta, math.sqrt(max(var_e, 0.0)), math.sqrt(max(gamma0 - var_e, 0.0))
+
+
+class _PublishedTerms:
+    """The terms of the published model beyond white, flicker and random walk, for one axis, drawn block by block.
+
+    * angle quantization Q: white angle noise θ of standard deviation Q per sample, the rate its difference
+      times fs (σ²(τ) = 3Q²/τ², IEEE 952 C.1.1); one draw ahead carried between blocks;
+    * Gauss-Markov processes (σ, τc): each output sample is the process's mean over its sampling interval
+      (a rate gyro's output is an averaged rate), exactly: :func:`_averaged_gauss_markov`'s ARMA(1,1), started
+      stationary, its state carried between blocks. Its Allan variance is then the continuous closed form
+      the Allan chapter fits at every τ ≥ 1/fs, whatever τc, a τc below the sample interval included;
+    * rate ramp R: R·(t − T/2), deterministic, so the record mean is unchanged.
+
+    Each process draws from its own stream, so the record does not depend on the block size.
+    """
+
+    def __init__(self, params: GyroParams, axis: int, n: int, fs: float, seed: int):
+        self.fs, self.n = fs, n
+        self.q = float(params.quantization_deg[axis])
+        self.ramp = float(params.rate_ramp_deg_s2[axis])
+        self.q_rng = _rng(seed, "angle", axis) if self.q > 0 else None
+        self.q_last = None
+        self.gm = [(*_averaged_gauss_markov(sigma, tau_c, 1.0 / fs), _rng(seed, "gm", axis, g))
+                   for g, (sigma, tau_c) in enumerate(params.gauss_markov[axis]) if sigma > 0]
+        self.gm_state = [None] * len(self.gm)  # (y, e) of the last sample
+
+    @property
+    def active(self) -> bool:
+        return self.q > 0 or bool(self.gm) or self.ramp != 0
+
+    def take(self, start: int, m: int) -> dict[str, np.ndarray]:
+        """The next ``m`` samples (from sample ``start``) of each active term, deg/s."""
+        out = {}
+        if self.q_rng is not None:
+            fresh = self.q * self.q_rng.standard_normal(m + (1 if self.q_last is None else 0))
+            angle = fresh if self.q_last is None else np.concatenate([[self.q_last], fresh])
+            self.q_last = float(angle[-1])
+            out["angle_quantization"] = np.diff(angle) * self.fs
+        if self.gm:
+            total = np.zeros(m)
+            for g, (phi, theta, sd_e, sd_rest, rng) in enumerate(self.gm):
+                if self.gm_state[g] is None:  # stationary start: y₋₁ = e₋₁ + r, r independent of e₋₁
+                    e_prev = sd_e * rng.standard_normal()
+                    y_prev = e_prev + sd_rest * rng.standard_normal()
+                else:
+                    y_prev, e_prev = self.gm_state[g]
+                e = sd_e * rng.standard_normal(m)
+                drive = e.copy()
+                drive[0] += theta * e_prev
+                drive[1:] += theta * e[:-1]
+                part, _ = signal.lfilter([1.0], [1.0, -phi], drive, zi=[phi * y_prev])
+                self.gm_state[g] = (float(part[-1]), float(e[-1]))
+                total += part
+            out["gauss_markov"] = total
+        if self.ramp != 0:
+            out["ramp"] = self.ramp * ((np.arange(start, start + m) - 0.5 * (self.n - 1)) / self.fs)
+        return out
 
 
 def _check_seed(seed) -> int:
@@ -125,7 +210,8 @@ class SimulatedGyro:
     components_deg_s : mapping of str to (n, 3) numpy.ndarray
         The parts of the output before quantization, deg/s: ``"rate_path"``
         (true rate through scale/cross coupling and dynamics), ``"bias"``,
-        ``"white"``, ``"flicker"``, ``"rrw"`` (each present only when on) and
+        ``"white"``, ``"flicker"``, ``"rrw"``, ``"angle_quantization"``,
+        ``"gauss_markov"``, ``"ramp"`` (each present only when on) and
         ``"analog"`` (their sum). Empty when ``keep_components=False``.
     axes : tuple of str
         The axes of ``rate_deg_s``'s columns.
@@ -282,6 +368,19 @@ class GyroModel:
                 components[term] = part
                 analog += part
 
+        published = [_PublishedTerms(p, axis, n, fs, seed) for axis in range(3)]
+        for axis, terms in enumerate(published):
+            if not terms.active:
+                continue
+            for name, samples in terms.take(0, n).items():
+                if keep_components:
+                    part = components.get(name)
+                    if part is None:
+                        part = components[name] = np.zeros((n, 3))
+                    part[:, axis] = samples
+                analog[:, axis] += samples
+            del samples
+
         output = analog if not keep_components else np.empty_like(analog)
         for start in range(0, n, _OUTPUT_BLOCK):
             block = slice(start, start + _OUTPUT_BLOCK)
@@ -357,6 +456,7 @@ class GyroModel:
                            for c in columns if flicker[c] > 0}
         walk_rng = {c: _rng(seed, "rrw", c) for c in columns if walk[c] > 0}
         walk_carry = {c: 0.0 for c in walk_rng}
+        published = {c: terms for c in columns if (terms := _PublishedTerms(p, c, n, fs, seed)).active}
         walk_first = {}
         flicker_sums = np.zeros(len(columns))
         output = _scratch_array((n, len(columns)), scratch_dir)
@@ -390,6 +490,10 @@ class GyroModel:
                     np.cumsum(running, out=running)  # the whole record's cumsum, one block at a time
                     walk_carry[c] = float(running[-1])
                     analog[:, i] += running[1:] - walk_first[c]
+            for i, c in enumerate(columns):
+                if c in published:
+                    for samples in published[c].take(start, m).values():
+                        analog[:, i] += samples
             output[rows] = analog if flicker_streams else _output_stage(p, analog)
         if flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
             mean = flicker_sums / n
