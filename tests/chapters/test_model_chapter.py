@@ -331,9 +331,10 @@ def test_model_chapter_executes_on_a_short_run_and_writes_the_right_numbers(tmp_
             arw = model["recovered"][source][axis]["arw_deg_rt_hr"]
             assert arw["pass"], (source, axis, arw)
             assert arw["lower"] <= arw["expected"] <= arw["upper"]
+    # The fixture's metrics give no resolution and the run no datasheet LSB: the measured set, like the exports
+    # (chapters.exports.export_resolution), carries no quantizer, so the expected ARW is the published one alone.
     measured_x = model["recovered"]["measured"]["x"]["arw_deg_rt_hr"]
-    assert measured_x["expected"] == pytest.approx(math.hypot(FAKE_ARW[0], mr.quantizer_arw_deg_rt_hr(300 / 2**16, 20.0)),
-                                                   rel=1e-3)
+    assert measured_x["expected"] == pytest.approx(FAKE_ARW[0], rel=1e-3)
 
     # not a thesis run: the thesis's Simulink run is neither shown nor computed, and nothing of the thesis is said
     assert "thesis_replication" not in metrics
