@@ -19,7 +19,7 @@ Layout of the document (optional parts in brackets)::
         [noise_model] [resolution] [overbound] (the selected noise model, issue 10)
         [disagreements]                       (where the estimators disagree, in words)
     [allan] [segments] [segmentation] [nyquist_hz] [vibration] [sensitivity]
-    [model] [thesis_replication] [clocks]
+    [model] [thesis_replication] [clocks] [still]
 
 A new key is added in three places: the writer, the schema and, when a reader
 needs it, a field here; ``tests/test_metrics.py`` validates every built
@@ -369,6 +369,8 @@ class RunMetrics:
     model: Mapping | None = None
     thesis_replication: Mapping | None = None
     clocks: Mapping | None = None
+    #: A static run's still part: its mode, the spans used and the still detector's evidence (chapters/still.py).
+    still: Mapping | None = None
     #: Per chapter, the options it ran with and those the manifest set (``{"values": ..., "from_manifest": [...]}``).
     options: Mapping | None = None
     #: The top-level keys the document had (so :meth:`to_json` gives back an empty ``sensitivity`` it read).

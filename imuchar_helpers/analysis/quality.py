@@ -9,8 +9,8 @@ Decisions (documented in the README's "when something goes wrong"):
 * a **unit that looks wrong** is a warning with the evidence, never a silent fix;
 * **spikes** are counted per channel and reported; chapters that are sensitive to
   them (Allan variance) offer a documented robust option that replaces them;
-* a **static run that moves** (a flight or handheld log) is a warning with the
-  seconds that turn: its bias, std and noise terms then describe the motion.
+* a **static run that moves** (a flight or handheld log) is found from its gyro and
+  accelerometer by :mod:`imuchar_helpers.analysis.stillness` (one detector, in physical units).
 """
 
 from __future__ import annotations
@@ -30,14 +30,6 @@ from imuchar_helpers.units import (GYRO_UNITS_TO_DEG_S, PLAUSIBLE_ARW_DEG_RT_HR,
 SATURATION_FRACTION = 0.01
 #: Robust z-score (against the MAD of the first difference) above which a sample is a spike.
 SPIKE_THRESHOLD = 10.0
-#: Motion check on a static run: 1 s means of each gyro axis further than this from the axis's median (deg/s),
-#: and than MOTION_MAD_FACTOR robust standard deviations of those means, count as turning. A gyro at rest moves
-#: its 1 s mean by hundredths of a deg/s (noise, bias drift and Earth rate, 0.004 deg/s); a hand or a vehicle
-#: turns at degrees per second.
-MOTION_RATE_DEG_S = 1.0
-MOTION_MAD_FACTOR = 10.0
-#: A static run warns when at least this share of its 1 s windows turns (and at least two of them do).
-MOTION_SHARE = 0.01
 
 
 @dataclass(frozen=True)
@@ -89,52 +81,6 @@ def saturation_warnings(channels: pd.DataFrame, *, source: str) -> list[str]:
                     f"{source}: {device} {sensor} {axis} sits at its {name} {extreme:.6g} in {100 * fraction:.1f} % of samples "
                     "(saturated or clipped); its statistics are biased"
                 )
-    return messages
-
-
-def moving_windows(axes, window: int) -> np.ndarray:
-    """Which ``window``-sample means of the gyro ``axes`` (1-D arrays, deg/s) turn (see ``MOTION_RATE_DEG_S``).
-
-    Each axis is averaged on a reshaped view of its own samples: no copy of the record.
-    """
-    axes = list(axes)
-    n = axes[0].size // window
-    if n < 2:
-        return np.zeros(0, dtype=bool)
-    means = np.column_stack([x[: n * window].reshape(n, window).mean(axis=1, dtype=float) for x in axes])
-    deviation = np.abs(means - np.median(means, axis=0))
-    spread = 1.4826 * np.median(deviation, axis=0)
-    return np.any(deviation > np.maximum(MOTION_RATE_DEG_S, MOTION_MAD_FACTOR * spread), axis=1)
-
-
-def motion_warnings(channels: pd.DataFrame, sample_rate_hz: float, *, source: str, static: bool) -> list[str]:
-    """Warnings, with the seconds that turn, where a static run's gyro rotates (1 s means, ``moving_windows``).
-
-    >>> t = np.arange(20_000) / 100.0
-    >>> gz = 0.001 * np.random.default_rng(0).standard_normal(t.size) + 20.0 * ((t > 50) & (t < 80))
-    >>> ch = pd.DataFrame({("imu", "gyro", "z"): gz})
-    >>> motion_warnings(ch, 100.0, source="f.csv", static=True)[0].split(" (1 s")[0]
-    'f.csv: imu gyro turns in 30 of 200 s (15%, the first from 50 s) of this static run'
-    """
-    if not static:
-        return []
-    window = max(int(round(sample_rate_hz)), 1)
-    messages = []
-    for device in dict.fromkeys(channels.columns.get_level_values(0)):
-        if "gyro" not in set(channels[device].columns.get_level_values(0)):
-            continue
-        gyro = channels[device]["gyro"]
-        moving = moving_windows((gyro[axis].to_numpy() for axis in gyro.columns), window)
-        count = int(moving.sum())
-        if count < 2 or count < MOTION_SHARE * moving.size:
-            continue
-        first = int(np.argmax(moving)) * window / sample_rate_hz
-        messages.append(
-            f"{source}: {device} gyro turns in {count} of {moving.size} s ({count / moving.size:.0%}, the first from "
-            f"{first:.0f} s) of this static run (1 s means more than {MOTION_RATE_DEG_S:g} deg/s from the axis's "
-            f"median); its bias, std and noise terms include that motion: cut the record to its still part, "
-            f"or analyse it as a motion log"
-        )
     return messages
 
 

@@ -29,7 +29,9 @@ from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
 from imuchar_helpers.io.layout import Layout, load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
-from imuchar_helpers.analysis.quality import check_not_constant, motion_warnings, saturation_warnings, unit_warnings
+from imuchar_helpers.analysis.quality import check_not_constant, saturation_warnings, unit_warnings
+from imuchar_helpers.analysis.stillness import StillThresholds
+from imuchar_helpers.chapters.still import ONE_SPAN_CHAPTERS, StillSelection, cut, select_still, selection_markdown, still_warnings
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.recording import read_recording
 from imuchar_helpers.units import AXES
@@ -101,6 +103,21 @@ class ChapterContext:
     data: RunData
     out: ChapterOutputs
     read_warnings: tuple[str, ...]
+    still: StillSelection | None = None
+
+    @property
+    def still_data(self) -> RunData:
+        """The part of the record the statistics use: the still spans of a static run's ``still`` (else all of it)."""
+        if self.still is None or self.still.whole or self.chapter in ONE_SPAN_CHAPTERS:
+            return self.data  # chapters 2 and 5 are already cut to the longest span
+        return cut(self.data, self.still.spans_s)
+
+    @property
+    def excluded_s(self) -> tuple[tuple[float, float], ...]:
+        """The spans of the record left out of the statistics (to shade in figures), s from its first sample."""
+        if self.still is None or self.still.whole or self.chapter in ONE_SPAN_CHAPTERS:
+            return ()
+        return self.still.excluded_s
 
     @property
     def devices(self) -> tuple[str, ...]:
@@ -169,23 +186,43 @@ class ChapterContext:
             lines.insert(0, f"> {THESIS_SYNTHETIC_NOTE if self.is_thesis_run else SYNTHETIC_NOTE}\n")
         if self.run.notes:
             lines.append(f"\n{md_text(self.run.notes)}")
+        if self.still is not None and (part := selection_markdown(self.still, self.chapter)):
+            lines.append(f"\n{md_text_keep_bold(part)}")
         for warning in self.read_warnings:
             lines.append(f"\n> **Check the input:** {md_text(warning)}")
         return Markdown("\n".join(lines))
 
 
+def md_text_keep_bold(text: str) -> str:
+    """``text`` through :func:`md_text`, with a leading ``**Label.**`` kept bold."""
+    if text.startswith("**") and "**" in text[2:]:
+        end = text.index("**", 2)
+        rest = md_text(text[end + 2:])
+        return f"**{md_text(text[2:end])}**" + (f" {rest}" if rest else "")
+    return md_text(text)
+
+
 def load_chapter_run(manifest: str | Path, run_id: str, chapter: str, *,
                      cache_dir: str | Path | None = None) -> tuple[Run, Layout, RunData, tuple[str, ...]]:
+    """:func:`load_chapter_still` without the still part's selection."""
+    return load_chapter_still(manifest, run_id, chapter, cache_dir=cache_dir)[:4]
+
+
+def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache_dir: str | Path | None = None
+                       ) -> tuple[Run, Layout, RunData, tuple[str, ...], StillSelection | None]:
     """Find, read and check run ``run_id`` for ``chapter``: (run, layout, data, warnings).
 
     With ``cache_dir`` (or ``$IMUCHAR_CACHE``, which the build sets to ``OUT/.cache``) the run is read
     once into a memory-mapped cache there and opened from it afterwards (:mod:`imuchar_helpers.io.cache`).
 
+    A static run's still part is chosen by its ``still`` (:mod:`imuchar_helpers.chapters.still`): the
+    motion is warned about in every chapter, and chapters 2 and 5 get the record cut to its longest still span.
+
     Raises
     ------
     ImucharError
         On any input problem (see :mod:`imuchar_helpers.io.reading` and :mod:`imuchar_helpers.analysis.quality`),
-        or a record shorter than the chapter needs (``MIN_DURATION_S``).
+        or a record (or still span) shorter than the chapter needs (``MIN_DURATION_S``).
     """
     runs = load_manifest(manifest)
     run = find_run(runs, run_id, source=manifest)
@@ -195,26 +232,38 @@ def load_chapter_run(manifest: str | Path, run_id: str, chapter: str, *,
         root = cache_dir or os.environ.get(CACHE_ENV)
         data = cached_run(run.csv, layout, devices=run.devices, root=root) if root else read_recording(run.csv, layout, devices=run.devices)
     repairs = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
-    duration = float(data.time_s[-1] - data.time_s[0])
+    selection, part = None, ""
+    if run.kind == "static" and len(data) >= 2:
+        thresholds = StillThresholds.from_overrides(layout.stillness or {}, run.stillness)
+        selection = select_still(data, still=run.still, thresholds=thresholds, source=str(run.csv))
+        if chapter in ONE_SPAN_CHAPTERS and not selection.whole:
+            a, b = selection.longest_s
+            data = cut(data, ((a, b),))
+            part = f" (its longest still span, {a:.1f}–{b:.1f} s)"
+    duration = float(data.time_s[-1] - data.time_s[0]) if len(data) else 0.0
     need, why = MIN_DURATION_S.get(chapter, (0.0, ""))
     if duration < need or len(data) < 10:
         raise ImucharError(
-            f"{run.csv}: the record lasts {duration:.1f} s ({len(data)} samples) but {chapter} needs at least "
+            f"{run.csv}: the record{part} lasts {duration:.1f} s ({len(data)} samples) but {chapter} needs at least "
             f"{need:g} s and 10 samples: {why}; record a longer run"
+            + ("; or widen the still part (still = [[start_s, end_s]], or the [stillness] thresholds)" if part else "")
         )
     with progress.step("input checks (constant, saturated, units, motion)", samples=data.channels.size):
         check_not_constant(data.channels, source=str(run.csv))
         repairs += saturation_warnings(data.channels, source=str(run.csv))
         declared = {(device, sensor): spec.unit for device, sensors in layout.devices.items() for sensor, spec in sensors.items()}
         repairs += unit_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static", declared=declared)
-        repairs += motion_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static")
-    return run, layout, data, tuple(repairs)
+        if selection is not None:
+            repairs += still_warnings(selection, source=str(run.csv))
+    return run, layout, data, tuple(repairs), selection
 
 
 def open_chapter(manifest: str | Path, run_id: str, out_dir: str | Path, chapter: str) -> ChapterContext:
     """Load run ``run_id`` of ``manifest`` for ``chapter`` and prepare its outputs in ``out_dir``."""
-    run, layout, data, repairs = load_chapter_run(manifest, run_id, chapter, cache_dir=default_root(out_dir))
+    run, layout, data, repairs, selection = load_chapter_still(manifest, run_id, chapter, cache_dir=default_root(out_dir))
     out = ChapterOutputs(out_dir, chapter)
     # The digest of the bytes this chapter analysed (not of the file as it is when the run's metrics are merged).
     out.metrics({"source": {"sha256": data.sha256}, **({"input_warnings": list(repairs)} if repairs else {})})
-    return ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs)
+    if selection is not None and (selection.mode != "all" or selection.stillness.moves):
+        out.metrics({"still": selection.to_dict()})
+    return ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs, still=selection)

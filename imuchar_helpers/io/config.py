@@ -7,12 +7,14 @@ closest valid key, so a typo never silently drops a setting.
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.units import STILLNESS_DEFAULTS
 
 
 def load_toml(path: str | Path, what: str) -> dict[str, Any]:
@@ -69,3 +71,15 @@ def require(table: Mapping[str, Any], key: str, kind: type | tuple[type, ...], *
 
 def _as_tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
     return kind if isinstance(kind, tuple) else (kind,)
+
+
+def stillness_table(table, *, source: str | Path, where: str) -> dict[str, float]:
+    """The still detector's threshold overrides (a manifest's ``stillness`` or a layout's ``[stillness]``), checked."""
+    if not isinstance(table, dict):
+        raise ImucharError(f"{source}: {where} must be a table such as {{ gyro_spread_deg_s = 1.0 }}, not {table!r}")
+    check_keys(table, STILLNESS_DEFAULTS, source=source, where=where)
+    for key, value in table.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ImucharError(f"{source}: {key} = {value!r} in {where} must be a positive number "
+                               f"(the default is {STILLNESS_DEFAULTS[key]:g})")
+    return {key: float(value) for key, value in table.items()}

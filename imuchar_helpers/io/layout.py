@@ -51,7 +51,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from imuchar_helpers.io.config import check_keys, load_toml, require, suggest
+from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES, SENSOR_UNITS, SENSORS, TIME_UNITS_TO_S
 
@@ -59,7 +59,7 @@ _UNIT_ALIASES = {"m/s2": "m/s^2", "m/s²": "m/s^2", "mps2": "m/s^2", "dps": "deg
 
 _LAYOUT_KEYS = ("name", "description", "format", "topic", "instance", "header", "comment", "delimiter", "sample_rate_hz",
                 "reconstructed")
-_TOP_KEYS = ("layout", "time", "devices", "columns")
+_TOP_KEYS = ("layout", "time", "devices", "columns", "stillness")
 _TIME_KEYS = ("column", "unit", "source")
 #: The recording formats a layout can name.
 FORMATS = ("csv", "rosbag", "ulog", "lvm", "parquet")
@@ -114,6 +114,7 @@ class Layout:
     topic: str | None = None
     instance: int | None = None
     time_source: str | None = None
+    stillness: dict | None = None
 
     @property
     def time_unit_to_s(self) -> float | None:
@@ -297,6 +298,7 @@ def load_layout(path: str | Path) -> Layout:
         topic=topic,
         instance=instance,
         time_source=time_source,
+        stillness=stillness_table(doc.get("stillness", {}), source=path, where="[stillness]"),
     )
 
 

@@ -18,6 +18,9 @@ A manifest is a TOML file (the default is ``data/runs.toml``)::
     segments = [{ label = "1/8 g_rms", start_s = 180.0, end_s = 588.0 }]  # optional boundary overrides
     chapters = ["01_static_bias", "02_allan_variance"]  # optional: a subset of the kind's chapters
     lot = "BMI088 batch 3"                            # optional (static runs): the lot this unit belongs to (see lots())
+    still = "auto"                                    # optional (static runs): "all" (default), "auto" (the still spans
+                                                      #   found from gyro and accelerometer) or [[start_s, end_s], ...]
+    stillness = { gyro_spread_deg_s = 1.0 }           # optional (static runs): the still detector's thresholds
     [runs.allan]                                      # optional chapter options (see io/chapter_options.py):
     taus = "octave"                                   #   [runs.allan], [runs.vibration], [runs.model]
 """
@@ -32,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.io.chapter_options import OPTION_TABLES, chapter_options
-from imuchar_helpers.io.config import check_keys, load_toml, require, suggest
+from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
 
@@ -47,8 +50,15 @@ CHAPTERS_BY_KIND = {
 
 _RUN_KEYS = (
     "id", "title", "csv", "layout", "kind", "devices", "synthetic", "thesis", "datasheets",
-    "levels", "levels_grms", "vibration_axis", "segments", "notes", "chapters", "lot", *OPTION_TABLES,
+    "levels", "levels_grms", "vibration_axis", "segments", "notes", "chapters", "lot", "still", "stillness", *OPTION_TABLES,
 )
+#: Keys that only some kinds of run use: on another kind they are an error naming them, never dropped.
+KIND_KEYS = {
+    "levels": ("sine", "random"), "levels_grms": ("sine", "random"), "vibration_axis": ("sine", "random"),
+    "segments": ("sine", "random"), "lot": ("static",), "still": ("static",), "stillness": ("static",),
+}
+#: The values of ``still`` besides a list of spans.
+STILL_MODES = ("all", "auto")
 #: The report folder that holds the lots' fleet chapters (OUT/lots/<slug>/), so no run may take it as its id.
 LOTS_FOLDER = "lots"
 
@@ -75,6 +85,8 @@ class Run:
     lot: str | None = None
     manifest: Path = field(default=Path("."))
     options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    still: str | tuple[tuple[float, float], ...] = "all"
+    stillness: dict[str, float] = field(default_factory=dict)
 
     @property
     def chapters(self) -> tuple[str, ...]:
@@ -146,6 +158,36 @@ def _segments(entry: dict, *, source: Path, where: str) -> tuple[dict[str, Any],
         if "start_s" in seg and "end_s" in seg and not seg["start_s"] < seg["end_s"]:
             raise ImucharError(f"{source}: {at} starts at {seg['start_s']} s but ends at {seg['end_s']} s; start_s must be before end_s")
     return tuple(segments)
+
+
+def _still(entry: dict, *, source: Path, where: str) -> str | tuple[tuple[float, float], ...]:
+    value = entry.get("still", "all")
+    example = 'still = "auto", still = "all" or still = [[7.0, 68.0]] (start and end, s from the record\'s first sample)'
+    if isinstance(value, str):
+        if value not in STILL_MODES:
+            raise ImucharError(f"{source}: 'still' in {where} is {value!r}; use {example}")
+        return value
+    if not isinstance(value, list) or not value:
+        raise ImucharError(f"{source}: 'still' in {where} must be {example}, not {value!r}")
+    spans = []
+    for number, span in enumerate(value, start=1):
+        if not (isinstance(span, list) and len(span) == 2 and all(_finite(v) for v in span)):
+            raise ImucharError(f"{source}: span {number} of 'still' in {where} must be [start_s, end_s] in seconds, not {span!r}")
+        start, end = float(span[0]), float(span[1])
+        if not 0 <= start < end:
+            raise ImucharError(f"{source}: span {number} of 'still' in {where} is [{span[0]}, {span[1]}]; "
+                               "it must start at 0 s or later and end after it starts")
+        spans.append((start, end))
+    spans.sort()
+    for (a0, b0), (a1, b1) in zip(spans, spans[1:]):
+        if a1 < b0:
+            raise ImucharError(f"{source}: the 'still' spans [{a0:g}, {b0:g}] and [{a1:g}, {b1:g}] of {where} overlap; "
+                               "give each second once")
+    return tuple(spans)
+
+
+def _stillness(entry: dict, *, source: Path, where: str) -> dict[str, float]:
+    return stillness_table(entry.get("stillness", {}), source=source, where=f"'stillness' in {where}")
 
 
 def _finite(value) -> bool:
@@ -228,6 +270,12 @@ def _run(entry: dict, number: int, path: Path) -> Run:
     kind = require(entry, "kind", str, source=path, where=where)
     if kind not in KINDS:
         raise ImucharError(f"{path}: {where} has kind '{kind}'; use one of {', '.join(KINDS)}")
+    for key, kinds in KIND_KEYS.items():
+        if key in entry and kind not in kinds and key != "lot":
+            raise ImucharError(f"{path}: {where} is a {kind} run, but '{key}' is a key of {' and '.join(kinds)} runs, "
+                               f"which a {kind} run does not use; remove it"
+                               + (' (to analyse part of a static record, use still = [[start_s, end_s], ...])'
+                                  if key == "segments" else ""))
     devices = entry.get("devices")
     if devices is not None:
         devices = _list(entry, "devices", str, '["imu"] (device names from the layout)', source=path, where=where)
@@ -278,6 +326,8 @@ def _run(entry: dict, number: int, path: Path) -> Run:
         lot=lot,
         manifest=path,
         options=chapter_options(entry, CHAPTERS_BY_KIND[kind], source=path, where=where),
+        still=_still(entry, source=path, where=where),
+        stillness=_stillness(entry, source=path, where=where),
     )
 
 

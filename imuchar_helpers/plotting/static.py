@@ -14,6 +14,8 @@ from imuchar_helpers.plotting.common import AXES, envelope, use_report_style
 RAW_COLOR = "#1f77b4"
 DEBIASED_COLOR = "#d62728"
 CLIPPED_COLOR = "0.85"
+#: The spans a static run leaves out of its statistics (motion).
+EXCLUDED_COLOR = "#9467bd"
 
 
 @dataclass(frozen=True)
@@ -103,7 +105,8 @@ class _Elapsed:
 
 def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: str, unit: str,
                           axes: Sequence[str] | None = None, smooth_s: float = 60.0, max_points: int = 4000,
-                          title: str = "") -> Figure:
+                          title: str = "", excluded_s: Sequence[tuple[float, float]] = (),
+                          biases: Sequence[float] | None = None) -> Figure:
     """Raw and bias-removed series per axis, as min/max envelopes, with a running mean.
 
     Parameters
@@ -118,6 +121,10 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
     smooth_s : float
         Window of the running mean drawn over the bias-removed series, s: it shows
         drift that the sample-to-sample noise hides.
+    excluded_s : sequence of (start, end)
+        Spans left out of the statistics (a static run's motion), s from the first sample: shaded and labelled.
+    biases : sequence of float, optional
+        The bias of each axis as the chapter measured it (of the still part); default the mean of the whole series.
 
     Returns
     -------
@@ -143,9 +150,10 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
     fig = Figure(figsize=(11, 1.5 + 2.0 * len(axes)), layout="constrained")
     panels = fig.subplots(len(axes), 2, sharex=True, squeeze=False)
     fs = (len(time_s) - 1) / (time_s[-1] - time_s[0])
+    smooth_s = min(smooth_s, float(time_s[-1] - time_s[0]) / 10.0)  # a short log's running mean spans a tenth of it
     window = max(1, int(round(smooth_s * fs)))
     for row, (axis, series) in enumerate(zip(axes, columns)):
-        bias = float(series.mean())
+        bias = float(series.mean()) if biases is None else float(biases[row])
         # The envelope of series − bias is the envelope of series, shifted: subtraction keeps the order.
         tc, raw_lo, raw_hi = envelope(t, series, max_points=max_points)
         limits = static_limits(raw_lo, raw_hi)  # where motion would set the y-limits, the static part's instead
@@ -162,8 +170,11 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
                 step = max(1, size // max_points)
                 starts = np.arange(0, size, step)
                 running = window_means(series, starts, window, offset=bias)
-                ax.plot(t[starts + window // 2], running, color="black", lw=1.0, label=f"{smooth_s:g} s running mean")
+                ax.plot(t[starts + window // 2], running, color="black", lw=1.0, label=f"{smooth_s:.3g} s running mean")
             ax.axhline(bias if col == 0 else 0.0, color="black", lw=0.6, ls="--")
+            for number, (start, end) in enumerate(excluded_s):
+                ax.axvspan(start / t.scale, end / t.scale, color=EXCLUDED_COLOR, alpha=0.3, lw=0, zorder=0,
+                           label="left out (moving)" if number == 0 else None)
             ax.set_ylabel(f"{sensor} {axis} [{unit}]")
             note = ""
             if limits is not None:
@@ -176,7 +187,7 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
                 ax.set_title(f"{axis}: bias {bias:+.5g} {unit} removed{note}")
             else:
                 ax.set_title(f"{axis}: raw{note}")
-            ax.legend(loc="upper right", fontsize=8)
+            ax.legend(loc="upper right", fontsize=7)
     for ax in panels[-1]:
         ax.set_xlabel(t.label)
     fig.suptitle(title or f"{device} {sensor}: static record")

@@ -54,7 +54,18 @@ def test_layout_errors(tmp_path, text, pattern):
         ('[[runs]]\nid = "a b"\ncsv = "a.csv"\nlayout = "l.toml"\nkind = "static"\n', r"run id .a b. is not allowed; use ASCII letters"),
         ('[[runs]]\nid = "a"\nlayout = "l.toml"\nkind = "static"\n', r"needs the key 'csv'"),
         ("[[run]]\n", r"unknown key 'run' .* did you mean 'runs'\?"),
-        (f"[[runs]]\n{GOOD_RUN}levels = ['a', 'b']\nlevels_grms = [0.1]\n", r"2 levels but 1 levels_grms"),
+        (f"[[runs]]\n{GOOD_RUN.replace('static', 'sine')}levels = ['a', 'b']\nlevels_grms = [0.1]\n", r"2 levels but 1 levels_grms"),
+        # a key the run's kind does not use is an error naming it, never dropped
+        (f"[[runs]]\n{GOOD_RUN}segments = [{{label = 'still', start_s = 7.0, end_s = 68.0}}]\n",
+         r"'a' is a static run, but 'segments' is a key of sine and random runs.*use still = \[\[start_s, end_s\]"),
+        (f"[[runs]]\n{GOOD_RUN}vibration_axis = 'z'\n", r"static run, but 'vibration_axis' is a key of sine and random runs"),
+        (f"[[runs]]\n{GOOD_RUN.replace('static', 'random')}still = 'auto'\n", r"random run, but 'still' is a key of static runs"),
+        (f"[[runs]]\n{GOOD_RUN}still = 'some'\n", r"'still' in run 'a' is 'some'; use still = \"auto\""),
+        (f"[[runs]]\n{GOOD_RUN}still = [[10, 5]]\n", r"span 1 of 'still' in run 'a' is \[10, 5\]"),
+        (f"[[runs]]\n{GOOD_RUN}still = [[0, 5], [4, 9]]\n", r"spans \[0, 5\] and \[4, 9\] of run 'a' overlap"),
+        (f"[[runs]]\n{GOOD_RUN}still = [7, 68]\n", r"span 1 of 'still' in run 'a' must be \[start_s, end_s\]"),
+        (f"[[runs]]\n{GOOD_RUN}stillness = {{ gyro_sprd_deg_s = 1 }}\n", r"unknown key 'gyro_sprd_deg_s' .*did you mean 'gyro_spread_deg_s'"),
+        (f"[[runs]]\n{GOOD_RUN}stillness = {{ window_s = -1 }}\n", r"window_s = -1 in 'stillness' in run 'a' must be a positive number"),
         (f"[[runs]]\n{GOOD_RUN}chapters = ['02_allan_varience']\n", r"lists chapter '02_allan_varience'; did you mean '02_allan_variance'\?"),
         (f"[[runs]]\n{GOOD_RUN}chapters = ['03_sine_sweep']\n", r"lists chapter '03_sine_sweep'; .*"),
     ],
@@ -63,6 +74,20 @@ def test_manifest_errors(tmp_path, text, pattern):
     path = tmp_path / "runs.toml"
     path.write_text(text)
     _raises(load_manifest, path, pattern)
+
+
+def test_still_and_its_thresholds_in_the_manifest_and_the_layout(tmp_path):
+    path = tmp_path / "runs.toml"
+    path.write_text(f"[[runs]]\n{GOOD_RUN}still = [[68, 70], [7.0, 60]]\nstillness = {{ gyro_rate_deg_s = 2 }}\n")
+    (run,) = load_manifest(path)
+    assert run.still == ((7.0, 60.0), (68.0, 70.0)) and run.stillness == {"gyro_rate_deg_s": 2.0}
+    path.write_text(f"[[runs]]\n{GOOD_RUN}")
+    assert load_manifest(path)[0].still == "all"
+    layout = tmp_path / "l.toml"
+    layout.write_text('[layout]\nsample_rate_hz = 10\n[devices.d.gyro]\ncolumns = [1]\nunit = "deg/s"\n[stillness]\naccel_spread_m_s2 = 0.2\n')
+    assert load_layout(layout).stillness == {"accel_spread_m_s2": 0.2}
+    layout.write_text('[layout]\nsample_rate_hz = 10\n[devices.d.gyro]\ncolumns = [1]\nunit = "deg/s"\n[stillness]\ngravity = 9.8\n')
+    _raises(load_layout, layout, r"unknown key 'gravity' in \[stillness\]; did you mean 'gravity_m_s2'")
 
 
 def test_missing_manifest(tmp_path):

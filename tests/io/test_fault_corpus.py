@@ -82,8 +82,8 @@ def _meta(line: str):
     return _layout("header = true", f"header = true\n{line}")
 
 
-def _entry(extra: str):
-    return lambda text: text + extra + "\n"
+def _entry(extra: str, *, kind: str = "static"):
+    return lambda text: text.replace('kind = "static"', f'kind = "{kind}"') + extra + "\n"
 
 
 FAULTS = [
@@ -172,15 +172,15 @@ FAULTS = [
     # --- the manifest
     Fault("synthetic-as-string", "error", r"'synthetic' in run 'r' must be true or false \(without quotes\), not 'false'", manifest=_entry('synthetic = "false"')),
     Fault("thesis-as-number", "error", r"'thesis' in run 'r' must be true or false", manifest=_entry("thesis = 1")),
-    Fault("levels-grms-strings", "error", r"'levels_grms' in run 'r' must be a list such as \[0\.125, 0\.25, 0\.5\], not \['a'\]", manifest=_entry('levels_grms = ["a"]')),
-    Fault("levels-grms-not-a-list", "error", r"'levels_grms' in run 'r' must be a list .* not 0\.5", manifest=_entry("levels_grms = 0.5")),
-    Fault("levels-grms-negative", "error", r"'levels_grms' in run 'r' must be positive finite", manifest=_entry("levels_grms = [-0.5]")),
-    Fault("segments-numbers", "error", r"'segments' in run 'r' must be a list such as", manifest=_entry("segments = [1, 2]")),
+    Fault("levels-grms-strings", "error", r"'levels_grms' in run 'r' must be a list such as \[0\.125, 0\.25, 0\.5\], not \['a'\]", manifest=_entry('levels_grms = ["a"]', kind="sine")),
+    Fault("levels-grms-not-a-list", "error", r"'levels_grms' in run 'r' must be a list .* not 0\.5", manifest=_entry("levels_grms = 0.5", kind="sine")),
+    Fault("levels-grms-negative", "error", r"'levels_grms' in run 'r' must be positive finite", manifest=_entry("levels_grms = [-0.5]", kind="sine")),
+    Fault("segments-numbers", "error", r"'segments' in run 'r' must be a list such as", manifest=_entry("segments = [1, 2]", kind="sine")),
     Fault("segment-ends-before-start", "error", r"segment 1 of run 'r' starts at 5\.0 s but ends at 2\.0 s",
-          manifest=_entry('segments = [{ label = "a", start_s = 5.0, end_s = 2.0 }]')),
+          manifest=_entry('segments = [{ label = "a", start_s = 5.0, end_s = 2.0 }]', kind="sine")),
     Fault("devices-empty", "error", r"'devices' in run 'r' is empty; list at least one device", manifest=_entry("devices = []")),
     Fault("devices-unknown", "error", r"device 'imu2' is not in the layout l\.toml; its devices are imu", manifest=_entry('devices = ["imu2"]')),
-    Fault("vibration-axis-w", "error", r"'vibration_axis' in run 'r' is 'w'; use one of x, y, z", manifest=_entry('vibration_axis = "w"')),
+    Fault("vibration-axis-w", "error", r"'vibration_axis' in run 'r' is 'w'; use one of x, y, z", manifest=_entry('vibration_axis = "w"', kind="sine")),
     Fault("title-as-number", "error", r"'title' in run 'r' must be a string in quotes", manifest=_entry("title = 5")),
     Fault("html-title-works", "works", "", manifest=_entry('title = "<script>alert(0)</script>"')),
     Fault("misspelt-manifest-key", "error", r"unknown key 'layuot' .*did you mean 'layout'\?", manifest=_layout("layout =", "layuot =")),
