@@ -32,7 +32,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export JUPYTER_PLATFORM_DIRS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data report pdf test test-fast golden bench validate lab clean clean-all lock new-layout quick
+.PHONY: help setup data report pdf test test-fast golden bench validate lab clean clean-all lock new-layout quick quick-report
 
 help: ## list the targets
 	@echo "imuchar: IMU characterization notebooks, papermill + nbconvert"
@@ -98,7 +98,11 @@ QUICK := reports/quick
 quick: $(STAMP) ## guess a recording's layout and build its static chapters in reports/quick: make quick FILE=path [RATE=Hz]
 	@test -n "$$IMUCHAR_FILE" || { echo "usage: make quick FILE=path/to/recording [RATE=Hz]   (RATE for a table without a time column)"; exit 2; }
 	@"$$PY" -m imuchar_helpers.chapters.quick --out "$(QUICK)" --rate "$$IMUCHAR_RATE" -- "$$IMUCHAR_FILE"
-	@$(MAKE) --no-print-directory report RUNS="$(QUICK)/runs.toml" OUT="$(QUICK)"
+	@$(MAKE) --no-print-directory quick-report RUNS="$(QUICK)/runs.toml" OUT="$(QUICK)"
+
+# make report without the SYNTHETIC replica: a user's recording does not need it (make quick's build).
+quick-report: $(STAMP)
+	+@IMUCHAR_PARENT_PID=$$PPID "$$PY" -m imuchar_helpers.build report
 
 lock: ## re-pin requirements.lock from pyproject.toml (needs the package registry)
 	@rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv

@@ -225,3 +225,30 @@ def clock_table(comparison: ClockComparison):
         (f"{c.other} − {c.clock}: min, max", f"{c.offset_min_s * 1e3:.3f}, {c.offset_max_s * 1e3:.3f} ms", ""),
     ]
     return pd.DataFrame(rows, columns=["quantity", c.clock, c.other]).set_index("quantity")
+
+
+def nominal_rate_hz(time_s: np.ndarray, *, tolerance: float = 0.005) -> float:
+    """The nominal rate of a record, Hz: the round number that 1 / median step rounds to.
+
+    The median step ignores gaps and dropouts (a 250 Hz sensor whose log misses samples has a mean rate
+    of 248 Hz but a median step of 4.000 ms). Its inverse is rounded to one, two, three or four significant
+    digits, the first that lies within ``tolerance`` (0.5 %) of it: 99.67 Hz is 100 Hz, 248.3 Hz is 250 Hz
+    when the median step is 4 ms, and 19.6 Hz stays 19.6.
+
+    >>> round(nominal_rate_hz(np.cumsum(np.r_[0, np.full(999, 0.004), 0.02, np.full(500, 0.004)])), 6)
+    250.0
+    >>> nominal_rate_hz(np.arange(1000) * 0.010033)
+    100.0
+    """
+    t = np.asarray(time_s, dtype=float)
+    if t.size < 2:
+        raise ImucharError(f"nominal_rate_hz: {t.size} sample(s); a rate needs two")
+    step = float(np.median(np.diff(t)))
+    if not step > 0:
+        raise ImucharError("nominal_rate_hz: the median time step is not positive; check the time column")
+    rate = 1.0 / step
+    for digits in (1, 2, 3, 4):
+        rounded = float(f"{rate:.{digits}g}")
+        if abs(rounded - rate) <= tolerance * rate:
+            return rounded
+    return float(f"{rate:.5g}")

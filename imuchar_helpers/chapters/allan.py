@@ -29,6 +29,7 @@ from imuchar_helpers.analysis.noise_terms import (FitTerms, NoiseTerm, NoiseTerm
 from imuchar_helpers.analysis.quality import SpikeReport, despike, detect_spikes
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.exports import kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams, matlab_params_script
+from imuchar_helpers.chapters.short_record import is_short, length_text, short_record_terms
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -247,6 +248,8 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor]) for r in one)
     bound = tuple(overbound(r, m) for r, m in zip(one, model))
     selected = tuple(selected_terms(m, s, resolved=dominant_symbols(m, r)) for m, s, r in zip(model, slope, one))
+    # A short record publishes N alone; B, K and R are bounds, with the record that would resolve them.
+    selected = tuple(short_record_terms(t, duration_s=rate.shape[0] / fs, fs=fs) for t in selected)
     return SensorAllan(device, sensor, axes, result, slope, fit, model, selected, bound,
                        tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust)
 
@@ -710,6 +713,13 @@ def model_name(model) -> str:
     return next((str(getattr(c, "name", c)) for c in model.candidates if getattr(c, "selected", False)), "+".join(model.terms))
 
 
+def record_s(analysis: SensorAllan) -> float:
+    """The length of the record an analysis was made on, s (from its first τ's count of second differences)."""
+    result = analysis.result
+    m = float(result.tau_s[0]) * result.fs_hz
+    return (float(result.n_terms[0]) + 2.0 * m) / result.fs_hz
+
+
 def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> list[str]:
     """Comment lines for an export: the run, the model, whether it fits per axis, and which terms not to trust."""
     per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(f"{axis} {model_name(m)}" for axis, m in zip(a.axes, a.model))
@@ -719,6 +729,10 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
              f"Model: the selected noise model per axis (lowest information criterion among {n_candidates} candidates; "
              f"see the Allan chapter): {per_axis}.",
              "Fit: " + "; ".join(_fit_line(a) for a in analyses) + "."]
+    duration = min((record_s(a) for a in analyses), default=None)
+    if duration is not None and is_short(duration):
+        lines.append(f"SHORT RECORD ({length_text(duration)}): a short-record estimate; only the white noise N is resolved, "
+                     "the random-walk fields are upper bounds (see the Allan chapter).")
     for a in analyses:
         for axis, model in zip(a.axes, a.model):
             names = distrust(model)
@@ -729,7 +743,8 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
     return lines
 
 
-def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: dict, datasheet=None) -> dict[str, str]:
+def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: dict, datasheet=None,
+                   rostopic: str | None = None, nominal_rate_hz: float | None = None) -> dict[str, str]:
     """Every export file of one device: ``{relative path: text}``.
 
     * ``exports/<device>_imu.yaml`` (Kalibr) with the published numbers, and
@@ -744,13 +759,21 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
     ----------
     constant_bias : dict
         ``{sensor: per-axis mean}`` in deg/s and m/s² (gravity is removed from the accelerometer's here).
+    rostopic : str, optional
+        Kalibr's ``rostopic``: the bag's topic or the layout's ``ros_topic`` (default Kalibr's ``/imu0``).
+    nominal_rate_hz : float, optional
+        Kalibr's ``update_rate`` (:func:`imuchar_helpers.analysis.timing.nominal_rate_hz`); the analysis rate is
+        written beside it as the measured mean. Default: the analysis rate.
     """
     gyro, accel = analyses.get((device, "gyro")), analyses.get((device, "accel"))
+    kalibr = {"rostopic": rostopic or "/imu0", "measured_rate_hz": gyro.fs_hz if gyro else None}
+    update_rate = nominal_rate_hz or (gyro.fs_hz if gyro else None)
     out: dict[str, str] = {}
     if gyro and accel:
         both = [gyro, accel]
         out[f"exports/{device}_imu.yaml"] = kalibr_imu_yaml(
-            gyro.selected, accel.selected, gyro.fs_hz, header=export_header(run_id, both, what="The published terms (metrics.json)."))
+            gyro.selected, accel.selected, update_rate, header=export_header(run_id, both, what="The published terms (metrics.json)."),
+            **kalibr)
         factors = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k, v in b.inflation.items())
                             for a in both for axis, b in zip(a.axes, a.bound))
         gm = [f"{SENSOR_WORD[a.sensor]} {axis} {name}" for a in both for axis, b in zip(a.axes, a.bound)
@@ -760,11 +783,18 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
         header.append(f"Inflation over the best fit: {factors}.")
         if gm:
             header.append(f"Gauss-Markov terms of the overbound ({', '.join(gm)}) have no Kalibr field; model them as extra states.")
-        out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms, gyro.fs_hz,
-                                                                      header=header)
+        out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms, update_rate,
+                                                                      header=header, **kalibr)
+    skipped = []
     for analysis in (gyro, accel):
         if analysis is None or len(analysis.axes) != 3:
             continue  # MATLAB's gyroparams/accelparams are three-axis objects
+        unresolved = [axis for axis, terms in zip(analysis.axes, analysis.selected) if not terms.raw("N").resolved]
+        if unresolved:  # NoiseDensity has no upper-bound form in MATLAB's object: say so rather than write a guess
+            name = "gyroparams" if analysis.sensor == "gyro" else "accelparams"
+            reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)].raw('N').reason}" for axis in unresolved)
+            skipped.append(f"{device}_{name}.m: the white noise N is not resolved on axis {', '.join(unresolved)} ({reasons})")
+            continue
         sensor = analysis.sensor
         resolution, where = _resolution_for(analysis, datasheet)
         header = export_header(run_id, [analysis], what=f"Resolution: {where}.")
@@ -779,6 +809,9 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
                                         range_m_s2=rng)
         name = "gyroparams" if sensor == "gyro" else "accelparams"
         out[f"exports/{device}_{name}.m"] = matlab_params_script(params, kind=sensor, header=header)
+    if skipped:
+        out[f"exports/{device}_not_exported.txt"] = "\n".join(
+            [f"Run {run_id}, device {device}: exports not written, and why."] + skipped) + "\n"
     return out
 
 

@@ -41,7 +41,8 @@ SENSOR_NAMES = {"gyro": "gyro", "accel": "accelerometer"}
 #: The shortest record each chapter can analyse, s, and why.
 MIN_DURATION_S = {
     "01_static_bias": (1.0, "a bias and a standard deviation need more than a moment of data"),
-    "02_allan_variance": (600.0, "the Allan deviation needs τ up to 100 s with at least a few dozen averages (10 min at the very least; hours to see bias instability)"),
+    "02_allan_variance": (30.0, "the white-noise level needs τ up to a few seconds with hundreds of averages (under 10 min only N is "
+                                "resolved; hours to see bias instability)"),
     "03_sine_sweep": (60.0, "the vibration runs and the quiet stretches between them must each last tens of seconds"),
     "04_random_vibration": (60.0, "the vibration runs and the quiet stretches between them must each last tens of seconds"),
     "05_gyro_model": (600.0, "the model is compared with the run's Allan deviation"),
@@ -122,6 +123,31 @@ class ChapterContext:
     @property
     def devices(self) -> tuple[str, ...]:
         return self.data.devices
+
+    def ros_topic(self, device: str | None = None) -> str | None:
+        """The ROS topic the exports name: the layout's ``ros_topic``, else a bag's topic (the device's own where the
+        layout gives one), else None (Kalibr's default ``/imu0``)."""
+        if self.layout.ros_topic:
+            return self.layout.ros_topic
+        if self.layout.format != "rosbag":
+            return None
+        topic = self.layout.device_topics.get(device) if device is not None else None
+        if topic or self.layout.topic:
+            return topic or self.layout.topic
+        from imuchar_helpers.io.rosbag import bag_topics
+
+        imu = [info.topic for info in bag_topics(self.run.csv) if info.is_imu]
+        return imu[0] if len(imu) == 1 else None
+
+    @property
+    def nominal_rate_hz(self) -> float:
+        """The record's nominal rate (the layout's stated rate, else the round number the median step gives)."""
+        from imuchar_helpers.analysis.timing import nominal_rate_hz
+        from imuchar_helpers.io.reading import RATE_OVERRIDE
+
+        if self.data.rate_source == RATE_OVERRIDE:
+            return float(self.data.sample_rate_hz)
+        return nominal_rate_hz(self.data.time_s)
 
     @property
     def is_thesis_run(self) -> bool:

@@ -21,7 +21,9 @@ Kalibr wiki, "IMU Noise Model" (ethz-asl/kalibr); MathWorks ``gyroparams``
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -101,7 +103,8 @@ def _yaml_float(value: float) -> str:
     return f"{value:.6e}"
 
 
-def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic: str = "/imu0", header=()) -> str:
+def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic: str = "/imu0", header=(),
+                    measured_rate_hz: float | None = None) -> str:
     """Kalibr ``imu.yaml`` (continuous-time noise densities and bias random walks).
 
     Parameters
@@ -111,9 +114,12 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
     accel_terms : NoiseTerms or sequence or mapping of NoiseTerms
         Accelerometer noise terms (units "accel_m_s2"), one per axis.
     update_rate_hz : float
-        IMU sampling rate, Hz (Kalibr discretizes the densities with it).
+        IMU sampling rate, Hz (Kalibr discretizes the densities with it): the nominal rate
+        (:func:`imuchar_helpers.analysis.timing.nominal_rate_hz`), not a mean that dropouts lower.
     rostopic : str, default "/imu0"
-        ROS topic of the IMU.
+        ROS topic of the IMU (a bag's topic, or the layout's ``ros_topic``); quoted when YAML needs it.
+    measured_rate_hz : float, optional
+        The record's measured mean rate, Hz, written beside ``update_rate`` in a comment.
     header : sequence of str
         Lines put first as comments (the run, the model, whether it fits).
 
@@ -168,8 +174,9 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
         elif pick["any_bound"]:
             note += "; other axes unresolved, their upper bounds are smaller"
         body.append(f"{name}: {_yaml_float(pick['value'])}  # [{unit}] {note}")
-    body.append(f"rostopic: {rostopic}")
-    body.append(f"update_rate: {rate:.6g}  # [Hz]")
+    body.append(f"rostopic: {rostopic if re.fullmatch(r'[A-Za-z0-9_/~]+', str(rostopic)) else json.dumps(str(rostopic))}")
+    body.append(f"update_rate: {rate:.6g}  # [Hz] nominal" + (f" (the rate the median step rounds to); measured mean "
+                                                            f"{measured_rate_hz:.6g} Hz" if measured_rate_hz else ""))
 
     for label, items, unit in (("gyro", gyro, "rad/s"), ("accel", accel, "m/s^2")):
         floors = []

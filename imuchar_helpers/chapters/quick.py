@@ -1,48 +1,73 @@
-"""``make quick FILE=path/to/recording``: guess the layout, write a one-run manifest, build the static chapters.
+"""``make quick FILE=path/to/recording``: guess the layout, write a manifest, build the static chapters.
 
 It prints the guessed layout and every guess with its evidence, reads the
-recording through that layout to learn its length, and writes under the quick
-folder (default ``reports/quick``):
+recording through that layout to learn its length and where it lies still, and
+writes under the quick folder (default ``reports/quick``):
 
 * ``<run>.layout.toml``, the layout, to copy and edit for the next run;
-* ``runs.toml``, a one-run manifest whose ``chapters`` are the static chapters the
-  record's length allows (:data:`imuchar_helpers.chapters.context.MIN_DURATION_S`).
+* ``runs.toml``, the manifest: this recording's run (one per device for a bag with
+  several IMU topics, each on its own clock) beside the earlier quick runs whose files
+  remain, so the front page keeps them. Its ``chapters`` are the static chapters the
+  still part's length allows (:data:`imuchar_helpers.chapters.context.MIN_DURATION_S`);
+  a robot's log (a bag or a ULog) gets ``still = "auto"``: the chapters use its still spans.
 
-``make quick`` then builds it with ``make report RUNS=<quick>/runs.toml OUT=<quick>``.
-A table without a time column stops here, asking for its rate (``RATE=...``),
-which is never assumed.
+``make quick`` then builds it with the report build on ``RUNS=<quick>/runs.toml OUT=<quick>``
+(without the SYNTHETIC replica, which a user's file does not need). A table without a time
+column stops here, asking for its rate (``RATE=...``), which is never assumed.
+
+Every name written is quoted (:func:`imuchar_helpers.io.config.toml_string`): a file name holding a
+newline or a quote stays one value and cannot add a key; a run id is made from any file name
+(:func:`run_id_for`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
+import tomllib
+import unicodedata
 import warnings
 from pathlib import Path
 
+from imuchar_helpers.analysis.stillness import StillThresholds, spans_text
 from imuchar_helpers.chapters.context import MIN_DURATION_S
+from imuchar_helpers.chapters.still import ONE_SPAN_CHAPTERS, select_still
 from imuchar_helpers.errors import ImucharError, ImucharWarning
+from imuchar_helpers.io.config import comment_text, toml_string
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.layout_guess import LayoutGuess, guess
-from imuchar_helpers.io.manifest import CHAPTERS_BY_KIND
+from imuchar_helpers.io.manifest import CHAPTERS_BY_KIND, LOTS_FOLDER, RESERVED_IDS, check_run_id
 from imuchar_helpers.io.outputs import atomic_write_text
 from imuchar_helpers.io.recording import read_recording
 
+#: A run id made from a file name is at most this long (room for a "-<device>" suffix within the 100 allowed).
+RUN_ID_LENGTH = 60
+#: Formats that are a robot's log, which make quick cuts to its still part (``still = "auto"``).
+LOG_FORMATS = ("rosbag", "ulog")
+
 
 def _toml_string(text: str) -> str:
-    """A TOML basic string (JSON's escapes are TOML's)."""
-    return json.dumps(str(text))
+    return toml_string(text)
 
 
 def run_id_for(path: Path) -> str:
-    """A plain folder name for the recording: its name without suffixes, unsafe characters replaced."""
+    """A plain folder name for the recording, valid for any file name.
+
+    Its name without suffixes, accents folded to ASCII (``Ü`` → ``U``), other characters replaced by ``_``,
+    leading punctuation dropped (``_imu.csv`` → ``imu``), at most ``RUN_ID_LENGTH`` characters, and a name the
+    report folder uses itself (``index``) suffixed ``-run``.
+    """
     name = path.name
     for suffix in (".gz", ".csv", ".txt", ".tsv", ".dat", ".parquet", ".pq", ".lvm", ".ulg", ".bag", ".mcap", ".db3"):
         if name.lower().endswith(suffix) and len(name) > len(suffix):
             name = name[: -len(suffix)]
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", name).lstrip(".") or "recording"
+    name = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+    name = re.sub(r"^[^A-Za-z0-9]+", "", name)[:RUN_ID_LENGTH].rstrip("._-") or "recording"
+    if name.lower() in RESERVED_IDS or name.lower() == LOTS_FOLDER:
+        name = f"{name}-run"
+    return check_run_id(name, source="make quick")
 
 
 def recording_path(path: Path) -> Path:
@@ -54,18 +79,103 @@ def recording_path(path: Path) -> Path:
     return path
 
 
-def chapters_for(duration_s: float, *, has_gyro: bool) -> list[str]:
-    """The static chapters a record of ``duration_s`` can carry (the gyro-model chapter needs a gyro)."""
+def chapters_for(duration_s: float, *, has_gyro: bool, longest_s: float | None = None) -> list[str]:
+    """The static chapters a record can carry: chapter 1 on ``duration_s`` of still record, chapters 2 and 5 on its
+    longest still span ``longest_s`` (default the same); the gyro-model chapter needs a gyro."""
+    longest_s = duration_s if longest_s is None else longest_s
     chosen = []
     for chapter in CHAPTERS_BY_KIND["static"]:
         need, _ = MIN_DURATION_S.get(chapter, (0.0, ""))
-        if duration_s >= need and (has_gyro or chapter != "05_gyro_model"):
+        length = longest_s if chapter in ONE_SPAN_CHAPTERS else duration_s
+        if length >= need and (has_gyro or chapter != "05_gyro_model"):
             chosen.append(chapter)
     return chosen
 
 
+def _value(value) -> str | None:
+    """A manifest value as TOML (the kinds a quick manifest holds), or None for another kind."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return toml_string(value)
+    if isinstance(value, list):
+        items = [_value(v) for v in value]
+        return None if any(i is None for i in items) else f"[{', '.join(items)}]"
+    return None
+
+
+def _entry_lines(entry: dict) -> list[str]:
+    lines = ["[[runs]]"]
+    for key, value in entry.items():
+        text = _value(value)
+        if text is not None and re.fullmatch(r"[A-Za-z0-9_]+", key):
+            lines.append(f"{key} = {text}")
+    return lines + [""]
+
+
+def earlier_runs(manifest: Path, *, replacing: set[str], echo=print) -> list[dict]:
+    """The runs of an earlier quick manifest to keep: those not being replaced whose recording and layout remain."""
+    if not manifest.is_file():
+        return []
+    try:
+        entries = tomllib.loads(manifest.read_text(encoding="utf-8")).get("runs", [])
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
+        echo(f"note: {comment_text(str(manifest))} could not be read ({type(exc).__name__}); it is written afresh")
+        return []
+    kept = []
+    for entry in entries if isinstance(entries, list) else []:
+        if not isinstance(entry, dict) or entry.get("id") in replacing:
+            continue
+        csv, layout = entry.get("csv"), entry.get("layout")
+        if isinstance(csv, str) and isinstance(layout, str) and Path(csv).exists() and (manifest.parent / layout).is_file():
+            kept.append(entry)
+    return kept
+
+
+def _read(source: Path, layout, devices, echo):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ImucharWarning)
+        data = read_recording(source, layout, devices=devices)
+    for warning in caught:
+        if issubclass(warning.category, ImucharWarning):
+            echo(f"check: {warning.message}")
+    return data
+
+
+def _plan(path: Path, data, layout, *, still: str, echo) -> list[str]:
+    """The chapters of one run, from its still part's length; echoes the still spans found."""
+    duration = float(data.time_s[-1] - data.time_s[0])
+    has_gyro = any("gyro" in data.sensors(device) for device in data.devices)
+    used, longest = duration, duration
+    if still == "auto" and len(data) >= 2:
+        selection = select_still(data, still="auto", thresholds=StillThresholds.from_overrides(layout.stillness or {}),
+                                 source=str(path))
+        used, (a, b) = selection.used_s, selection.longest_s
+        longest = b - a if selection.stillness.spans_s else 0.0  # no still span: chapter 1 alone, warned
+        moving = selection.stillness
+        echo(f"# ---- still: {spans_text(moving.spans_s)} ({used:.1f} of {duration:.1f} s; moving {moving.moving_s:.1f} s"
+             f", largest rate {moving.largest_rate_deg_s:.3g} deg/s); the run uses still = \"auto\"")
+    chapters = chapters_for(used, has_gyro=has_gyro, longest_s=longest)
+    if not chapters:
+        need = MIN_DURATION_S["01_static_bias"][0]
+        raise ImucharError(f"{path}: the record lasts {duration:.3g} s; the static chapters need at least {need:g} s; record a longer run")
+    skipped = [c for c in CHAPTERS_BY_KIND["static"] if c not in chapters]
+
+    def why(chapter: str) -> str:
+        length = longest if chapter in ONE_SPAN_CHAPTERS else used
+        need = MIN_DURATION_S[chapter][0]
+        return f"{chapter} needs {need:g} s{' of still record' if still == 'auto' else ''}" if length < need else f"{chapter} needs a gyro"
+
+    echo(f"# ---- {len(data):,} samples over {duration:.1f} s at {data.sample_rate_hz:.4g} Hz ({data.rate_source}); "
+         f"chapters {', '.join(chapters)}" + (f"; not {', '.join(skipped)} (" + "; ".join(why(c) for c in skipped) + ")"
+                                                if skipped else ""))
+    return chapters
+
+
 def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, echo=print) -> Path:
-    """Guess, check and write the quick run for ``path``; returns the manifest written.
+    """Guess, check and write the quick run(s) for ``path``; returns the manifest written.
 
     Raises
     ------
@@ -76,7 +186,7 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     path, out = Path(path), Path(out)
     result: LayoutGuess = guess(path, rate_hz=rate_hz)
     run_id = run_id_for(path if not path.is_dir() else Path(path.name))
-    echo(f"# ---- the layout guessed for {path} ----")
+    echo(f"# ---- the layout guessed for {comment_text(str(path))} ----")
     echo(result.toml.rstrip("\n"))
     echo("# ---- each guess and its evidence ----")
     for note in result.notes:
@@ -89,43 +199,40 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     atomic_write_text(layout_path, result.toml)
     layout = load_layout(layout_path)
     source = recording_path(path).resolve()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ImucharWarning)
-        data = read_recording(source, layout)
-    for warning in caught:
-        if issubclass(warning.category, ImucharWarning):
-            echo(f"check: {warning.message}")
-    duration = float(data.time_s[-1] - data.time_s[0])
-    has_gyro = any("gyro" in data.sensors(device) for device in data.devices)
-    chapters = chapters_for(duration, has_gyro=has_gyro)
-    if not chapters:
-        need = MIN_DURATION_S["01_static_bias"][0]
-        raise ImucharError(f"{path}: the record lasts {duration:.3g} s; the static chapters need at least {need:g} s; record a longer run")
-    skipped = [c for c in CHAPTERS_BY_KIND["static"] if c not in chapters]
-    echo(f"# ---- {len(data):,} samples over {duration:.1f} s at {data.sample_rate_hz:.4g} Hz ({data.rate_source}); "
-         f"chapters {', '.join(chapters)}" + (f"; not {', '.join(skipped)} (" + "; ".join(
-             f"{c} needs {MIN_DURATION_S[c][0]:g} s" if duration < MIN_DURATION_S[c][0] else f"{c} needs a gyro" for c in skipped) + ")"
-             if skipped else ""))
+    still = "auto" if layout.format in LOG_FORMATS else "all"
+    devices = [(device, [device]) for device, _ in result.device_topics] or [(None, None)]
+    entries = []
+    for device, subset in devices:
+        if device is not None:
+            echo(f"# ---- device {device} (topic {comment_text(layout.device_topics[device])}) ----")
+        data = _read(source, layout, subset, echo)
+        chapters = _plan(path, data, layout, still=still, echo=echo)
+        entry = {"id": run_id if device is None else check_run_id(f"{run_id}-{re.sub(r'[^A-Za-z0-9_.-]', '_', device)}"[:100],
+                                                                    source="make quick"),
+                 "title": f"{path.name} (make quick)" if device is None else f"{path.name}, {device} (make quick)",
+                 "csv": source.as_posix(), "layout": layout_path.name, "kind": "static"}
+        if subset:
+            entry["devices"] = subset
+        if still != "all":
+            entry["still"] = still
+        entry["chapters"] = chapters
+        entries.append(entry)
     manifest = out / "runs.toml"
-    atomic_write_text(manifest, "\n".join([
-        "# Written by make quick: one run, the static chapters its length allows. Edit and rebuild with",
-        f"#   make report RUNS={manifest} OUT={out}",
-        "[[runs]]",
-        f"id = {_toml_string(run_id)}",
-        f"title = {_toml_string(f'{path.name} (make quick)')}",
-        f"csv = {_toml_string(source.as_posix())}",
-        f"layout = {_toml_string(layout_path.name)}",
-        'kind = "static"',
-        f"chapters = [{', '.join(_toml_string(c) for c in chapters)}]",
-        "",
-    ]))
-    echo(f"# ---- wrote {layout_path} (save and edit it for the next run) and {manifest} ----")
+    kept = earlier_runs(manifest, replacing={e["id"] for e in entries}, echo=echo)
+    lines = ["# Written by make quick: each recording's run(s), the static chapters their still part allows. Edit and rebuild with",
+             f"#   make report RUNS={comment_text(str(manifest))} OUT={comment_text(str(out))}", ""]
+    for entry in kept + entries:
+        lines += _entry_lines(entry)
+    atomic_write_text(manifest, "\n".join(lines))
+    if kept:
+        echo(f"# ---- kept {len(kept)} earlier quick run(s) in {comment_text(str(manifest))}: {', '.join(e['id'] for e in kept)}")
+    echo(f"# ---- wrote {comment_text(str(layout_path))} (save and edit it for the next run) and {comment_text(str(manifest))} ----")
     return manifest
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.chapters.quick",
-                                     description="Guess a recording's layout and write a one-run manifest of its static chapters.")
+                                     description="Guess a recording's layout and write a manifest of its static chapters.")
     parser.add_argument("recording", type=Path)
     parser.add_argument("--out", type=Path, default=Path("reports/quick"))
     parser.add_argument("--rate", default="", help="sampling rate, Hz, for a table without a time column")
@@ -139,7 +246,11 @@ def main(argv: list[str] | None = None) -> int:
                 raise ImucharError(f"RATE={args.rate!r} is not a number of Hz; give e.g. RATE=100") from None
         prepare(args.recording, args.out, rate_hz=rate)
     except ImucharError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {comment_text(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a name too long for the disk, a folder that cannot be written: one line, not a traceback
+        print(f"error: {comment_text(str(exc.filename or args.recording))}: {exc.strerror or exc}; "
+              "shorten the name or choose another folder (--out)", file=sys.stderr)
         return 2
     return 0
 

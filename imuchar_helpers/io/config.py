@@ -83,3 +83,30 @@ def stillness_table(table, *, source: str | Path, where: str) -> dict[str, float
             raise ImucharError(f"{source}: {key} = {value!r} in {where} must be a positive number "
                                f"(the default is {STILLNESS_DEFAULTS[key]:g})")
     return {key: float(value) for key, value in table.items()}
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: quotes, backslashes and every control character escaped.
+
+    A file or column name holding a newline, a quote or a DEL stays one value on one line (it cannot
+    add a key). A name that is not valid Unicode text (undecodable bytes in a file name) is an error.
+    """
+    text = str(text)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ImucharError(f"{text!r}: the name holds bytes that are not UTF-8 text; rename it") from None
+    out = []
+    for ch in text:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F or 0x80 <= ord(ch) < 0xA0 or ch in "\u2028\u2029":
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def comment_text(text: str) -> str:
+    """``text`` for a ``#`` comment: one line, control characters shown escaped (a name cannot end the comment)."""
+    return toml_string(text)[1:-1]

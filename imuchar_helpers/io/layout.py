@@ -39,6 +39,9 @@ Other formats use the same tables (the readers are in :mod:`imuchar_helpers.io.r
 * ``format = "ulog"`` (PX4 ``.ulg``): ``topic = "sensor_combined"`` (the default), ``instance = 0``
   for multi-instance topics; columns ``["gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"]``; time is the
   ``timestamp`` field in µs (``[time] column = "timestamp_sample"`` picks another field).
+* any format: ``ros_topic = "/imu0"`` names the ROS topic the exports give (Kalibr's ``rostopic``; a bag's
+  own topic otherwise); a ``[stillness]`` table overrides the still detector's thresholds
+  (:data:`imuchar_helpers.units.STILLNESS_DEFAULTS`, e.g. ``gyro_spread_deg_s = 1.0``).
 * ``format = "lvm"`` (LabVIEW): columns are channel names; the rate is the time column's step
   (``sample_rate_hz`` overrides it), checked against the header Δt.
 * ``format = "parquet"``: like CSV (column names or 1-based indices, ``[time]`` or ``sample_rate_hz``).
@@ -48,7 +51,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
@@ -58,7 +61,7 @@ from imuchar_helpers.units import AXES, SENSOR_UNITS, SENSORS, TIME_UNITS_TO_S
 _UNIT_ALIASES = {"m/s2": "m/s^2", "m/s²": "m/s^2", "mps2": "m/s^2", "dps": "deg/s", "rad/sec": "rad/s", "deg/sec": "deg/s", "µs": "us"}
 
 _LAYOUT_KEYS = ("name", "description", "format", "topic", "instance", "header", "comment", "delimiter", "sample_rate_hz",
-                "reconstructed")
+                "reconstructed", "ros_topic")
 _TOP_KEYS = ("layout", "time", "devices", "columns", "stillness")
 _TIME_KEYS = ("column", "unit", "source")
 #: The recording formats a layout can name.
@@ -115,6 +118,9 @@ class Layout:
     instance: int | None = None
     time_source: str | None = None
     stillness: dict | None = None
+    ros_topic: str | None = None
+    #: A rosbag layout's per-device topics (``topic`` in ``[devices.<name>]``): several IMUs in one bag.
+    device_topics: dict = field(default_factory=dict)
 
     @property
     def time_unit_to_s(self) -> float | None:
@@ -252,15 +258,24 @@ def load_layout(path: str | Path) -> Layout:
     if not isinstance(devices_doc, dict) or not devices_doc:
         raise ImucharError(f"{path}: the layout lists no devices; add a [devices.<name>.gyro] table with columns and unit")
     devices: dict[str, dict[str, SensorColumns]] = {}
+    device_topics: dict[str, str] = {}
     for device, sensors in devices_doc.items():
         if not _DEVICE.fullmatch(device):
             raise ImucharError(f"{path}: device name {device!r} is not allowed; use letters, digits, space and . _ + - ( ), "
                                "starting with a letter or digit, at most 40 characters")
-        if not isinstance(sensors, dict) or not sensors:
+        if not isinstance(sensors, dict) or not set(sensors) - {"topic"}:
             raise ImucharError(f"{path}: [devices.{device}] must hold a gyro and/or accel table with columns and unit")
-        check_keys(sensors, SENSORS, source=path, where=f"[devices.{device}]")
+        check_keys(sensors, (*SENSORS, "topic"), source=path, where=f"[devices.{device}]")
+        if "topic" in sensors:
+            topic = sensors["topic"]
+            if fmt != "rosbag":
+                raise ImucharError(f"{path}: topic in [devices.{device}] is for rosbag layouts (a bag with several IMU topics), "
+                                   f"not format = \"{fmt}\"; remove it")
+            if not isinstance(topic, str) or not topic:
+                raise ImucharError(f"{path}: topic in [devices.{device}] must be a topic name such as \"/imu/data\", not {topic!r}")
+            device_topics[device] = topic
         devices[device] = {}
-        for sensor, spec in sensors.items():
+        for sensor, spec in ((k, v) for k, v in sensors.items() if k != "topic"):
             where = f"[devices.{device}.{sensor}]"
             if not isinstance(spec, dict):
                 raise ImucharError(f"{path}: {where} must be a table with columns and unit, not {spec!r}")
@@ -299,7 +314,18 @@ def load_layout(path: str | Path) -> Layout:
         instance=instance,
         time_source=time_source,
         stillness=stillness_table(doc.get("stillness", {}), source=path, where="[stillness]"),
+        ros_topic=_ros_topic(meta.get("ros_topic"), source=path),
+        device_topics=device_topics,
     )
+
+
+def _ros_topic(value, *, source) -> str | None:
+    """[layout] ros_topic: the ROS topic the exports name (Kalibr's rostopic), for a record that came from one."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not re.fullmatch(r"/?[A-Za-z~_][A-Za-z0-9_/]*", value):
+        raise ImucharError(f"{source}: [layout] ros_topic must be a ROS topic name such as \"/imu0\", not {value!r}")
+    return value
 
 
 def _time_unit(unit, *, source) -> str:

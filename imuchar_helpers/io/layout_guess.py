@@ -4,7 +4,7 @@ Every format the readers take is guessed (:func:`guess`):
 
 * **bags** (ROS 1 ``.bag``, a ROS 2 bag folder, ``.db3`` or ``.mcap``): the topics are listed
   with their types, counts and rates, and the layout reads the ``sensor_msgs/Imu`` topic
-  (the busiest one when there are several, said so);
+  (one device per topic when there are several, each with its ``topic``: one run each);
 * **PX4 ULog**: its IMU topics and instances are listed; ``sensor_combined`` is read;
 * **CSV, Parquet and LVM** tables: column names are matched against the usual spellings
   (``gx``, ``gyro_x``, ``wx``, ``angular_velocity_x``, ``omega_x``, ``ax``, ``acc_x``,
@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.config import comment_text, toml_string
 from imuchar_helpers.io.reading import _open_text
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2, PLAUSIBLE_ARW_DEG_RT_HR, gyro_unit_evidence
 
@@ -75,6 +76,8 @@ class LayoutGuess:
         Every guess and its evidence, one line each.
     needs_rate : bool
         The recording has no time column and no rate was given: ``sample_rate_hz`` must be filled in.
+    device_topics : tuple of (str, str)
+        A bag with several IMU topics: (device, topic) of each, one device per topic; each is its own run.
     """
 
     path: Path
@@ -82,6 +85,7 @@ class LayoutGuess:
     toml: str
     notes: tuple[str, ...] = field(default=())
     needs_rate: bool = False
+    device_topics: tuple[tuple[str, str], ...] = field(default=())
 
 
 def _tokens(name: str) -> list[str]:
@@ -207,7 +211,7 @@ def _gyro_unit(block: np.ndarray, rate_hz: float | None) -> tuple[str, str]:
 
 
 def _quote(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return toml_string(text)
 
 
 def _column_ref(name: str, index: int, named: bool) -> str:
@@ -217,8 +221,8 @@ def _column_ref(name: str, index: int, named: bool) -> str:
 def _sensor_lines(device: str, sensor: str, refs: list[str], axes: list[str], unit: str, basis: str, axis_note: str = "") -> list[str]:
     lines = ["", f"[devices.{device}.{sensor}]", f"columns = [{', '.join(refs)}]"]
     if tuple(axes) != AXES[: len(axes)] or axis_note:
-        lines.append(f"axes = [{', '.join(_quote(a) for a in axes)}]" + (f"  # GUESS: {axis_note}" if axis_note else ""))
-    lines.append(f"unit = {_quote(unit)}  # GUESS: from {basis}")
+        lines.append(f"axes = [{', '.join(_quote(a) for a in axes)}]" + (f"  # GUESS: {comment_text(axis_note)}" if axis_note else ""))
+    lines.append(f"unit = {_quote(unit)}  # GUESS: from {comment_text(basis)}")
     return lines
 
 
@@ -235,7 +239,7 @@ def _guess_table(path: Path, fmt: str, names: list[str], values: np.ndarray, *, 
     """The column map of a table (CSV, Parquet, LVM): time, then sensors by name, then by values."""
     notes: list[str] = []
     n_columns = len(names)
-    out = [f"# Layout guessed by imuchar from {path.name}. Lines marked GUESS rest on the evidence beside them: check them.",
+    out = [f"# Layout guessed by imuchar from {comment_text(path.name)}. Lines marked GUESS rest on the evidence beside them: check them.",
            "", "[layout]", _name_line(path), *header_lines]
     layout_end = len(out)
     finite = np.isfinite(values) if values.size else np.zeros((0, n_columns), dtype=bool)
@@ -267,7 +271,7 @@ def _guess_table(path: Path, fmt: str, names: list[str], values: np.ndarray, *, 
         span = column[-1] - column[0] if column.size > 1 else 0
         rate = rate or ((column.size - 1) / span if span > 0 else None)
         ref = _column_ref(names[time_index], time_index, named)
-        out += ["", "[time]", f"column = {ref}  # GUESS: {column_basis}", f"unit = {_quote(time_unit)}  # GUESS: from {time_basis}"]
+        out += ["", "[time]", f"column = {ref}  # GUESS: {comment_text(column_basis)}", f"unit = {_quote(time_unit)}  # GUESS: from {comment_text(time_basis)}"]
         notes.append(f"time: column {ref} ({column_basis}), unit {time_unit} from {time_basis}, {rate:.6g} Hz (GUESS)"
                      if rate else f"time: column {ref} ({column_basis}), unit {time_unit} from {time_basis} (GUESS)")
         if rate_hz:
@@ -349,14 +353,14 @@ def _guess_table(path: Path, fmt: str, names: list[str], values: np.ndarray, *, 
             why = (f"|mean| {magnitude:.4g} is gravity" if sensor == "accel" else f"|mean| {magnitude:.4g} is not gravity")
             axes_note = "" if len(chunk) == 3 else "a single-axis sensor: x by default; set the axis it measures" if len(chunk) == 1 else ""
             which = f"columns {', '.join(refs)} are" if len(refs) > 1 else f"column {refs[0]} is"
-            sensor_lines += ["", f"# GUESS: {which} {'a gyro' if sensor == 'gyro' else 'an accelerometer'}: {why} ({what})"
+            sensor_lines += ["", f"# GUESS: {which} {'a gyro' if sensor == 'gyro' else 'an accelerometer'}: {why} ({comment_text(what)})"
                                  + ("; taken in x, y, z order" if len(refs) > 1 else "")]
             sensor_lines += _sensor_lines("imu", sensor, refs, list(AXES[: len(chunk)]), unit, basis, axes_note)
             notes.append(f"imu {sensor}: columns {', '.join(refs)} ({what}), because {why}; unit {unit} from {basis} (GUESS)")
         preview = ", ".join((f"{i + 1}: {names[i]}" if named else f"{i + 1}") +
                             (f" ({values[0, i]:g})" if values.shape[0] and np.isfinite(values[0, i]) else "")
                             for i in range(min(n_columns, 40)))
-        sensor_lines.append(f"# columns: {preview}")
+        sensor_lines.append(f"# columns: {comment_text(preview)}")
     out += sensor_lines
     return LayoutGuess(path=path, format=fmt, toml="\n".join(out) + "\n", notes=tuple(notes), needs_rate=needs_rate)
 
@@ -452,25 +456,47 @@ def _guess_rosbag(path: Path) -> LayoutGuess:
     location = bag_location(path)
     topics = bag_topics(path)
     imu = sorted((t for t in topics if t.is_imu), key=lambda t: -t.count)
-    out = [f"# Layout guessed by imuchar from the bag {path.name}. Lines marked GUESS rest on the evidence beside them.",
-           "# Its topics:"] + [f"#   {t.describe()}" for t in topics] + ["", "[layout]", _name_line(location), 'format = "rosbag"']
+    out = [f"# Layout guessed by imuchar from the bag {comment_text(path.name)}. Lines marked GUESS rest on the evidence beside them.",
+           "# Its topics:"] + [f"#   {comment_text(t.describe())}" for t in topics] + ["", "[layout]", _name_line(location), 'format = "rosbag"']
     notes = [f"topics: {'; '.join(t.describe() for t in topics) or 'none'}"]
     if not imu:
         out += ['topic = "..."  # the bag has no sensor_msgs/Imu topic: name the topic that carries the IMU and map its fields']
         notes.append("no sensor_msgs/Imu topic: the topic and the field paths must be filled in")
         out += _sensor_lines("imu", "gyro", ['"x"', '"y"', '"z"'], list(AXES), "rad/s", "nothing: CHECK")
         return LayoutGuess(path=path, format="rosbag", toml="\n".join(out) + "\n", notes=tuple(notes))
-    chosen = imu[0]
-    why = "the only sensor_msgs/Imu topic" if len(imu) == 1 else f"the busiest of {len(imu)} sensor_msgs/Imu topics; CHECK"
-    out.append(f"topic = {_quote(chosen.topic)}  # GUESS: {why}")
-    notes.append(f"topic {chosen.topic}: {why} (GUESS)")
-    out += ["", "[time]", 'source = "header"  # the header stamp; "receive" takes the time the bag recorded each message']
-    device = re.sub(r"[^a-z0-9_]", "_", chosen.topic.strip("/").split("/")[0].lower()) or "imu"
     rep = "sensor_msgs/Imu carries rad/s and m/s^2 (REP 145)"
-    out += _sensor_lines(device, "gyro", [_quote(f"angular_velocity.{a}") for a in AXES], list(AXES), "rad/s", rep)
-    out += _sensor_lines(device, "accel", [_quote(f"linear_acceleration.{a}") for a in AXES], list(AXES), "m/s^2", rep)
-    notes.append(f"{device}: angular_velocity and linear_acceleration of {chosen.topic}, in rad/s and m/s^2 by REP 145")
-    return LayoutGuess(path=path, format="rosbag", toml="\n".join(out) + "\n", notes=tuple(notes))
+    names = _topic_devices([t.topic for t in imu])
+    if len(imu) == 1:
+        chosen, device = imu[0], names[0]
+        why = "the only sensor_msgs/Imu topic"
+        out.append(f"topic = {_quote(chosen.topic)}  # GUESS: {comment_text(why)}")
+        notes.append(f"topic {chosen.topic}: {why} (GUESS)")
+    out += ["", "[time]", 'source = "header"  # the header stamp; "receive" takes the time the bag recorded each message']
+    for info, device in zip(imu, names):
+        if len(imu) > 1:  # one device per IMU topic, each on its own clock (make quick builds one run per device)
+            out += ["", f"[devices.{device}]", f"topic = {_quote(info.topic)}  # GUESS: one of {len(imu)} sensor_msgs/Imu topics"]
+            notes.append(f"{device}: topic {info.topic}, one of {len(imu)} sensor_msgs/Imu topics (GUESS)")
+        out += _sensor_lines(device, "gyro", [_quote(f"angular_velocity.{a}") for a in AXES], list(AXES), "rad/s", rep)
+        out += _sensor_lines(device, "accel", [_quote(f"linear_acceleration.{a}") for a in AXES], list(AXES), "m/s^2", rep)
+        notes.append(f"{device}: angular_velocity and linear_acceleration of {info.topic}, in rad/s and m/s^2 by REP 145")
+    return LayoutGuess(path=path, format="rosbag", toml="\n".join(out) + "\n", notes=tuple(notes),
+                       device_topics=tuple((d, t.topic) for d, t in zip(names, imu)) if len(imu) > 1 else ())
+
+
+def _topic_devices(topics: list[str]) -> list[str]:
+    """A device name per topic: its first name part ("/imu/data" -> "imu"), the whole topic where two would share one."""
+    def clean(text: str) -> str:
+        name = re.sub(r"[^a-z0-9_]", "_", text.lower()).strip("_")[:40] or "imu"
+        return name if name[0].isalnum() else f"imu{name}"[:40]
+
+    first = [clean(t.strip("/").split("/")[0]) for t in topics]
+    names = [f if first.count(f) == 1 else clean(t.strip("/").replace("/", "_")) for f, t in zip(first, topics)]
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:  # still equal (topics differing only in punctuation): number them
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name[:36]}_{seen[name]}")
+    return out
 
 
 def _guess_ulog(path: Path) -> LayoutGuess:
@@ -478,8 +504,8 @@ def _guess_ulog(path: Path) -> LayoutGuess:
 
     topics = ulog_topics(path)
     imu = [t for t in topics if t.name in IMU_TOPICS]
-    out = [f"# Layout guessed by imuchar from the PX4 log {path.name}. Lines marked GUESS rest on the evidence beside them.",
-           "# Its IMU topics:"] + [f"#   {t.describe()}" for t in imu] + ["", "[layout]", _name_line(path), 'format = "ulog"']
+    out = [f"# Layout guessed by imuchar from the PX4 log {comment_text(path.name)}. Lines marked GUESS rest on the evidence beside them.",
+           "# Its IMU topics:"] + [f"#   {comment_text(t.describe())}" for t in imu] + ["", "[layout]", _name_line(path), 'format = "ulog"']
     notes = [f"IMU topics: {'; '.join(t.describe() for t in imu) or 'none'}"]
     combined = sorted((t for t in imu if t.name == "sensor_combined"), key=lambda t: t.instance)
     gyros = sorted((t for t in imu if t.name == "sensor_gyro"), key=lambda t: t.instance)

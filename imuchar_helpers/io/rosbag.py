@@ -172,6 +172,16 @@ def choose_topic(path: Path, topics: Sequence[TopicInfo], topic: str | None, *, 
                        f"(or another of them) in [layout] ({where})")
 
 
+def run_topic(path: Path, layout: Layout, devices: Sequence[str]) -> str | None:
+    """The topic ``devices`` are read from: their own ``topic`` (one for all of them), else the layout's."""
+    topics = {layout.device_topics.get(device, layout.topic) for device in devices}
+    if len(topics) > 1:
+        listed = ", ".join(f"{d} on {layout.device_topics.get(d, layout.topic)}" for d in devices)
+        raise ImucharError(f"{path}: the devices of one run are on different topics ({listed}), each with its own clock; "
+                           "give each its own run (devices = [\"...\"] in the manifest), as make quick writes them")
+    return topics.pop() if topics else layout.topic
+
+
 def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None) -> RunData:
     """Read a ROS 1 or ROS 2 bag through ``layout`` into a :class:`RunData` in deg/s and m/s².
 
@@ -198,12 +208,13 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
         connections = {}
         for connection in reader.connections:
             connections.setdefault(connection.topic, []).append(connection)
-        if layout.topic is None:
+        topic = run_topic(path, layout, chosen)
+        if topic is None:
             info = choose_topic(path, bag_topics(path), None, where=where)
-        elif layout.topic in connections:
-            info = TopicInfo(layout.topic, connections[layout.topic][0].msgtype, 0, float("nan"), 0.0)
+        elif topic in connections:
+            info = TopicInfo(topic, connections[topic][0].msgtype, 0, float("nan"), 0.0)
         else:
-            info = choose_topic(path, bag_topics(path), layout.topic, where=where)
+            info = choose_topic(path, bag_topics(path), topic, where=where)
         receive, stamps, values = [], [], {column: [] for column in paths}
         has_header = True
         for connection, timestamp, raw in reader.messages(connections=connections[info.topic]):
