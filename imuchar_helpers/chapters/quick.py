@@ -63,7 +63,7 @@ def run_id_for(path: Path) -> str:
         if name.lower().endswith(suffix) and len(name) > len(suffix):
             name = name[: -len(suffix)]
     name = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
-    name = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
     name = re.sub(r"^[^A-Za-z0-9]+", "", name)[:RUN_ID_LENGTH].rstrip("._-") or "recording"
     if name.lower() in RESERVED_IDS or name.lower() == LOTS_FOLDER:
         name = f"{name}-run"

@@ -156,13 +156,15 @@ def _delimiter(meta: dict, *, source: Path) -> str:
     return value
 
 
-def _check_unique(time_column, devices: dict, *, source: Path) -> None:
+def _check_unique(time_column, devices: dict, *, source: Path, device_topics: dict | None = None) -> None:
     """A column mapped twice (by the same name or index) is an error; the reader also checks names against indices."""
     seen: dict = {}
     places = [("time", time_column)] if time_column is not None else []
-    places += [(f"{device} {sensor} {axis}", column) for device, sensors in devices.items()
+    topics = device_topics or {}
+    places += [(f"{device} {sensor} {axis}", column if device not in topics else (topics[device], column))
+               for device, sensors in devices.items()
                for sensor, spec in sensors.items() for axis, column in zip(spec.axes, spec.columns)]
-    for what, column in places:
+    for what, column in places:  # a bag's field is one quantity per topic
         if column in seen:
             raise ImucharError(f"{source}: column {column!r} is mapped twice, as {seen[column]} and as {what}; "
                                "each column holds one quantity: fix the layout's column map")
@@ -292,7 +294,7 @@ def load_layout(path: str | Path) -> Layout:
                 raise ImucharError(f"{path}: {where} columns of a {fmt} layout are message field paths such as {example}, not {columns}")
             pairs = sorted(zip(axes, cols), key=lambda pair: AXES.index(pair[0]))  # x before y before z
             devices[device][sensor] = SensorColumns(tuple(c for _, c in pairs), unit, factors[unit], tuple(a for a, _ in pairs))
-    _check_unique(time_column, devices, source=path)
+    _check_unique(time_column, devices, source=path, device_topics=device_topics)
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):
         raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not {notes!r}")

@@ -24,7 +24,11 @@ def _csv(path, seconds, fs=50.0, header="t_s,gx,gy,gz,ax,ay,az"):
 
 
 def test_chapters_follow_the_length():
-    assert chapters_for(56.2, has_gyro=True) == ["01_static_bias"]
+    assert chapters_for(56.2, has_gyro=True) == ["01_static_bias", "02_allan_variance"]  # a short record's chapter 2: N only
+    assert chapters_for(20.0, has_gyro=True) == ["01_static_bias"]
+    # a log cut to its still part: chapter 1 on every still span, chapters 2 and 5 on the longest alone
+    assert chapters_for(700.0, has_gyro=True, longest_s=400.0) == ["01_static_bias", "02_allan_variance"]
+    assert chapters_for(1.8, has_gyro=True, longest_s=0.0) == ["01_static_bias"]
     assert chapters_for(700.0, has_gyro=True) == ["01_static_bias", "02_allan_variance", "05_gyro_model"]
     assert chapters_for(700.0, has_gyro=False) == ["01_static_bias", "02_allan_variance"]
     assert chapters_for(0.5, has_gyro=True) == []

@@ -1,0 +1,287 @@
+"""A robot's own logs: the still part found and cut, short records, exports that know their source,
+several IMUs in one bag, and make quick's files (issue 20)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ULOG_COMBINED_LAYOUT
+from imuchar_helpers.chapters.context import load_chapter_still
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.units import STANDARD_GRAVITY_M_S2 as G
+
+LAYOUT = ('[layout]\n[time]\ncolumn = "t_s"\nunit = "s"\n\n[devices.imu.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit = "deg/s"\n\n'
+          '[devices.imu.accel]\ncolumns = ["ax", "ay", "az"]\nunit = "m/s^2"\n')
+BIAS = (0.3, -0.2, 0.5)
+NOISE = 0.1  # deg/s per sample
+
+
+def _write(folder: Path, seconds: float, fs: float, *, motion=None, seed: int = 0, name: str = "rec.csv") -> Path:
+    """A still IMU (gyro bias BIAS, white noise NOISE) with ``motion(t, gyro, accel)`` added in place."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * fs)
+    t = np.arange(n) / fs
+    gyro = np.array(BIAS) + NOISE * rng.standard_normal((n, 3))
+    accel = np.array([0.05, -0.03, G]) + 0.01 * rng.standard_normal((n, 3))
+    if motion is not None:
+        motion(t, gyro, accel)
+    table = np.column_stack([t, gyro, accel])
+    path = folder / name
+    np.savetxt(path, table, delimiter=",", header="t_s,gx,gy,gz,ax,ay,az", comments="", fmt="%.9g")
+    return path
+
+
+def _manifest(folder: Path, csv: Path, extra: str = "", layout: str = LAYOUT) -> Path:
+    (folder / "layout.toml").write_text(layout)
+    manifest = folder / "runs.toml"
+    manifest.write_text(f'[[runs]]\nid = "r"\ncsv = {json.dumps(str(csv))}\nlayout = "layout.toml"\nkind = "static"\n{extra}\n')
+    return manifest
+
+
+def _turn(t, gyro, accel):  # a hand turn about z from 40 s to 55 s, and a wobble of the accelerometer with it
+    moving = (t >= 40.0) & (t < 55.0)
+    gyro[:, 2] += 25.0 * np.sin(np.pi * (t - 40.0) / 15.0) * moving
+    accel[:, 0] += 0.3 * np.sin(2 * np.pi * 1.5 * t) * moving
+
+
+def test_auto_still_cuts_chapter_one_to_the_still_spans_and_chapter_two_to_the_longest(tmp_path):
+    csv = _write(tmp_path, 120.0, 100.0, motion=_turn)
+    manifest = _manifest(tmp_path, csv, 'still = "auto"')
+    run, _, data, warnings, selection = load_chapter_still(manifest, "r", "01_static_bias")
+    assert len(selection.spans_s) == 2
+    (a0, b0), (a1, b1) = selection.spans_s
+    assert abs(a0) <= 1.0 and abs(b0 - 40.0) <= 1.0 and abs(a1 - 55.0) <= 1.0 and abs(b1 - 120.0) <= 1.0
+    assert any("the record moves in" in w and "the chapters use" in w for w in warnings)
+    from imuchar_helpers.chapters.context import ChapterContext
+
+    ctx = ChapterContext("01_static_bias", run, None, data, None, warnings, still=selection)
+    still = ctx.still_data
+    n = len(still)
+    for axis, bias in zip("xyz", BIAS):  # the still part's bias, within its interval of the truth
+        mean = float(still.channels["imu"]["gyro"][axis].mean())
+        assert abs(mean - bias) < 4 * NOISE / np.sqrt(n)
+    assert ctx.excluded_s and abs(ctx.excluded_s[0][0] - 40.0) <= 1.0
+    # the whole record's z mean is pulled by the turn: the cut is what makes chapter 1 right
+    assert abs(float(data.channels["imu"]["gyro"]["z"].mean()) - BIAS[2]) > 1.0
+    _, _, cut, _, _ = load_chapter_still(manifest, "r", "02_allan_variance")
+    assert abs(float(cut.time_s[0] - data.time_s[0]) - a1) < 0.02 and len(cut) == pytest.approx((b1 - a1) * 100, abs=2)
+
+
+def test_still_all_warns_and_uses_everything_and_explicit_spans_cut(tmp_path):
+    csv = _write(tmp_path, 120.0, 100.0, motion=_turn)
+    manifest = _manifest(tmp_path, csv)
+    _, _, data, warnings, selection = load_chapter_still(manifest, "r", "01_static_bias")
+    assert selection.whole and any('set still = "auto"' in w for w in warnings)
+    manifest = _manifest(tmp_path, csv, "still = [[60, 110]]")
+    _, _, data, _, selection = load_chapter_still(manifest, "r", "02_allan_variance")
+    assert len(data) == pytest.approx(5001, abs=2)
+    manifest = _manifest(tmp_path, csv, "still = [[130, 140]]")
+    with pytest.raises(ImucharError, match=r"span 1 of the run's 'still', \[130, 140\] s, starts after the record ends"):
+        load_chapter_still(manifest, "r", "01_static_bias")
+
+
+def test_a_translation_with_vibration_and_a_record_moving_throughout(tmp_path):
+    def translate(t, gyro, accel):
+        push = (t >= 30.0) & (t < 45.0)
+        accel[:, 1] += push * (1.0 * np.sin(2 * np.pi * (t - 30.0) / 15.0) + 2.0 * np.sin(2 * np.pi * 23.0 * t))
+
+    manifest = _manifest(tmp_path, _write(tmp_path, 100.0, 100.0, motion=translate), 'still = "auto"')
+    _, _, _, warnings, selection = load_chapter_still(manifest, "r", "01_static_bias")
+    assert [round(a) for span in selection.spans_s for a in span] == pytest.approx([0, 30, 45, 100], abs=1)
+    assert any("accel vibration" in w for w in warnings)
+
+    def swing(t, gyro, accel):
+        gyro[:, 2] += 10.0 * np.sin(2 * np.pi * 0.4 * t)
+
+    manifest = _manifest(tmp_path, _write(tmp_path, 100.0, 100.0, motion=swing, name="swing.csv"), 'still = "auto"')
+    _, _, _, warnings, selection = load_chapter_still(manifest, "r", "01_static_bias")
+    assert selection.whole and any("no still span found" in w for w in warnings)
+    assert "found no still span" in selection.why
+
+
+def test_thresholds_from_the_layout_and_the_manifest(tmp_path):
+    def slow(t, gyro, accel):
+        gyro[:, 0] += 0.8 * ((t > 20) & (t < 30))
+
+    csv = _write(tmp_path, 60.0, 100.0, motion=slow)
+    manifest = _manifest(tmp_path, csv, 'still = "auto"')
+    assert load_chapter_still(manifest, "r", "01_static_bias")[4].whole
+    manifest = _manifest(tmp_path, csv, 'still = "auto"', layout=LAYOUT + "\n[stillness]\ngyro_rate_deg_s = 0.4\n")
+    assert len(load_chapter_still(manifest, "r", "01_static_bias")[4].spans_s) == 2
+    manifest = _manifest(tmp_path, csv, 'still = "auto"\nstillness = { gyro_rate_deg_s = 2.0 }',
+                         layout=LAYOUT + "\n[stillness]\ngyro_rate_deg_s = 0.4\n")  # the manifest wins
+    assert load_chapter_still(manifest, "r", "01_static_bias")[4].whole
+
+
+@pytest.mark.shared
+def test_still_spans_cut_the_real_ulog(shared_data, tmp_path):
+    path = shared_data / "logformats" / "pyulog_sample.ulg"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    layout = ULOG_COMBINED_LAYOUT.format(device="px4", extra='topic = "sensor_combined"')
+    manifest = _manifest(tmp_path, path, "still = [[7, 68]]", layout=layout)
+    _, _, data, warnings, selection = load_chapter_still(manifest, "r", "02_allan_variance")
+    assert 60.5 < float(data.time_s[-1] - data.time_s[0]) <= 61.0
+    assert float(np.std(data.channels["px4"]["gyro"]["x"])) < 0.1  # deg/s: still (the whole record's is 15.9)
+    manifest = _manifest(tmp_path, path, 'still = "auto"', layout=layout)
+    _, _, data, _, selection = load_chapter_still(manifest, "r", "02_allan_variance")
+    assert abs(selection.longest_s[0] - 7.0) <= 1.0
+
+
+# --------------------------------------------------------------------------- short records
+
+
+def test_a_sixty_second_log_gets_n_with_its_interval_and_says_what_it_cannot_resolve():
+    from imuchar_helpers.chapters import allan as ar
+    from imuchar_helpers.chapters.short_record import banner_markdown
+
+    fs, n = 200.0, 12_000  # 60 s at 200 Hz
+    rng = np.random.default_rng(11)
+    N = 0.01  # deg/√s
+    values = N * np.sqrt(fs) * rng.standard_normal((n, 3))
+    analysis = ar.analyse_sensor(np.arange(n) / fs, values, device="imu", sensor="gyro")
+    for terms in analysis.selected:
+        term = terms.raw("N")
+        assert term.resolved and term.lower <= N <= term.upper and term.upper / term.lower < 1.2
+        for symbol in "BKR":
+            other = terms.raw(symbol)
+            assert not other.resolved and "60 s record does not resolve" in other.reason
+            assert "would resolve" in other.reason or "hours" in other.reason
+    assert "Short record (60 s)" in banner_markdown(60.0, fs) and banner_markdown(3600.0, fs) == ""
+    header = ar.export_header("r", [analysis], what="x")
+    assert any(line.startswith("SHORT RECORD (60 s)") for line in header)
+
+
+def test_the_record_that_would_resolve_a_random_walk_follows_the_whittle_bound():
+    from imuchar_helpers.analysis.noise_model import precision_limit
+    from imuchar_helpers.chapters.short_record import PRECISION, record_to_resolve_s
+
+    T = record_to_resolve_s("K", 1e-4, N=0.005, fs=200.0, duration_s=60.0)
+    assert precision_limit(int(T * 200), 200.0, N=0.005, K=1e-4)["K"] <= PRECISION * 1.01
+    assert precision_limit(int(0.9 * T * 200), 200.0, N=0.005, K=1e-4)["K"] > PRECISION
+
+
+# --------------------------------------------------------------------------- exports know their source
+
+
+def test_nominal_rate_and_the_kalibr_topic():
+    from imuchar_helpers.analysis.timing import nominal_rate_hz
+    from imuchar_helpers.chapters import allan as ar
+
+    fs = 250.0
+    t = np.arange(15_000) / fs
+    t = np.delete(t, np.arange(100, 15_000, 97))  # dropouts: the mean rate falls to 247.4 Hz
+    assert nominal_rate_hz(t) == 250.0 and (len(t) - 1) / (t[-1] - t[0]) < 248.0
+    rng = np.random.default_rng(1)
+    analyses = {("imu", s): ar.analyse_sensor(t, 0.05 * rng.standard_normal((t.size, 3)) + (9.8 if s == "accel" else 0.0),
+                                               device="imu", sensor=s) for s in ("gyro", "accel")}
+    files = ar.device_exports("r", "imu", analyses, constant_bias={"gyro": np.zeros(3), "accel": np.array([0, 0, 9.8])},
+                              rostopic="/imu/data_raw", nominal_rate_hz=nominal_rate_hz(t))
+    text = files["exports/imu_imu.yaml"]
+    assert "\nrostopic: /imu/data_raw\n" in text
+    line = next(line for line in text.splitlines() if line.startswith("update_rate:"))
+    assert line.startswith("update_rate: 250  # [Hz] nominal") and "measured mean 247." in line
+
+
+@pytest.mark.shared
+def test_a_bag_export_names_its_topic(shared_data, tmp_path):
+    from imuchar_helpers.chapters.context import ChapterContext
+    from imuchar_helpers.io.layout import load_layout
+
+    path = shared_data / "logformats" / "phidgets_imu_upside_down.bag"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    from conftest import ROSBAG_IMU_LAYOUT
+
+    (tmp_path / "l.toml").write_text(ROSBAG_IMU_LAYOUT.format(device="imu", extra=""))
+    (tmp_path / "o.toml").write_text(ROSBAG_IMU_LAYOUT.format(device="imu", extra='ros_topic = "/imu0/raw"'))
+    run = type("R", (), {"csv": path})()
+    ctx = ChapterContext("02_allan_variance", run, load_layout(tmp_path / "l.toml"), None, None, ())
+    assert ctx.ros_topic("imu") == "/imu/data_raw"
+    ctx = ChapterContext("02_allan_variance", run, load_layout(tmp_path / "o.toml"), None, None, ())
+    assert ctx.ros_topic("imu") == "/imu0/raw"
+
+
+# --------------------------------------------------------------------------- several IMUs in one bag, make quick
+
+
+def _two_topic_bag(folder: Path) -> Path:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
+    from test_rosbag import messages, write_bag
+
+    return write_bag(folder / "two.bag", {"/imu/data": messages(4000, fs=100.0, seed=1),
+                                          "/odom/imu": messages(2000, fs=50.0, seed=2, t0=1_700_000_000_003_000_000)})
+
+
+def test_a_bag_with_two_imu_topics_gives_one_device_and_one_run_each(tmp_path):
+    pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters.quick import prepare
+    from imuchar_helpers.io.layout import load_layout
+    from imuchar_helpers.io.manifest import load_manifest
+    from imuchar_helpers.io.recording import read_recording
+
+    bag = _two_topic_bag(tmp_path)
+    manifest = prepare(bag, tmp_path / "quick", echo=lambda line: None)
+    runs = load_manifest(manifest)
+    assert [(r.id, r.devices, r.still) for r in runs] == [("two-imu", ("imu",), "auto"), ("two-odom", ("odom",), "auto")]
+    layout = load_layout(runs[0].layout)
+    assert layout.device_topics == {"imu": "/imu/data", "odom": "/odom/imu"}
+    assert len(read_recording(bag, layout, devices=["imu"])) == 4000
+    assert len(read_recording(bag, layout, devices=["odom"])) == 2000
+    with pytest.raises(ImucharError, match=r"different topics \(imu on /imu/data, odom on /odom/imu\).*own run"):
+        read_recording(bag, layout)
+    for run in runs:  # each run's chapter opens its own device on its own clock
+        _, _, data, _, _ = load_chapter_still(manifest, run.id, "01_static_bias")
+        assert data.devices == run.devices and data.sample_rate_hz == pytest.approx(100.0 if run.id == "two-imu" else 50.0, rel=1e-3)
+
+
+def test_quick_keeps_earlier_runs_and_quotes_every_name(tmp_path):
+    from imuchar_helpers.chapters.quick import prepare
+
+    out = tmp_path / "quick"
+    first = _write(tmp_path, 20.0, 50.0, name="first.csv")
+    prepare(first, out, echo=lambda line: None)
+    odd_dir = tmp_path / 'odd\nid = "injected"'
+    odd_dir.mkdir()
+    second = _write(odd_dir, 20.0, 50.0, name='two"\nkind = "sine".csv')
+    lines = []
+    manifest = prepare(second, out, echo=lines.append)
+    document = tomllib.loads(manifest.read_text())
+    assert [r["id"] for r in document["runs"]] == ["first", "two_kind_sine"]
+    assert all(set(r) == {"id", "title", "csv", "layout", "kind", "chapters"} for r in document["runs"])
+    assert document["runs"][1]["csv"] == str(second.resolve()) and document["runs"][1]["kind"] == "static"
+    printed = "\n".join(lines).splitlines()  # the names cannot start a line of their own in what is printed either
+    assert not any(line.startswith(('kind = "sine"', 'id = "injected"')) for line in printed)
+    layout = tomllib.loads((out / "two_kind_sine.layout.toml").read_text())
+    assert set(layout) == {"layout", "time", "devices"}
+    first.unlink()  # a quick run whose recording is gone is dropped
+    third = _write(tmp_path, 20.0, 50.0, name="third.csv")
+    document = tomllib.loads(prepare(third, out, echo=lambda line: None).read_text())
+    assert [r["id"] for r in document["runs"]] == ["two_kind_sine", "third"]
+
+
+@pytest.mark.parametrize("name, expected", [("_imu.csv", "imu"), ("Ü.csv", "U"), ("index.csv", "index-run"),
+                                            ("a b;c.csv.gz", "a_b_c"), (".hidden.bag", "hidden"), ("日本.csv", "recording"),
+                                            ("x" * 240 + ".csv", "x" * 60)])
+def test_run_ids_are_valid_for_any_file_name(tmp_path, name, expected):
+    from imuchar_helpers.chapters.quick import run_id_for
+    from imuchar_helpers.io.manifest import check_run_id
+
+    assert check_run_id(run_id_for(tmp_path / name), source="t") == expected
+
+
+def test_a_long_file_name_ends_in_one_line(tmp_path):
+    from imuchar_helpers.chapters.quick import main
+
+    folder = tmp_path / ("d" * 200)
+    folder.mkdir()
+    csv = _write(folder, 20.0, 50.0, name="y" * 240 + ".csv")
+    assert main([str(csv), "--out", str(tmp_path / "quick")]) == 0
+    assert (tmp_path / "quick" / ("y" * 60 + ".layout.toml")).is_file()
+    assert main([str(tmp_path / ("z" * 300 + ".csv")), "--out", str(tmp_path / "quick")]) == 2
