@@ -206,12 +206,20 @@ def despike(x: np.ndarray, indices: np.ndarray) -> np.ndarray:
 
 
 def spike_table(channels: pd.DataFrame, *, threshold: float = SPIKE_THRESHOLD) -> pd.DataFrame:
-    """Spike counts per channel, with the robust scale and where the first one is."""
+    """Spike counts per channel, with the robust scale and where the first one is ("–" for none).
+
+    >>> x = 0.01 * np.random.default_rng(0).standard_normal(100)
+    >>> x[50] += 9.0
+    >>> frame = pd.DataFrame({("d", "gyro", "x"): x, ("d", "gyro", "y"): np.zeros(100) + 0.01 * np.arange(100)})
+    >>> spike_table(frame)["first at sample"].tolist()
+    ['50', '–']
+    """
     rows = []
     for column in channels.columns:
         with progress.step(f"spikes of {' '.join(column)}", samples=channels.shape[0]):
             report = detect_spikes(channels[column].to_numpy(), threshold=threshold, channel=" ".join(column))
         rows.append({"device": column[0], "sensor": column[1], "axis": column[2], "spikes": report.count,
                      "robust scale of step": report.scale,
-                     "first at sample": int(report.indices[0]) if report.count else None})
+                     "first at sample": str(int(report.indices[0])) if report.count else "–"})
+    # "first at sample" is text: a sample number, or "–" where there is no spike (not None, nor a float NaN)
     return pd.DataFrame(rows).set_index(["device", "sensor", "axis"])

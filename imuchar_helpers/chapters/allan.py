@@ -353,11 +353,34 @@ def _interval(term: NoiseTerm) -> tuple[float, float] | None:
     return (term.value if term.lower is None else term.lower, term.value if term.upper is None else term.upper)
 
 
+#: Two resolved values disagree when their log difference exceeds this many standard errors of it (the half-widths
+#: of their 68 % intervals in quadrature) ...
+DISAGREE_Z = 2.0
+#: ... and this relative difference: the slope line is read at one point by design and sits a few per cent above the
+#: model where neighbouring terms add (IEEE 952 Annex C), so a smaller difference is the method's known bias.
+DISAGREE_MIN_RELATIVE = 0.05
+
+
+def values_differ(a: float, ia: tuple[float, float], b: float, ib: tuple[float, float]) -> bool:
+    """Whether two positive estimates with 68 % intervals ``ia``, ``ib`` differ (``DISAGREE_Z``, ``DISAGREE_MIN_RELATIVE``).
+
+    >>> values_differ(0.157, (0.156, 0.157), 0.155, (0.155, 0.156))  # 1.3 %: intervals apart, but within the floor
+    False
+    >>> values_differ(0.20, (0.19, 0.21), 0.15, (0.14, 0.16))
+    True
+    """
+    if not (a > 0 and b > 0 and min(ia) > 0 and min(ib) > 0):
+        return not (ia[1] >= ib[0] and ib[1] >= ia[0])
+    sa, sb = (math.log(ia[1]) - math.log(ia[0])) / 2.0, (math.log(ib[1]) - math.log(ib[0])) / 2.0
+    return abs(math.log(a / b)) > max(DISAGREE_Z * math.hypot(sa, sb), math.log1p(DISAGREE_MIN_RELATIVE))
+
+
 def disagreements(analyses: dict) -> list[dict]:
     """Per device, sensor, axis and term: where the slope method and the selected model disagree beyond their bounds.
 
     Each entry holds both terms and a sentence. Two resolved values disagree
-    when their intervals do not overlap; a term one method resolves and the
+    when :func:`values_differ` (their difference beyond twice its standard error
+    from the intervals, and beyond 5 %); a term one method resolves and the
     other bounds disagrees when the value lies above the other's upper bound.
     """
     out = []
@@ -370,7 +393,7 @@ def disagreements(analyses: dict) -> list[dict]:
                 a, b = model[key], slope[key]
                 ia, ib = _interval(a), _interval(b)
                 if ia and ib:
-                    if ia[1] >= ib[0] and ib[1] >= ia[0]:
+                    if not values_differ(a.value, ia, b.value, ib):
                         continue
                     why = ("the slope line is read at one point, where the neighbouring terms still add to the curve, which biases it up"
                            if b.value > a.value else "the slope line is read at a point the model puts below the curve's trend")

@@ -78,6 +78,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+import imuchar_helpers.progress as progress
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.outputs import sha256_file
@@ -112,6 +113,10 @@ def default_root(out_dir: str | Path) -> Path:
 
 
 def _say(message: str) -> None:
+    """A cache line: to the build's progress file inside a chapter's kernel (its stderr would land in the report), else stderr."""
+    if os.environ.get(progress.PROGRESS_ENV):
+        progress.say(message)
+        return
     sys.stderr.write(message + "\n")
     sys.stderr.flush()
 

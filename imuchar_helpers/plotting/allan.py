@@ -132,7 +132,8 @@ def plot_allan(
     use_report_style()
     n_panels = min(len(channel_names), max(r.n_channels for r in results_by_device.values()))
     n_panels = max(n_panels, 1)
-    fig = Figure(figsize=(4.4 * n_panels + 0.6, 5.0), layout="constrained")
+    # one or two panels: wide enough for the legend's columns and the title (they would be cut at the edges)
+    fig = Figure(figsize=(max(4.4 * n_panels + 0.6, 8.0), 5.0), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, n_panels, sharex=True, sharey=True, squeeze=False)[0])
     confidence = next(iter(results_by_device.values())).confidence
     for panel, ax in enumerate(axes):
@@ -180,7 +181,8 @@ def plot_allan(
         handles.append(Line2D([], [], marker="v", color="0.3", ms=5, ls="none"))
         labels.append("point a slope line is drawn through")
     # Below the panels: a legend inside would hide part of some curve.
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5), fontsize=8, frameon=False)
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3 if n_panels == 1 else 5), fontsize=8,
+               frameon=False)
     if title:
         fig.suptitle(title)
     return fig
@@ -336,7 +338,7 @@ def plot_noise_model(
         raise ImucharError("plot_noise_model: give one result, model, overbound and axis name per axis")
     use_report_style()
     n = len(axes)
-    fig = Figure(figsize=(4.6 * n + 0.8, 6.6), layout="constrained")
+    fig = Figure(figsize=(max(4.6 * n + 0.8, 8.0), 6.6), layout="constrained")
     grid = fig.subplots(2, n, sharex="col", squeeze=False, gridspec_kw={"height_ratios": [3.0, 1.25]})
     top, bottom = grid[0], grid[1]
     confidence = results[0].confidence
@@ -398,7 +400,8 @@ def plot_noise_model(
     from matplotlib.patches import Patch
 
     seen[f"{100 * confidence:.0f}% confidence band"] = Patch(color="0.55", alpha=0.3, lw=0)
-    fig.legend(list(seen.values()), list(seen.keys()), loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    fig.legend(list(seen.values()), list(seen.keys()), loc="outside lower center", ncol=3 if n == 1 else 4, fontsize=8,
+               frameon=False)
     if title:
         fig.suptitle(title)
     return fig

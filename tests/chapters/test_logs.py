@@ -285,3 +285,39 @@ def test_a_long_file_name_ends_in_one_line(tmp_path):
     assert main([str(csv), "--out", str(tmp_path / "quick")]) == 0
     assert (tmp_path / "quick" / ("y" * 60 + ".layout.toml")).is_file()
     assert main([str(tmp_path / ("z" * 300 + ".csv")), "--out", str(tmp_path / "quick")]) == 2
+
+
+def test_the_disagreement_sentence_needs_a_difference_its_intervals_and_the_methods_cannot_explain():
+    from imuchar_helpers.chapters.allan import values_differ
+
+    # the replica's Epson gyro x: 0.157 [0.156, 0.157] against 0.155 [0.155, 0.156] deg/√h, 1.3 % apart: not a disagreement
+    assert not values_differ(0.157, (0.156, 0.157), 0.155, (0.155, 0.156))
+    assert not values_differ(0.0229, (0.0228, 0.0229), 0.0228, (0.0227, 0.0228))
+    assert values_differ(0.20, (0.19, 0.21), 0.15, (0.14, 0.16))  # 29 % apart, intervals of ±5 %
+    assert not values_differ(0.20, (0.10, 0.40), 0.15, (0.08, 0.30))  # 29 % apart, but wide intervals
+
+
+@pytest.mark.parametrize("n_axes", [1, 2, 3])
+def test_allan_figures_fit_their_titles_and_legends_at_one_two_or_three_axes(n_axes):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from imuchar_helpers.chapters import allan as ar
+    from imuchar_helpers.plotting.allan import plot_allan, plot_noise_model
+
+    fs, n = 50.0, 20_000
+    values = 0.02 * np.random.default_rng(n_axes).standard_normal((n, n_axes))
+    a = ar.analyse_sensor(np.arange(n) / fs, values, device="fog", sensor="gyro", axes=("x", "y", "z")[:n_axes])
+    analyses = {("fog", "gyro"): a}
+    title = "Overlapping Allan deviation, gyro, run a-single-axis-fog-with-a-long-run-name"
+    figures = [plot_allan(ar.results_by_device(analyses, "gyro"), channel_names=a.axes,
+                          terms_by_device=ar.terms_by_device(analyses, "gyro"), unit=ar.PLOT_UNIT["gyro"], title=title),
+               plot_noise_model([a.axis(i) for i in range(n_axes)], a.model, a.bound, axes=a.axes, kind="gyro",
+                                resolved=[a.resolved(i) for i in range(n_axes)], unit=ar.PLOT_UNIT["gyro"], title=title)]
+    for fig in figures:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        frame = fig.bbox
+        for artist in [*fig.legends, fig._suptitle]:
+            box = artist.get_window_extent(renderer)
+            assert box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1, (type(artist).__name__, box, frame)
