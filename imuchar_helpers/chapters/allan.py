@@ -622,6 +622,8 @@ def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5,
         The run's stated rate (:func:`stated_rate`), as in :func:`analyse_sensor`.
     """
     x = values[:, 0] if values.ndim == 2 else values
+    span = float(time_s[-1] - time_s[0]) if len(time_s) > 1 else 0.0
+    taus_s = [tau for tau in taus_s if tau <= span / 2.0] or list(taus_s)[:1]  # a short record: the τ it has
     out = {}
     for method in ("resample", "index"):
         rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, method), x, method=method, fs=fs_hz)

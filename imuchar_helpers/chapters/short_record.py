@@ -107,10 +107,15 @@ def short_record_terms(terms, *, duration_s: float, fs: float):
         upper = term.upper if term.upper is not None else term.value
         size = term.value if term.resolved else upper
         need = needed_record_s(symbol, size, N=N, fs=fs, duration_s=duration_s) if size and N else None
-        what = "its estimate here" if term.resolved else "its upper bound"
-        where = (f"about {length_text(need)} would resolve one of {what} (the Whittle bound for ±{PRECISION:.0%}, and τ to "
-                 f"{AVERAGES:g}× where it meets the white noise; a smaller one needs longer)" if need
-                 else "record hours to resolve it")
+        what = "as large as its estimate here" if term.resolved else "as large as its upper bound"
+        if need is None:
+            where = "record hours to resolve it"
+        elif need <= SHORT_RECORD_S:
+            where = (f"a record of {length_text(SHORT_RECORD_S)}, the shortest this chapter reads the longer-τ terms on, "
+                     f"would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}); a smaller one needs longer")
+        else:
+            where = (f"about {length_text(need)} would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}, and τ to "
+                     f"{AVERAGES:g}× where it meets the white noise); a smaller one needs longer")
         changes[symbol] = NoiseTerm(None, None, upper, term.unit, f"{term.method}; short record",
                                     f"a {length_text(duration_s)} record does not resolve {_WORDS[symbol]}: {where}")
     return dataclasses.replace(terms, **changes)

@@ -173,7 +173,7 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
                 ax.plot(t[starts + window // 2], running, color="black", lw=1.0, label=f"{smooth_s:.3g} s running mean")
             ax.axhline(bias if col == 0 else 0.0, color="black", lw=0.6, ls="--")
             for number, (start, end) in enumerate(excluded_s):
-                ax.axvspan(start / t.scale, end / t.scale, color=EXCLUDED_COLOR, alpha=0.3, lw=0, zorder=0,
+                ax.axvspan(start / t.scale, end / t.scale, color=EXCLUDED_COLOR, alpha=0.2, lw=0, zorder=0,
                            label="left out (moving)" if number == 0 else None)
             ax.set_ylabel(f"{sensor} {axis} [{unit}]")
             note = ""
