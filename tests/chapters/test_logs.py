@@ -148,7 +148,7 @@ def test_a_sixty_second_log_gets_n_with_its_interval_and_says_what_it_cannot_res
     analysis = ar.analyse_sensor(np.arange(n) / fs, values, device="imu", sensor="gyro")
     for terms in analysis.selected:
         term = terms.raw("N")
-        assert term.resolved and term.lower <= N <= term.upper and term.upper / term.lower < 1.2
+        assert term.resolved and abs(np.log(term.value / N)) <= 1.5 * np.log(term.upper / term.lower) and term.upper / term.lower < 1.2
         for symbol in "BKR":
             other = terms.raw(symbol)
             assert not other.resolved and "60 s record does not resolve" in other.reason
@@ -321,3 +321,25 @@ def test_allan_figures_fit_their_titles_and_legends_at_one_two_or_three_axes(n_a
         for artist in [*fig.legends, fig._suptitle]:
             box = artist.get_window_extent(renderer)
             assert box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1, (type(artist).__name__, box, frame)
+
+
+@pytest.mark.notebook
+def test_chapter_two_builds_on_a_sixty_second_log_and_says_so(tmp_path):
+    from imuchar_helpers.build.build import run_chapter
+
+    csv = _write(tmp_path, 60.0, 200.0, seed=5)
+    manifest = _manifest(tmp_path, csv, 'still = "auto"\nchapters = ["02_allan_variance"]')
+    out = tmp_path / "reports"
+    assert run_chapter(manifest, out, "r", "02_allan_variance")
+    metrics = json.loads((out / "r" / "metrics" / "02_allan_variance.json").read_text())
+    N = NOISE / np.sqrt(200.0) * 60.0  # deg/√h
+    for axis in "xyz":
+        entry = metrics["devices"]["imu"]["gyro"][axis]
+        arw = entry["arw_deg_rt_hr"]  # a 68 % interval: the truth within three of its half-widths
+        assert abs(np.log(arw["value"] / N)) <= 3 * np.log(arw["upper"] / arw["lower"]) / 2 and arw["upper"] / arw["lower"] < 1.2
+        assert entry["bias_instability_deg_hr"]["value"] is None
+        assert "60 s record does not resolve" in entry["rrw_deg_hr_rt_hr"]["reason"]
+    page = (out / "r" / "02_allan_variance.html").read_text()
+    assert "Short record (60 s)" in page and "ImucharWarning" not in page
+    kalibr = (out / "r" / "exports" / "imu_imu.yaml").read_text()
+    assert "# SHORT RECORD (60 s)" in kalibr and "update_rate: 200  # [Hz] nominal" in kalibr
