@@ -39,7 +39,7 @@ MOTION_SHARE = 0.01
 #: variance σ², var(x) − var(Δx)/2 over w samples scatters by σ²/√w (measured), so a noisy part does not pass for motion.
 EXCESS_Z = 5.0
 #: Windows processed at once (bounds the temporaries on a long record).
-_CHUNK_WINDOWS = 1 << 14
+_CHUNK_WINDOWS = 1 << 12
 
 
 @dataclass(frozen=True)
