@@ -32,6 +32,7 @@ from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # noqa: F40
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.chapters.exports import export_resolution, kalibr_imu_yaml, terms_beyond_params, matlab_accelparams, matlab_gyroparams, matlab_params_script
 from imuchar_helpers.chapters.filter_exports import device_filter_exports
+from imuchar_helpers.chapters.short_record import is_short, length_text, short_record_terms
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -260,6 +261,8 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor]) for r in one)
     bound = tuple(overbound(r, m) for r, m in zip(one, model))
     selected = tuple(selected_terms(m, s, resolved=dominant_symbols(m, r)) for m, s, r in zip(model, slope, one))
+    # A short record publishes N alone; B, K and R are bounds, with the record that would resolve them.
+    selected = tuple(short_record_terms(t, duration_s=rate.shape[0] / fs, fs=fs) for t in selected)
     return SensorAllan(device, sensor, axes, result, slope, fit, model, selected, bound,
                        tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust)
 
@@ -370,11 +373,34 @@ def _interval(term: NoiseTerm) -> tuple[float, float] | None:
     return (term.value if term.lower is None else term.lower, term.value if term.upper is None else term.upper)
 
 
+#: Two resolved values disagree when their log difference exceeds this many standard errors of it (the half-widths
+#: of their 68 % intervals in quadrature) ...
+DISAGREE_Z = 2.0
+#: ... and this relative difference: the slope line is read at one point by design and sits a few per cent above the
+#: model where neighbouring terms add (IEEE 952 Annex C), so a smaller difference is the method's known bias.
+DISAGREE_MIN_RELATIVE = 0.05
+
+
+def values_differ(a: float, ia: tuple[float, float], b: float, ib: tuple[float, float]) -> bool:
+    """Whether two positive estimates with 68 % intervals ``ia``, ``ib`` differ (``DISAGREE_Z``, ``DISAGREE_MIN_RELATIVE``).
+
+    >>> values_differ(0.157, (0.156, 0.157), 0.155, (0.155, 0.156))  # 1.3 %: intervals apart, but within the floor
+    False
+    >>> values_differ(0.20, (0.19, 0.21), 0.15, (0.14, 0.16))
+    True
+    """
+    if not (a > 0 and b > 0 and min(ia) > 0 and min(ib) > 0):
+        return not (ia[1] >= ib[0] and ib[1] >= ia[0])
+    sa, sb = (math.log(ia[1]) - math.log(ia[0])) / 2.0, (math.log(ib[1]) - math.log(ib[0])) / 2.0
+    return abs(math.log(a / b)) > max(DISAGREE_Z * math.hypot(sa, sb), math.log1p(DISAGREE_MIN_RELATIVE))
+
+
 def disagreements(analyses: dict) -> list[dict]:
     """Per device, sensor, axis and term: where the slope method and the selected model disagree beyond their bounds.
 
     Each entry holds both terms and a sentence. Two resolved values disagree
-    when their intervals do not overlap; a term one method resolves and the
+    when :func:`values_differ` (their difference beyond twice its standard error
+    from the intervals, and beyond 5 %); a term one method resolves and the
     other bounds disagrees when the value lies above the other's upper bound.
     """
     out = []
@@ -387,7 +413,7 @@ def disagreements(analyses: dict) -> list[dict]:
                 a, b = model[key], slope[key]
                 ia, ib = _interval(a), _interval(b)
                 if ia and ib:
-                    if ia[1] >= ib[0] and ib[1] >= ia[0]:
+                    if not values_differ(a.value, ia, b.value, ib):
                         continue
                     why = ("the slope line is read at one point, where the neighbouring terms still add to the curve, which biases it up"
                            if b.value > a.value else "the slope line is read at a point the model puts below the curve's trend")
@@ -616,6 +642,8 @@ def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5,
         The run's stated rate (:func:`stated_rate`), as in :func:`analyse_sensor`.
     """
     x = values[:, 0] if values.ndim == 2 else values
+    span = float(time_s[-1] - time_s[0]) if len(time_s) > 1 else 0.0
+    taus_s = [tau for tau in taus_s if tau <= span / 2.0] or list(taus_s)[:1]  # a short record: the τ it has
     out = {}
     for method in ("resample", "index"):
         rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, method), x, method=method, fs=fs_hz)
@@ -730,6 +758,13 @@ def model_name(model) -> str:
     return next((str(getattr(c, "name", c)) for c in model.candidates if getattr(c, "selected", False)), "+".join(model.terms))
 
 
+def record_s(analysis: SensorAllan) -> float:
+    """The length of the record an analysis was made on, s (from its first τ's count of second differences)."""
+    result = analysis.result
+    m = float(result.tau_s[0]) * result.fs_hz
+    return (float(result.n_terms[0]) + 2.0 * m) / result.fs_hz
+
+
 def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> list[str]:
     """Comment lines for an export: the run, the model, whether it fits per axis, and which terms not to trust."""
     per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(f"{axis} {model_name(m)}" for axis, m in zip(a.axes, a.model))
@@ -739,6 +774,10 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
              f"Model: the selected noise model per axis (lowest information criterion among {n_candidates} candidates; "
              f"see the Allan chapter): {per_axis}.",
              "Fit: " + "; ".join(_fit_line(a) for a in analyses) + "."]
+    duration = min((record_s(a) for a in analyses), default=None)
+    if duration is not None and is_short(duration):
+        lines.append(f"SHORT RECORD ({length_text(duration)}): a short-record estimate; only the white noise N is resolved, "
+                     "the random-walk fields are upper bounds (see the Allan chapter).")
     for a in analyses:
         for axis, model in zip(a.axes, a.model):
             names = distrust(model)
@@ -750,7 +789,8 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
 
 
 def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: dict, datasheet=None,
-                   filter_rate_hz: float = 0.0) -> dict[str, str]:
+                   filter_rate_hz: float = 0.0, rostopic: str | None = None,
+                   nominal_rate_hz: float | None = None) -> dict[str, str]:
     """Every export file of one device: ``{relative path: text}``.
 
     * ``exports/<device>_imu.yaml`` (Kalibr) with the published numbers, and
@@ -767,8 +807,15 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
         ``{sensor: per-axis mean}`` in deg/s and m/s² (gravity is removed from the accelerometer's here).
     filter_rate_hz : float
         The rate of the filter the exports of :mod:`imuchar_helpers.chapters.filter_exports` assume (0: the sensor's).
+    rostopic : str, optional
+        Kalibr's ``rostopic``: the bag's topic or the layout's ``ros_topic`` (default Kalibr's ``/imu0``).
+    nominal_rate_hz : float, optional
+        Kalibr's ``update_rate`` (:func:`imuchar_helpers.analysis.timing.nominal_rate_hz`); the analysis rate is
+        written beside it as the measured mean. Default: the analysis rate.
     """
     gyro, accel = analyses.get((device, "gyro")), analyses.get((device, "accel"))
+    kalibr = {"rostopic": rostopic or "/imu0", "measured_rate_hz": gyro.fs_hz if gyro else None}
+    update_rate = nominal_rate_hz or (gyro.fs_hz if gyro else None)
     out: dict[str, str] = {}
     present = [a for a in (gyro, accel) if a is not None]
     if present:
@@ -783,7 +830,8 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
     if gyro and accel:
         both = [gyro, accel]
         out[f"exports/{device}_imu.yaml"] = kalibr_imu_yaml(
-            gyro.selected, accel.selected, gyro.fs_hz, header=export_header(run_id, both, what="The published terms (metrics.json)."))
+            gyro.selected, accel.selected, update_rate, header=export_header(run_id, both, what="The published terms (metrics.json)."),
+            **kalibr)
         factors = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k, v in b.inflation.items())
                             for a in both for axis, b in zip(a.axes, a.bound))
         gm = [f"{SENSOR_WORD[a.sensor]} {axis} {name}" for a in both for axis, b in zip(a.axes, a.bound)
@@ -793,11 +841,18 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
         header.append(f"Inflation over the best fit: {factors}.")
         if gm:
             header.append(f"Gauss-Markov terms of the overbound ({', '.join(gm)}) have no Kalibr field; model them as extra states.")
-        out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms, gyro.fs_hz,
-                                                                      header=header)
+        out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms, update_rate,
+                                                                      header=header, **kalibr)
+    skipped = []
     for analysis in (gyro, accel):
         if analysis is None or len(analysis.axes) != 3:
             continue  # MATLAB's gyroparams/accelparams are three-axis objects
+        unresolved = [axis for axis, terms in zip(analysis.axes, analysis.selected) if not terms.raw("N").resolved]
+        if unresolved:  # NoiseDensity has no upper-bound form in MATLAB's object: say so rather than write a guess
+            name = "gyroparams" if analysis.sensor == "gyro" else "accelparams"
+            reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)].raw('N').reason}" for axis in unresolved)
+            skipped.append(f"{device}_{name}.m: the white noise N is not resolved on axis {', '.join(unresolved)} ({reasons})")
+            continue
         sensor = analysis.sensor
         resolution, where = _resolution_for(analysis, datasheet)
         header = export_header(run_id, [analysis], what=f"Resolution: {where}.")
@@ -817,6 +872,9 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
                                         range_m_s2=rng)
         name = "gyroparams" if sensor == "gyro" else "accelparams"
         out[f"exports/{device}_{name}.m"] = matlab_params_script(params, kind=sensor, header=header)
+    if skipped:
+        out[f"exports/{device}_not_exported.txt"] = "\n".join(
+            [f"Run {run_id}, device {device}: exports not written, and why."] + skipped) + "\n"
     return out
 
 
