@@ -23,6 +23,14 @@ export IMUCHAR_MAKE := $(MAKE)
 # How many chapters make report runs at once: JOBS=N, else the caller's -jN, else the machine's cores (the build checks it).
 # A sub-make (make quick's report) keeps its parent's JOBS through the environment.
 export IMUCHAR_JOBS := $(or $(value JOBS),$(value IMUCHAR_JOBS))
+# The Dask build (DASK=local, SCHEDULER=tcp://host:8786, DASK_WORKERS=N) and the read-once cache's bounds
+# (CACHE_MAX_GB, CACHE_MAX_DAYS) reach the build the same way, verbatim; the build checks them. A sub-make keeps
+# its parent's through the environment.
+export IMUCHAR_DASK := $(or $(value DASK),$(value IMUCHAR_DASK))
+export IMUCHAR_SCHEDULER := $(or $(value SCHEDULER),$(value IMUCHAR_SCHEDULER))
+export IMUCHAR_DASK_WORKERS := $(or $(value DASK_WORKERS),$(value IMUCHAR_DASK_WORKERS))
+export IMUCHAR_CACHE_MAX_GB := $(or $(value CACHE_MAX_GB),$(value IMUCHAR_CACHE_MAX_GB))
+export IMUCHAR_CACHE_MAX_DAYS := $(or $(value CACHE_MAX_DAYS),$(value IMUCHAR_CACHE_MAX_DAYS))
 # Make would otherwise export every command-line variable (expanded: RUNS='$(shell ...)' would run) to recipes and sub-makes.
 unexport $(foreach v,$(.VARIABLES),$(if $(filter command line,$(origin $(v))),$(v)))
 MAKEOVERRIDES :=
@@ -41,6 +49,8 @@ help: ## list the targets
 	@echo
 	@printf '  variables: RUNS=%s (the run manifest)  OUT=%s (the report folder)\n' "$$IMUCHAR_RUNS" "$$IMUCHAR_OUT"
 	@printf '             JOBS=%s (chapters make report runs at once; default: the -j given, else one per core, %s here; JOBS=1: serial)\n' "$${IMUCHAR_JOBS:-(unset)}" "$$(nproc 2>/dev/null || echo 1)"
+	@printf '             DASK=local (a local Dask cluster of DASK_WORKERS=2 processes) or SCHEDULER=tcp://host:8786 (a running one); DASK=0: the plain build\n'
+	@printf '             CACHE_MAX_GB=20 CACHE_MAX_DAYS=30 (the read-once cache in OUT/.cache is trimmed to these at the start of make report)\n'
 
 setup: $(STAMP) ## create .venv from the pinned lock
 

@@ -130,6 +130,10 @@ class Digests:
             st = os.stat(path)
         except OSError as exc:
             return f"unreadable:{exc.errno}"
+        if stat.S_ISDIR(st.st_mode):  # a ROS 2 bag's folder: every file inside, by path and content
+            from imuchar_helpers.io.cache import tree_sha256
+
+            return tree_sha256(path, file_digest=self.of)
         if not stat.S_ISREG(st.st_mode):
             return f"not-a-file:{stat.S_IFMT(st.st_mode)}"  # never read a FIFO or a device
         signature = [st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns]
@@ -204,7 +208,10 @@ def plan(runs_path: Path, out_root: Path) -> Path:
     lines = [f"# Generated from the manifest by imuchar_helpers.build plan; do not edit. Run from {BUILD_DIR}/.",
              f"PYTHON := {_make_quote(sys.executable)}", ""]
     merges = []
+    from imuchar_helpers.build.freshness import untrusted_stamps
+
     for run in runs:
+        untrusted_stamps(out_root, run, run.chapters, done_stamp=done_stamp)
         chapter_targets = []
         for chapter in run.chapters:
             stamp = inputs_stamp(out_root, run.id, chapter)
@@ -366,6 +373,10 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
         logged = _log_traceback(log, exc)
         reason = describe_failure(exc, None if isinstance(exc, ImucharError) or logged is None else logged)
         try:
+            from imuchar_helpers.build.freshness import withdraw
+
+            if withdraw(run_dir, chapter):  # the last good build's page, numbers and exports are no longer current
+                reason += f"; its last good page and numbers are withdrawn to {display_path(Path(run_dir) / 'stale' / chapter)}"
             write_status(run_dir, chapter, "failed", reason)
         except OSError as write_error:
             if not isinstance(exc, OSError):
@@ -412,6 +423,26 @@ def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run
     return run
 
 
+#: The kernels this process started and has not shut down: socket folder -> kernel pid.
+_LIVE_KERNELS: dict[str, int | None] = {}
+
+
+def stop_kernels() -> None:
+    """Kill the kernels this process started and remove their folders (a chapter stopped by SIGTERM or Ctrl-C:
+    papermill's own shutdown never runs when its event loop is interrupted)."""
+    for folder, pid in list(_LIVE_KERNELS.items()):
+        if pid:
+            try:
+                os.killpg(pid, signal.SIGKILL)  # the kernel leads its own session (jupyter_client starts it so)
+            except OSError:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:
+                    pass
+        shutil.rmtree(folder, ignore_errors=True)
+        _LIVE_KERNELS.pop(folder, None)
+
+
 def _kernel_manager_class(log: Path | None):
     """Kernels on IPC sockets in a private folder (no TCP ports open), their own output to the chapter's log."""
     import tempfile
@@ -421,9 +452,12 @@ def _kernel_manager_class(log: Path | None):
     class LocalKernelManager(AsyncKernelManager):
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
+            from imuchar_helpers.build.freshness import kernel_folder
+
             self.transport = "ipc"
-            self._socket_dir = tempfile.mkdtemp(prefix="imuchar-kernel-")
+            self._socket_dir = kernel_folder()  # named after this process: a later build removes it if we are killed
             self.ip = str(Path(self._socket_dir) / "kernel")
+            self.connection_file = str(Path(self._socket_dir) / "kernel.json")
 
         async def _async_launch_kernel(self, kernel_cmd, **kw):
             if log is not None:
@@ -431,14 +465,18 @@ def _kernel_manager_class(log: Path | None):
                 kw.setdefault("stdout", handle)
                 kw.setdefault("stderr", handle)
             try:
-                return await super()._async_launch_kernel(kernel_cmd, **kw)
+                launched = await super()._async_launch_kernel(kernel_cmd, **kw)
             finally:
                 if log is not None:
                     handle.close()
+            process = getattr(self.provisioner, "process", None)
+            _LIVE_KERNELS[self._socket_dir] = getattr(process, "pid", None)
+            return launched
 
         async def _async_cleanup_resources(self, restart: bool = False) -> None:
             await super()._async_cleanup_resources(restart=restart)
             shutil.rmtree(self._socket_dir, ignore_errors=True)
+            _LIVE_KERNELS.pop(self._socket_dir, None)
 
     return LocalKernelManager
 
@@ -472,40 +510,58 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
     logging.getLogger("papermill").setLevel(logging.CRITICAL)  # its errors are this function's to report
     failed = run_dir / f"{chapter}.failed.ipynb"
     try:
-        with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
-            papermill.execute_notebook(
-                str(NOTEBOOKS / f"{chapter}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
-                kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
-                kernel_manager_class=_kernel_manager_class(_LOG.get()),
-            )
-    except PapermillExecutionError as exc:
-        if executed.is_file():
-            atomic_write_bytes(failed, executed.read_bytes())
-        tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(exc.traceback or []))
-        if exc.ename in ("ImucharError", "imuchar_helpers.errors.ImucharError"):
-            error = ImucharError(exc.evalue)
-            error.tb = tb
-            raise error from None
-        where = f"cell {exc.exec_count} of {chapter}; the executed notebook is {display_path(failed)}"
-        raise ChapterFailure(exc.ename, exc.evalue, where, tb) from None
-    except Exception as exc:  # a kernel that died, a notebook that cannot be read, ...
-        if executed.is_file():
-            atomic_write_bytes(failed, executed.read_bytes())
-        raise ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}",
-                             "".join(traceback.format_exception(exc))) from None
-    page = render_html(executed)
-    # Success: move the chapter's files into place (each an atomic rename), the notebook and page last.
-    for path in sorted(staging.rglob("*")):
-        if path.is_file() and path != executed:
-            dest = run_dir / path.relative_to(staging)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            path.replace(dest)
-    executed.replace(run_dir / f"{chapter}.ipynb")
-    failed.unlink(missing_ok=True)
-    atomic_write_text(run_dir / f"{chapter}.html", page)
+        try:
+            with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
+                papermill.execute_notebook(
+                    str(NOTEBOOKS / f"{chapter}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
+                    kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
+                    kernel_manager_class=_kernel_manager_class(_LOG.get()),
+                )
+        except PapermillExecutionError as exc:
+            if executed.is_file():
+                atomic_write_bytes(failed, executed.read_bytes())
+            tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(exc.traceback or []))
+            if exc.ename in ("ImucharError", "imuchar_helpers.errors.ImucharError"):
+                error = ImucharError(exc.evalue)
+                error.tb = tb
+                raise error from None
+            where = f"cell {exc.exec_count} of {chapter}; the executed notebook is {display_path(failed)}"
+            raise ChapterFailure(exc.ename, exc.evalue, where, tb) from None
+        except Exception as exc:  # a kernel that died, a notebook that cannot be read, ...
+            if executed.is_file():
+                atomic_write_bytes(failed, executed.read_bytes())
+            raise ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}",
+                                 "".join(traceback.format_exception(exc))) from None
+    except BaseException:  # a failure, SIGTERM (SystemExit) or Ctrl-C: no staging folder, no kernel left
+        stop_kernels()
+        _remove_staging(staging)
+        raise
+    try:
+        page = render_html(executed)
+        # Success: move the chapter's files into place (each an atomic rename), the notebook and page last.
+        placed = []
+        for path in sorted(staging.rglob("*")):
+            if path.is_file() and path != executed:
+                dest = run_dir / path.relative_to(staging)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                path.replace(dest)
+                placed.append(dest.relative_to(run_dir).as_posix())
+        executed.replace(run_dir / f"{chapter}.ipynb")
+        failed.unlink(missing_ok=True)
+        atomic_write_text(run_dir / f"{chapter}.html", page)
+        from imuchar_helpers.build.freshness import record_outputs
+
+        record_outputs(run_dir, chapter, placed + [f"{chapter}.ipynb", f"{chapter}.html"])
+    finally:
+        _remove_staging(staging)
+
+
+def _remove_staging(staging: Path) -> None:
     shutil.rmtree(staging, ignore_errors=True)
-    if staging.parent.is_dir() and not any(staging.parent.iterdir()):
-        staging.parent.rmdir()
+    try:
+        staging.parent.rmdir()  # .staging itself, when no other chapter is staging
+    except OSError:
+        pass
 
 
 def render_html(notebook: Path) -> str:
@@ -519,10 +575,51 @@ def render_html(notebook: Path) -> str:
     return body
 
 
-def merge(runs_path: Path, out_root: Path, run_id: str) -> None:
-    run = find_run(load_manifest(runs_path), run_id, source=runs_path)
-    merge_metrics(run, out_root / run_id)
-    atomic_write_text(done_stamp(out_root, run_id, "metrics"), "\n")
+def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
+    """Merge one run's ``metrics.json`` from the chapters built from its current input; True when it is consistent.
+
+    Never raises for one run's fault (an unreadable layout, a bad chapter file, a full disk): the reason is
+    printed in one line and recorded for the front page (``OUT/<run>/status/metrics.json``), the merge stamp is
+    not written, and the plan goes on with the other runs. A chapter built from other bytes than the input's
+    current ones is left out, its done stamp removed and the run marked for one more pass of the plan.
+    """
+    run_dir = out_root / run_id
+    stamp = done_stamp(out_root, run_id, "metrics")
+    stamp.unlink(missing_ok=True)
+    try:
+        run = find_run(load_manifest(runs_path), run_id, source=runs_path)
+        digests = Digests(build_dir(out_root) / "digests.json")
+        current = digests.of(run.csv)
+        merged = merge_metrics(run, run_dir, current_sha256=current)
+        stale = [chapter for chapter, state in merged["chapters"].items() if state == "stale"]
+        for chapter in stale:
+            done_stamp(out_root, run_id, chapter).unlink(missing_ok=True)
+        marker = build_dir(out_root) / "inconsistent" / run_id
+        if stale:
+            atomic_write_text(marker, "\n".join(stale) + "\n")
+            _say(f"stale  {run_id}: {', '.join(stale)} built from other bytes than {display_path(run.csv)} holds now; "
+                 "left out of metrics.json and built again")
+            write_status(run_dir, "metrics", "stale", f"{', '.join(stale)} built from another version of the input; "
+                         "rebuilt by the next pass (run make report again if it stays)")
+            return False
+        marker.unlink(missing_ok=True)
+        write_status(run_dir, "metrics", "ok")
+        atomic_write_text(stamp, "\n")
+        return True
+    except Exception as exc:  # one run's fault stays in that run
+        log = _log_traceback(log_path(out_root, run_id, "metrics"), exc)
+        reason = describe_failure(exc, None if isinstance(exc, ImucharError) else log)
+        try:
+            old = run_dir / "metrics.json"
+            if old.is_file():  # the last merge's numbers are not this build's: withdrawn, never shown as current
+                (run_dir / "stale").mkdir(exist_ok=True)
+                old.replace(run_dir / "stale" / "metrics.json")
+                reason += f"; the last merged metrics.json is withdrawn to {display_path(run_dir / 'stale')}"
+            write_status(run_dir, "metrics", "failed", reason)
+        except OSError:
+            pass
+        _say(f"FAILED {run_id}/metrics.json: {reason}")
+        return False
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -534,6 +631,8 @@ def summary(runs_path: Path, out_root: Path) -> int:
     built = failed = skipped = 0
     for run in runs:
         states = [read_status(out_root / run.id, chapter)["status"] for chapter in run.chapters]
+        if states and read_status(out_root / run.id, "metrics")["status"] in ("failed", "stale"):
+            states.append("failed")
         if not states:
             skipped += 1
         elif "failed" in states:
@@ -710,66 +809,31 @@ def report(runs_path: Path, out_root: Path) -> int:
     ``kill -9``, so no orphaned build races the next one.
     """
     out_root = check_out(out_root)
+    from imuchar_helpers.build import distributed
+
+    dask = distributed.settings()  # DASK, SCHEDULER and DASK_WORKERS checked before anything starts
     parent = int(os.environ.get("IMUCHAR_PARENT_PID", "0") or 0)
     fds = _jobserver_fds()
     # Keep make's flags (-j, the jobserver) but none of the caller's variable definitions, which make would expand.
     jobs = make_jobs(os.environ.get("MAKEFLAGS", ""), os.environ.get(JOBS_ENV), jobserver_open=bool(fds))
     fds = fds if jobs.jobserver else ()
     with OutLock(out_root):
-        from imuchar_helpers.build import distributed, estimate
+        from imuchar_helpers.build import estimate
 
+        _tidy(runs_path, out_root)
         for line in estimate.estimate(runs_path, out_root):  # before it starts: how long each run should take
             _say(line)
-        if distributed.wanted():  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
-            return distributed.build_with_dask(runs_path, out_root)
-        planned = plan(runs_path, out_root)
+        if dask.wanted:  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
+            return distributed.build_with_dask(runs_path, out_root, dask.scheduler, local=dask.local,
+                                               workers=dask.workers, parent=parent)
         _say(f"jobs   {jobs.jobs or 'any number of'} chapter(s) at a time ({jobs.why})")
-        command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "--no-print-directory", *jobs.arguments,
-                   "-C", str(planned.parent), "-f", planned.name, "all"]
-        env = dict(os.environ)
-        env["MAKEFLAGS"] = jobs.makeflags
-        env.pop("MAKEOVERRIDES", None)
-        env.pop("MFLAGS", None)
-        child = subprocess.Popen(command, pass_fds=fds, env=env, start_new_session=True, preexec_fn=_die_with_parent)
-        stop = threading.Event()
-        stopped_at: list[float] = []
-
-        def halt(*_):
-            stopped_at.append(time.monotonic())
-            stop.set()
-            try:
-                os.killpg(child.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-
-        def watch():
-            start_ppid = os.getppid()
-            while not stop.wait(0.3):
-                if os.getppid() != start_ppid or (parent and not _alive(parent)):
-                    _say("stopping: the make that started this build is gone")
-                    halt()
-                    return
-
-        previous = {sig: signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-        watcher = threading.Thread(target=watch, daemon=True)
-        watcher.start()
-        try:
-            while True:
-                try:
-                    status = child.wait(timeout=0.5)
-                    break
-                except subprocess.TimeoutExpired:
-                    if stopped_at and time.monotonic() - stopped_at[0] > 10:
-                        try:
-                            os.killpg(child.pid, signal.SIGKILL)  # it did not stop when asked
-                        except ProcessLookupError:
-                            pass
-        finally:
-            stopped = stop.is_set()
-            stop.set()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-        if stopped:
+        for attempt in (1, 2):  # a second pass only for a run whose input changed between its chapters
+            shutil.rmtree(build_dir(out_root) / "inconsistent", ignore_errors=True)
+            status = _run_plan(plan(runs_path, out_root), jobs, fds, parent)
+            if status == 130 or not _inconsistent(out_root):
+                break
+            _say("again  a run's input changed while it was built; its chapters are built again from one version")
+        if status == 130:
             _say("report: stopped before it finished; run make report again")
             return 130
         runs = load_manifest(runs_path)
@@ -780,6 +844,77 @@ def report(runs_path: Path, out_root: Path) -> int:
                  f"{display_path(build_dir(out_root) / 'logs')})")
             return status
         return result
+
+
+def _tidy(runs_path: Path, out_root: Path) -> None:
+    """At the start of a build (OUT locked): leftovers of killed builds, and the read-once cache's bounds."""
+    from imuchar_helpers.build.freshness import clean_leftovers
+    from imuchar_helpers.io.cache_store import Limits, clean
+
+    try:
+        runs = load_manifest(runs_path)
+    except ImucharError:
+        runs = []  # the plan reports the manifest's fault
+    clean_leftovers(out_root, runs)
+    evicted = [p for p in clean(out_root / ".cache", Limits.from_environment()) if not p.name.startswith(".")]
+    if evicted:
+        _say(f"cache  {len(evicted)} old entr{'y' if len(evicted) == 1 else 'ies'} removed from "
+             f"{display_path(out_root / '.cache')} (CACHE_MAX_GB, CACHE_MAX_DAYS)")
+
+
+def _inconsistent(out_root: Path) -> list[str]:
+    folder = build_dir(out_root) / "inconsistent"
+    return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+
+
+def _run_plan(planned: Path, jobs: MakeJobs, fds: tuple[int, ...], parent: int) -> int:
+    """Run the plan's make (``-k``: one run's failed target never stops the others); its exit status, 130 when stopped."""
+    command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "-k", "--no-print-directory", *jobs.arguments,
+               "-C", str(planned.parent), "-f", planned.name, "all"]
+    env = dict(os.environ)
+    env["MAKEFLAGS"] = jobs.makeflags
+    env.pop("MAKEOVERRIDES", None)
+    env.pop("MFLAGS", None)
+    child = subprocess.Popen(command, pass_fds=fds, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+    stop = threading.Event()
+    stopped_at: list[float] = []
+
+    def halt(*_):
+        stopped_at.append(time.monotonic())
+        stop.set()
+        try:
+            os.killpg(child.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+
+    def watch():
+        start_ppid = os.getppid()
+        while not stop.wait(0.3):
+            if os.getppid() != start_ppid or (parent and not _alive(parent)):
+                _say("stopping: the make that started this build is gone")
+                halt()
+                return
+
+    previous = {sig: signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        while True:
+            try:
+                status = child.wait(timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:
+                if stopped_at and time.monotonic() - stopped_at[0] > 10:
+                    try:
+                        os.killpg(child.pid, signal.SIGKILL)  # it did not stop when asked
+                    except ProcessLookupError:
+                        pass
+    finally:
+        stopped = stop.is_set()
+        stop.set()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 130 if stopped else status
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -800,6 +935,16 @@ def _paths(args) -> tuple[Path, Path]:
     return runs, check_out("reports" if out is None else out)
 
 
+def _stop_on_sigterm() -> None:
+    """SIGTERM and SIGHUP (the build stopping its plan's make) unwind like Ctrl-C, so a chapter removes its
+    staging folder and kills its kernel instead of dying on the spot."""
+    def stop(signum, _frame):
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, stop)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.build", description=__doc__.splitlines()[0])
     parser.add_argument("command", choices=("report", "plan", "chapter", "merge", "fleet", "index", "summary", "pdf"))
@@ -810,6 +955,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chapter", help="a chapter notebook name (chapter)")
     parser.add_argument("--lot", help="a lot's report folder name, lots/<lot> (fleet)")
     args = parser.parse_args(argv)
+    if args.command in ("chapter", "fleet", "merge"):
+        _stop_on_sigterm()
     try:
         runs_path, out_root = _paths(args)
         if args.command == "report":

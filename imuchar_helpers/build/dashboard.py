@@ -12,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from imuchar_helpers.analysis.noise_terms import NO_VALUE, verdict
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
 from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.io.manifest import Run
@@ -34,10 +35,50 @@ ACCEL_TERMS = (
 )
 
 
-def load_metrics(out_root: Path, run: Run) -> RunMetrics:
-    """The run's metrics.json, checked against the metrics contract; empty (nothing measured) when not built yet."""
+_CHECKED: dict = {}
+
+
+def checked_metrics(out_root: Path, run: Run) -> tuple[RunMetrics, str | None]:
+    """(the run's metrics.json checked against the metrics contract and the run's id, why it is not shown).
+
+    Empty (nothing measured) when not built yet, and when the file is unreadable, breaks the contract (NaN, a
+    wrong ``format_version``, a bad key) or names another run: then the reason is the second item, so one
+    bad run is one error line on the front page and never stops it.
+    """
     path = Path(out_root) / run.id / "metrics.json"
-    return read_metrics(path) if path.is_file() else RunMetrics.empty()
+    try:
+        st = path.stat()
+    except OSError:
+        return RunMetrics.empty(), None
+    key = (str(path), run.id, st.st_mtime_ns, st.st_size, st.st_ino)
+    if key not in _CHECKED:
+        try:
+            metrics = read_metrics(path)
+            problem = None if metrics.run_id == run.id else (
+                f"{path}: names run {metrics.run_id!r}, not {run.id!r} (copied from another run?); run make report "
+                "again to merge it from this run's chapters")
+        except ImucharError as exc:
+            metrics, problem = None, str(exc)
+        _CHECKED.clear() if len(_CHECKED) > 256 else None
+        _CHECKED[key] = (metrics if problem is None else RunMetrics.empty(), problem)
+    return _CHECKED[key]
+
+
+def load_metrics(out_root: Path, run: Run) -> RunMetrics:
+    """The run's metrics.json, checked; empty (nothing measured) when not built yet or not shown (:func:`checked_metrics`)."""
+    return checked_metrics(out_root, run)[0]
+
+
+def withdrawn_note(metrics: RunMetrics) -> str:
+    """"02_allan_variance failed: its numbers are withdrawn" for the chapters whose numbers a run's row lacks."""
+    failed = [c for c, state in sorted(metrics.chapters.items()) if state == "failed"]
+    stale = [c for c, state in sorted(metrics.chapters.items()) if state == "stale"]
+    notes = []
+    if failed:
+        notes.append(f"{', '.join(failed)} failed: numbers withdrawn")
+    if stale:
+        notes.append(f"{', '.join(stale)} built from another version of the input: left out, rebuilt next")
+    return "; ".join(notes)
 
 
 def _term_text(term: TermMetric | None) -> str:
@@ -103,13 +144,14 @@ def dashboard(runs: list[Run], out_root: Path) -> pd.DataFrame:
     for run in (r for r in runs if r.kind == "static"):
         metrics = load_metrics(out_root, run)
         sheets = _datasheets(run)
+        note = withdrawn_note(metrics)
         for device, sensors in metrics.devices.items():
             sheet = sheets.get(device)
             for sensor, terms, unit in (("gyro", GYRO_TERMS, "deg/s"), ("accel", ACCEL_TERMS, "m/s²")):
                 for axis, entry in sensors.get(sensor, {}).items():  # the axes the device carries
                     if entry.bias is None and not any(entry.term(key) for key, _, _ in terms):
                         continue
-                    row = {"run": run.id, "device": device, "sensor": sensor, "axis": axis,
+                    row = {"run": run.id + (LINE_BREAK + note if note else ""), "device": device, "sensor": sensor, "axis": axis,
                            "bias": f"{entry.bias:+.5f} {unit}" if entry.bias is not None else DASH,
                            "std": f"{entry.std:.5f} {unit}" if entry.std is not None else DASH}
                     row |= _term_cells(entry, sheet, terms)

@@ -2,7 +2,10 @@
 
 ``make report SCHEDULER=tcp://host:8786`` (a running cluster) or ``make report DASK=local``
 (a cluster of ``DASK_WORKERS`` local processes, default 2): :func:`imuchar_helpers.build.build.report`
-takes the OUT lock and calls :func:`build_with_dask` instead of running the plan's make. By hand::
+takes the OUT lock and calls :func:`build_with_dask` instead of running the plan's make. The make
+variables reach the build verbatim through ``IMUCHAR_DASK``, ``IMUCHAR_SCHEDULER`` and
+``IMUCHAR_DASK_WORKERS`` (:func:`settings` checks them: ``DASK`` is ``local``, or ``0``/``off``/empty for
+the plain build; anything else is refused with one line). By hand::
 
     python -m imuchar_helpers.build.distributed --runs RUNS --out OUT [--scheduler ADDRESS | --local]
 
@@ -10,10 +13,19 @@ Each task calls :func:`imuchar_helpers.build.build.run_chapter`, the same
 function a single-machine ``make report`` runs for one chapter, with its
 failure handling (a failed chapter is recorded for the index and reported
 in one line, never raised) and its atomic writes, so the outputs are the
-same bytes. A chapter that reads another's outputs (``CHAPTER_NEEDS``: the
-gyro model needs the Allan chapter) is submitted with that chapter's task as
-a dependency. When every chapter of a run has finished, the run's
-``metrics.json`` is merged here, then the index is written.
+same bytes. A chapter is submitted only when it is out of date (its done
+stamp does not hold its current input digest, or a chapter it needs is
+rebuilt), as the plan's make decides on one machine. A chapter that reads
+another's outputs (``CHAPTER_NEEDS``: the gyro model needs the Allan
+chapter) is submitted with that chapter's task as a dependency. When every
+chapter of a run has finished, the run's ``metrics.json`` is merged here,
+then each lot's fleet chapter runs, then the index is written.
+
+When the make that started the build dies (even by ``kill -9``) or the
+build gets SIGTERM or Ctrl-C, the build cancels its tasks, stops the local
+cluster and every process under it (workers, their kernels) and exits
+without writing the index. On a remote cluster a chapter already running
+on a worker finishes there; nothing more is submitted.
 
 Workers need the same project checkout and environment, and the same paths
 to the data and to OUT (shared storage: NFS, SMB or a cluster file system
@@ -25,17 +37,74 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
+import signal
 import sys
+import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from imuchar_helpers.build.build import CHAPTER_NEEDS, merge, plan, run_chapter, summary
-from imuchar_helpers.build.report import write_index
+from imuchar_helpers.build.build import CHAPTER_NEEDS, done_stamp, inputs_stamp, merge, plan, run_chapter, summary
+from imuchar_helpers.build.report import display_path, write_index
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.io.manifest import load_manifest
+from imuchar_helpers.io.manifest import LOTS_FOLDER, load_manifest, lot_slug, lots
 
-SCHEDULER_ENV = "SCHEDULER"
-LOCAL_WORKERS_ENV = "DASK_WORKERS"
+SCHEDULER_ENV = "IMUCHAR_SCHEDULER"
+DASK_ENV = "IMUCHAR_DASK"
+LOCAL_WORKERS_ENV = "IMUCHAR_DASK_WORKERS"
+#: The values DASK may take: a local cluster, or the plain make build.
+DASK_LOCAL = ("local",)
+DASK_OFF = ("", "0", "off", "no")
+#: How long a local cluster may take to start, and a remote scheduler to answer, s.
+START_TIMEOUT_S = 60
+_ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss|inproc)://[^\s'\"`$;|&<>]+$")
+
+
+@dataclass(frozen=True)
+class DaskSettings:
+    """What the make command line asked of Dask: ``wanted`` (a Dask build at all), ``local`` (DASK=local),
+    ``scheduler`` (SCHEDULER=, a running cluster's address) and ``workers`` (DASK_WORKERS=, local processes)."""
+
+    wanted: bool
+    local: bool
+    scheduler: str | None
+    workers: int
+
+
+def _env(name: str, fallback: str) -> str:
+    """``IMUCHAR_<NAME>`` (what the Makefile passes, verbatim), else the plain variable (a build run by hand)."""
+    value = os.environ.get(name)
+    return value if value else os.environ.get(fallback, "")
+
+
+def settings() -> DaskSettings:
+    """DASK, SCHEDULER and DASK_WORKERS, checked; one line (ImucharError) for a value that is not documented."""
+    dask = _env(DASK_ENV, "DASK").strip()
+    scheduler = _env(SCHEDULER_ENV, "SCHEDULER").strip()
+    workers_text = _env(LOCAL_WORKERS_ENV, "DASK_WORKERS").strip()
+    if dask.lower() not in DASK_LOCAL + DASK_OFF:
+        raise ImucharError(f"DASK={dask!r} is not a value DASK takes: give DASK=local for a local Dask cluster, "
+                           "SCHEDULER=tcp://host:8786 for a running one, or DASK=0 (or leave it out) for the plain build")
+    local = dask.lower() in DASK_LOCAL
+    if scheduler and not _ADDRESS.match(scheduler):
+        raise ImucharError(f"SCHEDULER={scheduler!r} is not a Dask scheduler address; give e.g. SCHEDULER=tcp://head:8786")
+    if scheduler and local:
+        raise ImucharError(f"DASK=local and SCHEDULER={scheduler} ask for two clusters; give one of them")
+    if scheduler and dask and not local:
+        raise ImucharError(f"DASK={dask} (the plain build) and SCHEDULER={scheduler} (a Dask cluster) disagree; give one of them")
+    workers = 2
+    if workers_text:
+        if not (workers_text.isascii() and workers_text.isdigit()) or not 1 <= int(workers_text) <= 256:
+            raise ImucharError(f"DASK_WORKERS={workers_text!r} is not a whole number of local worker processes from 1 "
+                               "to 256; give e.g. DASK_WORKERS=2 (the default)")
+        workers = int(workers_text)
+    return DaskSettings(wanted=local or bool(scheduler), local=local, scheduler=scheduler or None, workers=workers)
+
+
+def wanted() -> bool:
+    """Whether the environment asks for a Dask build (DASK=local or a SCHEDULER)."""
+    return settings().wanted
 
 
 def _chapter_task(runs_path: str, out_root: str, run_id: str, chapter: str, *needs) -> tuple[str, str, bool, float]:
@@ -46,38 +115,103 @@ def _chapter_task(runs_path: str, out_root: str, run_id: str, chapter: str, *nee
     return run_id, chapter, ok, time.perf_counter() - started
 
 
-def build_on_cluster(runs_path: Path, out_root: Path, client) -> int:
-    """Build every chapter of ``runs_path`` into ``out_root`` through ``client``; returns summary's exit code."""
-    from dask.distributed import as_completed
+def _fleet_task(runs_path: str, out_root: str, slug: str) -> tuple[str, str, bool, float]:
+    from imuchar_helpers.build.fleet import FLEET_CHAPTER, run_fleet
 
+    started = time.perf_counter()
+    ok = run_fleet(Path(runs_path), Path(out_root), slug)
+    return f"{LOTS_FOLDER}/{slug}", FLEET_CHAPTER, ok, time.perf_counter() - started
+
+
+def up_to_date(out_root: Path, key: str, chapter: str) -> bool:
+    """Whether a chapter's done stamp holds its current input digest (what the plan's make decides by time)."""
+    try:
+        return done_stamp(out_root, key, chapter).read_text() == inputs_stamp(out_root, key, chapter).read_text()
+    except OSError:
+        return False
+
+
+class Stop(Exception):
+    """The build was asked to stop (the make that started it died, SIGTERM, Ctrl-C)."""
+
+
+def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Event | None = None) -> int:
+    """Build every out-of-date chapter of ``runs_path`` into ``out_root`` through ``client``; returns summary's exit code.
+
+    Raises
+    ------
+    Stop
+        When ``stop`` is set: the tasks are cancelled and nothing more (no merge, no index) is written.
+    """
+    from dask.distributed import wait
+
+    from imuchar_helpers.build.fleet import FLEET_CHAPTER
+
+    stop = stop or threading.Event()
     runs_path, out_root = Path(runs_path).resolve(), Path(out_root).resolve()
     runs = load_manifest(runs_path)
     out_root.mkdir(parents=True, exist_ok=True)
-    plan(runs_path, out_root)  # the input stamps and each run's entry, as before a make build
-    futures, by_run = [], {}
+    plan(runs_path, out_root)  # the input stamps, as before a make build (and stamps the outputs no longer back removed)
+    futures, left, merge_due, owner = [], {}, {}, {}
     for run in runs:
-        submitted = {}
+        submitted, rebuilt = {}, set()
         for chapter in run.chapters:
-            needs = [submitted[dep] for dep in CHAPTER_NEEDS.get(chapter, ()) if dep in submitted]
-            future = client.submit(_chapter_task, str(runs_path), str(out_root), run.id, chapter, *needs,
+            needs = [dep for dep in CHAPTER_NEEDS.get(chapter, ()) if dep in run.chapters]
+            if up_to_date(out_root, run.id, chapter) and not rebuilt.intersection(needs):
+                continue
+            rebuilt.add(chapter)
+            after = [submitted[dep] for dep in needs if dep in submitted]
+            future = client.submit(_chapter_task, str(runs_path), str(out_root), run.id, chapter, *after,
                                    key=f"imuchar-{run.id}-{chapter}-{time.time_ns()}", pure=False, retries=0)
             submitted[chapter] = future
             futures.append(future)
-        by_run[run.id] = (run, len(submitted))
-    left = {run_id: count for run_id, (_, count) in by_run.items()}
+            owner[future.key] = run.id
+        left[run.id] = len(submitted)
+        merge_due[run.id] = bool(submitted) or not done_stamp(out_root, run.id, "metrics").is_file()
+    total = len(futures)
+    _say(f"dask   {total} chapter(s) out of date" + ("" if total else "; nothing to build"))
     done = 0
-    for future in as_completed(futures):
-        try:
-            run_id, chapter, ok, seconds = future.result()
-        except Exception as exc:  # a worker lost mid-chapter: the chapter stays unbuilt and summary says so
-            _say(f"FAILED {future.key}: the worker died ({type(exc).__name__}: {exc})")
-            continue
-        done += 1
-        _say(f"[{done}/{len(futures)}] {run_id}/{chapter} {'ok' if ok else 'failed'} in {seconds:.0f} s")
-        left[run_id] -= 1
-        if left[run_id] == 0:
+
+    def merged(run_id: str) -> None:
+        if merge_due[run_id]:
             merge(runs_path, out_root, run_id)
-    _say(f"index  {write_index(runs, out_root)}")
+
+    for run_id, count in left.items():
+        if count == 0:
+            merged(run_id)
+    waiting = set(futures)
+    while waiting:
+        if stop.is_set():
+            client.cancel(list(waiting))
+            raise Stop()
+        try:
+            finished, _ = wait(list(waiting), timeout=0.5, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            continue
+        for future in finished:
+            waiting.discard(future)
+            run_id = owner[future.key]
+            try:
+                _, chapter, ok, seconds = future.result()
+                done += 1
+                _say(f"[{done}/{total}] {run_id}/{chapter} {'ok' if ok else 'failed'} in {seconds:.0f} s")
+            except Exception as exc:  # a worker lost mid-chapter: the chapter stays unbuilt and summary says so
+                _say(f"FAILED {future.key}: the worker died ({type(exc).__name__}: {exc})")
+            left[run_id] -= 1
+            if left[run_id] == 0:
+                merged(run_id)
+    for name, members in lots(runs).items():  # each lot's fleet chapter after its units' merges, as the plan orders it
+        slug = lot_slug(name)
+        if stop.is_set():
+            raise Stop()
+        if up_to_date(out_root, f"{LOTS_FOLDER}/{slug}", FLEET_CHAPTER) and not any(merge_due[r.id] for r in members):
+            continue
+        key, chapter, ok, seconds = client.submit(_fleet_task, str(runs_path), str(out_root), slug,
+                                                  key=f"imuchar-lot-{slug}-{time.time_ns()}", pure=False).result()
+        _say(f"lot    {key} {'ok' if ok else 'failed'} in {seconds:.0f} s")
+    if stop.is_set():
+        raise Stop()
+    _say(f"index  {display_path(write_index(runs, out_root))}")
     return summary(runs_path, out_root)
 
 
@@ -86,33 +220,110 @@ def _say(message: str) -> None:
     sys.stderr.flush()
 
 
-def wanted() -> bool:
-    """Whether the environment asks for a Dask build (``SCHEDULER`` or ``DASK`` set)."""
-    return bool(os.environ.get(SCHEDULER_ENV) or os.environ.get("DASK"))
+def _descendants(pid: int) -> list[int]:
+    """Every process under ``pid`` (from /proc), children before grandchildren."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as handle:
+                ppid = int(handle.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry))
+    found, queue = [], list(children.get(pid, []))
+    while queue:
+        child = queue.pop(0)
+        found.append(child)
+        queue.extend(children.get(child, []))
+    return found
 
 
-def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = None, *, local: bool = False) -> int:
-    """The whole build on the cluster at ``scheduler`` (default ``$SCHEDULER``), or on a local one (``local``)."""
+def stop_descendants(grace_s: float = 5.0) -> None:
+    """SIGTERM every process under this one (local workers, their chapters and kernels), SIGKILL what is left."""
+    targets = _descendants(os.getpid())
+    for pid in targets:
+        try:
+            os.kill(pid, signal.SIGTERM)
+        except OSError:
+            pass
+    deadline = time.monotonic() + grace_s
+    while time.monotonic() < deadline and any(_running(pid) for pid in targets):
+        time.sleep(0.1)
+    for pid in _descendants(os.getpid()) + targets:
+        if _running(pid):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+def _running(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
+
+
+def _watch(stop: threading.Event, parent: int) -> None:
+    """Set ``stop`` when the make that started this build is gone (or this process was re-parented)."""
+    from imuchar_helpers.build.build import _alive
+
+    start_ppid = os.getppid()
+    while not stop.wait(0.3):
+        if os.getppid() != start_ppid or (parent and not _alive(parent)):
+            _say("stopping: the make that started this build is gone")
+            stop.set()
+
+
+def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = None, *, local: bool = False,
+                    workers: int | None = None, parent: int = 0) -> int:
+    """The whole build on the cluster at ``scheduler``, or on a local one (``local``, ``workers`` processes).
+
+    Stops (exit 130, nothing more written) when the make ``parent`` dies or on SIGTERM, SIGHUP or Ctrl-C.
+    """
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
         _say("error: the Dask build needs dask and distributed (pinned in requirements.lock): make setup")
         return 2
-    scheduler = None if local else (scheduler or os.environ.get(SCHEDULER_ENV) or None)
+    scheduler = None if local else scheduler
+    workers = workers or 2
+    stop = threading.Event()
+    watcher = threading.Thread(target=_watch, args=(stop, parent), daemon=True)
+    watcher.start()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         if scheduler:
-            with Client(scheduler, timeout="30s") as client:
-                return build_on_cluster(runs_path, out_root, client)
-        workers = int(os.environ.get(LOCAL_WORKERS_ENV, "2"))
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as client:
-            return build_on_cluster(runs_path, out_root, client)
+            _say(f"dask   the cluster at {scheduler}")
+            with Client(scheduler, timeout=f"{START_TIMEOUT_S}s") as client:
+                return build_on_cluster(runs_path, out_root, client, stop)
+        _say(f"dask   a local cluster of {workers} worker process(es) (DASK_WORKERS)")
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                          timeout=f"{START_TIMEOUT_S}s") as cluster, Client(cluster, timeout=f"{START_TIMEOUT_S}s") as client:
+            return build_on_cluster(runs_path, out_root, client, stop)
+    except Stop:
+        stop_descendants()
+        _say("report: stopped before it finished; run make report again")
+        return 130
     except ImucharError as exc:
         _say(f"error: {exc}")
         return 2
-    except OSError as exc:
-        _say(f"error: cannot reach the Dask scheduler {scheduler} ({exc}); start it with `dask scheduler` or use DASK=local")
+    except (OSError, TimeoutError) as exc:
+        where = f"the Dask scheduler {scheduler}" if scheduler else f"a local Dask cluster of {workers} worker(s)"
+        _say(f"error: cannot start or reach {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
+             "start it with `dask scheduler`, or use DASK=local" if scheduler else
+             f"error: cannot start {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
+             "try DASK_WORKERS=1, or the plain build (leave DASK out)")
         return 2
+    finally:
+        stop.set()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,10 +331,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))
     parser.add_argument("--out", type=Path, default=Path("reports"))
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", default=os.environ.get(SCHEDULER_ENV) or None, help="tcp://host:8786 of a running cluster")
+    where.add_argument("--scheduler", default=None, help="tcp://host:8786 of a running cluster")
     where.add_argument("--local", action="store_true", help="start a local cluster (DASK_WORKERS processes, default 2)")
+    parser.add_argument("--workers", type=int, default=2, help="local worker processes (with --local)")
     args = parser.parse_args(argv)
-    return build_with_dask(args.runs, args.out, args.scheduler, local=args.local)
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
+    return build_with_dask(args.runs, args.out, args.scheduler, local=args.local or not args.scheduler, workers=args.workers)
 
 
 if __name__ == "__main__":

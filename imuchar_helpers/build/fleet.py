@@ -75,7 +75,7 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
         href = f"{LOTS_FOLDER}/{lot_slug(name)}"
         status = read_status(folder, FLEET_CHAPTER)
         fleet = folder / "fleet.json"
-        verdict = json.loads(fleet.read_text()).get("verdict", {}) if fleet.is_file() and status["status"] == "ok" else {}
+        verdict = _verdict(fleet) if status["status"] == "ok" else {}
         if status["status"] == "ok":
             chapter = (f'<a href="{href}/{FLEET_CHAPTER}.html">{FLEET_TITLE}</a> <span class="ok">✔</span>'
                        f' · <a href="{href}/fleet.json">fleet.json</a>')
@@ -90,6 +90,17 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
             "chapter compares them (every unit's terms, the lot's median and spread, a normal tolerance interval, "
             "outliers, datasheet verdicts).</p>\n<table><tr><th>lot</th><th>units</th><th>chapter</th><th>verdict</th></tr>"
             + "".join(rows) + "</table>")
+
+
+def _verdict(fleet: Path) -> dict:
+    """The lot's verdict from its fleet.json; a damaged file is shown as one line, never stops the front page."""
+    if not fleet.is_file():
+        return {}
+    try:
+        verdict = json.loads(fleet.read_text(encoding="utf-8")).get("verdict", {})
+        return verdict if isinstance(verdict, dict) else {"code": "error", "sentence": f"{fleet}: no verdict object"}
+    except (OSError, ValueError, AttributeError) as exc:
+        return {"code": "error", "sentence": f"{fleet}: cannot be read ({type(exc).__name__}); run make report again"}
 
 
 def lot_summary(runs: list[Run], out_root: Path) -> tuple[str, int]:

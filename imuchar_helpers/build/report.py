@@ -83,8 +83,19 @@ def write_status(run_dir: Path, chapter: str, status: str, message: str = "") ->
     atomic_write_text(run_dir / "status" / f"{chapter}.json", canonical_json({"status": status, "message": message}))
 
 
-def merge_metrics(run: Run, run_dir: Path) -> dict:
-    """Merge the chapters' metrics of ``run`` with its identity and provenance into ``metrics.json``."""
+def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None) -> dict:
+    """Merge the chapters' metrics of ``run`` with its identity and provenance into ``metrics.json``.
+
+    Only chapters whose status is ok contribute (a failed chapter's numbers are withdrawn). With
+    ``current_sha256`` (the digest of the run's input as it is now), a chapter that analysed other bytes
+    is left out too and listed as ``"stale"`` under ``chapters``: a run's numbers come from one input.
+    A chapter file that is not valid JSON or breaks the metrics contract is left out the same way.
+    """
+    import re
+
+    from imuchar_helpers.metrics import read_metrics
+
+    current = current_sha256 if current_sha256 and re.fullmatch(r"[0-9a-f]{64}", current_sha256) else None
     merged: dict = {
         "format_version": FORMAT_VERSION,
         "run_id": run.id,
@@ -103,15 +114,21 @@ def merge_metrics(run: Run, run_dir: Path) -> dict:
     analysed = {}
     for chapter in run.chapters:
         path = run_dir / "metrics" / f"{chapter}.json"
-        if path.is_file():
-            try:
-                metrics = json.loads(path.read_text())
-            except ValueError:
-                from imuchar_helpers.errors import ImucharError
-
-                raise ImucharError(f"{display_path(path)}: not valid JSON (edited by hand?); delete it and run make report again") from None
-            analysed[chapter] = metrics.get("source", {}).get("sha256")
-            deep_merge(merged, metrics)
+        if merged["chapters"][chapter] != "ok" or not path.is_file():
+            continue
+        try:
+            read_metrics(path, partial=True)  # the contract, NaN included
+            metrics = json.loads(path.read_text())
+        except Exception:  # noqa: BLE001 - a damaged chapter file is rebuilt, never merged
+            merged["chapters"][chapter] = "stale"
+            continue
+        digest = metrics.get("source", {}).get("sha256") if isinstance(metrics.get("source"), dict) else None
+        if current is not None and digest is not None and digest != current:
+            merged["chapters"][chapter] = "stale"
+            continue
+        analysed[chapter] = digest
+        deep_merge(merged, metrics)
+    merged["run_id"] = run.id  # a chapter's file never renames the run
     # The sha256 is of the bytes the chapters analysed; chapters that read different bytes are listed, never hidden.
     digests = {d for d in analysed.values() if d}
     merged["source"]["sha256"] = digests.pop() if len(digests) == 1 else None
@@ -139,22 +156,40 @@ h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 
 def write_index(runs: list[Run], out_root: Path) -> Path:
     """Write ``index.html``: every chapter of every run with its status, linked; failed runs with their reason."""
+    from imuchar_helpers.build.dashboard import checked_metrics
+    from imuchar_helpers.build.freshness import stale_page
+
     rows = []
     for run in runs:
         run_dir = out_root / run.id
         tag = '<span class="tag synthetic">SYNTHETIC</span>' if run.synthetic else '<span class="tag real">real data</span>'
+        metrics, problem = checked_metrics(out_root, run)
         cells = []
         for chapter in run.chapters:
             status = read_status(run_dir, chapter)
             title = html.escape(CHAPTER_TITLES.get(chapter, chapter))
-            if status["status"] == "ok":
+            if status["status"] == "ok" and metrics.chapters.get(chapter) == "stale":
+                cells.append(f'<s><a href="{html.escape(run.id)}/{chapter}.html">{title}</a></s> <span class="failed">stale</span>'
+                             '<div class="reason">built from another version of the input; left out of metrics.json '
+                             'and built again by the next make report</div>')
+            elif status["status"] == "ok":
                 cells.append(f'<a href="{html.escape(run.id)}/{chapter}.html">{title}</a> <span class="ok">✔</span>')
             elif status["status"] == "failed":
                 link = f'<a href="{html.escape(run.id)}/{chapter}.failed.ipynb">{title}</a>' if (run_dir / f"{chapter}.failed.ipynb").is_file() else title
-                cells.append(f'{link} <span class="failed">✘ failed</span><div class="reason">{html.escape(status["message"])}</div>')
+                old = stale_page(run_dir, chapter)
+                withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last good page</a></s> '
+                             '(stale: withdrawn, its numbers are not on this page)') if old else ""
+                cells.append(f'{link} <span class="failed">✘ failed</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>')
             else:
                 cells.append(f'{title} <span class="notbuilt">(not built)</span>')
-        metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
+        merge_status = read_status(run_dir, "metrics")
+        if problem is not None:
+            metrics_link = (f'<span class="failed">✘ metrics.json not shown</span><div class="reason">{html.escape(problem)}</div>')
+        elif merge_status["status"] in ("failed", "stale"):
+            metrics_link = (f'<span class="failed">✘ metrics.json {"not merged" if merge_status["status"] == "failed" else "inconsistent"}'
+                            f'</span><div class="reason">{html.escape(merge_status["message"])}</div>')
+        else:
+            metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
         rows.append(
             f"<tr><td><b>{html.escape(run.id)}</b>{tag}<br>{html.escape(run.title)}</td><td>{html.escape(run.kind)}</td>"
             f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td><td>{metrics_link}</td></tr>"
@@ -207,7 +242,18 @@ interval with the datasheet value.</p>
 <footer>Built from commit <code>{html.escape(prov['git_commit'])}</code> with Python {html.escape(prov['python'])}; {html.escape(packages)}.</footer>
 </body></html>
 """
-    return atomic_write_text(out_root / "index.html", page)
+    return write_if_changed(out_root / "index.html", page)
+
+
+def write_if_changed(path: Path, text: str) -> Path:
+    """Write ``text`` atomically unless ``path`` already holds exactly these bytes (a no-op build rewrites nothing)."""
+    data = text.encode("utf-8")
+    try:
+        if path.stat().st_size == len(data) and path.read_bytes() == data:
+            return path
+    except OSError:
+        pass
+    return atomic_write_text(path, text)
 
 
 def _frame_html(frame, empty: str) -> str:

@@ -101,6 +101,9 @@ def load_lot(manifest: str | Path, lot: str, report_dir: str | Path) -> Lot:
     for run in members:
         path = Path(report_dir) / run.id / "metrics.json"
         metrics[run.id] = read_metrics(path) if path.is_file() else RunMetrics.empty()
+        if path.is_file() and metrics[run.id].run_id != run.id:  # a unit's file copied from another run is refused
+            raise ImucharError(f"{path}: names run {metrics[run.id].run_id!r}, not the unit {run.id!r} (copied from another "
+                               "run?); run make report again to merge it from the unit's own chapters")
     sheets = {run.id: {device: _sheet(path) for device, path in run.datasheets.items()} for run in members}
     return Lot(name, lot_slug(name), tuple(members), metrics, sheets)
 
@@ -317,7 +320,9 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
     * ``not shown``: no unit fails and none is an outlier, but an upper tolerance limit lies above the datasheet,
       so the lot does not show that 95 % of its population meets the datasheet (at 90 % confidence);
     * ``pass``: none of these, and at least one term was judged against a datasheet;
-    * ``homogeneous``: no datasheet to judge against, and no outlier;
+    * ``homogeneous``: no datasheet to judge against, and no outlier among two or more units;
+    * ``one unit``: only one unit is built and none is worse than its datasheet, so there is no spread to judge
+      and no outlier screen (never "homogeneous", never "pass");
     * ``not built``: no unit has metrics yet.
     """
     built = [u for u in lot.units if u not in lot.missing]
@@ -333,6 +338,8 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
     elif worse:
         code = "fail"
         parts.append(f"{len(worse)} unit(s) worse than the datasheet: {', '.join(worse)}")
+    elif len(built) < 2:
+        code = "one unit"
     elif outliers:
         code = "review"
     elif len(above):
@@ -341,7 +348,9 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
         code = "pass"
     else:
         code = "homogeneous"
-    if outliers:
+    if len(built) < 2 and built:
+        parts.append("a lot of one built unit has no spread and no outlier screen; build at least two units to judge the lot")
+    elif outliers:
         where = {u: _where(units[(units["unit"] == u) & units["outlier"]]) for u in outliers}
         parts.append("outlier(s) against the rest of the lot: " + "; ".join(f"{u} ({w})" for u, w in where.items()))
     else:
@@ -349,7 +358,7 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
     if len(above):
         parts.append("upper tolerance limit above the datasheet for " + ", ".join(
             f"{r.sensor} {r.label.split(' [')[0]} {r.axis}" for r in above.itertuples()))
-    elif judged.any() and not worse:
+    elif judged.any() and not worse and len(built) >= 2:
         parts.append("every unit judged meets its datasheet and the upper tolerance limits lie within it")
     if lot.missing:
         parts.append(f"not built: {', '.join(lot.missing)}")

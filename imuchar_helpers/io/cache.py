@@ -41,13 +41,23 @@ Why memory-mapped ``.npy`` and not Parquet
   CSV. The cost is size on disk (no compression: 8 bytes per value) and a
   format only numpy reads; the cache is a build artefact, not an export.
 
-Atomicity and concurrency
--------------------------
-The cache is written into a temporary folder beside its final place and
-renamed into place in one step, so a reader (``make -j2`` runs chapters 01
-and 02 of a run at once) sees either no cache or a complete one. An exclusive
-``flock`` on ``<key>.lock`` makes the second chapter wait for the first one's
-conversion instead of converting again.
+Atomicity, integrity and concurrency
+------------------------------------
+The cache is written into a temporary folder beside its final place (with
+``write()``, each file ``fsync``'d) and renamed into place in one step, so a
+reader (``make -j2`` runs chapters 01 and 02 of a run at once) sees either no
+cache or a complete one, and a full disk fails the ``write()`` with one line
+instead of a SIGBUS later. An exclusive ``flock`` on ``<key>.lock`` makes the
+second chapter wait for the first one's conversion instead of converting
+again. Every load checks the entry's files against the sizes and CRCs in its
+``meta.json`` before mapping them; an entry that fails (edited, cut short,
+damaged) is discarded and converted again from the recording, with one line
+(never used, never a failure that sticks). Temporary folders of killed
+writers and old entries are removed at the start of each build
+(:mod:`imuchar_helpers.io.cache_store`: how, and the cost of the check).
+
+A ROS 2 bag's folder is not cached (its reader reads it directly); its
+digest is of every file inside it (:func:`tree_sha256`).
 
 Large inputs
 ------------
@@ -62,6 +72,7 @@ through ``read_run`` itself.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import gzip
 import hashlib
@@ -78,14 +89,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from imuchar_helpers import progress
 from imuchar_helpers.errors import ImucharError, ImucharWarning
+from imuchar_helpers.io import cache_store
+from imuchar_helpers.io.cache_store import CacheCorrupt
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.outputs import sha256_file
 from imuchar_helpers.io.reading import RunData, sample_rate
 from imuchar_helpers.io.recording import read_recording
 
-#: Bump when the cache's content or layout changes.
-CACHE_VERSION = 1
+#: Bump when the cache's content or layout changes (2: every entry lists its files' sizes and CRCs).
+CACHE_VERSION = 2
 #: Text inputs up to this size are read whole by read_run; larger ones are converted in chunks.
 IN_MEMORY_LIMIT_BYTES = 128 << 20
 #: Bytes of text per chunk of the streaming conversion.
@@ -112,8 +126,45 @@ def default_root(out_dir: str | Path) -> Path:
 
 
 def _say(message: str) -> None:
+    """One line for the build's terminal: through the progress file inside a chapter's kernel, else stderr."""
+    if os.environ.get(progress.PROGRESS_ENV):
+        progress.say(message)
+        return
     sys.stderr.write(message + "\n")
     sys.stderr.flush()
+
+
+def tree_sha256(folder: str | Path, *, file_digest=None) -> str:
+    """SHA-256 over every file in ``folder`` (recursively, by relative path and content; a ROS 2 bag's folder).
+
+    ``file_digest(path)`` gives a regular file's sha256 (default :func:`sha256_file`; the build passes its
+    memoised one, so both give the same digest). A FIFO, a device or a socket inside is named with its type
+    and never opened, so it cannot block.
+    """
+    folder = Path(folder)
+    file_digest = file_digest or sha256_file
+    digest = hashlib.sha256(b"tree\0")
+    for base, dirs, files in os.walk(folder):
+        dirs.sort()
+        for name in sorted(files):
+            path = Path(base) / name
+            rel = path.relative_to(folder).as_posix()
+            try:
+                st = os.stat(path)
+            except OSError as exc:
+                digest.update(f"{rel}\0unreadable:{exc.errno}\n".encode())
+                continue
+            if not stat_is_regular(st.st_mode):
+                digest.update(f"{rel}\0not-a-file:{st.st_mode & 0o170000}\n".encode())
+                continue
+            digest.update(f"{rel}\0{file_digest(path)}\n".encode())
+    return digest.hexdigest()
+
+
+def stat_is_regular(mode: int) -> bool:
+    import stat
+
+    return stat.S_ISREG(mode)
 
 
 def input_sha256(path: str | Path, root: str | Path) -> str:
@@ -153,9 +204,15 @@ def cache_key(path: str | Path, layout: Layout, devices, root: str | Path) -> st
 def _atomic_json(path: Path, value) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as handle:
-        json.dump(value, handle, sort_keys=True, indent=1)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(value, handle, sort_keys=True, indent=1)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 @contextlib.contextmanager
@@ -182,30 +239,71 @@ def cached_run(path: str | Path, layout: Layout, *, devices=None, root: str | Pa
         Whatever ``read_run`` raises for the input (nothing is cached then).
     """
     path = Path(path)
-    if not path.is_file():  # a ROS 2 bag's folder, or a missing file: read directly (its one-line error)
+    if path.is_dir():  # a ROS 2 bag's folder: read directly, its digest over every file inside
+        digest = tree_sha256(path)
+        data = read_recording(path, layout, devices=devices)
+        return data if data.sha256 else dataclasses.replace(data, sha256=digest)
+    if not path.is_file():  # a missing file (or a FIFO, a device): the reader's one-line error
         return read_recording(path, layout, devices=devices)
     root = Path(root)
     key = cache_key(path, layout, devices, root)
     folder = root / key
-    if not (folder / "meta.json").is_file():
-        with _locked(root / f"{key}.lock"):
-            if not (folder / "meta.json").is_file():  # another chapter may have converted it meanwhile
-                _convert(path, layout, devices, folder)
-    return load(folder, source=path)
+    for attempt in (1, 2):
+        if not (folder / "meta.json").is_file():
+            with _locked(root / f"{key}.lock"):
+                if not (folder / "meta.json").is_file():  # another chapter may have converted it meanwhile
+                    cache_store.clean_temporaries(root)
+                    _convert(path, layout, devices, folder)
+        try:
+            return load(folder, source=path)
+        except CacheCorrupt as exc:
+            if attempt == 2:
+                raise ImucharError(f"{folder}: the read-once cache fails its check again right after it was written "
+                                   f"({exc}); the disk may be failing: check it, or choose another OUT=") from None
+            _say(f"warning: the cache of {path.name} ({folder}) failed its check ({exc}); "
+                 "it is discarded and converted again from the recording")
+            with _locked(root / f"{key}.lock"):
+                try:
+                    cache_store.verify(folder, cache_store.read_meta(folder))
+                except CacheCorrupt:  # (another chapter may have converted it again meanwhile)
+                    cache_store.discard(folder)
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
-def load(folder: str | Path, *, source: str | Path) -> RunData:
-    """A cache folder as :class:`RunData` (memory-mapped), re-issuing its read warnings."""
+def load(folder: str | Path, *, source: str | Path, check: bool = True) -> RunData:
+    """A cache folder as :class:`RunData` (memory-mapped), re-issuing its read warnings.
+
+    Raises
+    ------
+    CacheCorrupt
+        With ``check``, when a file of the entry does not match the size and CRC its ``meta.json`` lists
+        (before anything is mapped), or cannot be mapped.
+    """
     folder = Path(folder)
-    meta = json.loads((folder / "meta.json").read_text())
+    meta = cache_store.read_meta(folder)
+    if check:
+        if meta.get("version") != CACHE_VERSION:
+            raise CacheCorrupt(f"written by cache version {meta.get('version')}, {CACHE_VERSION} expected")
+        cache_store.verify(folder, meta)
+        cache_store.touch_used(folder)
+    try:
+        return _mapped(folder, meta, source)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CacheCorrupt(f"cannot be mapped ({type(exc).__name__}: {exc})") from None
+
+
+def _mapped(folder: Path, meta: dict, source) -> RunData:
     # Plain ndarray views of the maps (np.asarray drops the memmap subclass, keeps the mapping).
     time_s = np.asarray(np.load(folder / "time.npy", mmap_mode="r"))
     channels = np.asarray(np.load(folder / "channels.npy", mmap_mode="r"))
     columns = pd.MultiIndex.from_tuples([tuple(c) for c in meta["columns"]], names=["device", "sensor", "axis"])
+    n = int(meta["n_samples"])
+    if time_s.shape != (n,) or channels.shape != (len(columns), n):
+        raise ValueError(f"arrays of shape {time_s.shape} and {channels.shape} for {n} samples of {len(columns)} channels")
     frame = pd.DataFrame(channels.T, columns=columns, copy=False)
-    for message in meta["warnings"]:
-        warnings.warn(message, ImucharWarning, stacklevel=2)
     clocks = {name: np.asarray(np.load(folder / f"clock_{name}.npy", mmap_mode="r")) for name in meta.get("clocks", [])}
+    for message in meta["warnings"]:
+        warnings.warn(message, ImucharWarning, stacklevel=4)
     return RunData(source=Path(source), time_s=time_s, channels=frame, sample_rate_hz=float(meta["sample_rate_hz"]),
                    rate_source=meta["rate_source"], warnings=tuple(meta["repairs"]), sha256=meta.get("sha256"),
                    time_source=meta.get("time_source", "time column"), clocks=clocks)
@@ -214,42 +312,58 @@ def load(folder: str | Path, *, source: str | Path) -> RunData:
 def _convert(path: Path, layout: Layout, devices, folder: Path) -> None:
     """Write the cache of ``path`` into ``folder`` (through a temporary folder and one rename)."""
     folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.{os.getpid()}.", dir=folder.parent))
     started = time.perf_counter()
     try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ImucharWarning)
-            if _streamable(path, layout):
-                before = os.stat(path)
-                n, columns, rate, rate_source, repairs = _convert_in_chunks(path, layout, devices, tmp)
-                after = os.stat(path)
-                if (before.st_ino, before.st_size, before.st_mtime_ns) != (after.st_ino, after.st_size, after.st_mtime_ns):
-                    raise ImucharError(f"{path}: the file changed while it was being read (it is still being written or "
-                                       "copied); wait until it is complete and build again")
-                digest, time_source = input_sha256(path, folder.parent), "time column"
-            else:
-                data = read_recording(path, layout, devices=devices)
-                _write_arrays(data, tmp)
-                n, columns, rate, rate_source, repairs = (len(data), list(data.channels.columns), data.sample_rate_hz,
-                                                          data.rate_source, list(data.warnings))
-                digest, time_source = data.sha256, data.time_source
-        messages = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
-        _atomic_json(tmp / "meta.json", {"version": CACHE_VERSION, "source": str(path), "n_samples": int(n),
-                                         "columns": [list(c) for c in columns], "sample_rate_hz": float(rate),
-                                         "rate_source": rate_source, "repairs": list(repairs), "warnings": messages,
-                                         "sha256": digest, "time_source": time_source,
-                                         "clocks": sorted(p.stem[len("clock_"):] for p in tmp.glob("clock_*.npy"))})
-        try:
-            os.replace(tmp, folder)
-        except OSError:  # a complete cache is already there (written by another process): keep it
-            shutil.rmtree(tmp, ignore_errors=True)
+        _fill(path, layout, devices, folder, tmp)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        full = cache_store.disk_error(exc, folder.parent)
+        if full is not None:
+            raise full from None
+        raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     _release_freed_memory()
     seconds = time.perf_counter() - started
     if seconds > PROGRESS_AFTER_S:
-        _say(f"cache  {path.name}: {n:,} samples of {len(columns)} channels converted in {seconds:.1f} s -> {folder}")
+        meta = json.loads((folder / "meta.json").read_text())
+        _say(f"cache  {path.name}: {meta['n_samples']:,} samples of {len(meta['columns'])} channels converted in "
+             f"{seconds:.1f} s -> {folder}")
+
+
+def _fill(path: Path, layout: Layout, devices, folder: Path, tmp: Path) -> None:
+    """Convert ``path`` into the temporary folder ``tmp`` and rename it to ``folder`` (the caller removes ``tmp``)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ImucharWarning)
+        if _streamable(path, layout):
+            before = os.stat(path)
+            n, columns, rate, rate_source, repairs = _convert_in_chunks(path, layout, devices, tmp)
+            after = os.stat(path)
+            if (before.st_ino, before.st_size, before.st_mtime_ns) != (after.st_ino, after.st_size, after.st_mtime_ns):
+                raise ImucharError(f"{path}: the file changed while it was being read (it is still being written or "
+                                   "copied); wait until it is complete and build again")
+            digest, time_source = input_sha256(path, folder.parent), "time column"
+        else:
+            data = read_recording(path, layout, devices=devices)
+            _write_arrays(data, tmp)
+            n, columns, rate, rate_source, repairs = (len(data), list(data.channels.columns), data.sample_rate_hz,
+                                                      data.rate_source, list(data.warnings))
+            digest, time_source = data.sha256, data.time_source
+    messages = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
+    files = cache_store.durable_files(tmp)
+    _atomic_json(tmp / "meta.json", {"version": CACHE_VERSION, "source": str(path), "n_samples": int(n),
+                                     "columns": [list(c) for c in columns], "sample_rate_hz": float(rate),
+                                     "rate_source": rate_source, "repairs": list(repairs), "warnings": messages,
+                                     "sha256": digest, "time_source": time_source, "files": files,
+                                     "clocks": sorted(p.stem[len("clock_"):] for p in tmp.glob("clock_*.npy"))})
+    cache_store.fsync_folder(tmp)
+    try:
+        os.replace(tmp, folder)
+    except OSError:  # a complete cache is already there (written by another process): keep it
+        shutil.rmtree(tmp, ignore_errors=True)
+    cache_store.fsync_folder(folder.parent)
 
 
 def _release_freed_memory() -> None:
@@ -267,15 +381,14 @@ def _release_freed_memory() -> None:
 
 
 def _write_arrays(data: RunData, folder: Path) -> None:
+    """The arrays as ``.npy`` files, written with ``write()`` (never through a memory map: a full disk raises here)."""
     np.save(folder / "time.npy", np.ascontiguousarray(data.time_s, dtype=np.float64))
     for name, clock in data.clocks.items():
         np.save(folder / f"clock_{name}.npy", np.ascontiguousarray(clock, dtype=np.float64))
-    channels = np.lib.format.open_memmap(folder / "channels.npy", mode="w+", dtype=np.float64,
-                                         shape=(data.channels.shape[1], len(data)))
-    for i, column in enumerate(data.channels.columns):
-        channels[i] = data.channels[column].to_numpy(dtype=np.float64)
-    channels.flush()
-    del channels
+    with open(folder / "channels.npy", "wb") as handle:
+        handle.write(_npy_header({"descr": "<f8", "fortran_order": False, "shape": (data.channels.shape[1], len(data))}))
+        for column in data.channels.columns:  # one row per channel, one channel in memory at a time
+            handle.write(np.ascontiguousarray(data.channels[column].to_numpy(dtype=np.float64), dtype="<f8").data)
 
 
 def _streamable(path: Path, layout: Layout) -> bool:

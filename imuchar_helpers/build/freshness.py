@@ -1,0 +1,185 @@
+"""What of a report is current: chapters' outputs withdrawn when they fail, runs built from one input, no leftovers.
+
+* **Outputs of a chapter.** When a chapter succeeds, the files it placed in its run's folder are listed in
+  ``OUT/<run>/status/<chapter>.outputs.json``; a file the previous build of the chapter wrote and this one did
+  not (an export of a device no longer in the run) is removed. When a chapter fails, every file of its last
+  good build (its page, notebook, metrics, tables, exports) is moved to ``OUT/<run>/stale/<chapter>/``: the
+  front page strikes its link through as stale and no number of it reaches ``metrics.json``.
+* **One input per run.** The merge keeps only the chapters built from the run's input as it is now (the
+  sha256 of the file, or of every file in a ROS 2 bag's folder); a chapter built from other bytes is left
+  out of ``metrics.json``, its done stamp removed, and the run marked inconsistent, so the build runs the
+  plan once more and the chapter is rebuilt.
+* **What the plan trusts.** A done stamp whose chapter page, status or run folder is gone (a deleted
+  ``OUT/<run>``), and a merge stamp whose ``metrics.json`` is missing, unreadable, against the metrics
+  contract or naming another run, are removed before make runs, so ``make report`` rebuilds them.
+* **No leftovers.** Staging folders of killed chapters, kernel socket folders of dead builds
+  (``imuchar-kernel-<pid>-*`` in TMPDIR) and the read-once cache's temporaries are removed at the start of a
+  build; a chapter stopped by SIGTERM removes its own.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.outputs import atomic_write_text, canonical_json
+
+#: The folder inside a run's report that holds the withdrawn outputs of its failed chapters.
+STALE = "stale"
+#: The kernel socket folders of a build: ``imuchar-kernel-<pid of the chapter process>-<random>`` in TMPDIR.
+KERNEL_PREFIX = "imuchar-kernel-"
+_KERNEL_DIR = re.compile(rf"^{KERNEL_PREFIX}(\d+)-")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# A chapter's outputs
+
+
+def outputs_record(run_dir: Path, chapter: str) -> Path:
+    return Path(run_dir) / "status" / f"{chapter}.outputs.json"
+
+
+def _own_files(run_dir: Path, chapter: str) -> list[str]:
+    """The files of a chapter's last good build: its record, else (built before records) the files named after it."""
+    try:
+        listed = json.loads(outputs_record(run_dir, chapter).read_text())
+        if isinstance(listed, list) and all(isinstance(p, str) for p in listed):
+            return [p for p in listed if _inside(p)]
+    except (OSError, ValueError):
+        pass
+    run_dir = Path(run_dir)
+    named = [f"{chapter}.html", f"{chapter}.ipynb", f"metrics/{chapter}.json"]
+    named += [p.relative_to(run_dir).as_posix() for p in sorted((run_dir / "tables").glob(f"{chapter}_*"))]
+    return named
+
+
+def _inside(relative: str) -> bool:
+    parts = Path(relative).parts
+    return bool(parts) and not Path(relative).is_absolute() and ".." not in parts and parts[0] not in (STALE, "status")
+
+
+def record_outputs(run_dir: Path, chapter: str, placed: list[str]) -> None:
+    """After a success: remove what the chapter's previous build wrote and this one did not, then list ``placed``."""
+    run_dir = Path(run_dir)
+    previous = set(_own_files(run_dir, chapter)) if outputs_record(run_dir, chapter).is_file() else set()
+    for relative in sorted(previous - set(placed)):
+        (run_dir / relative).unlink(missing_ok=True)
+    shutil.rmtree(run_dir / STALE / chapter, ignore_errors=True)
+    _remove_if_empty(run_dir / STALE)
+    atomic_write_text(outputs_record(run_dir, chapter), canonical_json(sorted(placed)))
+
+
+def withdraw(run_dir: Path, chapter: str) -> list[str]:
+    """After a failure: move the chapter's last good outputs to ``stale/<chapter>/``; returns what was moved."""
+    run_dir = Path(run_dir)
+    moved = []
+    for relative in _own_files(run_dir, chapter):
+        source = run_dir / relative
+        if not source.is_file():
+            continue
+        target = run_dir / STALE / chapter / relative
+        target.parent.mkdir(parents=True, exist_ok=True)
+        source.replace(target)
+        moved.append(relative)
+    outputs_record(run_dir, chapter).unlink(missing_ok=True)
+    return moved
+
+
+def stale_page(run_dir: Path, chapter: str) -> Path | None:
+    """The withdrawn page of a failed chapter, if its last good build left one."""
+    page = Path(run_dir) / STALE / chapter / f"{chapter}.html"
+    return page if page.is_file() else None
+
+
+def _remove_if_empty(folder: Path) -> None:
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# What the plan may trust
+
+
+def metrics_problem(path: Path, run_id: str) -> str | None:
+    """Why a run's ``metrics.json`` cannot be shown (unreadable, against the contract, another run's), or None."""
+    from imuchar_helpers.metrics import read_metrics
+
+    try:
+        metrics = read_metrics(path)
+    except ImucharError as exc:
+        return str(exc)
+    if metrics.run_id != run_id:
+        return (f"{path}: names run {metrics.run_id!r}, not {run_id!r} (copied from another run?); "
+                "run make report again to merge it from this run's chapters")
+    return None
+
+
+def untrusted_stamps(out_root: Path, run, chapters, *, done_stamp) -> list[Path]:
+    """Remove the done stamps of ``run`` that its report folder no longer backs; returns the ones removed."""
+    from imuchar_helpers.build.report import read_status
+
+    run_dir = Path(out_root) / run.id
+    removed = []
+    for chapter in chapters:
+        stamp = done_stamp(out_root, run.id, chapter)
+        if stamp.is_file() and (read_status(run_dir, chapter)["status"] != "ok" or not (run_dir / f"{chapter}.html").is_file()):
+            stamp.unlink(missing_ok=True)
+            removed.append(stamp)
+    merged = done_stamp(out_root, run.id, "metrics")
+    if merged.is_file() and (removed or metrics_problem(run_dir / "metrics.json", run.id) is not None):
+        merged.unlink(missing_ok=True)
+        removed.append(merged)
+    return removed
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Leftovers
+
+
+def kernel_folder() -> str:
+    """A new private folder for a kernel's sockets and connection file, named after this process."""
+    return tempfile.mkdtemp(prefix=f"{KERNEL_PREFIX}{os.getpid()}-")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_leftovers(out_root: Path, runs) -> list[Path]:
+    """Remove the staging folders in ``OUT/<run>/.staging`` (the caller holds OUT's lock, so no chapter of OUT
+    runs) and the kernel folders in TMPDIR whose chapter process is gone; returns what was removed."""
+    removed = []
+    for run in runs:
+        staging = Path(out_root) / run.id / ".staging"
+        if staging.is_dir():
+            shutil.rmtree(staging, ignore_errors=True)
+            removed.append(staging)
+    lots = Path(out_root) / "lots"
+    if lots.is_dir():
+        for staging in lots.glob("*/.staging"):
+            shutil.rmtree(staging, ignore_errors=True)
+            removed.append(staging)
+    tmp = Path(tempfile.gettempdir())
+    try:
+        names = os.listdir(tmp)
+    except OSError:
+        names = []
+    for name in names:
+        match = _KERNEL_DIR.match(name)
+        if match and not _alive(int(match.group(1))):
+            shutil.rmtree(tmp / name, ignore_errors=True)
+            removed.append(tmp / name)
+    return removed
