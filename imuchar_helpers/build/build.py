@@ -604,7 +604,9 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
             return False
         marker.unlink(missing_ok=True)
         write_status(run_dir, "metrics", "ok")
-        atomic_write_text(stamp, "\n")
+        from imuchar_helpers.build.freshness import file_signature
+
+        atomic_write_text(stamp, file_signature(run_dir / "metrics.json"))  # the plan re-merges when the file changes
         return True
     except Exception as exc:  # one run's fault stays in that run
         log = _log_traceback(log_path(out_root, run_id, "metrics"), exc)
@@ -837,13 +839,44 @@ def report(runs_path: Path, out_root: Path) -> int:
             _say("report: stopped before it finished; run make report again")
             return 130
         runs = load_manifest(runs_path)
-        _say(f"index  {display_path(write_index(runs, out_root))}")
+        _say(f"index  {display_path(front_page(runs, out_root))}")
         result = summary(runs_path, out_root)
         if status != 0:
             _say(f"report: the plan's make exited {status}; run make report again (the log of each chapter is in "
                  f"{display_path(build_dir(out_root) / 'logs')})")
             return status
         return result
+
+
+def front_page(runs: list[Run], out_root: Path) -> Path:
+    """``OUT/index.html``, written only when something it is made of changed since it was last written."""
+    from importlib import metadata
+
+    from imuchar_helpers.build.freshness import file_signature, index_signature
+    from imuchar_helpers.build.report import PROVENANCE_PACKAGES, git_commit
+
+    digests = Digests(build_dir(out_root) / "digests.json")
+    helpers = "".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources())
+    versions = []
+    for name in PROVENANCE_PACKAGES:
+        try:
+            versions.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            versions.append(f"{name} -")
+    stamp = build_dir(out_root) / "index.sha256"
+    index = Path(out_root) / "index.html"
+    signature = index_signature(out_root, runs, helpers + git_commit() + sys.version + " ".join(versions))
+    try:
+        if stamp.read_text() == f"{signature} {file_signature(index)}":
+            return index
+    except OSError:
+        pass
+    write_index(runs, out_root)
+    try:
+        atomic_write_text(stamp, f"{signature} {file_signature(index)}")
+    except OSError:
+        pass
+    return index
 
 
 def _tidy(runs_path: Path, out_root: Path) -> None:
@@ -977,7 +1010,7 @@ def main(argv: list[str] | None = None) -> int:
             companion = write_companion(load_manifest(runs_path), out_root)
             _say(f"pdf    {display_path(print_pdf(companion, out_root / 'report.pdf'))}")
         elif args.command == "index":
-            _say(f"index  {display_path(write_index(load_manifest(runs_path), out_root))}")
+            _say(f"index  {display_path(front_page(load_manifest(runs_path), out_root))}")
         else:
             return summary(runs_path, out_root)
     except ImucharError as exc:

@@ -45,8 +45,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from imuchar_helpers.build.build import CHAPTER_NEEDS, done_stamp, inputs_stamp, merge, plan, run_chapter, summary
-from imuchar_helpers.build.report import display_path, write_index
+from imuchar_helpers.build.build import (CHAPTER_NEEDS, done_stamp, front_page, inputs_stamp, merge, plan, run_chapter,
+                                         summary)
+from imuchar_helpers.build.report import display_path
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.manifest import LOTS_FOLDER, load_manifest, lot_slug, lots
 
@@ -211,7 +212,7 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
         _say(f"lot    {key} {'ok' if ok else 'failed'} in {seconds:.0f} s")
     if stop.is_set():
         raise Stop()
-    _say(f"index  {display_path(write_index(runs, out_root))}")
+    _say(f"index  {display_path(front_page(runs, out_root))}")
     return summary(runs_path, out_root)
 
 

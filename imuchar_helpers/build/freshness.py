@@ -133,10 +133,56 @@ def untrusted_stamps(out_root: Path, run, chapters, *, done_stamp) -> list[Path]
             stamp.unlink(missing_ok=True)
             removed.append(stamp)
     merged = done_stamp(out_root, run.id, "metrics")
-    if merged.is_file() and (removed or metrics_problem(run_dir / "metrics.json", run.id) is not None):
-        merged.unlink(missing_ok=True)
+    if merged.is_file() and (removed or _read(merged) != file_signature(run_dir / "metrics.json")):
+        merged.unlink(missing_ok=True)  # metrics.json deleted, edited or replaced since the merge wrote it
         removed.append(merged)
     return removed
+
+
+def file_signature(path: Path) -> str:
+    """What the merge stamp holds: the size, inode and mtime of the ``metrics.json`` it wrote ("missing" when none)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return "missing\n"
+    return f"{st.st_size} {st.st_ino} {st.st_mtime_ns}\n"
+
+
+def _read(path: Path) -> str | None:
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def index_signature(out_root: Path, runs, extra: str) -> str:
+    """A digest of everything the front page is made of: every file under OUT but the build's own (sizes, inodes,
+    mtimes), the manifest's runs and ``extra`` (the helpers' digest, the commit, the packages).
+
+    The same signature as at the last write, with ``index.html`` unchanged since, means the page would come
+    out the same bytes: the build neither computes nor rewrites it (a no-op ``make report`` stays fast).
+    """
+    import hashlib
+
+    out_root = Path(out_root)
+    lines = [extra, canonical_json([run.__dict__ for run in runs])]
+    for base, dirs, files in os.walk(out_root):
+        rel_base = Path(base).relative_to(out_root)
+        if rel_base == Path("."):
+            dirs[:] = [d for d in dirs if d not in (".build", ".cache")]
+            files = [f for f in files if f not in ("index.html", "companion.html", "report.pdf")]
+        dirs[:] = [d for d in dirs if d != ".staging"]
+        dirs.sort()
+        for name in sorted(files):
+            try:
+                st = os.stat(Path(base) / name)
+            except OSError:
+                continue
+            lines.append(f"{(rel_base / name).as_posix()} {st.st_size} {st.st_ino} {st.st_mtime_ns}")
+    for run in runs:
+        for path in list(run.datasheets.values()) + [run.layout]:
+            lines.append(f"input {path} {file_signature(Path(path)).strip()}")
+    return hashlib.sha256("\n".join(lines).encode()).hexdigest()
 
 
 # ---------------------------------------------------------------------------------------------------------------
