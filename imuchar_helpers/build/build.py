@@ -571,6 +571,9 @@ def render_html(notebook: Path) -> str:
 
     exporter = HTMLExporter(template_name="imuchar", extra_template_basedirs=[str(TEMPLATES)])
     nb = nbformat.read(str(notebook), as_version=4)
+    for cell in nb.cells:  # papermill gives its parameters cell a random id: the page would differ on every build
+        if "injected-parameters" in cell.get("metadata", {}).get("tags", ()):
+            cell["id"] = "injected-parameters"
     body, _ = exporter.from_notebook_node(nb)
     return body
 

@@ -69,19 +69,26 @@ def _fixture(tmp_path, n=400):
 
 
 @pytest.mark.notebook
-def test_a_failed_rebuild_keeps_the_last_good_report_and_the_index_says_failed(tmp_path):
+def test_a_failed_rebuild_withdraws_the_last_good_report_and_the_index_says_failed(tmp_path):
     csv, manifest = _fixture(tmp_path)
     out = tmp_path / "reports"
     assert run_chapter(manifest, out, "r", "01_static_bias")
     page = (out / "r" / "01_static_bias.html").read_bytes()
     metrics = (out / "r" / "metrics" / "01_static_bias.json").read_bytes()
+    tables = sorted(p.name for p in (out / "r" / "tables").iterdir())
     lines = csv.read_text().splitlines()
     csv.write_text("\n".join(lines[:50] + [lines[50].replace(",", ",x", 1)] + lines[51:]) + "\n")
     assert not run_chapter(manifest, out, "r", "01_static_bias")
-    assert (out / "r" / "01_static_bias.html").read_bytes() == page
-    assert (out / "r" / "metrics" / "01_static_bias.json").read_bytes() == metrics
+    # Nothing of the old recording stays in place as if current: it is kept, withdrawn, under stale/.
+    assert not (out / "r" / "01_static_bias.html").exists() and not (out / "r" / "metrics" / "01_static_bias.json").exists()
+    assert not any((out / "r" / "tables").glob("01_static_bias_*"))
+    stale = out / "r" / "stale" / "01_static_bias"
+    assert (stale / "01_static_bias.html").read_bytes() == page and (stale / "metrics" / "01_static_bias.json").read_bytes() == metrics
+    assert sorted(p.name for p in (stale / "tables").iterdir()) == tables
     index = write_index(load_manifest(manifest), out).read_text()
     assert "✘ failed" in index and "line 51, column 2" in index, "the index shows the failure, not the stale success"
+    assert "<s><a href=\"r/stale/01_static_bias/01_static_bias.html\">last good page</a></s>" in index
+    assert not (out / "r" / ".staging").exists(), "a failed chapter leaves no staging folder"
 
 
 @pytest.mark.notebook
@@ -99,3 +106,27 @@ def test_a_build_killed_midway_leaves_no_finished_looking_file(tmp_path):
     assert not (out / "r" / "metrics" / "01_static_bias.json").exists(), "partial outputs stay in the staging folder"
     assert run_chapter(manifest, out, "r", "01_static_bias"), "the next build starts clean and succeeds"
     assert not (out / "r" / ".staging").exists()
+
+
+@pytest.mark.notebook
+def test_sigterm_leaves_no_kernel_folder_no_staging_and_no_kernel(tmp_path):
+    _, manifest = _fixture(tmp_path, n=20_000)
+    out = tmp_path / "reports"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    command = [sys.executable, "-m", "imuchar_helpers.build", "chapter", "--runs", str(manifest), "--out", str(out),
+               "--run", "r", "--chapter", "01_static_bias"]
+    process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(tmp)})
+    assert "running r/01_static_bias" in process.stderr.readline()
+    deadline = time.monotonic() + 60
+    while not list(tmp.glob("imuchar-kernel-*/kernel.json")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    folders = list(tmp.glob("imuchar-kernel-*"))
+    assert folders and (out / "r" / ".staging").is_dir(), "the kernel is up"
+    time.sleep(1.0)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=10) == 128 + signal.SIGTERM
+    assert list(tmp.iterdir()) == [], "no imuchar-kernel-* folder nor kernel JSON file is left in TMPDIR"
+    assert not (out / "r" / ".staging").exists()
+    kernels = subprocess.run(["pgrep", "-f", str(folders[0])], capture_output=True, text=True).stdout.split()
+    assert kernels == [], "the kernel was stopped with its chapter"

@@ -114,7 +114,7 @@ def test_a_clean_lot_passes_and_a_missing_unit_is_listed(lot_reports):
     manifest, reports, units = lot_reports
     rng = np.random.default_rng(9)
     for unit in units:
-        metrics = _metrics("clean", rng)
+        metrics = _metrics("clean", rng) | {"run_id": unit}  # clean noise, the unit's own id
         (reports / unit / "metrics.json").write_text(canonical_json(metrics))
     (reports / "unit03" / "metrics.json").unlink()
     lot = fl.load_lot(manifest, lot_slug(LOT), reports)  # found by its folder name too
@@ -240,3 +240,24 @@ def test_front_page_shows_a_failed_lot_with_its_reason_escaped(lot_reports):
     assert "06_fleet.html" not in section
     assert lot_summary(runs, reports) == (", 0 lot(s) built, 1 failed", 1)
     assert summary(manifest, reports) == 1  # a failed lot fails the build
+
+
+def test_a_lot_of_one_unit_is_never_homogeneous(tmp_path):
+    (tmp_path / "reports" / "solo").mkdir(parents=True)
+    (tmp_path / "reports" / "solo" / "metrics.json").write_text(canonical_json(_metrics("solo", np.random.default_rng(1))))
+    manifest = tmp_path / "runs.toml"
+    manifest.write_text('[[runs]]\nid = "solo"\ncsv = "solo.csv"\nlayout = "layout.toml"\nkind = "static"\nlot = "one"\n')
+    lot = fl.load_lot(manifest, "one", tmp_path / "reports")
+    analysis = fl.analyse_lot(lot)
+    verdict = fl.lot_verdict(lot, fl.unit_rows(lot, analysis), fl.lot_rows(lot, analysis))
+    assert verdict.code == "one unit", verdict
+    assert "homogeneous" not in verdict.sentence and "no unit stands out" not in verdict.sentence
+    assert "at least two units" in verdict.sentence
+
+
+def test_a_units_metrics_naming_another_run_is_refused(lot_reports):
+    manifest, reports, units = lot_reports
+    other = json.loads((reports / units[1] / "metrics.json").read_text())
+    (reports / units[0] / "metrics.json").write_text(canonical_json(other))  # unit01's file copied into unit00
+    with pytest.raises(ImucharError, match="names run 'unit01', not the unit 'unit00'"):
+        fl.load_lot(manifest, LOT, reports)
