@@ -184,6 +184,7 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
     while waiting:
         if stop.is_set():
             client.cancel(list(waiting))
+            stop_descendants()  # now, while the local workers' kernels are still under this process
             raise Stop()
         try:
             finished, _ = wait(list(waiting), timeout=0.5, return_when="FIRST_COMPLETED")
@@ -241,23 +242,24 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
-def stop_descendants(grace_s: float = 5.0) -> None:
-    """SIGTERM every process under this one (local workers, their chapters and kernels), SIGKILL what is left."""
-    targets = _descendants(os.getpid())
-    for pid in targets:
+def stop_descendants() -> None:
+    """Kill every process under this one (the local cluster's nannies and workers, their kernels) at once.
+
+    SIGKILL in one sweep, so no nanny restarts a worker it sees die; multiprocessing's resource tracker is
+    left to end with this process (killing it only makes it relaunch, noisily). Kernel folders the workers
+    leave are removed by the next build (they are named after their dead worker's pid).
+    """
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the cluster's shutdown chatter is not news
+    for pid in _descendants(os.getpid()):
         try:
-            os.kill(pid, signal.SIGTERM)
+            with open(f"/proc/{pid}/cmdline", "rb") as handle:
+                if b"resource_tracker" in handle.read():
+                    continue
+            os.kill(pid, signal.SIGKILL)
         except OSError:
             pass
-    deadline = time.monotonic() + grace_s
-    while time.monotonic() < deadline and any(_running(pid) for pid in targets):
-        time.sleep(0.1)
-    for pid in _descendants(os.getpid()) + targets:
-        if _running(pid):
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
 
 
 def _running(pid: int) -> bool:
@@ -306,7 +308,17 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
         _say(f"dask   a local cluster of {workers} worker process(es) (DASK_WORKERS)")
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                           timeout=f"{START_TIMEOUT_S}s") as cluster, Client(cluster, timeout=f"{START_TIMEOUT_S}s") as client:
-            return build_on_cluster(runs_path, out_root, client, stop)
+            try:
+                return build_on_cluster(runs_path, out_root, client, stop)
+            except Stop:
+                # The workers are killed already; closing the cluster would wait on them for its timeouts.
+                stop_descendants()
+                _say("report: stopped before it finished; run make report again")
+                os._exit(130)
+            finally:
+                import logging
+
+                logging.getLogger("distributed").setLevel(logging.ERROR)  # the cluster's shutdown chatter is not news
     except Stop:
         stop_descendants()
         _say("report: stopped before it finished; run make report again")

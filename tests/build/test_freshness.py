@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SIMPLE_LAYOUT, write_simple_csv
+from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 from imuchar_helpers.build import build, freshness
 from imuchar_helpers.build.report import merge_metrics, read_status, write_index, write_status
 from imuchar_helpers.io.manifest import load_manifest
@@ -213,3 +213,22 @@ def test_leftovers_of_killed_chapters_are_removed_at_the_start_of_a_build(three,
     assert gone in removed and not gone.exists() and mine.is_dir(), "a live process's kernel folder is kept"
     assert not (out / "a" / ".staging").exists()
     assert mine.parent == tmp_path / "tmp" and mine.name.startswith(f"{freshness.KERNEL_PREFIX}{os.getpid()}-")
+
+
+def test_replacing_the_mcap_inside_a_ros2_bag_folder_changes_its_chapters_stamps(tmp_path):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 5\n")
+    (bag / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n" + b"first recording")
+    manifest = tmp_path / "runs.toml"
+    manifest.write_text(f'[[runs]]\nid = "bag"\ncsv = "bag"\nlayout = "{ROOT / "data/layouts/ros_imu.toml"}"\n'
+                        'kind = "static"\nchapters = ["01_static_bias"]\n')
+    out = tmp_path / "out"
+    build.plan(manifest, out)
+    stamp = build.inputs_stamp(out, "bag", "01_static_bias")
+    first = stamp.read_text()
+    build.plan(manifest, out)
+    assert stamp.read_text() == first, "an unchanged folder keeps its digest"
+    (bag / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n" + b"other recording")
+    build.plan(manifest, out)
+    assert stamp.read_text() != first, "a changed .mcap inside the folder rebuilds the chapter"
