@@ -595,8 +595,13 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
         current = digests.of(run.csv)
         merged = merge_metrics(run, run_dir, current_sha256=current)
         stale = [chapter for chapter, state in merged["chapters"].items() if state == "stale"]
-        for chapter in stale:
+        from imuchar_helpers.build.freshness import withdraw
+
+        for chapter in stale:  # its page and exports are of other bytes: withdrawn until it is built again
             done_stamp(out_root, run_id, chapter).unlink(missing_ok=True)
+            withdraw(run_dir, chapter)
+            write_status(run_dir, chapter, "stale", f"built from another version of {display_path(run.csv)} than it holds "
+                         "now; withdrawn, and built again by the next pass (run make report again if it stays)")
         marker = build_dir(out_root) / "inconsistent" / run_id
         if stale:
             atomic_write_text(marker, "\n".join(stale) + "\n")

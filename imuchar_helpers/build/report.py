@@ -174,6 +174,11 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
                              'and built again by the next make report</div>')
             elif status["status"] == "ok":
                 cells.append(f'<a href="{html.escape(run.id)}/{chapter}.html">{title}</a> <span class="ok">✔</span>')
+            elif status["status"] == "stale":
+                old = stale_page(run_dir, chapter)
+                withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last page</a></s>'
+                             if old else "")
+                cells.append(f'{title} <span class="failed">stale</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>')
             elif status["status"] == "failed":
                 link = f'<a href="{html.escape(run.id)}/{chapter}.failed.ipynb">{title}</a>' if (run_dir / f"{chapter}.failed.ipynb").is_file() else title
                 old = stale_page(run_dir, chapter)
@@ -200,11 +205,11 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
 
     from imuchar_helpers.build.fleet import lots_section
 
-    board = _frame_html(dashboard(runs, out_root), "No static run has been built yet.")
-    fit_lines = model_fit_summary(runs, out_root)
+    board = _guarded(lambda: _frame_html(dashboard(runs, out_root), "No static run has been built yet."), "dashboard")
+    fit_lines = _guarded(lambda: model_fit_summary(runs, out_root), "", [])
     board += f"<ul>{''.join(f'<li>{html.escape(line)}</li>' for line in fit_lines)}</ul>" if fit_lines else ""
-    devices = _frame_html(device_comparison(runs, out_root), "No run has been built yet.")
-    thesis_rows = thesis_comparison(runs, out_root) if any(r.thesis for r in runs) else None
+    devices = _guarded(lambda: _frame_html(device_comparison(runs, out_root), "No run has been built yet."), "device table")
+    thesis_rows = _guarded(lambda: thesis_comparison(runs, out_root), "", None) if any(r.thesis for r in runs) else None
     thesis_html = ""
     if thesis_rows is not None:
         errata = "".join(f"<li><b>{html.escape(k)}.</b> {html.escape(v)}</li>" for k, v in THESIS_ERRATA)
@@ -234,7 +239,7 @@ interval with the datasheet value.</p>
 <h2 id="devices">The devices side by side</h2>
 {devices}
 {thesis_html}
-{lots_section(runs, out_root)}
+{_guarded(lambda: lots_section(runs, out_root), "lots table")}
 <h2 id="chapters">Chapters</h2>
 <table><tr><th>run</th><th>kind</th><th>data</th><th>chapters</th><th>metrics</th></tr>
 {''.join(rows)}
@@ -254,6 +259,16 @@ def write_if_changed(path: Path, text: str) -> Path:
     except OSError:
         pass
     return atomic_write_text(path, text)
+
+
+def _guarded(make, what: str, fallback=None):
+    """A section of the front page, or one line saying why it could not be made: the page is always written."""
+    try:
+        return make()
+    except Exception as exc:  # noqa: BLE001 - one table's fault never stops the front page
+        if fallback is not None or not what:
+            return fallback
+        return f'<p class="reason">The {html.escape(what)} could not be made ({html.escape(type(exc).__name__)}: {html.escape(str(exc))}); the chapters below are unaffected.</p>'
 
 
 def _frame_html(frame, empty: str) -> str:

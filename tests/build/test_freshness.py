@@ -88,6 +88,8 @@ def test_the_merge_keeps_only_chapters_of_the_current_input_and_marks_the_run_fo
     assert metrics["chapters"][CHAPTERS[0]] == "stale" and metrics["source"]["sha256"] == current
     assert "bias_deg_s" not in metrics["devices"]["imu"]["gyro"]["x"], "the old bytes' bias is not beside the new std"
     assert not build.done_stamp(out, "a", CHAPTERS[0]).exists(), "the stale chapter is built again"
+    assert not (out / "a" / f"{CHAPTERS[0]}.html").exists() and (out / "a" / "stale" / CHAPTERS[0] / f"{CHAPTERS[0]}.html").is_file()
+    assert read_status(out / "a", CHAPTERS[0])["status"] == "stale"
     assert build._inconsistent(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
     page = write_index(load_manifest(manifest), out).read_text()
     assert "stale" in page and "inconsistent" in page
