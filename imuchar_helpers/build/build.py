@@ -40,7 +40,6 @@ import threading
 import time
 import traceback
 from contextvars import ContextVar
-from dataclasses import dataclass
 from pathlib import Path
 
 import imuchar_helpers.progress as progress
@@ -50,7 +49,10 @@ from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, canonical_json
 from imuchar_helpers.io.reading import check_source
-from imuchar_helpers.build.report import PROJECT_ROOT, display_path, merge_metrics, read_status, write_index, write_status
+from imuchar_helpers.build.report import PROJECT_ROOT, display_path, read_status, write_status
+from imuchar_helpers.build.freshness import front_page, inconsistent_runs, merge, tidy  # noqa: F401 - the build's steps
+from imuchar_helpers.build.jobs import (JOBS_ENV, MakeJobs, OutLock, _alive, _die_with_parent,  # noqa: F401 - re-exported
+                                        _jobserver_fds, check_jobs, default_jobs, make_jobs)
 
 NOTEBOOKS = PROJECT_ROOT / "notebooks"
 TEMPLATES = Path(__file__).with_name("templates")
@@ -61,8 +63,6 @@ HELPER_SUFFIXES = (".py", ".toml", ".j2", ".json")
 CHAPTER_NEEDS = {"05_gyro_model": ("02_allan_variance",)}
 #: The build's own folder inside OUT (the plan, stamps, logs, the lock).
 BUILD_DIR = ".build"
-#: The chapters the plan's make runs at once, from the Makefile's JOBS (see :func:`make_jobs`).
-JOBS_ENV = "IMUCHAR_JOBS"
 
 
 def helper_sources() -> list[Path]:
@@ -578,60 +578,6 @@ def render_html(notebook: Path) -> str:
     return body
 
 
-def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
-    """Merge one run's ``metrics.json`` from the chapters built from its current input; True when it is consistent.
-
-    Never raises for one run's fault (an unreadable layout, a bad chapter file, a full disk): the reason is
-    printed in one line and recorded for the front page (``OUT/<run>/status/metrics.json``), the merge stamp is
-    not written, and the plan goes on with the other runs. A chapter built from other bytes than the input's
-    current ones is left out, its done stamp removed and the run marked for one more pass of the plan.
-    """
-    run_dir = out_root / run_id
-    stamp = done_stamp(out_root, run_id, "metrics")
-    stamp.unlink(missing_ok=True)
-    try:
-        run = find_run(load_manifest(runs_path), run_id, source=runs_path)
-        digests = Digests(build_dir(out_root) / "digests.json")
-        current = digests.of(run.csv)
-        merged = merge_metrics(run, run_dir, current_sha256=current)
-        stale = [chapter for chapter, state in merged["chapters"].items() if state == "stale"]
-        from imuchar_helpers.build.freshness import withdraw
-
-        for chapter in stale:  # its page and exports are of other bytes: withdrawn until it is built again
-            done_stamp(out_root, run_id, chapter).unlink(missing_ok=True)
-            withdraw(run_dir, chapter)
-            write_status(run_dir, chapter, "stale", f"built from another version of {display_path(run.csv)} than it holds "
-                         "now; withdrawn, and built again by the next pass (run make report again if it stays)")
-        marker = build_dir(out_root) / "inconsistent" / run_id
-        if stale:
-            atomic_write_text(marker, "\n".join(stale) + "\n")
-            _say(f"stale  {run_id}: {', '.join(stale)} built from other bytes than {display_path(run.csv)} holds now; "
-                 "left out of metrics.json and built again")
-            write_status(run_dir, "metrics", "stale", f"{', '.join(stale)} built from another version of the input; "
-                         "rebuilt by the next pass (run make report again if it stays)")
-            return False
-        marker.unlink(missing_ok=True)
-        write_status(run_dir, "metrics", "ok")
-        from imuchar_helpers.build.freshness import file_signature
-
-        atomic_write_text(stamp, file_signature(run_dir / "metrics.json"))  # the plan re-merges when the file changes
-        return True
-    except Exception as exc:  # one run's fault stays in that run
-        log = _log_traceback(log_path(out_root, run_id, "metrics"), exc)
-        reason = describe_failure(exc, None if isinstance(exc, ImucharError) else log)
-        try:
-            old = run_dir / "metrics.json"
-            if old.is_file():  # the last merge's numbers are not this build's: withdrawn, never shown as current
-                (run_dir / "stale").mkdir(exist_ok=True)
-                old.replace(run_dir / "stale" / "metrics.json")
-                reason += f"; the last merged metrics.json is withdrawn to {display_path(run_dir / 'stale')}"
-            write_status(run_dir, "metrics", "failed", reason)
-        except OSError:
-            pass
-        _say(f"FAILED {run_id}/metrics.json: {reason}")
-        return False
-
-
 # ---------------------------------------------------------------------------------------------------------------
 # The whole build: one per OUT at a time
 
@@ -659,158 +605,6 @@ def summary(runs_path: Path, out_root: Path) -> int:
     return 1 if failed or lots_failed else 0
 
 
-class OutLock:
-    """An exclusive lock on OUT (``OUT/.build/lock``, flock'd, holding the holder's pid).
-
-    The kernel drops the lock when its holder exits, however it exits, so a killed build
-    never leaves a stale lock. A second build waits, saying so.
-    """
-
-    def __init__(self, out_root: Path):
-        self.path = build_dir(out_root) / "lock"
-        self.handle = None
-
-    def __enter__(self):
-        import fcntl
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
-        try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self.handle.seek(0)
-            holder = self.handle.read().strip() or "another process"
-            _say(f"waiting: another build ({holder}) is writing {display_path(self.path.parents[1])}; this one starts when it ends")
-            fcntl.flock(self.handle, fcntl.LOCK_EX)
-        self.handle.seek(0)
-        self.handle.truncate()
-        self.handle.write(f"pid {os.getpid()}, started {time.strftime('%H:%M:%S')}\n")
-        self.handle.flush()
-        return self
-
-    def __exit__(self, *exc):
-        self.handle.close()  # closing drops the flock
-
-
-def _jobserver_fds() -> tuple[int, ...]:
-    """The jobserver pipe a parent make handed down (``+`` recipe), so the plan's make shares its -j slots."""
-    match = re.search(r"--jobserver-(?:auth|fds)=(\d+),(\d+)", os.environ.get("MAKEFLAGS", ""))
-    if not match:
-        return ()
-    fds = tuple(int(g) for g in match.groups())
-    try:
-        for fd in fds:
-            os.fstat(fd)
-    except OSError:
-        return ()
-    return fds
-
-
-#: The caller's -j (``-j4``, or a bare ``-j``: no limit) and jobserver in MAKEFLAGS.
-_J_FLAG = re.compile(r"(?:^|\s)-j(\d*)(?=\s|$)")
-_JOBSERVER_FLAG = re.compile(r"\s*--jobserver-(?:auth|fds)=\S+")
-
-
-def default_jobs() -> int:
-    """The cores this process may run on (its CPU affinity where the system says, else ``os.cpu_count()``)."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except (AttributeError, OSError):
-        return max(os.cpu_count() or 1, 1)
-
-
-def check_jobs(value: str) -> int:
-    """``JOBS`` as a positive whole number, else one line saying what to give."""
-    text = str(value).strip()
-    if not text.isascii() or not text.isdigit() or int(text) < 1:
-        raise ImucharError(f"JOBS={value!r} is not a positive whole number of chapters to run at once; "
-                           f"give e.g. JOBS=2, JOBS=1 for a serial build, or leave JOBS out to use the machine's {default_jobs()} cores")
-    return int(text)
-
-
-@dataclass(frozen=True)
-class MakeJobs:
-    """How the plan's make runs its chapters in parallel.
-
-    Attributes
-    ----------
-    makeflags : str
-        MAKEFLAGS for the plan's make (the caller's flags, without a jobserver it does not share).
-    arguments : tuple of str
-        Extra arguments (``("-j2",)``), or () when the caller's -j or jobserver decides.
-    jobserver : bool
-        Whether the plan's make shares the caller's jobserver (its -j slots).
-    jobs : int or None
-        Chapters at a time; None for a bare ``-j`` (no limit).
-    why : str
-        Where the number came from, for the build's log line.
-    """
-
-    makeflags: str
-    arguments: tuple[str, ...]
-    jobserver: bool
-    jobs: int | None
-    why: str
-
-
-def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobserver_open: bool = True) -> MakeJobs:
-    """The plan's make's parallelism from the caller's MAKEFLAGS and ``JOBS`` (``$IMUCHAR_JOBS``).
-
-    In order: ``JOBS=N`` when given (``JOBS=1``: serial); else the caller's ``-jN``
-    (``make -j1 report`` is serial, ``make -j2 report`` shares its jobserver, passed down as
-    descriptors, ``jobserver_open``, or as GNU make 4.4's named pipe); else as many
-    chapters at a time as the machine has cores (``cpus``, default :func:`default_jobs`).
-
-    Raises
-    ------
-    ImucharError
-        ``JOBS`` is not a positive whole number.
-    """
-    flags = makeflags.split(" -- ", 1)[0]
-    if jobs is not None and str(jobs).strip():
-        n = check_jobs(jobs)
-        flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
-        return MakeJobs(flags, (f"-j{n}",), False, n, f"JOBS={n}")
-    given = _J_FLAG.search(flags)
-    shared = bool(_JOBSERVER_FLAG.search(flags))
-    if given:
-        n = int(given.group(1)) if given.group(1) else None
-        fifo = "--jobserver-auth=fifo:" in flags  # GNU make 4.4's named jobserver: open by path, no descriptors needed
-        if shared and not jobserver_open and not fifo:  # a recipe without "+": the slots are not ours, keep the number
-            flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
-            return MakeJobs(flags, (f"-j{n}",) if n else ("-j",), False, n, f"make -j{n or ''}")
-        return MakeJobs(flags.strip(), (), shared, n, f"make -j{n or ''}")
-    n = cpus or default_jobs()
-    return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 or make -j1 for a serial build")
-
-
-def _die_with_parent() -> None:
-    """In the plan's make (between fork and exec): receive SIGTERM when this build's process dies, however it dies."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
-    except (OSError, AttributeError):
-        pass
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except FileNotFoundError:
-        return False
-    except OSError:
-        pass
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass
-    return True
-
-
 def report(runs_path: Path, out_root: Path) -> int:
     """The whole build of ``make report``: lock OUT, plan, run the plan's make, regenerate the index, summarise.
 
@@ -830,7 +624,7 @@ def report(runs_path: Path, out_root: Path) -> int:
     with OutLock(out_root):
         from imuchar_helpers.build import estimate
 
-        _tidy(runs_path, out_root)
+        tidy(runs_path, out_root)
         for line in estimate.estimate(runs_path, out_root):  # before it starts: how long each run should take
             _say(line)
         if dask.wanted:  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
@@ -840,7 +634,7 @@ def report(runs_path: Path, out_root: Path) -> int:
         for attempt in (1, 2):  # a second pass only for a run whose input changed between its chapters
             shutil.rmtree(build_dir(out_root) / "inconsistent", ignore_errors=True)
             status = _run_plan(plan(runs_path, out_root), jobs, fds, parent)
-            if status == 130 or not _inconsistent(out_root):
+            if status == 130 or not inconsistent_runs(out_root):
                 break
             _say("again  a run's input changed while it was built; its chapters are built again from one version")
         if status == 130:
@@ -854,58 +648,6 @@ def report(runs_path: Path, out_root: Path) -> int:
                  f"{display_path(build_dir(out_root) / 'logs')})")
             return status
         return result
-
-
-def front_page(runs: list[Run], out_root: Path) -> Path:
-    """``OUT/index.html``, written only when something it is made of changed since it was last written."""
-    from importlib import metadata
-
-    from imuchar_helpers.build.freshness import file_signature, index_signature
-    from imuchar_helpers.build.report import PROVENANCE_PACKAGES, git_commit
-
-    digests = Digests(build_dir(out_root) / "digests.json")
-    helpers = "".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources())
-    versions = []
-    for name in PROVENANCE_PACKAGES:
-        try:
-            versions.append(f"{name} {metadata.version(name)}")
-        except metadata.PackageNotFoundError:
-            versions.append(f"{name} -")
-    stamp = build_dir(out_root) / "index.sha256"
-    index = Path(out_root) / "index.html"
-    signature = index_signature(out_root, runs, helpers + git_commit() + sys.version + " ".join(versions))
-    try:
-        if stamp.read_text() == f"{signature} {file_signature(index)}":
-            return index
-    except OSError:
-        pass
-    write_index(runs, out_root)
-    try:
-        atomic_write_text(stamp, f"{signature} {file_signature(index)}")
-    except OSError:
-        pass
-    return index
-
-
-def _tidy(runs_path: Path, out_root: Path) -> None:
-    """At the start of a build (OUT locked): leftovers of killed builds, and the read-once cache's bounds."""
-    from imuchar_helpers.build.freshness import clean_leftovers
-    from imuchar_helpers.io.cache_store import Limits, clean
-
-    try:
-        runs = load_manifest(runs_path)
-    except ImucharError:
-        runs = []  # the plan reports the manifest's fault
-    clean_leftovers(out_root, runs)
-    evicted = [p for p in clean(out_root / ".cache", Limits.from_environment()) if not p.name.startswith(".")]
-    if evicted:
-        _say(f"cache  {len(evicted)} old entr{'y' if len(evicted) == 1 else 'ies'} removed from "
-             f"{display_path(out_root / '.cache')} (CACHE_MAX_GB, CACHE_MAX_DAYS)")
-
-
-def _inconsistent(out_root: Path) -> list[str]:
-    folder = build_dir(out_root) / "inconsistent"
-    return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
 
 
 def _run_plan(planned: Path, jobs: MakeJobs, fds: tuple[int, ...], parent: int) -> int:

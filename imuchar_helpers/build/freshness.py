@@ -23,6 +23,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -229,3 +230,118 @@ def clean_leftovers(out_root: Path, runs) -> list[Path]:
             shutil.rmtree(tmp / name, ignore_errors=True)
             removed.append(tmp / name)
     return removed
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The build's steps that decide what is current: the merge, the front page, the start-of-build tidy
+
+
+def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
+    """Merge one run's ``metrics.json`` from the chapters built from its current input; True when it is consistent.
+
+    Never raises for one run's fault (an unreadable layout, a bad chapter file, a full disk): the reason is
+    printed in one line and recorded for the front page (``OUT/<run>/status/metrics.json``), the merge stamp is
+    not written, and the plan goes on with the other runs. A chapter built from other bytes than the input's
+    current ones is left out, its done stamp removed and the run marked for one more pass of the plan.
+    """
+    from imuchar_helpers.build.build import (Digests, _log_traceback, _say, build_dir, describe_failure, done_stamp,
+                                             log_path)
+    from imuchar_helpers.build.report import display_path, merge_metrics, write_status
+    from imuchar_helpers.io.manifest import find_run, load_manifest
+
+    run_dir = out_root / run_id
+    stamp = done_stamp(out_root, run_id, "metrics")
+    stamp.unlink(missing_ok=True)
+    try:
+        run = find_run(load_manifest(runs_path), run_id, source=runs_path)
+        digests = Digests(build_dir(out_root) / "digests.json")
+        current = digests.of(run.csv)
+        merged = merge_metrics(run, run_dir, current_sha256=current)
+        stale = [chapter for chapter, state in merged["chapters"].items() if state == "stale"]
+        for chapter in stale:  # its page and exports are of other bytes: withdrawn until it is built again
+            done_stamp(out_root, run_id, chapter).unlink(missing_ok=True)
+            withdraw(run_dir, chapter)
+            write_status(run_dir, chapter, "stale", f"built from another version of {display_path(run.csv)} than it holds "
+                         "now; withdrawn, and built again by the next pass (run make report again if it stays)")
+        marker = build_dir(out_root) / "inconsistent" / run_id
+        if stale:
+            atomic_write_text(marker, "\n".join(stale) + "\n")
+            _say(f"stale  {run_id}: {', '.join(stale)} built from other bytes than {display_path(run.csv)} holds now; "
+                 "left out of metrics.json and built again")
+            write_status(run_dir, "metrics", "stale", f"{', '.join(stale)} built from another version of the input; "
+                         "rebuilt by the next pass (run make report again if it stays)")
+            return False
+        marker.unlink(missing_ok=True)
+        write_status(run_dir, "metrics", "ok")
+        atomic_write_text(stamp, file_signature(run_dir / "metrics.json"))  # the plan re-merges when the file changes
+        return True
+    except Exception as exc:  # one run's fault stays in that run
+        log = _log_traceback(log_path(out_root, run_id, "metrics"), exc)
+        reason = describe_failure(exc, None if isinstance(exc, ImucharError) else log)
+        try:
+            old = run_dir / "metrics.json"
+            if old.is_file():  # the last merge's numbers are not this build's: withdrawn, never shown as current
+                (run_dir / "stale").mkdir(exist_ok=True)
+                old.replace(run_dir / "stale" / "metrics.json")
+                reason += f"; the last merged metrics.json is withdrawn to {display_path(run_dir / 'stale')}"
+            write_status(run_dir, "metrics", "failed", reason)
+        except OSError:
+            pass
+        _say(f"FAILED {run_id}/metrics.json: {reason}")
+        return False
+
+
+def front_page(runs: list[Run], out_root: Path) -> Path:
+    """``OUT/index.html``, written only when something it is made of changed since it was last written."""
+    from importlib import metadata
+
+    from imuchar_helpers.build.build import PACKAGE, Digests, build_dir, helper_sources
+    from imuchar_helpers.build.report import PROVENANCE_PACKAGES, git_commit, write_index
+
+    digests = Digests(build_dir(out_root) / "digests.json")
+    helpers = "".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources())
+    versions = []
+    for name in PROVENANCE_PACKAGES:
+        try:
+            versions.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            versions.append(f"{name} -")
+    stamp = build_dir(out_root) / "index.sha256"
+    index = Path(out_root) / "index.html"
+    signature = index_signature(out_root, runs, helpers + git_commit() + sys.version + " ".join(versions))
+    try:
+        if stamp.read_text() == f"{signature} {file_signature(index)}":
+            return index
+    except OSError:
+        pass
+    write_index(runs, out_root)
+    try:
+        atomic_write_text(stamp, f"{signature} {file_signature(index)}")
+    except OSError:
+        pass
+    return index
+
+
+def tidy(runs_path: Path, out_root: Path) -> None:
+    """At the start of a build (OUT locked): leftovers of killed builds, and the read-once cache's bounds."""
+    from imuchar_helpers.build.build import _say
+    from imuchar_helpers.build.report import display_path
+    from imuchar_helpers.io.manifest import load_manifest
+    from imuchar_helpers.io.cache_store import Limits, clean
+
+    try:
+        runs = load_manifest(runs_path)
+    except ImucharError:
+        runs = []  # the plan reports the manifest's fault
+    clean_leftovers(out_root, runs)
+    evicted = [p for p in clean(out_root / ".cache", Limits.from_environment()) if not p.name.startswith(".")]
+    if evicted:
+        _say(f"cache  {len(evicted)} old entr{'y' if len(evicted) == 1 else 'ies'} removed from "
+             f"{display_path(out_root / '.cache')} (CACHE_MAX_GB, CACHE_MAX_DAYS)")
+
+
+def inconsistent_runs(out_root: Path) -> list[str]:
+    from imuchar_helpers.build.build import build_dir
+
+    folder = build_dir(out_root) / "inconsistent"
+    return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []

@@ -90,11 +90,11 @@ def test_the_merge_keeps_only_chapters_of_the_current_input_and_marks_the_run_fo
     assert not build.done_stamp(out, "a", CHAPTERS[0]).exists(), "the stale chapter is built again"
     assert not (out / "a" / f"{CHAPTERS[0]}.html").exists() and (out / "a" / "stale" / CHAPTERS[0] / f"{CHAPTERS[0]}.html").is_file()
     assert read_status(out / "a", CHAPTERS[0])["status"] == "stale"
-    assert build._inconsistent(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
+    assert build.inconsistent_runs(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
     page = write_index(load_manifest(manifest), out).read_text()
     assert "stale" in page and "inconsistent" in page
     _built(out, "a", CHAPTERS[0], sha256=current, bias=-0.115)
-    assert build.merge(manifest, out, "a") and build._inconsistent(out) == []
+    assert build.merge(manifest, out, "a") and build.inconsistent_runs(out) == []
     assert json.loads((out / "a" / "metrics.json").read_text())["devices"]["imu"]["gyro"]["x"]["bias_deg_s"] == -0.115
 
 
