@@ -132,3 +132,41 @@ def test_make_report_dask_local_builds_the_plain_builds_bytes_and_skips_what_is_
     assert again.returncode == 0 and "dask   0 chapter(s) out of date; nothing to build" in again.stderr, again.stderr
     assert "running r/01_static_bias" not in again.stderr
     assert (dask / "index.html").stat().st_mtime_ns == index.st_mtime_ns, "nothing changed: the index is not rewritten"
+
+
+@pytest.mark.slow
+@pytest.mark.notebook
+def test_killing_make_stops_a_dask_build_and_it_writes_no_index(tmp_path):
+    import signal
+    import time
+
+    _manifest(tmp_path, n=20_000)
+    out = tmp_path / "out"
+    log = open(tmp_path / "log", "w")
+    make = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={tmp_path / 'runs.toml'}",
+                             f"OUT={out}", "DASK=local", "DASK_WORKERS=1"], stdout=log, stderr=subprocess.STDOUT,
+                            env=_env(), start_new_session=True)
+    deadline = time.monotonic() + 300
+    while "running r/01_static_bias" not in (tmp_path / "log").read_text() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)
+    os.kill(make.pid, signal.SIGKILL)
+    make.wait()
+
+    def builds() -> list[str]:  # the build, its cluster and kernels of this OUT (their environment names it)
+        found = []
+        for pid in subprocess.run(["pgrep", "-f", "imuchar_helpers|spawn_main|ipykernel_launcher"], capture_output=True, text=True).stdout.split():
+            try:
+                if f"IMUCHAR_OUT={out}".encode() in Path(f"/proc/{pid}/environ").read_bytes():
+                    found.append(pid)
+            except OSError:
+                pass
+        return found
+
+    deadline = time.monotonic() + 20
+    while builds() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    text = (tmp_path / "log").read_text()
+    assert "stopping: the make that started this build is gone" in text, text
+    assert builds() == [], "the build and its cluster are gone within 20 s"
+    assert not (out / "index.html").exists(), "an orphaned build never rewrites the index"
