@@ -350,7 +350,8 @@ def _fill(path: Path, layout: Layout, devices, folder: Path, tmp: Path) -> None:
             _write_arrays(data, tmp)
             n, columns, rate, rate_source, repairs = (len(data), list(data.channels.columns), data.sample_rate_hz,
                                                       data.rate_source, list(data.warnings))
-            digest, time_source = data.sha256, data.time_source
+            # Readers that do not hash what they parse (Parquet, ULog, LVM): the digest the entry is keyed on.
+            digest, time_source = data.sha256 or input_sha256(path, folder.parent), data.time_source
     messages = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
     files = cache_store.durable_files(tmp)
     _atomic_json(tmp / "meta.json", {"version": CACHE_VERSION, "source": str(path), "n_samples": int(n),
