@@ -40,7 +40,6 @@ import threading
 import time
 import traceback
 from contextvars import ContextVar
-from dataclasses import dataclass
 from pathlib import Path
 
 import imuchar_helpers.progress as progress
@@ -51,7 +50,10 @@ from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, canonical_json
 from imuchar_helpers.io.reading import check_source
 from imuchar_helpers.io.out_folder import check_out, mark_out
-from imuchar_helpers.build.report import PROJECT_ROOT, display_path, merge_metrics, read_status, write_index, write_status
+from imuchar_helpers.build.report import PROJECT_ROOT, display_path, read_status, write_status
+from imuchar_helpers.build.freshness import front_page, inconsistent_runs, merge, tidy  # noqa: F401 - the build's steps
+from imuchar_helpers.build.jobs import (JOBS_ENV, MakeJobs, OutLock, _alive, _die_with_parent,  # noqa: F401 - re-exported
+                                        _jobserver_fds, check_jobs, default_jobs, make_jobs)
 
 NOTEBOOKS = PROJECT_ROOT / "notebooks"
 TEMPLATES = Path(__file__).with_name("templates")
@@ -62,8 +64,6 @@ HELPER_SUFFIXES = (".py", ".toml", ".j2", ".json")
 CHAPTER_NEEDS = {"05_gyro_model": ("02_allan_variance",)}
 #: The build's own folder inside OUT (the plan, stamps, logs, the lock).
 BUILD_DIR = ".build"
-#: The chapters the plan's make runs at once, from the Makefile's JOBS (see :func:`make_jobs`).
-JOBS_ENV = "IMUCHAR_JOBS"
 
 
 def helper_sources() -> list[Path]:
@@ -116,6 +116,10 @@ class Digests:
             st = os.stat(path)
         except OSError as exc:
             return f"unreadable:{exc.errno}"
+        if stat.S_ISDIR(st.st_mode):  # a ROS 2 bag's folder: every file inside, by path and content
+            from imuchar_helpers.io.cache import tree_sha256
+
+            return tree_sha256(path, file_digest=self.of)
         if not stat.S_ISREG(st.st_mode):
             return f"not-a-file:{stat.S_IFMT(st.st_mode)}"  # never read a FIFO or a device
         signature = [st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns]
@@ -190,7 +194,10 @@ def plan(runs_path: Path, out_root: Path) -> Path:
     lines = [f"# Generated from the manifest by imuchar_helpers.build plan; do not edit. Run from {BUILD_DIR}/.",
              f"PYTHON := {_make_quote(sys.executable)}", ""]
     merges = []
+    from imuchar_helpers.build.freshness import untrusted_stamps
+
     for run in runs:
+        untrusted_stamps(out_root, run, run.chapters, done_stamp=done_stamp)
         chapter_targets = []
         for chapter in run.chapters:
             stamp = inputs_stamp(out_root, run.id, chapter)
@@ -352,6 +359,10 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
         logged = _log_traceback(log, exc)
         reason = describe_failure(exc, None if isinstance(exc, ImucharError) or logged is None else logged)
         try:
+            from imuchar_helpers.build.freshness import withdraw
+
+            if withdraw(run_dir, chapter):  # the last good build's page, numbers and exports are no longer current
+                reason += f"; its last good page and numbers are withdrawn to {display_path(Path(run_dir) / 'stale' / chapter)}"
             write_status(run_dir, chapter, "failed", reason)
         except OSError as write_error:
             if not isinstance(exc, OSError):
@@ -398,6 +409,26 @@ def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run
     return run
 
 
+#: The kernels this process started and has not shut down: socket folder -> kernel pid.
+_LIVE_KERNELS: dict[str, int | None] = {}
+
+
+def stop_kernels() -> None:
+    """Kill the kernels this process started and remove their folders (a chapter stopped by SIGTERM or Ctrl-C:
+    papermill's own shutdown never runs when its event loop is interrupted)."""
+    for folder, pid in list(_LIVE_KERNELS.items()):
+        if pid:
+            try:
+                os.killpg(pid, signal.SIGKILL)  # the kernel leads its own session (jupyter_client starts it so)
+            except OSError:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:
+                    pass
+        shutil.rmtree(folder, ignore_errors=True)
+        _LIVE_KERNELS.pop(folder, None)
+
+
 def _kernel_manager_class(log: Path | None):
     """Kernels on IPC sockets in a private folder (no TCP ports open), their own output to the chapter's log."""
     import tempfile
@@ -407,9 +438,12 @@ def _kernel_manager_class(log: Path | None):
     class LocalKernelManager(AsyncKernelManager):
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
+            from imuchar_helpers.build.freshness import kernel_folder
+
             self.transport = "ipc"
-            self._socket_dir = tempfile.mkdtemp(prefix="imuchar-kernel-")
+            self._socket_dir = kernel_folder()  # named after this process: a later build removes it if we are killed
             self.ip = str(Path(self._socket_dir) / "kernel")
+            self.connection_file = str(Path(self._socket_dir) / "kernel.json")
 
         async def _async_launch_kernel(self, kernel_cmd, **kw):
             if log is not None:
@@ -417,14 +451,18 @@ def _kernel_manager_class(log: Path | None):
                 kw.setdefault("stdout", handle)
                 kw.setdefault("stderr", handle)
             try:
-                return await super()._async_launch_kernel(kernel_cmd, **kw)
+                launched = await super()._async_launch_kernel(kernel_cmd, **kw)
             finally:
                 if log is not None:
                     handle.close()
+            process = getattr(self.provisioner, "process", None)
+            _LIVE_KERNELS[self._socket_dir] = getattr(process, "pid", None)
+            return launched
 
         async def _async_cleanup_resources(self, restart: bool = False) -> None:
             await super()._async_cleanup_resources(restart=restart)
             shutil.rmtree(self._socket_dir, ignore_errors=True)
+            _LIVE_KERNELS.pop(self._socket_dir, None)
 
     return LocalKernelManager
 
@@ -458,40 +496,58 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
     logging.getLogger("papermill").setLevel(logging.CRITICAL)  # its errors are this function's to report
     failed = run_dir / f"{chapter}.failed.ipynb"
     try:
-        with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
-            papermill.execute_notebook(
-                str(NOTEBOOKS / f"{chapter}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
-                kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
-                kernel_manager_class=_kernel_manager_class(_LOG.get()),
-            )
-    except PapermillExecutionError as exc:
-        if executed.is_file():
-            atomic_write_bytes(failed, executed.read_bytes())
-        tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(exc.traceback or []))
-        if exc.ename in ("ImucharError", "imuchar_helpers.errors.ImucharError"):
-            error = ImucharError(exc.evalue)
-            error.tb = tb
-            raise error from None
-        where = f"cell {exc.exec_count} of {chapter}; the executed notebook is {display_path(failed)}"
-        raise ChapterFailure(exc.ename, exc.evalue, where, tb) from None
-    except Exception as exc:  # a kernel that died, a notebook that cannot be read, ...
-        if executed.is_file():
-            atomic_write_bytes(failed, executed.read_bytes())
-        raise ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}",
-                             "".join(traceback.format_exception(exc))) from None
-    page = render_html(executed)
-    # Success: move the chapter's files into place (each an atomic rename), the notebook and page last.
-    for path in sorted(staging.rglob("*")):
-        if path.is_file() and path != executed:
-            dest = run_dir / path.relative_to(staging)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            path.replace(dest)
-    executed.replace(run_dir / f"{chapter}.ipynb")
-    failed.unlink(missing_ok=True)
-    atomic_write_text(run_dir / f"{chapter}.html", page)
+        try:
+            with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
+                papermill.execute_notebook(
+                    str(NOTEBOOKS / f"{chapter}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
+                    kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
+                    kernel_manager_class=_kernel_manager_class(_LOG.get()),
+                )
+        except PapermillExecutionError as exc:
+            if executed.is_file():
+                atomic_write_bytes(failed, executed.read_bytes())
+            tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(exc.traceback or []))
+            if exc.ename in ("ImucharError", "imuchar_helpers.errors.ImucharError"):
+                error = ImucharError(exc.evalue)
+                error.tb = tb
+                raise error from None
+            where = f"cell {exc.exec_count} of {chapter}; the executed notebook is {display_path(failed)}"
+            raise ChapterFailure(exc.ename, exc.evalue, where, tb) from None
+        except Exception as exc:  # a kernel that died, a notebook that cannot be read, ...
+            if executed.is_file():
+                atomic_write_bytes(failed, executed.read_bytes())
+            raise ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}",
+                                 "".join(traceback.format_exception(exc))) from None
+    except BaseException:  # a failure, SIGTERM (SystemExit) or Ctrl-C: no staging folder, no kernel left
+        stop_kernels()
+        _remove_staging(staging)
+        raise
+    try:
+        page = render_html(executed)
+        # Success: move the chapter's files into place (each an atomic rename), the notebook and page last.
+        placed = []
+        for path in sorted(staging.rglob("*")):
+            if path.is_file() and path != executed:
+                dest = run_dir / path.relative_to(staging)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                path.replace(dest)
+                placed.append(dest.relative_to(run_dir).as_posix())
+        executed.replace(run_dir / f"{chapter}.ipynb")
+        failed.unlink(missing_ok=True)
+        atomic_write_text(run_dir / f"{chapter}.html", page)
+        from imuchar_helpers.build.freshness import record_outputs
+
+        record_outputs(run_dir, chapter, placed + [f"{chapter}.ipynb", f"{chapter}.html"])
+    finally:
+        _remove_staging(staging)
+
+
+def _remove_staging(staging: Path) -> None:
     shutil.rmtree(staging, ignore_errors=True)
-    if staging.parent.is_dir() and not any(staging.parent.iterdir()):
-        staging.parent.rmdir()
+    try:
+        staging.parent.rmdir()  # .staging itself, when no other chapter is staging
+    except OSError:
+        pass
 
 
 def render_html(notebook: Path) -> str:
@@ -501,14 +557,11 @@ def render_html(notebook: Path) -> str:
 
     exporter = HTMLExporter(template_name="imuchar", extra_template_basedirs=[str(TEMPLATES)])
     nb = nbformat.read(str(notebook), as_version=4)
+    for cell in nb.cells:  # papermill gives its parameters cell a random id: the page would differ on every build
+        if "injected-parameters" in cell.get("metadata", {}).get("tags", ()):
+            cell["id"] = "injected-parameters"
     body, _ = exporter.from_notebook_node(nb)
     return body
-
-
-def merge(runs_path: Path, out_root: Path, run_id: str) -> None:
-    run = find_run(load_manifest(runs_path), run_id, source=runs_path)
-    merge_metrics(run, out_root / run_id)
-    atomic_write_text(done_stamp(out_root, run_id, "metrics"), "\n")
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -520,6 +573,8 @@ def summary(runs_path: Path, out_root: Path) -> int:
     built = failed = skipped = 0
     for run in runs:
         states = [read_status(out_root / run.id, chapter)["status"] for chapter in run.chapters]
+        if states and read_status(out_root / run.id, "metrics")["status"] in ("failed", "stale"):
+            states.append("failed")
         if not states:
             skipped += 1
         elif "failed" in states:
@@ -536,158 +591,6 @@ def summary(runs_path: Path, out_root: Path) -> int:
     return 1 if failed or lots_failed else 0
 
 
-class OutLock:
-    """An exclusive lock on OUT (``OUT/.build/lock``, flock'd, holding the holder's pid).
-
-    The kernel drops the lock when its holder exits, however it exits, so a killed build
-    never leaves a stale lock. A second build waits, saying so.
-    """
-
-    def __init__(self, out_root: Path):
-        self.path = build_dir(out_root) / "lock"
-        self.handle = None
-
-    def __enter__(self):
-        import fcntl
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
-        try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self.handle.seek(0)
-            holder = self.handle.read().strip() or "another process"
-            _say(f"waiting: another build ({holder}) is writing {display_path(self.path.parents[1])}; this one starts when it ends")
-            fcntl.flock(self.handle, fcntl.LOCK_EX)
-        self.handle.seek(0)
-        self.handle.truncate()
-        self.handle.write(f"pid {os.getpid()}, started {time.strftime('%H:%M:%S')}\n")
-        self.handle.flush()
-        return self
-
-    def __exit__(self, *exc):
-        self.handle.close()  # closing drops the flock
-
-
-def _jobserver_fds() -> tuple[int, ...]:
-    """The jobserver pipe a parent make handed down (``+`` recipe), so the plan's make shares its -j slots."""
-    match = re.search(r"--jobserver-(?:auth|fds)=(\d+),(\d+)", os.environ.get("MAKEFLAGS", ""))
-    if not match:
-        return ()
-    fds = tuple(int(g) for g in match.groups())
-    try:
-        for fd in fds:
-            os.fstat(fd)
-    except OSError:
-        return ()
-    return fds
-
-
-#: The caller's -j (``-j4``, or a bare ``-j``: no limit) and jobserver in MAKEFLAGS.
-_J_FLAG = re.compile(r"(?:^|\s)-j(\d*)(?=\s|$)")
-_JOBSERVER_FLAG = re.compile(r"\s*--jobserver-(?:auth|fds)=\S+")
-
-
-def default_jobs() -> int:
-    """The cores this process may run on (its CPU affinity where the system says, else ``os.cpu_count()``)."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except (AttributeError, OSError):
-        return max(os.cpu_count() or 1, 1)
-
-
-def check_jobs(value: str) -> int:
-    """``JOBS`` as a positive whole number, else one line saying what to give."""
-    text = str(value).strip()
-    if not text.isascii() or not text.isdigit() or int(text) < 1:
-        raise ImucharError(f"JOBS={value!r} is not a positive whole number of chapters to run at once; "
-                           f"give e.g. JOBS=2, JOBS=1 for a serial build, or leave JOBS out to use the machine's {default_jobs()} cores")
-    return int(text)
-
-
-@dataclass(frozen=True)
-class MakeJobs:
-    """How the plan's make runs its chapters in parallel.
-
-    Attributes
-    ----------
-    makeflags : str
-        MAKEFLAGS for the plan's make (the caller's flags, without a jobserver it does not share).
-    arguments : tuple of str
-        Extra arguments (``("-j2",)``), or () when the caller's -j or jobserver decides.
-    jobserver : bool
-        Whether the plan's make shares the caller's jobserver (its -j slots).
-    jobs : int or None
-        Chapters at a time; None for a bare ``-j`` (no limit).
-    why : str
-        Where the number came from, for the build's log line.
-    """
-
-    makeflags: str
-    arguments: tuple[str, ...]
-    jobserver: bool
-    jobs: int | None
-    why: str
-
-
-def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobserver_open: bool = True) -> MakeJobs:
-    """The plan's make's parallelism from the caller's MAKEFLAGS and ``JOBS`` (``$IMUCHAR_JOBS``).
-
-    In order: ``JOBS=N`` when given (``JOBS=1``: serial); else the caller's ``-jN``
-    (``make -j1 report`` is serial, ``make -j2 report`` shares its jobserver, passed down as
-    descriptors, ``jobserver_open``, or as GNU make 4.4's named pipe); else as many
-    chapters at a time as the machine has cores (``cpus``, default :func:`default_jobs`).
-
-    Raises
-    ------
-    ImucharError
-        ``JOBS`` is not a positive whole number.
-    """
-    flags = makeflags.split(" -- ", 1)[0]
-    if jobs is not None and str(jobs).strip():
-        n = check_jobs(jobs)
-        flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
-        return MakeJobs(flags, (f"-j{n}",), False, n, f"JOBS={n}")
-    given = _J_FLAG.search(flags)
-    shared = bool(_JOBSERVER_FLAG.search(flags))
-    if given:
-        n = int(given.group(1)) if given.group(1) else None
-        fifo = "--jobserver-auth=fifo:" in flags  # GNU make 4.4's named jobserver: open by path, no descriptors needed
-        if shared and not jobserver_open and not fifo:  # a recipe without "+": the slots are not ours, keep the number
-            flags = _JOBSERVER_FLAG.sub("", _J_FLAG.sub(" ", flags)).strip()
-            return MakeJobs(flags, (f"-j{n}",) if n else ("-j",), False, n, f"make -j{n or ''}")
-        return MakeJobs(flags.strip(), (), shared, n, f"make -j{n or ''}")
-    n = cpus or default_jobs()
-    return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 or make -j1 for a serial build")
-
-
-def _die_with_parent() -> None:
-    """In the plan's make (between fork and exec): receive SIGTERM when this build's process dies, however it dies."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
-    except (OSError, AttributeError):
-        pass
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except FileNotFoundError:
-        return False
-    except OSError:
-        pass
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass
-    return True
-
-
 def report(runs_path: Path, out_root: Path) -> int:
     """The whole build of ``make report``: lock OUT, plan, run the plan's make, regenerate the index, summarise.
 
@@ -696,6 +599,9 @@ def report(runs_path: Path, out_root: Path) -> int:
     ``kill -9``, so no orphaned build races the next one.
     """
     out_root = check_out(out_root)
+    from imuchar_helpers.build import distributed
+
+    dask = distributed.settings()  # DASK, SCHEDULER and DASK_WORKERS checked before anything starts
     mark_out(out_root)
     parent = int(os.environ.get("IMUCHAR_PARENT_PID", "0") or 0)
     fds = _jobserver_fds()
@@ -703,70 +609,82 @@ def report(runs_path: Path, out_root: Path) -> int:
     jobs = make_jobs(os.environ.get("MAKEFLAGS", ""), os.environ.get(JOBS_ENV), jobserver_open=bool(fds))
     fds = fds if jobs.jobserver else ()
     with OutLock(out_root):
-        from imuchar_helpers.build import distributed, estimate
+        from imuchar_helpers.build import estimate
 
+        tidy(runs_path, out_root)
         for line in estimate.estimate(runs_path, out_root):  # before it starts: how long each run should take
             _say(line)
-        if distributed.wanted():  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
-            return distributed.build_with_dask(runs_path, out_root)
-        planned = plan(runs_path, out_root)
+        if dask.wanted:  # SCHEDULER=tcp://host:8786 or DASK=local: the chapters as Dask tasks
+            return distributed.build_with_dask(runs_path, out_root, dask.scheduler, local=dask.local,
+                                               workers=dask.workers, parent=parent)
         _say(f"jobs   {jobs.jobs or 'any number of'} chapter(s) at a time ({jobs.why})")
-        command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "--no-print-directory", *jobs.arguments,
-                   "-C", str(planned.parent), "-f", planned.name, "all"]
-        env = dict(os.environ)
-        env["MAKEFLAGS"] = jobs.makeflags
-        env.pop("MAKEOVERRIDES", None)
-        env.pop("MFLAGS", None)
-        child = subprocess.Popen(command, pass_fds=fds, env=env, start_new_session=True, preexec_fn=_die_with_parent)
-        stop = threading.Event()
-        stopped_at: list[float] = []
-
-        def halt(*_):
-            stopped_at.append(time.monotonic())
-            stop.set()
-            try:
-                os.killpg(child.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-
-        def watch():
-            start_ppid = os.getppid()
-            while not stop.wait(0.3):
-                if os.getppid() != start_ppid or (parent and not _alive(parent)):
-                    _say("stopping: the make that started this build is gone")
-                    halt()
-                    return
-
-        previous = {sig: signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-        watcher = threading.Thread(target=watch, daemon=True)
-        watcher.start()
-        try:
-            while True:
-                try:
-                    status = child.wait(timeout=0.5)
-                    break
-                except subprocess.TimeoutExpired:
-                    if stopped_at and time.monotonic() - stopped_at[0] > 10:
-                        try:
-                            os.killpg(child.pid, signal.SIGKILL)  # it did not stop when asked
-                        except ProcessLookupError:
-                            pass
-        finally:
-            stopped = stop.is_set()
-            stop.set()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-        if stopped:
+        for attempt in (1, 2):  # a second pass only for a run whose input changed between its chapters
+            shutil.rmtree(build_dir(out_root) / "inconsistent", ignore_errors=True)
+            status = _run_plan(plan(runs_path, out_root), jobs, fds, parent)
+            if status == 130 or not inconsistent_runs(out_root):
+                break
+            _say("again  a run's input changed while it was built; its chapters are built again from one version")
+        if status == 130:
             _say("report: stopped before it finished; run make report again")
             return 130
         runs = load_manifest(runs_path)
-        _say(f"index  {display_path(write_index(runs, out_root))}")
+        _say(f"index  {display_path(front_page(runs, out_root))}")
         result = summary(runs_path, out_root)
         if status != 0:
             _say(f"report: the plan's make exited {status}; run make report again (the log of each chapter is in "
                  f"{display_path(build_dir(out_root) / 'logs')})")
             return status
         return result
+
+
+def _run_plan(planned: Path, jobs: MakeJobs, fds: tuple[int, ...], parent: int) -> int:
+    """Run the plan's make (``-k``: one run's failed target never stops the others); its exit status, 130 when stopped."""
+    command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "-k", "--no-print-directory", *jobs.arguments,
+               "-C", str(planned.parent), "-f", planned.name, "all"]
+    env = dict(os.environ)
+    env["MAKEFLAGS"] = jobs.makeflags
+    env.pop("MAKEOVERRIDES", None)
+    env.pop("MFLAGS", None)
+    child = subprocess.Popen(command, pass_fds=fds, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+    stop = threading.Event()
+    stopped_at: list[float] = []
+
+    def halt(*_):
+        stopped_at.append(time.monotonic())
+        stop.set()
+        try:
+            os.killpg(child.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+
+    def watch():
+        start_ppid = os.getppid()
+        while not stop.wait(0.3):
+            if os.getppid() != start_ppid or (parent and not _alive(parent)):
+                _say("stopping: the make that started this build is gone")
+                halt()
+                return
+
+    previous = {sig: signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        while True:
+            try:
+                status = child.wait(timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:
+                if stopped_at and time.monotonic() - stopped_at[0] > 10:
+                    try:
+                        os.killpg(child.pid, signal.SIGKILL)  # it did not stop when asked
+                    except ProcessLookupError:
+                        pass
+    finally:
+        stopped = stop.is_set()
+        stop.set()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 130 if stopped else status
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -787,6 +705,16 @@ def _paths(args) -> tuple[Path, Path]:
     return runs, check_out("reports" if out is None else out)
 
 
+def _stop_on_sigterm() -> None:
+    """SIGTERM and SIGHUP (the build stopping its plan's make) unwind like Ctrl-C, so a chapter removes its
+    staging folder and kills its kernel instead of dying on the spot."""
+    def stop(signum, _frame):
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, stop)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.build", description=__doc__.splitlines()[0])
     parser.add_argument("command", choices=("report", "plan", "chapter", "merge", "fleet", "index", "summary", "pdf"))
@@ -797,6 +725,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chapter", help="a chapter notebook name (chapter)")
     parser.add_argument("--lot", help="a lot's report folder name, lots/<lot> (fleet)")
     args = parser.parse_args(argv)
+    if args.command in ("chapter", "fleet", "merge"):
+        _stop_on_sigterm()
     try:
         runs_path, out_root = _paths(args)
         if args.command == "report":
@@ -817,7 +747,7 @@ def main(argv: list[str] | None = None) -> int:
             companion = write_companion(load_manifest(runs_path), out_root)
             _say(f"pdf    {display_path(print_pdf(companion, out_root / 'report.pdf'))}")
         elif args.command == "index":
-            _say(f"index  {display_path(write_index(load_manifest(runs_path), out_root))}")
+            _say(f"index  {display_path(front_page(load_manifest(runs_path), out_root))}")
         else:
             return summary(runs_path, out_root)
     except ImucharError as exc:

@@ -245,20 +245,25 @@ def test_a_device_is_refused_by_the_new_readers(tmp_path):
 
 
 def test_zero_dask_workers_fail_at_once_with_one_line(monkeypatch, capsys, tmp_path):
-    pytest.importorskip("distributed")
-    from imuchar_helpers.build import distributed
+    from imuchar_helpers.build import build, distributed
 
+    monkeypatch.delenv("IMUCHAR_DASK_WORKERS", raising=False)
     for value in ("0", "-1", "two"):
         monkeypatch.setenv("DASK_WORKERS", value)
-        with pytest.raises(ImucharError, match=rf"DASK_WORKERS='{value}' is not a number of local workers \(a whole number from 1"):
-            distributed.local_workers()
+        with pytest.raises(ImucharError, match=rf"DASK_WORKERS='{value}' is not a whole number of local worker processes from 1"):
+            distributed.settings()
+    monkeypatch.setenv("DASK", "local")
     monkeypatch.setenv("DASK_WORKERS", "0")
-    code = _within(10, lambda: (_ for _ in ()).throw(SystemExit(distributed.build_with_dask(tmp_path / "runs.toml", tmp_path, local=True))))
+    (tmp_path / "runs.toml").write_text("")
+    args = ["report", "--runs", str(tmp_path / "runs.toml"), "--out", str(tmp_path / "out")]
+    code = _within(10, lambda: (_ for _ in ()).throw(SystemExit(build.main(args))))
     assert isinstance(code, SystemExit) and code.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["error: DASK_WORKERS='0' is not a number of local workers (a whole number from 1 to 256); set e.g. DASK_WORKERS=2"]
+    captured = capsys.readouterr()
+    lines = [line for line in (captured.out + captured.err).splitlines() if line.strip()]
+    assert lines == ["error: DASK_WORKERS='0' is not a whole number of local worker processes from 1 to 256; "
+                     "give e.g. DASK_WORKERS=2 (the default)"], lines
     monkeypatch.setenv("DASK_WORKERS", "3")
-    assert distributed.local_workers() == 3
+    assert distributed.settings().workers == 3
 
 
 # --------------------------------------------------------------------------- what an error line may quote
