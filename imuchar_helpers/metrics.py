@@ -232,6 +232,21 @@ class NoiseModelMetric:
         """The terms not to trust when the model does not fit (the chapter's words)."""
         return tuple(self.extra.get("distrust") or ())
 
+    @property
+    def trust_level(self) -> str | None:
+        """"fits", "approximate" or "misfit" (how far the model follows the curve); None in older files."""
+        return (self.extra.get("trust") or {}).get("level")
+
+    @property
+    def published_source(self) -> str:
+        """"model" or "slope": what the axis's legacy keys publish ("model" in older files)."""
+        return (self.extra.get("published") or {}).get("source") or "model"
+
+    @property
+    def distrusted(self) -> bool:
+        """True where no candidate follows the curve: read the published terms as the slope method's, give no verdict."""
+        return self.trust_level == "misfit"
+
     @classmethod
     def from_json(cls, obj: Mapping) -> NoiseModelMetric:
         known = {"terms", "gauss_markov", "fit_quality", "candidates", "selected_by"}

@@ -157,6 +157,7 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import math
@@ -172,7 +173,7 @@ import scipy.optimize
 import scipy.special
 import scipy.stats
 
-from imuchar_helpers.analysis import avar_law
+from imuchar_helpers.analysis import avar_law, noise_limits
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_terms import TERM_NAMES, _SHAPES, _UNIT_SYSTEMS, _one_channel, _subset, analysis_range
 from imuchar_helpers.errors import ImucharError, positive_number
@@ -195,9 +196,13 @@ _OSC_LIMIT = 6.0
 #: Correlation-time grid of the GM profile, points per decade.
 _GM_GRID_PER_DECADE = 5
 
-#: Largest GM correlation time as a share of the longest τ: the process's maximum (τ ≈ 1.89 τc) and
-#: its turn to −½ must be on the curve, else a GM is only a random walk with one more parameter.
-GM_TAU_C_MAX_SHARE = 0.1
+#: Largest GM correlation time as a share of the record's length: a third of it (beyond, the process is a
+#: random walk over the whole record; near it, K and the GM compete and the penalty prefers K).
+GM_TAU_C_MAX_SHARE = 1.0 / 3.0
+
+#: Smallest GM correlation time as a share of the sample interval τ0: the sampled AR(1) form holds below τ0,
+#: where the process is the output chain's filtered white noise (φ = e⁻⁵ at this edge: white to 0.7 %).
+GM_TAU_C_MIN_SHARE = 0.2
 
 #: Two GM processes must have correlation times at least this factor apart (else they are one).
 _GM_SEPARATION = 3.0
@@ -212,7 +217,7 @@ _ALPHAS = (2, 1, 0, -1, -2)
 # --------------------------------------------------------------------------- closed forms
 
 
-def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float) -> np.ndarray:
+def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float, tau0_s: float | None = None) -> np.ndarray:
     """Allan variance of a first-order Gauss-Markov process (exact closed form).
 
     ``σ²_A(τ) = (σ τc/τ)²·(2τ/τc − 3 + 4 e^{−τ/τc} − e^{−2τ/τc})`` for a process
@@ -228,13 +233,16 @@ def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float) -> np.ndarray:
         Stationary standard deviation (rate unit).
     tau_c_s : float
         Correlation time, s.
+    tau0_s : float, optional
+        Sample interval, s: the sampled process (an AR(1) sequence, exact at every τ = mτ0 and for τc below
+        τ0 too) instead of the continuous-time form.
 
     Returns
     -------
     numpy.ndarray
         σ²_A(τ), rate unit squared.
     """
-    return float(sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s))
+    return float(sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s), tau0_s)
 
 
 def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: float = 0.0, K: float = 0.0,
@@ -303,7 +311,17 @@ def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: flo
             for i, name in enumerate(names)}
 
 
-def _gm_shape(tau: np.ndarray, tau_c: float) -> np.ndarray:
+def _gm_shape(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
+    """σ²_A/σ² of a first-order Gauss-Markov process: continuous-time form, or the sampled AR(1)'s with ``tau0``.
+
+    With a sample interval ``tau0`` the process is the AR(1) sequence x_k = φ x_{k−1} + e_k, φ = exp(−τ0/τc),
+    read at τ = mτ0: σ²_A(m) = (4V(m) − V(2m))/(2m²) with V(m) = m(1+φ)/(1−φ) − 2φ(1−φᵐ)/(1−φ)² the variance
+    of a sum of m samples (Guerrier et al. 2013, the GMWM's AR(1) wavelet variance ×2). It is exact for every
+    τc, below τ0 too (a filtered, decimated white noise: the sensor's own output chain), and within
+    (τ0/τc)² of the continuous form for τc ≫ τ0.
+    """
+    if tau0 is not None and tau_c < _DISCRETE_TC_LIMIT * tau0:
+        return _ar1_shape(tau / tau0, tau0 / tau_c)
     x = tau / tau_c
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         bracket = 2.0 * x - 3.0 + 4.0 * np.exp(-x) - np.exp(-2.0 * x)
@@ -312,10 +330,34 @@ def _gm_shape(tau: np.ndarray, tau_c: float) -> np.ndarray:
         return bracket / x**2
 
 
-def _gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float) -> np.ndarray:
+#: Below τc = this × τ0 the sampled AR(1) form is used (its cancellation costs under 1e-9 there); above, the continuous one.
+_DISCRETE_TC_LIMIT = 1e6
+
+
+def _ar1_shape(m: np.ndarray, a: float) -> np.ndarray:
+    """Allan variance of a unit-variance AR(1) sequence with φ = exp(−a) at averaging factor ``m`` (τ/τ0)."""
+    m = np.asarray(m, dtype=float)
+    d = -math.expm1(-a)  # 1 − φ
+    phi = 1.0 - d
+
+    def v(k):
+        return k * (2.0 - d) / d + 2.0 * phi * np.expm1(-a * k) / d**2
+
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return np.maximum((4.0 * v(m) - v(2.0 * m)) / (2.0 * m**2), 0.0)
+
+
+def ar1_white_level(tau_c: float, tau0: float) -> float:
+    """N²/σ² of a sampled AR(1) at long τ: τ0(1+φ)/(1−φ) (2τc for τc ≫ τ0, τ0 for a white sequence)."""
+    a = tau0 / tau_c
+    d = -math.expm1(-a)
+    return tau0 * (2.0 - d) / d
+
+
+def _gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
     """∂ shape/∂ ln τc, by a central difference on the log scale."""
     h = 1e-4
-    return (_gm_shape(tau, tau_c * math.exp(h)) - _gm_shape(tau, tau_c * math.exp(-h))) / (2 * h)
+    return (_gm_shape(tau, tau_c * math.exp(h), tau0) - _gm_shape(tau, tau_c * math.exp(-h), tau0)) / (2 * h)
 
 
 # --------------------------------------------------------------------------- result types
@@ -345,10 +387,11 @@ class GaussMarkovTerm:
     tau_c_lower_s: float
     tau_c_upper_s: float
     unit: str
+    tau0_s: float | None = None  # the sample interval of the sampled (AR(1)) form; None: continuous time
 
     def avar(self, tau_s) -> np.ndarray:
-        """Its Allan variance at ``tau_s``."""
-        return gauss_markov_avar(tau_s, self.sigma, self.tau_c_s)
+        """Its Allan variance at ``tau_s`` (the sampled AR(1) form where ``tau0_s`` is set)."""
+        return float(self.sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(self.tau_c_s), self.tau0_s)
 
     def to_dict(self) -> dict:
         return {
@@ -437,13 +480,25 @@ class NoiseModel:
     selected_by: str
     tau_range_s: tuple
     rate_unit: str = "deg/s"
+    output_filter: tuple = ()
+    white_fitted: float | None = None
+    trust: object = None  # a noise_limits.Trust once the model-free limits are applied
 
     def components(self, tau) -> dict[str, np.ndarray]:
-        """Each term's own Allan deviation at ``tau`` (s): "Q".."R" and "GM1", "GM2", ..."""
+        """Each term's own Allan deviation at ``tau`` (s): "Q".."R", "GM1", "GM2", ... and "LP1", ...
+
+        With an output filter (``output_filter``: Gauss-Markov terms whose τc is at or below the fitted range's
+        first τ, the sensor's band-limited white noise), "N" is the plain white part (``white_fitted``) and
+        "LP1", ... the filtered part, so that the components add up; ``terms["N"]`` is their sum's white level.
+        """
         tau = np.asarray(tau, dtype=float)
         out = {name: np.sqrt(term.value**2 * _SHAPES[name](tau)) for name, term in self.terms.items()}
+        if getattr(self, "output_filter", ()) and "N" in out:
+            out["N"] = np.sqrt((self.white_fitted or 0.0) ** 2 * _SHAPES["N"](tau))
         for k, gm in enumerate(self.gauss_markov, start=1):
             out[f"GM{k}"] = np.sqrt(gm.avar(tau))
+        for k, gm in enumerate(getattr(self, "output_filter", ()), start=1):
+            out[f"LP{k}"] = np.sqrt(gm.avar(tau))
         return out
 
     def adev(self, tau) -> np.ndarray:
@@ -460,6 +515,8 @@ class NoiseModel:
             "candidates": [c.to_dict() for c in self.candidates],
             "selected_by": self.selected_by,
             "tau_range_s": [_plain(self.tau_range_s[0]), _plain(self.tau_range_s[1])],
+            "output_filter": [gm.to_dict() for gm in self.output_filter],
+            **({"trust": self.trust.to_dict()} if self.trust is not None else {}),
         }
 
 
@@ -488,6 +545,7 @@ class Overbound:
     tau_range_s: tuple
     confidence: float
     rate_unit: str = "deg/s"
+    tightness: float | None = None  # the largest ratio of its ADEV to the measured upper bound over the range
 
     def components(self, tau) -> dict[str, np.ndarray]:
         """Each overbound term's own Allan deviation at ``tau`` (s)."""
@@ -505,6 +563,7 @@ class Overbound:
             "inflation": {name: _plain(v) if math.isfinite(v) else None for name, v in self.inflation.items()},
             "tau_range_s": [_plain(self.tau_range_s[0]), _plain(self.tau_range_s[1])],
             "confidence": float(self.confidence),
+            "tightness": _plain(self.tightness),
         }
 
 
@@ -684,6 +743,7 @@ class _Covariance:
     bias_log: np.ndarray  # E[ln σ̂² − ln σ²]
     model: np.ndarray
     edf: np.ndarray
+    log_cov: np.ndarray | None = None  # the log-scale covariance without the model discrepancy
 
 
 class _Problem:
@@ -700,14 +760,17 @@ class _Problem:
         self.edf_table = _edf_table(one.m, self.n_phase, one.overlapping) if edf_table is None else edf_table
         self.spectral = _Spectral(self.tau, fs, one.n_terms) if spectral else None
         self.columns = {name: _SHAPES[name](self.tau) for name in TERM_NAMES}
-        lo, hi = self.tau[0], self.tau[-1]
-        grid_lo, grid_hi = 2.0 * lo, hi * GM_TAU_C_MAX_SHARE
+        self.tau0 = 1.0 / fs
+        record_s = self.n_phase / fs
+        grid_lo, grid_hi = GM_TAU_C_MIN_SHARE * self.tau0, record_s * GM_TAU_C_MAX_SHARE
         if grid_hi > grid_lo:
             count = max(int(_GM_GRID_PER_DECADE * math.log10(grid_hi / grid_lo)) + 1, 2)
             self.tc_grid = np.geomspace(grid_lo, grid_hi, count)
         else:
             self.tc_grid = np.array([])
         self.tc_bounds = (grid_lo, grid_hi)
+        #: Model discrepancy: a variance ε² of ln σ² per fitted point, added to the sampling covariance (0: none).
+        self.discrepancy = 0.0
 
     @functools.cached_property
     def bias_table(self) -> np.ndarray:
@@ -717,7 +780,7 @@ class _Problem:
     def parts(self, fit: _Fit) -> dict[str, np.ndarray]:
         parts = {name: fit.coefficients[name] * self.columns[name] for name in fit.terms}
         for k, (variance, tau_c) in enumerate(fit.gms):
-            parts[f"GM{k + 1}"] = variance * _gm_shape(self.tau, tau_c)
+            parts[f"GM{k + 1}"] = variance * _gm_shape(self.tau, tau_c, self.tau0)
         return parts
 
     def covariance(self, fit: _Fit):
@@ -733,11 +796,18 @@ class _Problem:
         psd = self.spectral.psd(fit.coefficients, fit.gms)
         rho = self.spectral.correlation(psd)
         sd = model * np.sqrt(2.0 / edf)
-        chol = _cholesky(rho * np.outer(sd, sd))
+        eps2 = self.discrepancy
+        chol = _cholesky(rho * np.outer(sd, sd) + np.diag(eps2 * model**2))
         sd_log = np.sqrt(scipy.special.polygamma(1, edf / 2.0))
-        chol_log = _cholesky(rho * np.outer(sd_log, sd_log))
+        log_cov = rho * np.outer(sd_log, sd_log)
+        chol_log = _cholesky(log_cov + eps2 * np.eye(log_cov.shape[0]))
         bias_log = _for_alpha(self.bias_table, alpha)
-        return _Covariance(chol, chol_log, bias_log, model, edf)
+        return _Covariance(chol, chol_log, bias_log, model, edf, log_cov)
+
+    def log_residual(self, fit: _Fit, cov: "_Covariance") -> np.ndarray:
+        """ln σ̂² − E[ln σ̂²] under ``fit`` at the fitted points (unwhitened)."""
+        model = np.maximum(sum(self.parts(fit).values()), np.finfo(float).tiny)
+        return np.log(self.avar) - cov.bias_log - np.log(model)
 
     def refine(self, start: _Fit, cov: "_Covariance") -> tuple[_Fit, np.ndarray, np.ndarray]:
         """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""
@@ -752,7 +822,7 @@ class _Problem:
             upper.append(math.log(1e3 * cap))
         gm_caps = []
         for variance, tau_c in start.gms:
-            cap = float(np.min(self.avar / np.maximum(_gm_shape(self.tau, tau_c), 1e-300)))
+            cap = float(np.min(self.avar / np.maximum(_gm_shape(self.tau, tau_c, self.tau0), 1e-300)))
             gm_caps.append(cap)
             theta0.append(math.log(max(variance, 1e-3 * cap)))
             lower.append(math.log(1e-10 * cap))
@@ -771,7 +841,7 @@ class _Problem:
             gv = np.exp(theta[n_t:n_t + n_g])
             gt = np.exp(theta[n_t + n_g:])
             cols = [c[k] * self.columns[t] for k, t in enumerate(terms)]
-            gshape = [_gm_shape(self.tau, tc) for tc in gt]
+            gshape = [_gm_shape(self.tau, tc, self.tau0) for tc in gt]
             cols += [gv[g] * gshape[g] for g in range(n_g)]
             model = np.maximum(np.sum(cols, axis=0), np.finfo(float).tiny)
             return cols, gv, gt, model
@@ -782,7 +852,7 @@ class _Problem:
         def jacobian(theta):
             cols, gv, gt, model = pieces(theta)
             d = [col / model for col in cols]
-            d += [gv[g] * _gm_dshape_dlog_tc(self.tau, gt[g]) / model for g in range(n_g)]
+            d += [gv[g] * _gm_dshape_dlog_tc(self.tau, gt[g], self.tau0) / model for g in range(n_g)]
             return -solve(np.column_stack(d))
 
         result = scipy.optimize.least_squares(residual, theta0, jac=jacobian, bounds=(lower, upper), method="trf",
@@ -806,15 +876,15 @@ class _Problem:
             return _Fit(terms, dict(zip(terms, c)), [], chi2)
         if self.tc_grid.size == 0:
             return _Fit(terms, {name: 0.0 for name in terms}, [], math.inf)
-        gm_cols = {tc: chol @ _gm_shape(self.tau, tc) for tc in self.tc_grid}
+        gm_cols = {tc: chol @ _gm_shape(self.tau, tc, self.tau0) for tc in self.tc_grid}
 
         def objective(tcs):
             cols = base + [gm_cols[tc] if tc in gm_cols else
-                           chol @ _gm_shape(self.tau, tc) for tc in tcs]
+                           chol @ _gm_shape(self.tau, tc, self.tau0) for tc in tcs]
             return _nnls(np.column_stack(cols), y)
 
         best = (math.inf, None)
-        grid = self.tc_grid if n_gm == 1 else self.tc_grid[::2]
+        grid = self.tc_grid if n_gm == 1 else self.tc_grid[::2] if n_gm == 2 else self.tc_grid[::3]
         for tcs in itertools.combinations(grid, n_gm):
             if n_gm > 1 and any(b / a < _GM_SEPARATION for a, b in zip(tcs, tcs[1:])):
                 continue
@@ -901,6 +971,29 @@ def _nnls(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
     return c / norms, float(residual**2)
 
 
+#: The model discrepancy ε (sd of ln σ² per point) is estimated only where χ²/dof exceeds this.
+DISCREPANCY_CHI2_RATIO = 2.0
+
+
+def _discrepancy(residual: np.ndarray, log_cov: np.ndarray, dof: int) -> float:
+    """ε² ≥ 0 with r'(C + ε²I)⁻¹r = dof (0 where χ² ≤ ``DISCREPANCY_CHI2_RATIO`` × dof already)."""
+    dof = max(int(dof), 1)
+    lam, q = np.linalg.eigh(log_cov)
+    lam = np.maximum(lam, 1e-300)
+    w = (q.T @ residual) ** 2
+
+    def chi2(e2):
+        return float(np.sum(w / (lam + e2)))
+
+    if chi2(0.0) <= DISCREPANCY_CHI2_RATIO * dof:
+        return 0.0
+    lo, hi = 1e-12, max(float(np.sum(w)) / dof, 1e-10) * 4.0
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if chi2(mid) > dof else (lo, mid)
+    return hi
+
+
 def _candidate_name(terms: tuple, n_gm: int) -> str:
     return "+".join(list(terms) + [f"GM{k + 1}" for k in range(n_gm)])
 
@@ -946,7 +1039,7 @@ def fit_selected_model(
     *,
     fs: float,
     candidates=None,
-    max_gauss_markov: int = 2,
+    max_gauss_markov: int = 3,
     rate_unit: str = "deg/s",
     tau_range_s="auto",
 ) -> NoiseModel:
@@ -965,8 +1058,8 @@ def fit_selected_model(
         N plus every subset of {Q, B, K, R} that has K wherever it has R,
         each with 0..``max_gauss_markov`` Gauss-Markov processes (36 models
         for 2).
-    max_gauss_markov : int, default 2
-        Most Gauss-Markov processes in a candidate (0, 1 or 2).
+    max_gauss_markov : int, default 3
+        Most Gauss-Markov processes in a candidate (0 to 3).
     rate_unit : str, default "deg/s"
         Unit of the rate the ADEV was computed from ("deg/s", "rad/s",
         "m/s²"); only names the term units (Q in U·s, N in U·√s, ...).
@@ -982,15 +1075,15 @@ def fit_selected_model(
     ------
     ImucharError
         Not an AllanResult, several channels, fewer than 3 τ points, a bad
-        candidate or ``max_gauss_markov`` outside 0..2.
+        candidate or ``max_gauss_markov`` outside 0..3.
     """
     fs = positive_number(fs, "fit_selected_model: fs [Hz]")
     if isinstance(result, AllanResult) and result.adev.ndim != 1:
         raise ImucharError(
             f"fit_selected_model: the Allan result has {result.n_channels} channels; pass result.channel(i)"
         )
-    if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 2):
-        raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1 or 2, got {max_gauss_markov!r}")
+    if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 3):
+        raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1, 2 or 3, got {max_gauss_markov!r}")
     full, _ = _one_channel(result, None)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     specs = _parse_candidates(candidates, int(max_gauss_markov))
@@ -1010,27 +1103,35 @@ def fit_selected_model(
     weights = problem.avar * np.sqrt(2.0 / problem.edf_data)
     c, _ = _nnls(np.column_stack([problem.columns[t] / weights for t in pilot_terms]), problem.avar / weights)
     pilot = _Fit(pilot_terms, dict(zip(pilot_terms, c)), [], math.inf)
-    pilot_gm = 1 if int(max_gauss_markov) >= 1 and problem.tc_grid.size else 0
+    pilot_gm = min(int(max_gauss_markov), 2) if problem.tc_grid.size else 0
     for _ in range(2):
+        cov = problem.covariance(_nonzero(pilot))
+        pilot, _, _ = problem.refine(problem.fit(pilot_terms, pilot_gm, cov.chol), cov)
+    # Model discrepancy (the output chain's shape, a periodic line, a drift: what no candidate is): where the fullest
+    # model's χ² exceeds its degrees of freedom, a variance ε² per point that brings χ²/dof to 1 is added (a
+    # method-of-moments random effect, DerSimonian and Laird 1986), so that no τ range's sampling precision alone
+    # decides the fit; on a record the model describes, ε² = 0 and nothing changes.
+    for _ in range(2):
+        cov = problem.covariance(_nonzero(pilot))
+        eps2 = _discrepancy(problem.log_residual(pilot, cov), cov.log_cov,
+                            problem.tau.size - len(pilot_terms) - 2 * pilot_gm)
+        if eps2 <= problem.discrepancy * 1.05:
+            break
+        problem.discrepancy = eps2
         cov = problem.covariance(_nonzero(pilot))
         pilot, _, _ = problem.refine(problem.fit(pilot_terms, pilot_gm, cov.chol), cov)
     common = problem.covariance(_nonzero(pilot))
 
     n = problem.tau.size
-    scored, at_edge = [], []
+    scored = []
     for terms, n_gm in specs:
         k = len(terms) + 2 * n_gm
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        entry = (fit.chi2 + _penalty(terms, n_gm), fit, terms, n_gm, k)
-        if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
-            at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
-        else:
-            scored.append(entry)
-    n_at_edge = len(at_edge)
-    if not scored:  # only candidates whose τc sits at the range's edge (a user's list of Gauss-Markov models)
-        scored, n_at_edge = at_edge, 0
+        # A τc at its range's edge is kept (τ0/5: white; a third of the record: a random walk over it); the penalty
+        # of its two parameters then prefers N or K, which say the same with one.
+        scored.append((fit.chi2 + _penalty(terms, n_gm), fit, terms, n_gm, k))
     if not scored:
         raise ImucharError(
             f"fit_selected_model: every candidate has as many parameters as the {n} τ points fitted; "
@@ -1061,17 +1162,48 @@ def fit_selected_model(
         half = 0.5 * z * sd[j]
         model_terms[name] = ModelTerm(median * _mean_factor(0.5 * sd[j]), median * _exp(-half), median * _exp(half),
                                       units[name])
-    gm_terms = []
+    gm_terms, filter_terms, short = [], [], []
     n_t = len(terms)
+    tau0 = 1.0 / fs
     for g, (variance, tau_c) in enumerate(fit.gms):
         if f"GM{g}" in fit.at_floor:
             continue
         sigma = math.sqrt(variance)
         half, spread = 0.5 * z * sd[n_t + g], z * sd[n_t + n_gm + g]
-        gm_terms.append(GaussMarkovTerm(
-            sigma * _mean_factor(0.5 * sd[n_t + g]), sigma * _exp(-half), sigma * _exp(half),
-            tau_c * _mean_factor(sd[n_t + n_gm + g]), tau_c * _exp(-spread), tau_c * _exp(spread), units["B"],
-        ))
+        # A correlation time at or below the fitted range's first τ: white noise band-limited by the output chain.
+        is_filter = tau_c <= float(one.tau_s[0]) * (1 + 1e-9)
+        factor_s, factor_t = (1.0, 1.0) if is_filter else (_mean_factor(0.5 * sd[n_t + g]), _mean_factor(sd[n_t + n_gm + g]))
+        term = GaussMarkovTerm(sigma * factor_s, sigma * _exp(-half), sigma * _exp(half),
+                               tau_c * factor_t, tau_c * _exp(-spread), tau_c * _exp(spread), units["B"], tau0)
+        (filter_terms if is_filter else gm_terms).append(term)
+        if is_filter:
+            short.append(g)
+    white_fitted = None
+    if short:
+        # N is the white level where the −½ slope holds: the plain white N² plus each band-limited white's
+        # s²·τ0(1+φ)/(1−φ); its interval by the delta method on the joint covariance of the log parameters.
+        grad = np.zeros(sd.size)
+        level = 0.0
+        if "N" in terms and "N" not in fit.at_floor:
+            j = terms.index("N")
+            level += fit.coefficients["N"]
+            grad[j] = fit.coefficients["N"]
+            white_fitted = math.sqrt(fit.coefficients["N"])
+        else:
+            white_fitted = 0.0
+        for g in short:
+            variance, tau_c = fit.gms[g]
+            w = ar1_white_level(tau_c, tau0)
+            h = 1e-4
+            dw = (ar1_white_level(tau_c * math.exp(h), tau0) - ar1_white_level(tau_c * math.exp(-h), tau0)) / (2 * h)
+            level += variance * w
+            grad[n_t + g] = variance * w
+            grad[n_t + n_gm + g] = variance * dw
+        grad /= level
+        sd_level = math.sqrt(max(float(grad @ param_cov @ grad), 0.0))
+        median, half = math.sqrt(level), 0.5 * z * sd_level
+        model_terms["N"] = ModelTerm(median * _mean_factor(0.5 * sd_level), median * _exp(-half), median * _exp(half),
+                                     units["N"])
 
     # Normalised residuals on every τ of the range (the fit used a thinned grid).
     parts_all = every.parts(fit)
@@ -1085,7 +1217,7 @@ def fit_selected_model(
     ranked = sorted(scored, key=lambda s: s[0])
     runner = ranked[1] if len(ranked) > 1 else None
     name = _candidate_name(terms, n_gm)
-    dropped = len(model_terms) < len(terms) or len(gm_terms) < n_gm
+    dropped = len(model_terms) < len(terms) or len(gm_terms) + len(filter_terms) < n_gm
     selected_by = (
         f"χ² + {VARIANCE_PENALTY:.2f} per variance ({RAMP_PENALTY:.2f} for the ramp R) and {TAU_C_PENALTY:.2f} per "
         f"correlation time of a GLS fit to ln AVAR on {n} τ points (each added term must pass a likelihood-ratio test "
@@ -1094,20 +1226,74 @@ def fit_selected_model(
         f"({ranked[0][0]:.1f}"
         + (f"; next {_candidate_name(runner[2], runner[3])} at {runner[0]:.1f}" if runner else "")
         + ")"
-        + (f"; {n_at_edge} candidate(s) whose Gauss-Markov τc went to the edge of its range "
-           f"({problem.tc_bounds[0]:.3g}–{problem.tc_bounds[1]:.3g} s) left out, their τc unresolved" if n_at_edge else "")
         + ("; terms fitted to a negligible size dropped" if dropped else "")
         + (f"; {range_note}" if range_note else "")
     )
-    return NoiseModel(
+    # The fitted range: from the lower edge to the last point with at least MIN_FIT_EDF degrees of freedom.
+    in_fit = one.edf >= MIN_FIT_EDF
+    in_fit[:3] = True
+    fitted_one = _subset(one, np.flatnonzero(in_fit))
+    white_shape = None
+    if filter_terms and model_terms.get("N") is not None and model_terms["N"].value > 0:
+        level = math.sqrt(sum(
+            [(white_fitted or 0.0) ** 2] + [gm.sigma**2 * ar1_white_level(gm.tau_c_s, tau0) for gm in filter_terms]))
+        white_shape = ((white_fitted or 0.0) ** 2 / fitted_one.tau_s
+                       + sum(gm.avar(fitted_one.tau_s) for gm in filter_terms)) / level**2
+    model_terms, gm_terms, clipped = _clip_to_curve(fitted_one, model_terms, gm_terms, white_shape)
+    draft = NoiseModel(
         terms=model_terms,
         gauss_markov=tuple(sorted(gm_terms, key=lambda g: g.tau_c_s)),
+        output_filter=tuple(sorted(filter_terms, key=lambda g: g.tau_c_s)),
+        white_fitted=white_fitted,
         fit_quality=quality,
         candidates=candidate_fits,
         selected_by=selected_by,
-        tau_range_s=(float(one.tau_s[0]), float(one.tau_s[-1])),
+        tau_range_s=(float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1])),
         rate_unit=rate_unit,
     )
+    misfit, misfit_tau = noise_limits.band_misfit(fitted_one, draft.adev(fitted_one.tau_s))
+    trust = noise_limits.Trust(noise_limits.trust_level(quality.p_value, misfit, ADEQUATE_P_VALUE), misfit, misfit_tau,
+                               math.sqrt(problem.discrepancy),
+                               noise_limits.curve_limits(fitted_one, white_shape=white_shape), tuple(clipped))
+    return dataclasses.replace(draft, trust=trust)
+
+
+def _clip_to_curve(fitted: AllanResult, model_terms: dict, gm_terms: list, white_shape=None) -> tuple[dict, list, list]:
+    """Every term and interval clipped to the curve's model-free limits over the fitted range (:mod:`noise_limits`)."""
+    limits = noise_limits.curve_limits(fitted, white_shape=white_shape)
+    clipped, out = [], {}
+    for name, term in model_terms.items():
+        value, lower, upper, hit = noise_limits.clip_term(term.value, term.lower, term.upper, limits[name])
+        out[name] = ModelTerm(value, lower, upper, term.unit)
+        if hit:
+            clipped.append(name)
+    gms = []
+    for k, gm in enumerate(gm_terms, start=1):
+        limit = noise_limits.gm_sigma_limit(fitted, _gm_shape(fitted.tau_s, gm.tau_c_s, gm.tau0_s))
+        value, lower, upper, hit = noise_limits.clip_term(gm.sigma, gm.sigma_lower, gm.sigma_upper, limit)
+        gms.append(dataclasses.replace(gm, sigma=value, sigma_lower=lower, sigma_upper=upper))
+        if hit:
+            clipped.append(f"GM{k}")
+    return out, gms, clipped
+
+
+def residuals_on(model: NoiseModel, result: AllanResult) -> NoiseModel:
+    """``model`` with its normalised residuals evaluated on another grid's curve (``result``, one channel).
+
+    The model is fitted on the dense grid; a report that shows an octave or a user's grid gets the residuals of
+    the same model at its own τ (each point's χ² law from its own EDF), so that its panel matches its curve.
+    """
+    full, _ = _one_channel(result, None)
+    low, high = model.tau_range_s
+    inside = (full.tau_s >= low * (1 - 1e-9)) & (full.tau_s <= high * (1 + 1e-9))
+    residuals = np.full(full.tau_s.size, np.nan)
+    if inside.any():
+        avar_model = np.maximum(model.adev(full.tau_s[inside]) ** 2, np.finfo(float).tiny)
+        edf = full.edf[inside]
+        residuals[inside] = scipy.stats.norm.ppf(np.clip(scipy.stats.chi2.cdf(edf * full.avar[inside] / avar_model, edf),
+                                                         1e-12, 1 - 1e-12))
+    residuals.setflags(write=False)
+    return dataclasses.replace(model, fit_quality=dataclasses.replace(model.fit_quality, normalised_residuals=residuals))
 
 
 #: The log-normal mean correction is applied up to this standard deviation of ln(value) (a factor e).
@@ -1194,15 +1380,17 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
         base.append(gm.sigma**2)
         shapes.append(_gm_shape(tau, gm.tau_c_s))
     a = np.column_stack(shapes) / target[:, None]  # relative to the bound: a @ v ≥ 1
-    scale = np.array([max(b, 1e-300) for b in base])
-    scale = np.where(np.array(base) > 0, scale, 1.0 / np.max(a, axis=0))
+    # Each column rescaled by its own size (the variance at which it alone reaches the bound somewhere), so that
+    # every variable is of order one whatever the best fit's values: scaling by the best fit made a K² of 1e-17
+    # a variable of 1e17 and the solver's tolerance then inflated N by hundreds.
+    scale = 1.0 / np.max(a, axis=0)
     a_scaled = a * scale
     bounds = [(b / s, None) for b, s in zip(base, scale)]
     res = scipy.optimize.linprog(a_scaled.sum(axis=0), A_ub=-a_scaled, b_ub=-np.ones(tau.size) * (1 + 1e-9),
                                  bounds=bounds, method="highs")
     if not res.success:
         raise ImucharError(f"overbound: the linear program failed ({res.message}); check the Allan result")
-    v = res.x * scale
+    v = np.maximum(res.x * scale, np.array(base))
     # Guard against solver tolerance: scale everything up to meet every bound exactly.
     worst = float(np.max(1.0 / (a @ v)))
     if worst > 1.0:
@@ -1221,7 +1409,10 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
         sigma = math.sqrt(value)
         gms.append(GaussMarkovTerm(sigma, sigma, sigma, gm.tau_c_s, gm.tau_c_s, gm.tau_c_s, gm.unit))
         inflation[f"GM{k + 1}"] = sigma / gm.sigma
-    return Overbound(terms, tuple(gms), inflation, (float(tau[0]), float(tau[-1])), full.confidence, model.rate_unit)
+    ob_adev = np.sqrt(np.maximum(a @ v, 0.0) * target)
+    tightness = float(np.max(ob_adev / np.sqrt(target)))
+    return Overbound(terms, tuple(gms), inflation, (float(tau[0]), float(tau[-1])), full.confidence, model.rate_unit,
+                     tightness)
 
 
 # --------------------------------------------------------------------------- resolution

@@ -402,6 +402,37 @@ def _reliable_count(slope_se: np.ndarray) -> int:
     return int(unreliable[0]) if unreliable.size else slope_se.size
 
 
+#: The output chain's lower edge: the local slope must be within this of −½ (or within two of its standard errors).
+OUTPUT_CHAIN_SLOPE_TOLERANCE = 0.05
+
+#: ... over at least this span of τ, decades, for the white-noise line to hold there.
+OUTPUT_CHAIN_SPAN_DECADES = 0.25
+
+
+def _output_chain_edge(tau, slope, slope_se, n_reliable: int) -> int | None:
+    """Index of the first τ of a −½ stretch after a start that lies below the white line (None: no such start).
+
+    A sensor that low-pass filters and decimates its output (a MEMS part's output chain) makes successive samples
+    correlated: σ(τ) at the first τ lies below the white-noise line and falls slower than τ^−½ (local slope above
+    −½), then joins the line. The edge is the first reliable τ from which the slope stays within
+    ``OUTPUT_CHAIN_SLOPE_TOLERANCE`` (or two standard errors) of −½ over ``OUTPUT_CHAIN_SPAN_DECADES``. A curve
+    that starts at or below −½ (independent samples, angle quantization) has no such edge.
+    """
+    if n_reliable < 3 or slope[0] <= -0.5 + OUTPUT_CHAIN_SLOPE_TOLERANCE:
+        return None
+    log_tau = np.log10(tau)
+    near = np.abs(slope + 0.5) <= np.maximum(OUTPUT_CHAIN_SLOPE_TOLERANCE, 2.0 * slope_se)
+    for i in range(1, n_reliable):
+        if not near[i]:
+            continue
+        j = i
+        while j + 1 < n_reliable and near[j + 1]:
+            j += 1
+        if log_tau[j] - log_tau[i] >= OUTPUT_CHAIN_SPAN_DECADES * 0.999:
+            return i
+    return None
+
+
 def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> tuple[AllanResult, str | None]:
     """The part of an ADEV curve the IEEE 952 model is applied to, and a note on what was left out.
 
@@ -438,6 +469,18 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
             raise ImucharError(f"tau_range_s={tau_range_s!r}: use 'auto', None or a (low, high) pair in seconds")
         slope, slope_se = _local_slopes(tau, one.adev, one.edf)
         n_reliable = _reliable_count(slope_se)
+        edge = _output_chain_edge(tau, slope, slope_se, n_reliable)
+        if edge is not None and edge > 0:
+            keep = np.arange(tau.size) >= edge
+            if keep.sum() >= 3:
+                below = 1.0 - one.adev[0] * math.sqrt(tau[0]) / (one.adev[edge] * math.sqrt(tau[edge]))
+                note = (
+                    f"τ < {tau[edge]:.4g} s left out: there σ lies below the white-noise line through τ = {tau[edge]:.4g} s "
+                    f"({100 * below:.0f} % at τ = {tau[0]:.3g} s) and falls slower than τ^−½, the mark of the sensor's own "
+                    f"low-pass filter and decimation (correlated samples), which no IEEE 952 term produces; from there the "
+                    f"−½ slope holds to within {OUTPUT_CHAIN_SLOPE_TOLERANCE:g} for a quarter decade"
+                )
+                return _subset(one, keep), note
         falls_at_once = slope[0] <= -0.5 + SLOPE_TOLERANCE
         peak = int(np.argmax(one.adev[:n_reliable])) if n_reliable else 0
         # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points).

@@ -23,7 +23,9 @@ import numpy as np
 import pandas as pd
 
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, uniform_rate
-from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected_model, overbound
+from imuchar_helpers.analysis.noise_limits import BAND_TOLERANCE
+from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected_model, overbound, residuals_on
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.noise_terms import (FitTerms, NoiseTerm, NoiseTerms, SlopeTerms, fit_noise_model, slope_method,
                                                   verdict)
 from imuchar_helpers.analysis.quality import SpikeReport, despike, detect_spikes
@@ -86,6 +88,8 @@ class SensorAllan:
     sampling: str
     spikes: tuple[SpikeReport, ...]
     despiked: bool
+    publish: str = "model"
+    fit_tau_s: tuple | None = None
 
     def axis(self, i: int) -> AllanResult:
         """The 1-D Allan result of axis ``i``."""
@@ -152,6 +156,40 @@ def selected_terms(model, fallback: NoiseTerms, *, resolved=None) -> SelectedTer
                          tau_range_s=tuple(model.tau_range_s), **terms)
 
 
+def slope_published(model, slope: NoiseTerms, *, why: str) -> SelectedTerms:
+    """The slope method's readings published in place of a model (``why``: the manifest chose it, or no model fits).
+
+    Each term keeps the slope method's value and bounds, clipped to the curve's model-free limits over the fitted
+    range where the model computed them, and its method says that it is the slope method's and why.
+    """
+    limits = model.trust.limits if getattr(model, "trust", None) is not None else {}
+    terms = {}
+    for symbol in ("Q", "N", "B", "K", "R"):
+        base = slope.raw(symbol)
+        method = f"slope method, published because {why}"
+        value, lower, upper = base.value, base.lower, base.upper
+        limit = limits.get(symbol)
+        if limit is not None and math.isfinite(limit):
+            upper = limit if upper is None or not math.isfinite(upper) else min(upper, limit)
+            if value is not None:
+                value = min(value, limit)
+                lower = None if lower is None else min(lower, value)
+        terms[symbol] = NoiseTerm(value, lower, upper, base.unit, method, base.reason)
+    return SelectedTerms(units=slope.units, rate_unit=slope.rate_unit, channel=slope.channel, method="slope method",
+                         tau_range_s=tuple(model.tau_range_s), **terms)
+
+
+def publish_reason(model, publish: str) -> str | None:
+    """Why the slope method is published instead of the model on this axis (None: the model is published)."""
+    if publish == "slope":
+        return 'the manifest sets publish = "slope"'
+    trust = getattr(model, "trust", None)
+    if trust is not None and trust.distrusted:
+        return (f"no candidate model follows the curve (its ADEV leaves the measured band by {100 * trust.band_misfit:.0f} % "
+                f"at τ = {trust.band_misfit_tau_s:.3g} s, beyond the {100 * BAND_TOLERANCE:.0f} % allowed)")
+    return None
+
+
 def overbound_terms(bound, published: NoiseTerms) -> OverboundTerms:
     """The overbounding model's N and K (and any other term it has) as :class:`NoiseTerms`.
 
@@ -209,7 +247,8 @@ def on_stated_rate(time_s: np.ndarray, fs_hz: float | None, sampling: str = "res
 
 
 def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None, sampling: str = "index",
-                   taus="dense", robust: bool = False, fs_hz: float | None = None) -> SensorAllan:
+                   taus="dense", robust: bool = False, fs_hz: float | None = None, publish: str = "model",
+                   fit_tau_s=None) -> SensorAllan:
     """Allan deviation, selected noise model, overbound and cross-checks of one sensor's axes.
 
     Parameters
@@ -229,7 +268,18 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
         The run's stated rate, Hz (:func:`stated_rate`): τ, the noise model and the exports'
         rate follow it instead of the time column's mean rate (the times are rescaled to it,
         :func:`on_stated_rate`). Default: the time column's mean rate.
+    publish : {"model", "slope"}
+        What the legacy keys publish: the selected model (the slope method's readings where no model follows the
+        curve), or always the slope method's readings.
+    fit_tau_s : (float, float), optional
+        The τ range the model is fitted on, s (default: found from the data, :func:`analysis_range`).
+
+    The model is fitted on the dense grid whatever ``taus`` is (``taus`` sets the curve shown and exported), so
+    that the published terms do not depend on the grid chosen for display.
     """
+    if publish not in ("model", "slope"):
+        raise ImucharError(f'analyse_sensor: publish = {publish!r}; use "model" or "slope"')
+    fit_range = "auto" if fit_tau_s is None else _fit_range(fit_tau_s)
     values = np.asarray(values, dtype=float)
     values = values[:, None] if values.ndim == 1 else values
     axes = tuple(axes) if axes is not None else ("x", "y", "z")[: values.shape[1]] if values.shape[1] <= 3 else \
@@ -240,23 +290,47 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
         values = np.column_stack([despike(values[:, i], spikes[i].indices) for i in range(len(axes))])
     rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, sampling), values, method=sampling, fs=fs_hz)
     result = allan_deviation(rate, fs, taus=taus, noise_model="auto")
+    dense = result if isinstance(taus, str) and taus == "dense" else allan_deviation(rate, fs, taus="dense", noise_model="auto")
     units = UNITS[sensor]
-    one = [result.channel(i) if result.adev.ndim == 2 else result for i in range(len(axes))]
+    n_axes = len(axes)
+
+    def channels(r):
+        return [r.channel(i) if r.adev.ndim == 2 else r for i in range(n_axes)]
+
+    one, fit_one = channels(result), channels(dense)
     slope = tuple(slope_method(r, units=units) for r in one)
     fit = tuple(fit_noise_model(r, units=units) for r in one)
-    model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor]) for r in one)
-    bound = tuple(overbound(r, m) for r, m in zip(one, model))
-    selected = tuple(selected_terms(m, s, resolved=dominant_symbols(m, r)) for m, s, r in zip(model, slope, one))
+    model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor], tau_range_s=fit_range) for r in fit_one)
+    if dense is not result:
+        model = tuple(residuals_on(m, r) for m, r in zip(model, one))
+    bound = tuple(overbound(r, m) for r, m in zip(fit_one, model))
+    selected = []
+    for m, s, r in zip(model, slope, fit_one):
+        why = publish_reason(m, publish)
+        selected.append(slope_published(m, s, why=why) if why else selected_terms(m, s, resolved=dominant_symbols(m, r)))
+    selected = tuple(selected)
     return SensorAllan(device, sensor, axes, result, slope, fit, model, selected, bound,
-                       tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust)
+                       tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust,
+                       publish, None if fit_tau_s is None else tuple(float(x) for x in fit_tau_s))
 
 
-def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False) -> dict[tuple[str, str], SensorAllan]:
+def _fit_range(fit_tau_s) -> tuple[float, float]:
+    try:
+        low, high = (float(x) for x in fit_tau_s)
+    except (TypeError, ValueError):
+        raise ImucharError(f"fit_tau_s = {fit_tau_s!r}: give [low, high] in seconds, low < high") from None
+    if not (0 < low < high and math.isfinite(high)):
+        raise ImucharError(f"fit_tau_s = {fit_tau_s!r}: give [low, high] in seconds with 0 < low < high")
+    return low, high
+
+
+def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False, publish: str = "model",
+                fit_tau_s=None) -> dict[tuple[str, str], SensorAllan]:
     """:func:`analyse_sensor` for every device and sensor of a run, at the layout's stated rate where it states one."""
     fs_hz = stated_rate(data)
     return {(device, sensor): analyse_sensor(data.time_s, data.values(device, sensor), device=device, sensor=sensor,
                                              axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=robust,
-                                             fs_hz=fs_hz)
+                                             fs_hz=fs_hz, publish=publish, fit_tau_s=fit_tau_s)
             for device in data.devices for sensor in data.sensors(device)}
 
 
@@ -628,6 +702,10 @@ def sensor_metrics(analyses: dict) -> dict:
             entry["fit"] = {key: fit[key].to_dict() for key in keys}
             entry["noise_model"] = analysis.model[i].to_metrics()
             entry["noise_model"]["distrust"] = distrust(analysis.model[i])
+            why = publish_reason(analysis.model[i], analysis.publish)
+            entry["noise_model"]["published"] = {"source": "slope" if why else "model", "reason": why,
+                                                  "publish": analysis.publish,
+                                                  "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
             r = analysis.resolution[i]
             entry["resolution"] = {"lsb": _plain(r.lsb) if r.lsb is not None else None, "unit": r.unit, "levels": int(r.levels),
                                    "noise_to_lsb": None if r.noise_to_lsb is None else _plain(r.noise_to_lsb), "warning": r.warning}

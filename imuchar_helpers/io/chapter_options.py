@@ -9,6 +9,8 @@ run in the manifest, so that ``make report`` reaches them::
     [runs.allan]                 # chapter 02_allan_variance
     taus = "octave"              # "octave", "decade", "dense" or a list of τ in s, e.g. [1, 2, 4, 8]
     robust = true                # replace isolated spikes before the Allan deviation
+    publish = "slope"            # publish the slope method's readings ("model", the default: the selected model)
+    fit_tau_s = [0.1, 1000.0]    # the τ range the model is fitted on, s (default: found from the data)
     sampling = "resample"        # "index" or "resample"
 
     [runs.vibration]             # chapters 03_sine_sweep and 04_random_vibration
@@ -98,6 +100,14 @@ def _taus(value):
     raise ValueError
 
 
+def _tau_pair(value):
+    if isinstance(value, list) and len(value) == 2:
+        low, high = (_number(0.0, strict=True)(v) for v in value)
+        if low < high:
+            return [low, high]
+    raise ValueError
+
+
 def _devices(value):
     if isinstance(value, str) and value.strip():
         return value
@@ -112,6 +122,8 @@ TABLES: dict[str, tuple[tuple[str, ...], dict[str, Option]]] = {
         "taus": Option("dense", '"octave", "decade", "dense" or an increasing list of τ in s', _taus),
         "robust": Option(False, "true or false", _boolean),
         "sampling": Option("index", '"index" or "resample"', _choice("index", "resample")),
+        "publish": Option("model", '"model" or "slope"', _choice("model", "slope")),
+        "fit_tau_s": Option(None, "a pair [low, high] of τ in s, 0 < low < high", _tau_pair),
     }),
     "vibration": (("03_sine_sweep", "04_random_vibration"), {
         "segmentation_device": Option("", "a device name (\"\" for the first with an accelerometer)", _string),
