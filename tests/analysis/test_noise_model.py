@@ -143,12 +143,13 @@ def test_points_under_two_degrees_of_freedom_are_not_fitted_but_get_residuals():
     assert residuals.size == result.tau_s.size and np.isfinite(residuals[-1])
 
 
-def test_a_gauss_markov_whose_correlation_time_runs_to_the_edge_is_left_out():
-    """White noise plus a strong random walk, 1 h: a GM could only mimic K with τc at its longest; N+K wins."""
+def test_a_gauss_markov_at_the_edge_of_its_range_loses_to_the_term_it_mimics():
+    """White noise plus a strong random walk, 1 h: a GM can only mimic K with τc at its longest (a third of the
+    record); it is scored, not dropped, and N+K wins on the penalty of the GM's second parameter."""
     K = 100.0 / 216000
     _, model = _fit(_rate(1.0, K=K, seed=8), candidates=["N+K", "N+GM"])
     assert set(model.terms) == {"N", "K"} and not model.gauss_markov, model.selected_by
-    assert "left out, their τc unresolved" in model.selected_by
+    assert [c.name for c in model.candidates] == ["N+K", "N+GM1"]
     assert model.terms["K"].value == pytest.approx(K, rel=0.4)
 
 
@@ -217,7 +218,7 @@ def test_errors():
         fit_selected_model(two, fs=FS)
     one = two.channel(0)
     with pytest.raises(ImucharError, match="max_gauss_markov"):
-        fit_selected_model(one, fs=FS, max_gauss_markov=3)
+        fit_selected_model(one, fs=FS, max_gauss_markov=4)
     with pytest.raises(ImucharError, match="candidate"):
         fit_selected_model(one, fs=FS, candidates=["N+X"])
     with pytest.raises(ImucharError, match="fs"):

@@ -1,0 +1,121 @@
+"""The noise model on records made the way MEMS parts make them: oversampled, low-pass filtered, decimated, quantized.
+
+Synthetic output-chain records (``make validate`` runs the Monte Carlo; these pin one seed each), the model-free
+limits, the overbound's scaling, and a real ADIS16405 record from ``../shared/data`` (skipped where absent).
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from imuchar_helpers.analysis.allan import allan_deviation
+from imuchar_helpers.analysis.noise import flicker_noise, white_noise
+from imuchar_helpers.analysis.noise_limits import BAND_TOLERANCE, curve_limits
+from imuchar_helpers.analysis.noise_model import ModelTerm, NoiseModel, fit_selected_model, overbound
+from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
+
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+DEG_H = 1.0 / 3600.0
+
+
+def bartlett_chain(hours, *, N, B, fs=100.0, factor=8, taps=15, lsb=None, seed=0):
+    """White + flicker made at ``factor``×fs, a ``taps``-tap Bartlett FIR, decimated to fs, optionally quantized."""
+    rng = np.random.default_rng(seed)
+    n_hi = int(hours * 3600 * fs) * factor
+    fast = white_noise(n_hi, fs * factor, N, rng=rng) + flicker_noise(n_hi, fs * factor, B, rng=rng)
+    h = scipy.signal.windows.bartlett(taps + 2)[1:-1]
+    out = scipy.signal.lfilter(h / h.sum(), 1.0, fast)[::factor]
+    return np.round(out / lsb) * lsb if lsb else out
+
+
+def _one(rate, fs=100.0):
+    return allan_deviation(rate, fs, taus="dense", noise_model="auto")
+
+
+def test_bartlett_output_chain_gives_n_on_the_white_line_and_b_under_the_floor():
+    """1 h, Bartlett ×8 and decimation, quantized at 1 LSB ≈ 0.5 σ: N within 5 %, B within 15 %, and the short-τ
+    region below the white line is left out or modelled, not read as flicker."""
+    N, B = 0.3 / 60, 8.0 * DEG_H
+    rate = bartlett_chain(1.0, N=N, B=B, lsb=0.01, seed=3)
+    result = _one(rate)
+    model = fit_selected_model(result, fs=100.0)
+    assert model.terms["N"].value == pytest.approx(N, rel=0.05), model.selected_by
+    b = model.terms.get("B")
+    floor = float(np.min(result.adev[result.edf >= 20]))  # the flat minimum where the curve is known to ±20 %
+    assert b is None or b.value <= floor / BIAS_INSTABILITY_FACTOR * 1.1
+    assert b is None or b.value == pytest.approx(B, rel=0.15) or model.gauss_markov
+    assert model.trust.level in ("fits", "approximate"), model.trust
+    assert model.trust.band_misfit <= BAND_TOLERANCE
+
+
+def test_published_terms_never_exceed_the_curves_limits():
+    rate = bartlett_chain(0.5, N=0.3 / 60, B=8.0 * DEG_H, seed=4)
+    result = _one(rate)
+    model = fit_selected_model(result, fs=100.0)
+    for name, term in model.terms.items():
+        limit = model.trust.limits[name]
+        assert term.value <= limit * (1 + 1e-12) and term.upper <= limit * (1 + 1e-12), name
+    limits = curve_limits(result)
+    assert limits["B"] == pytest.approx(float(np.min(limits["B"])))  # one number per term
+    assert limits["B"] >= float(np.min(result.adev)) / BIAS_INSTABILITY_FACTOR
+
+
+def test_overbound_is_well_scaled_when_one_term_is_1e9_of_another():
+    """An axis whose K is 1e-9 of its N (in σ at 1 s): the column-scaled programme inflates N by a few, not hundreds."""
+    rng = np.random.default_rng(11)
+    rate = white_noise(360_000, 100.0, 0.3 / 60, rng=rng)
+    result = _one(rate)
+    model = fit_selected_model(result, fs=100.0, candidates=["N"])
+    n = model.terms["N"].value
+    tiny = NoiseModel({"N": model.terms["N"], "K": ModelTerm(1e-9 * n, 1e-9 * n, 1e-9 * n, "deg/s/√s")}, (),
+                      model.fit_quality, model.candidates, model.selected_by, model.tau_range_s)
+    bound = overbound(result, tiny)
+    assert 1.0 <= bound.inflation["N"] < 3.0
+    lo, hi = bound.tau_range_s
+    keep = (result.tau_s >= lo) & (result.tau_s <= hi)
+    ratio = bound.adev(result.tau_s[keep]) / result.upper[keep]
+    assert np.all(ratio >= 1 - 1e-9)
+    assert bound.tightness == pytest.approx(float(np.max(ratio)), rel=1e-6)
+    assert bound.to_metrics()["tightness"] >= 1.0
+
+
+# --------------------------------------------------------------------------- a real ADIS16405
+
+
+ADIS = SHARED / "adis16405_replicates" / "adis16405_imu2_100Hz.csv.gz"
+
+
+@pytest.fixture(scope="module")
+def adis_gyro():
+    if not ADIS.exists():
+        pytest.skip(f"{ADIS} is absent (real ADIS16405 record, read from ../shared/data only)")
+    with gzip.open(ADIS, "rt") as f:
+        data = np.loadtxt(f, delimiter=",", comments="#", skiprows=2, usecols=(1, 2, 3))
+    return data
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_real_adis16405_gyro(adis_gyro, axis):
+    """The Done-when criteria on one real unit: N within 8 % of the −½ line at 1 s, B ≤ floor/0.6643 (+10 %), the
+    model within 25 % of the curve's band over a fitted range that covers 0.5–500 s, overbound densities ≤ 3×."""
+    result = _one(adis_gyro[:, axis])
+    model = fit_selected_model(result, fs=100.0)
+    line_1s = float(np.interp(0.0, np.log(result.tau_s), result.adev))  # σ(1 s)·√1
+    assert model.terms["N"].value == pytest.approx(line_1s, rel=0.08), model.selected_by
+    floor = float(np.min(result.adev[result.edf >= 20]))
+    if "B" in model.terms:
+        assert model.terms["B"].value <= floor / BIAS_INSTABILITY_FACTOR * 1.1
+    low, high = model.tau_range_s
+    assert low <= 0.5 and high >= 500.0
+    assert model.trust.band_misfit <= BAND_TOLERANCE, model.trust
+    bound = overbound(result, model)
+    assert bound.terms["N"].value <= 3.0 * model.terms["N"].value
+    if "K" in bound.terms and "K" in model.terms:
+        assert bound.terms["K"].value <= 3.0 * model.terms["K"].value
+    assert math.isfinite(bound.tightness)
