@@ -8,8 +8,8 @@ fitted range only: below its lower edge the sensor's own filter lowers the curve
 
 A published value and its interval are clipped to these limits (:func:`clip_term`): a number above them
 contradicts the data. How far the model follows the curve is one number, the **band misfit**: the largest
-relative distance of the model's ADEV outside the measured curve's band (lower, upper) over the fitted range
-(0: inside everywhere). :class:`Trust` states it in three levels:
+relative distance of the model's ADEV outside the measured curve's band (lower, upper) over the fitted points
+with at least ``BAND_MIN_EDF`` degrees of freedom (0: inside everywhere). :class:`Trust` states it in three levels:
 
 * ``"fits"``: the χ² test of fit passes (p ≥ 0.01);
 * ``"approximate"``: it does not, but the model stays within ``BAND_TOLERANCE`` (25 %) of the band everywhere: the
@@ -30,6 +30,10 @@ from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
 
 #: The model's ADEV may lie this far (relative) outside the measured 68 % band and still be published as a model.
 BAND_TOLERANCE = 0.25
+
+#: The band misfit is judged on the fitted points with at least this many degrees of freedom: below it the 68 % band
+#: of a single point is wider than ±25 % and a third of a correct model's points lie outside it by chance.
+BAND_MIN_EDF = 10.0
 
 #: Where each IEEE 952 term's line is read: σ_term(τ) = coefficient × τ^slope × factor.
 _LINE = {"Q": (-1.0, math.sqrt(3.0)), "N": (-0.5, 1.0), "K": (0.5, 1.0 / math.sqrt(3.0)), "R": (1.0, 1.0 / math.sqrt(2.0))}

@@ -1251,7 +1251,8 @@ def fit_selected_model(
         tau_range_s=(float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1])),
         rate_unit=rate_unit,
     )
-    misfit, misfit_tau = noise_limits.band_misfit(fitted_one, draft.adev(fitted_one.tau_s))
+    judged = _subset(fitted_one, np.flatnonzero((fitted_one.edf >= noise_limits.BAND_MIN_EDF) | (np.arange(fitted_one.tau_s.size) < 3)))
+    misfit, misfit_tau = noise_limits.band_misfit(judged, draft.adev(judged.tau_s))
     trust = noise_limits.Trust(noise_limits.trust_level(quality.p_value, misfit, ADEQUATE_P_VALUE), misfit, misfit_tau,
                                math.sqrt(problem.discrepancy),
                                noise_limits.curve_limits(fitted_one, white_shape=white_shape), tuple(clipped))
