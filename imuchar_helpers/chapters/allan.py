@@ -123,7 +123,8 @@ def dominant_symbols(model, one: AllanResult) -> set[str]:
         return set()
     names = list(parts)
     winners = np.argmax(np.vstack([parts[n] for n in names]), axis=0)
-    return {names[k] for k in set(winners.tolist())} & set("QNBKR")
+    # The output filter's band-limited white ("LP1", ...) is part of N, whose published level it joins.
+    return {"N" if names[k].startswith("LP") else names[k] for k in set(winners.tolist())} & set("QNBKR")
 
 
 def selected_terms(model, fallback: NoiseTerms, *, resolved=None) -> SelectedTerms:
