@@ -84,7 +84,7 @@ bench: $(STAMP) ## benchmarks (speed ratios measured in one run)
 	@$(PY) bench/bench_noise_model.py
 
 validate: $(STAMP) ## Monte Carlo of the noise model (bias, spread, coverage, Whittle bound), then known records through the build
-	@status=0; $(PY) bench/validate_noise_model.py || status=1; $(PY) bench/validate_report.py || status=1; exit $$status
+	@status=0; $(PY) bench/validate_noise_model.py || status=1; $(PY) bench/validate_real_parts.py || status=1; $(PY) bench/validate_report.py || status=1; exit $$status
 
 lab: $(STAMP) $(REPLICA_STAMP) ## open the notebooks in JupyterLab
 	@$(VENV)/bin/jupyter lab --notebook-dir=. notebooks/

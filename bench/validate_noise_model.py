@@ -49,6 +49,8 @@ class Case:
     K: float = 0.0
     gm_sigma: float = 0.0
     gm_tau_c: float = 0.0
+    chain: str = ""  # the sensor's output chain: "" (independent samples), "bartlett8" or "butter4"
+    lsb: float = 0.0  # the output register's LSB, deg/s (0: not quantized)
 
     def describe(self) -> str:
         parts = []
@@ -70,6 +72,8 @@ class Case:
         return {key.replace("GM1 ", "GM "): value for key, value in limit.items()}
 
     def record(self, n: int, fs: float, seed: int) -> np.ndarray:
+        if self.chain:
+            return output_chain(self, n, fs, seed)
         rng = np.random.default_rng([20261215, seed, sum(map(ord, self.name))])
         rate = white_noise(n, fs, self.N, rng=rng)
         if self.Q:
@@ -84,12 +88,43 @@ class Case:
         return rate
 
 
+def output_chain(case: "Case", n: int, fs: float, seed: int) -> np.ndarray:
+    """A MEMS part's output: the terms made at a higher internal rate, low-pass filtered, decimated, quantized.
+
+    ``bartlett8``: made at 8×fs, a 15-tap Bartlett (triangular) FIR of unit DC gain (Analog Devices parts), every
+    8th sample kept. ``butter4``: made at 4×fs, a 2nd-order Butterworth low-pass at a quarter of the output rate
+    (fs/4, a consumer part's DLPF), every 4th sample kept. Then rounded to ``case.lsb``. The terms' long-τ Allan
+    variance is unchanged (unit DC gain); the first τ fall below the white line.
+    """
+    import scipy.signal
+
+    factor = 8 if case.chain == "bartlett8" else 4
+    fast = Case(case.name, Q=case.Q, N=case.N, B=case.B, K=case.K, gm_sigma=case.gm_sigma,
+                gm_tau_c=case.gm_tau_c).record(n * factor + 64, fs * factor, seed)
+    if case.chain == "bartlett8":
+        h = scipy.signal.windows.bartlett(17)[1:-1]
+        out = scipy.signal.lfilter(h / h.sum(), 1.0, fast)
+    elif case.chain == "butter4":
+        b, a = scipy.signal.butter(2, (fs / 4.0) / (fs * factor / 2.0))
+        out = scipy.signal.lfilter(b, a, fast)
+    else:
+        raise ValueError(f"unknown output chain {case.chain!r}")
+    out = out[64::factor][:n]
+    return np.round(out / case.lsb) * case.lsb if case.lsb else out
+
+
 CASES = (
     Case("white+flicker+RRW", N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
     Case("white+flicker+RRW, K 20", N=0.2 / 60, B=8.0 * DEG_H, K=20.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
     Case("+ Gauss-Markov", N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H, gm_sigma=10.0 * DEG_H,
          gm_tau_c=30.0),
     Case("quantization+white+flicker+RRW", Q=3e-4, N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
+    # Output chains (issue 19): a MEMS-grade gyro whose output noise is about 2 LSB of its register (σ ≈ 0.2 deg/s per
+    # sample after the filter, LSB 0.1 deg/s).
+    Case("Bartlett ×8 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
+         gm_sigma=20.0 * DEG_H, gm_tau_c=50.0, chain="bartlett8", lsb=0.1),
+    Case("Butterworth ×4 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
+         gm_sigma=20.0 * DEG_H, gm_tau_c=50.0, chain="butter4", lsb=0.1),
 )
 
 

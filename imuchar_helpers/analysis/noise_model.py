@@ -124,6 +124,39 @@ stay small, and K's spread is about 20 %, so K of 20–30 deg/h/√h is
 resolved and within 35 % in most records, not all (the validation table
 gives the share).
 
+Real parts: the output chain
+----------------------------
+A MEMS part samples internally at a higher rate, low-pass filters (a Bartlett FIR on Analog Devices parts, a
+low-order IIR "DLPF" on consumer parts), decimates and quantizes: successive output samples are correlated and
+the Allan deviation's first τ lie 10–45 % below the white line N/√τ. Three things make the model read such a curve:
+
+* **The sampled Gauss-Markov process.** Each GM term is the AR(1) sequence x_k = φx_{k−1} + e_k with
+  φ = exp(−τ0/τc), whose Allan variance at τ = mτ0 is exact for every τc (:func:`_ar1_shape`, the GMWM's AR(1)
+  of Guerrier et al. 2013, times two), below τ0 too. τc ranges from τ0/5 (white to 0.7 %) to a third of the
+  record, and a fit at either edge is scored like any other (the penalty of its second parameter then prefers
+  N or K, which say the same with one): no GM candidate is dropped at a grid edge, so sums of up to three GM
+  processes (``max_gauss_markov = 3``; the class a multi-signal GMWM study of six ADIS16405 units selects,
+  Bakalli et al. 2018) are reached. A GM whose τc is at or below the fitted range's first τ is the output
+  chain's band-limited white noise: it is reported under ``output_filter`` and its long-τ white level
+  s²τ0(1+φ)/(1−φ) joins N², so that **N is the white level where the −½ slope holds** (its interval by the
+  delta method on the joint covariance).
+* **The lower edge of the fitted range, found from the curve** (:func:`~imuchar_helpers.analysis.noise_terms.analysis_range`):
+  where σ at the first τ falls slower than τ^−½ (local slope above −½ + 0.05), the points before the first τ
+  from which the slope stays within 0.05 of −½ for a quarter decade are left out: there the part's own filter
+  lowers the curve, a feature of the output chain, not a noise term. The note says where and by how much.
+* **Model discrepancy.** A real curve has features no candidate makes (the exact FIR shape, a periodic line,
+  a temperature drift); with 10⁶ samples the short-τ points are known to 0.1 % and would alone decide the fit.
+  Where the fullest model's χ² exceeds twice its degrees of freedom, a variance ε² of ln σ² per fitted point is
+  added to the sampling covariance, the value that brings that χ² to its degrees of freedom (a method-of-moments
+  random effect, DerSimonian and Laird 1986); selection, fit and intervals then carry it, so intervals include
+  model error. On a record the model describes ε = 0 and nothing changes.
+
+Then every published value and interval is clipped to the curve's model-free limits over the fitted range
+(:mod:`~imuchar_helpers.analysis.noise_limits`: B ≤ floor/0.6643, N, K, Q, R and each GM σ no higher than
+σ(τ) allows at any fitted τ, at the Bonferroni level), and :class:`noise_limits.Trust` says how far the model
+follows the curve ("fits", "approximate", "misfit": beyond 25 % outside the 68 % band, where the chapter
+publishes the slope method's readings instead).
+
 The estimator is of the same family as the GMWM of Guerrier, Skaloud,
 Stebler and Victoria-Feser (2013), whose Haar wavelet variance is half the
 Allan variance for these processes: both match model and empirical
@@ -153,6 +186,11 @@ References
    likelihood ratio tests under nonstandard conditions", JASA 82(398), 1987.
 .. [10] D. J. Finney, "On the distribution of a variate whose logarithm is normally distributed",
    J. R. Statist. Soc. Suppl. 7(2), 1941.
+.. [11] R. DerSimonian, N. Laird, "Meta-analysis in clinical trials", Controlled Clinical Trials 7(3), 1986.
+.. [12] Y. Stebler, S. Guerrier, J. Skaloud, M.-P. Victoria-Feser, "Generalized method of wavelet moments for
+   inertial navigation filter design", IEEE Trans. Aerosp. Electron. Syst. 50(3), 2014.
+.. [13] H. Bakalli, S. Guerrier, M.-P. Victoria-Feser et al., "A multi-signal wavelet variance-based framework
+   for inertial sensor stochastic error modeling", IEEE/ION PLANS 2018.
 """
 
 from __future__ import annotations
@@ -1153,6 +1191,11 @@ def fit_selected_model(
     param_cov = np.linalg.pinv(jac.T @ jac) * max(1.0, chi2 / dof)
     sd = np.sqrt(np.maximum(np.diag(param_cov), 0.0))
     z = float(scipy.stats.norm.ppf(0.5 + one.confidence / 2.0))
+    if problem.discrepancy > 0:
+        # The test of fit is against the sampling error alone: the discrepancy widened the intervals, it does not
+        # make a model that misses the curve pass.
+        whitened = _cholesky(cov.log_cov) @ problem.log_residual(fit, cov)
+        chi2 = float(whitened @ whitened)
 
     model_terms = {}
     for j, name in enumerate(terms):
@@ -1504,6 +1547,8 @@ def detect_resolution(x, *, unit: str) -> Resolution:
 
 #: The Monte Carlo table written by ``make validate`` (bench/validate_noise_model.py).
 VALIDATION_PATH = Path(__file__).resolve().parents[1] / "data" / "noise_model_validation.md"
+#: The real-parts table written by ``bench/validate_real_parts.py`` (three ADIS16405 units and the phone).
+REAL_PARTS_PATH = Path(__file__).resolve().parents[1] / "data" / "real_parts_validation.md"
 
 
 def methods_note() -> str:
@@ -1522,9 +1567,26 @@ def methods_note() -> str:
         "on the edge of its range); the model so chosen is published, its χ² against the measured curve says "
         "whether it fits, and τ ranges where the data leave the model's band are named. The overbound "
         "inflates white noise, random walk and the Gauss-Markov terms just enough to lie above the measured upper "
-        "confidence bound at every τ.\n\n"
+        "confidence bound at every τ (a linear programme with each column scaled by its own size; its tightness, "
+        "the largest ratio of its ADEV to that bound, is published).\n\n"
+        "**Real parts: the output chain.** A MEMS part filters and decimates before its output register, so the "
+        "first τ of its curve lie below the white line. The Gauss-Markov terms are the sampled AR(1) process "
+        "(exact for correlation times below one sample, as in the GMWM of Guerrier et al. 2013 and Stebler et al. "
+        "2014), with τc from a fifth of a sample to a third of the record and up to three of them; one whose τc is "
+        "below the fitted range is the sensor's band-limited white noise, counted in N, which is therefore the "
+        "white level where the −½ slope holds. The fitted range starts where the curve, after falling slower than "
+        "τ^−½, first follows −½ for a quarter decade (the chapter says where). Where no candidate reaches χ²/dof, "
+        "a model-discrepancy variance per point (DerSimonian and Laird 1986) keeps the most precise τ from deciding "
+        "the fit alone and widens the intervals. No published value or interval exceeds the curve's model-free "
+        "limits (B ≤ floor/0.6643; N, K, R no higher than σ(τ) allows); where the model leaves the measured band "
+        "by more than 25 %, the slope method's readings are published, labelled so, with no verdict from the model "
+        "(`noise_model.trust` and `noise_model.published` in metrics.json).\n\n"
     )
+    real = ""
+    if REAL_PARTS_PATH.exists():
+        body = REAL_PARTS_PATH.read_text(encoding="utf-8")
+        real = "\n" + (body.split("\n", 1)[1].lstrip() if body.startswith("# ") else body)
     if VALIDATION_PATH.exists():
         body = VALIDATION_PATH.read_text(encoding="utf-8")
-        return text + body.split("\n", 1)[1].lstrip() if body.startswith("# ") else text + body
+        return (text + body.split("\n", 1)[1].lstrip() if body.startswith("# ") else text + body) + real
     return text + "(The Monte Carlo validation has not been run here: `make validate` writes its table.)\n"

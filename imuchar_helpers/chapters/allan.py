@@ -896,9 +896,26 @@ OVERBOUND_NOTE = (
 )
 
 
+def publish_notes(analyses: dict) -> list[str]:
+    """One sentence per axis whose legacy terms are the slope method's, not the model's, with why; and the fit range."""
+    notes = []
+    for (device, sensor), analysis in analyses.items():
+        for i, axis in enumerate(analysis.axes):
+            why = publish_reason(analysis.model[i], analysis.publish)
+            if why:
+                notes.append(f"{device} {SENSOR_WORD[sensor]} {axis}: its ARW, bias instability and random walk are the "
+                             f"slope method's readings, labelled so in every table and export, because {why}; no "
+                             f"datasheet verdict rests on the model there.")
+        if analysis.fit_tau_s is not None:
+            notes.append(f"{device} {SENSOR_WORD[sensor]}: the model is fitted on τ = {analysis.fit_tau_s[0]:g}–"
+                         f"{analysis.fit_tau_s[1]:g} s, as the manifest's fit_tau_s sets.")
+    return notes
+
+
 def warnings_markdown(analyses: dict) -> str:
     """Blockquotes for every axis whose model does not fit and every resolution warning ('' when there are none)."""
     lines = [f"> **The model does not fit.** {note}" for note in adequacy_notes(analyses)]
+    lines += [f"> **Published from the slope method.** {note}" for note in publish_notes(analyses)]
     for (device, sensor), analysis in analyses.items():
         for axis, r in zip(analysis.axes, analysis.resolution):
             if r.warning:
