@@ -151,7 +151,9 @@ def selected_terms(model, fallback: NoiseTerms, *, resolved=None) -> SelectedTer
             terms[symbol] = NoiseTerm(None, None, _plain(term.upper), base.unit, method + "; bounded, not resolved",
                                       f"{_TERM_WORD[symbol]} is in the model but not resolved; value ≤ upper bound")
         else:
-            terms[symbol] = NoiseTerm(None, None, base.upper, base.unit, method + "; model-free upper bound",
+            limits = model.trust.limits if getattr(model, "trust", None) is not None else {}
+            upper = _plain(limits[symbol]) if symbol in limits else base.upper  # the fitted grid's, not the display's
+            terms[symbol] = NoiseTerm(None, None, upper, base.unit, method + "; model-free upper bound",
                                       f"{_TERM_WORD[symbol]} is not in the selected model; value ≤ the curve's upper bound")
     return SelectedTerms(units=fallback.units, rate_unit=fallback.rate_unit, channel=fallback.channel, method="selected model",
                          tau_range_s=tuple(model.tau_range_s), **terms)
