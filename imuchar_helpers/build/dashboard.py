@@ -69,8 +69,16 @@ def model_fit_text(entry: AxisMetrics | None) -> str:
         return DASH
     p = quality.get("p_value")
     p_text = f"p = {p:.2g}" if isinstance(p, (int, float)) else "p unknown"
+    if model.published_source == "slope":
+        why = "no model follows the curve" if model.distrusted else "as the manifest asks"
+        head = "fits" if quality.get("adequate") else "does NOT fit"
+        return LINE_BREAK.join([f"{head} ({p_text})", f"terms are the slope method's ({why})"])
     if quality.get("adequate"):
         return f"fits ({p_text})"
+    if model.trust_level == "approximate":
+        misfit = (model.extra.get("trust") or {}).get("band_misfit")
+        within = f"within {100 * misfit:.0f} % of the curve's band" if isinstance(misfit, (int, float)) else "close to the curve"
+        return LINE_BREAK.join([f"approximate ({p_text}): {within}", "intervals include the model's error"])
     ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a, b in quality.get("misfit_tau_s") or [])
     distrust = ", ".join(model.extra.get("distrust") or ()) or "any term"
     return LINE_BREAK.join([f"does NOT fit ({p_text})" + (f" at τ = {ranges}" if ranges else ""), f"do not trust {distrust}"])
