@@ -122,9 +122,9 @@ CASES = (
     # Output chains (issue 19): a MEMS-grade gyro whose output noise is about 2 LSB of its register (σ ≈ 0.2 deg/s per
     # sample after the filter, LSB 0.1 deg/s).
     Case("Bartlett ×8 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
-         gm_sigma=20.0 * DEG_H, gm_tau_c=50.0, chain="bartlett8", lsb=0.1),
+         gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="bartlett8", lsb=0.1),
     Case("Butterworth ×4 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
-         gm_sigma=20.0 * DEG_H, gm_tau_c=50.0, chain="butter4", lsb=0.1),
+         gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="butter4", lsb=0.1),
 )
 
 
@@ -137,7 +137,9 @@ class Tally:
 
 def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     n = int(round(hours * 3600 * fs))
-    truth = {"Q": case.Q, "N": case.N, "B": case.B, "K": case.K}
+    # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
+    n_out = math.sqrt(case.N**2 + case.lsb**2 / (12.0 * fs)) if case.lsb else case.N
+    truth = {"Q": case.Q, "N": n_out, "B": case.B, "K": case.K}
     tallies = {name: Tally() for name, value in truth.items() if value}
     if case.gm_sigma:
         tallies["GM σ"] = Tally()
