@@ -146,8 +146,12 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         tallies["GM τc"] = Tally()
     fit_seconds, within, n_adequate, gm_ok, bounds_hold = [], [], 0, 0, []
     selected = collections.Counter()
+    peer_ratios = collections.defaultdict(list)
     for seed in range(seeds):
         rate = case.record(n, fs, seed)
+        for name, value in _peer(rate, fs).items():
+            if truth.get(name):
+                peer_ratios[name].append(value / truth[name])
         result = allan_deviation(rate, fs, taus="dense", noise_model="auto")
         start = time.perf_counter()
         model = fit_selected_model(result, fs=fs)
@@ -185,7 +189,10 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     rows = []
     for name, tally in tallies.items():
         ratio = np.array(tally.ratio)
+        peer = np.array(peer_ratios.get(name, []))
         rows.append({
+            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
+            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
             "term": name,
             "resolved": tally.resolved / seeds,
             "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
@@ -244,6 +251,35 @@ def check(outcomes: list[dict]) -> list[str]:
     return failures
 
 
+def _peer(rate: np.ndarray, fs: float) -> dict[str, float]:
+    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms) when installed."""
+    try:
+        import allan_variance
+    except ImportError:
+        return {}
+    tau, avar = allan_variance.compute_avar(rate, 1.0 / fs)
+    params, _ = allan_variance.estimate_parameters(tau, avar)
+    return {"Q": float(params["quantization"]), "N": float(params["white"]), "B": float(params["flicker"]),
+            "K": float(params["walk"])}
+
+
+def peer_markdown(outcomes: list[dict]) -> list[str]:
+    """The peer table: our bias and spread beside ``allan-variance``'s on the same records (empty without it)."""
+    rows = [(o["case"].name, r) for o in outcomes for r in o["rows"] if math.isfinite(r.get("peer_bias", math.nan))]
+    if not rows:
+        return []
+    lines = ["", "Peer on the same records: the PyPI `allan-variance` estimator (relative-error weighted NNLS of the "
+             "five IEEE 952 terms). |error| is the root-mean-square of estimate/truth − 1.", "",
+             "| case | term | ours bias | ours spread | ours |error| | peer bias | peer spread | peer |error| | ours no larger |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in rows:
+        ours = math.hypot(r["bias"], r["spread"] if math.isfinite(r["spread"]) else 0.0)
+        peer = math.hypot(r["peer_bias"], r["peer_spread"] if math.isfinite(r["peer_spread"]) else 0.0)
+        lines.append(f"| {name} | {r['term']} | {r['bias']:+.1%} | {r['spread']:.1%} | {ours:.1%} | {r['peer_bias']:+.1%} "
+                     f"| {r['peer_spread']:.1%} | {peer:.1%} | {'yes' if ours <= peer else 'no'} |")
+    return lines
+
+
 def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures: list[str]) -> str:
     lines = [
         "# Noise-model validation (Monte Carlo)",
@@ -283,6 +319,7 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         lines.append(f"- **{outcome['case'].name}** ({outcome['case'].describe()}): {checks}; selected most often: "
                      f"{often}; fit with selection {outcome['fit_s']:.2f} s median, {outcome['fit_s_max']:.2f} s max "
                      f"per channel (on a shared machine).")
+    lines += peer_markdown(outcomes)
     lines += ["", "Result: " + ("all targets met." if not failures else "targets missed: " + "; ".join(failures)), ""]
     return "\n".join(lines)
 
