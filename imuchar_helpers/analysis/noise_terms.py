@@ -469,7 +469,8 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
             raise ImucharError(f"tau_range_s={tau_range_s!r}: use 'auto', None or a (low, high) pair in seconds")
         slope, slope_se = _local_slopes(tau, one.adev, one.edf)
         n_reliable = _reliable_count(slope_se)
-        edge = _output_chain_edge(tau, slope, slope_se, n_reliable)
+        peak = int(np.argmax(one.adev[:n_reliable])) if n_reliable else 0
+        edge = _output_chain_edge(tau, slope, slope_se, n_reliable) if peak == 0 else None
         if edge is not None and edge > 0:
             keep = np.arange(tau.size) >= edge
             if keep.sum() >= 3:
@@ -484,7 +485,7 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
         falls_at_once = slope[0] <= -0.5 + SLOPE_TOLERANCE
         peak = int(np.argmax(one.adev[:n_reliable])) if n_reliable else 0
         # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points).
-        falling = np.flatnonzero((np.arange(n_reliable) > peak) & (slope[:n_reliable] <= -0.5 + SLOPE_TOLERANCE))
+        falling = np.flatnonzero((np.arange(n_reliable) > peak) & (np.abs(slope[:n_reliable] + 0.5) <= SLOPE_TOLERANCE))
         if falls_at_once or peak == 0 or falling.size == 0:
             return one, None
         first = int(falling[0])
