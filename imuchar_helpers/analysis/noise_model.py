@@ -134,9 +134,9 @@ the Allan deviation's first τ lie 10–45 % below the white line N/√τ. Three
   φ = exp(−τ0/τc), whose Allan variance at τ = mτ0 is exact for every τc (:func:`_ar1_shape`, the GMWM's AR(1)
   of Guerrier et al. 2013, times two), below τ0 too. τc ranges from τ0/5 (white to 0.7 %) to a third of the
   record, and a fit at either edge is scored like any other (the penalty of its second parameter then prefers
-  N or K, which say the same with one): no GM candidate is dropped at a grid edge, so sums of up to three GM
-  processes (``max_gauss_markov = 3``; the class a multi-signal GMWM study of six ADIS16405 units selects,
-  Bakalli et al. 2018) are reached. A GM whose τc is at or below the fitted range's first τ is the output
+  N or K, which say the same with one): no GM candidate is dropped at a grid edge, so sums of GM processes
+  (two by default, three with ``max_gauss_markov = 3``: the class a multi-signal GMWM study of six ADIS16405
+  units selects, Bakalli et al. 2018) are reached. A GM whose τc is at or below the fitted range's first τ is the output
   chain's band-limited white noise: it is reported under ``output_filter`` and its long-τ white level
   s²τ0(1+φ)/(1−φ) joins N², so that **N is the white level where the −½ slope holds** (its interval by the
   delta method on the joint covariance).
@@ -1077,7 +1077,7 @@ def fit_selected_model(
     *,
     fs: float,
     candidates=None,
-    max_gauss_markov: int = 3,
+    max_gauss_markov: int = 2,
     rate_unit: str = "deg/s",
     tau_range_s="auto",
 ) -> NoiseModel:
@@ -1096,8 +1096,10 @@ def fit_selected_model(
         N plus every subset of {Q, B, K, R} that has K wherever it has R,
         each with 0..``max_gauss_markov`` Gauss-Markov processes (36 models
         for 2).
-    max_gauss_markov : int, default 3
-        Most Gauss-Markov processes in a candidate (0 to 3).
+    max_gauss_markov : int, default 2
+        Most Gauss-Markov processes in a candidate (0 to 3). Three are allowed on request: by default two, since
+        a sum of three slow processes can mimic a flicker floor (one 5 h validation record in ten took
+        N+K+GM1+GM2+GM3 for N+B+K), and on the real ADIS16405 units no axis selected more than two.
     rate_unit : str, default "deg/s"
         Unit of the rate the ADEV was computed from ("deg/s", "rad/s",
         "m/s²"); only names the term units (Q in U·s, N in U·√s, ...).
@@ -1572,7 +1574,7 @@ def methods_note() -> str:
         "**Real parts: the output chain.** A MEMS part filters and decimates before its output register, so the "
         "first τ of its curve lie below the white line. The Gauss-Markov terms are the sampled AR(1) process "
         "(exact for correlation times below one sample, as in the GMWM of Guerrier et al. 2013 and Stebler et al. "
-        "2014), with τc from a fifth of a sample to a third of the record and up to three of them; one whose τc is "
+        "2014), with τc from a fifth of a sample to a third of the record and up to two of them (three on request); one whose τc is "
         "below the fitted range is the sensor's band-limited white noise, counted in N, which is therefore the "
         "white level where the −½ slope holds. The fitted range starts where the curve, after falling slower than "
         "τ^−½, first follows −½ for a quarter decade (the chapter says where). Where no candidate reaches χ²/dof, "
