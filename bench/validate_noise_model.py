@@ -49,6 +49,8 @@ class Case:
     K: float = 0.0
     gm_sigma: float = 0.0
     gm_tau_c: float = 0.0
+    chain: str = ""  # the sensor's output chain: "" (independent samples), "bartlett8" or "butter4"
+    lsb: float = 0.0  # the output register's LSB, deg/s (0: not quantized)
 
     def describe(self) -> str:
         parts = []
@@ -70,6 +72,8 @@ class Case:
         return {key.replace("GM1 ", "GM "): value for key, value in limit.items()}
 
     def record(self, n: int, fs: float, seed: int) -> np.ndarray:
+        if self.chain:
+            return output_chain(self, n, fs, seed)
         rng = np.random.default_rng([20261215, seed, sum(map(ord, self.name))])
         rate = white_noise(n, fs, self.N, rng=rng)
         if self.Q:
@@ -84,12 +88,43 @@ class Case:
         return rate
 
 
+def output_chain(case: "Case", n: int, fs: float, seed: int) -> np.ndarray:
+    """A MEMS part's output: the terms made at a higher internal rate, low-pass filtered, decimated, quantized.
+
+    ``bartlett8``: made at 8×fs, a 15-tap Bartlett (triangular) FIR of unit DC gain (Analog Devices parts), every
+    8th sample kept. ``butter4``: made at 4×fs, a 2nd-order Butterworth low-pass at a quarter of the output rate
+    (fs/4, a consumer part's DLPF), every 4th sample kept. Then rounded to ``case.lsb``. The terms' long-τ Allan
+    variance is unchanged (unit DC gain); the first τ fall below the white line.
+    """
+    import scipy.signal
+
+    factor = 8 if case.chain == "bartlett8" else 4
+    fast = Case(case.name, Q=case.Q, N=case.N, B=case.B, K=case.K, gm_sigma=case.gm_sigma,
+                gm_tau_c=case.gm_tau_c).record(n * factor + 64, fs * factor, seed)
+    if case.chain == "bartlett8":
+        h = scipy.signal.windows.bartlett(17)[1:-1]
+        out = scipy.signal.lfilter(h / h.sum(), 1.0, fast)
+    elif case.chain == "butter4":
+        b, a = scipy.signal.butter(2, (fs / 4.0) / (fs * factor / 2.0))
+        out = scipy.signal.lfilter(b, a, fast)
+    else:
+        raise ValueError(f"unknown output chain {case.chain!r}")
+    out = out[64::factor][:n]
+    return np.round(out / case.lsb) * case.lsb if case.lsb else out
+
+
 CASES = (
     Case("white+flicker+RRW", N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
     Case("white+flicker+RRW, K 20", N=0.2 / 60, B=8.0 * DEG_H, K=20.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
     Case("+ Gauss-Markov", N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H, gm_sigma=10.0 * DEG_H,
          gm_tau_c=30.0),
     Case("quantization+white+flicker+RRW", Q=3e-4, N=0.15 / 60, B=5.0 * DEG_H, K=25.0 / DEG_S_RT_S_TO_DEG_H_RT_H),
+    # Output chains (issue 19): a MEMS-grade gyro whose output noise is about 2 LSB of its register (σ ≈ 0.2 deg/s per
+    # sample after the filter, LSB 0.1 deg/s).
+    Case("Bartlett ×8 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
+         gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="bartlett8", lsb=0.1),
+    Case("Butterworth ×4 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
+         gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="butter4", lsb=0.1),
 )
 
 
@@ -102,15 +137,21 @@ class Tally:
 
 def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     n = int(round(hours * 3600 * fs))
-    truth = {"Q": case.Q, "N": case.N, "B": case.B, "K": case.K}
+    # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
+    n_out = math.sqrt(case.N**2 + case.lsb**2 / (12.0 * fs)) if case.lsb else case.N
+    truth = {"Q": case.Q, "N": n_out, "B": case.B, "K": case.K}
     tallies = {name: Tally() for name, value in truth.items() if value}
     if case.gm_sigma:
         tallies["GM σ"] = Tally()
         tallies["GM τc"] = Tally()
     fit_seconds, within, n_adequate, gm_ok, bounds_hold = [], [], 0, 0, []
     selected = collections.Counter()
+    peer_ratios = collections.defaultdict(list)
     for seed in range(seeds):
         rate = case.record(n, fs, seed)
+        for name, value in _peer(rate, fs).items():
+            if truth.get(name):
+                peer_ratios[name].append(value / truth[name])
         result = allan_deviation(rate, fs, taus="dense", noise_model="auto")
         start = time.perf_counter()
         model = fit_selected_model(result, fs=fs)
@@ -148,7 +189,10 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     rows = []
     for name, tally in tallies.items():
         ratio = np.array(tally.ratio)
+        peer = np.array(peer_ratios.get(name, []))
         rows.append({
+            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
+            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
             "term": name,
             "resolved": tally.resolved / seeds,
             "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
@@ -207,6 +251,35 @@ def check(outcomes: list[dict]) -> list[str]:
     return failures
 
 
+def _peer(rate: np.ndarray, fs: float) -> dict[str, float]:
+    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms) when installed."""
+    try:
+        import allan_variance
+    except ImportError:
+        return {}
+    tau, avar = allan_variance.compute_avar(rate, 1.0 / fs)
+    params, _ = allan_variance.estimate_parameters(tau, avar)
+    return {"Q": float(params["quantization"]), "N": float(params["white"]), "B": float(params["flicker"]),
+            "K": float(params["walk"])}
+
+
+def peer_markdown(outcomes: list[dict]) -> list[str]:
+    """The peer table: our bias and spread beside ``allan-variance``'s on the same records (empty without it)."""
+    rows = [(o["case"].name, r) for o in outcomes for r in o["rows"] if math.isfinite(r.get("peer_bias", math.nan))]
+    if not rows:
+        return []
+    lines = ["", "Peer on the same records: the PyPI `allan-variance` estimator (relative-error weighted NNLS of the "
+             "five IEEE 952 terms). |error| is the root-mean-square of estimate/truth − 1.", "",
+             "| case | term | ours bias | ours spread | ours |error| | peer bias | peer spread | peer |error| | ours no larger |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in rows:
+        ours = math.hypot(r["bias"], r["spread"] if math.isfinite(r["spread"]) else 0.0)
+        peer = math.hypot(r["peer_bias"], r["peer_spread"] if math.isfinite(r["peer_spread"]) else 0.0)
+        lines.append(f"| {name} | {r['term']} | {r['bias']:+.1%} | {r['spread']:.1%} | {ours:.1%} | {r['peer_bias']:+.1%} "
+                     f"| {r['peer_spread']:.1%} | {peer:.1%} | {'yes' if ours <= peer else 'no'} |")
+    return lines
+
+
 def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures: list[str]) -> str:
     lines = [
         "# Noise-model validation (Monte Carlo)",
@@ -246,6 +319,7 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         lines.append(f"- **{outcome['case'].name}** ({outcome['case'].describe()}): {checks}; selected most often: "
                      f"{often}; fit with selection {outcome['fit_s']:.2f} s median, {outcome['fit_s_max']:.2f} s max "
                      f"per channel (on a shared machine).")
+    lines += peer_markdown(outcomes)
     lines += ["", "Result: " + ("all targets met." if not failures else "targets missed: " + "; ".join(failures)), ""]
     return "\n".join(lines)
 

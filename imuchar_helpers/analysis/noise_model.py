@@ -124,6 +124,39 @@ stay small, and K's spread is about 20 %, so K of 20–30 deg/h/√h is
 resolved and within 35 % in most records, not all (the validation table
 gives the share).
 
+Real parts: the output chain
+----------------------------
+A MEMS part samples internally at a higher rate, low-pass filters (a Bartlett FIR on Analog Devices parts, a
+low-order IIR "DLPF" on consumer parts), decimates and quantizes: successive output samples are correlated and
+the Allan deviation's first τ lie 10–45 % below the white line N/√τ. Three things make the model read such a curve:
+
+* **The sampled Gauss-Markov process.** Each GM term is the AR(1) sequence x_k = φx_{k−1} + e_k with
+  φ = exp(−τ0/τc), whose Allan variance at τ = mτ0 is exact for every τc (:func:`_ar1_shape`, the GMWM's AR(1)
+  of Guerrier et al. 2013, times two), below τ0 too. τc ranges from τ0/5 (white to 0.7 %) to a third of the
+  record, and a fit at either edge is scored like any other (the penalty of its second parameter then prefers
+  N or K, which say the same with one): no GM candidate is dropped at a grid edge, so sums of GM processes
+  (two by default, three with ``max_gauss_markov = 3``: the class a multi-signal GMWM study of six ADIS16405
+  units selects, Bakalli et al. 2018) are reached. A GM whose τc is at or below the fitted range's first τ is the output
+  chain's band-limited white noise: it is reported under ``output_filter`` and its long-τ white level
+  s²τ0(1+φ)/(1−φ) joins N², so that **N is the white level where the −½ slope holds** (its interval by the
+  delta method on the joint covariance).
+* **The lower edge of the fitted range, found from the curve** (:func:`~imuchar_helpers.analysis.noise_terms.analysis_range`):
+  where σ at the first τ falls slower than τ^−½ (local slope above −½ + 0.05), the points before the first τ
+  from which the slope stays within 0.05 of −½ for a quarter decade are left out: there the part's own filter
+  lowers the curve, a feature of the output chain, not a noise term. The note says where and by how much.
+* **Model discrepancy.** A real curve has features no candidate makes (the exact FIR shape, a periodic line,
+  a temperature drift); with 10⁶ samples the short-τ points are known to 0.1 % and would alone decide the fit.
+  Where the fullest model's χ² exceeds twice its degrees of freedom, a variance ε² of ln σ² per fitted point is
+  added to the sampling covariance, the value that brings that χ² to its degrees of freedom (a method-of-moments
+  random effect, DerSimonian and Laird 1986); selection, fit and intervals then carry it, so intervals include
+  model error. On a record the model describes ε = 0 and nothing changes.
+
+Then every published value and interval is clipped to the curve's model-free limits over the fitted range
+(:mod:`~imuchar_helpers.analysis.noise_limits`: B ≤ floor/0.6643, N, K, Q, R and each GM σ no higher than
+σ(τ) allows at any fitted τ, at the Bonferroni level), and :class:`noise_limits.Trust` says how far the model
+follows the curve ("fits", "approximate", "misfit": beyond 25 % outside the 68 % band, where the chapter
+publishes the slope method's readings instead).
+
 The estimator is of the same family as the GMWM of Guerrier, Skaloud,
 Stebler and Victoria-Feser (2013), whose Haar wavelet variance is half the
 Allan variance for these processes: both match model and empirical
@@ -153,10 +186,16 @@ References
    likelihood ratio tests under nonstandard conditions", JASA 82(398), 1987.
 .. [10] D. J. Finney, "On the distribution of a variate whose logarithm is normally distributed",
    J. R. Statist. Soc. Suppl. 7(2), 1941.
+.. [11] R. DerSimonian, N. Laird, "Meta-analysis in clinical trials", Controlled Clinical Trials 7(3), 1986.
+.. [12] Y. Stebler, S. Guerrier, J. Skaloud, M.-P. Victoria-Feser, "Generalized method of wavelet moments for
+   inertial navigation filter design", IEEE Trans. Aerosp. Electron. Syst. 50(3), 2014.
+.. [13] H. Bakalli, S. Guerrier, M.-P. Victoria-Feser et al., "A multi-signal wavelet variance-based framework
+   for inertial sensor stochastic error modeling", IEEE/ION PLANS 2018.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import math
@@ -172,8 +211,11 @@ import scipy.optimize
 import scipy.special
 import scipy.stats
 
-from imuchar_helpers.analysis import avar_law
+from imuchar_helpers.analysis import avar_law, noise_limits
 from imuchar_helpers.analysis.allan import AllanResult
+from imuchar_helpers.analysis.resolution import NOISE_LSB_WARNING, Resolution, detect_resolution  # noqa: F401  (re-exported)
+from imuchar_helpers.analysis.noise_shapes import (  # noqa: F401  (re-exported: the closed forms' public home was here)
+    _DISCRETE_TC_LIMIT, _ar1_shape, _gm_dshape_dlog_tc, _gm_shape, ar1_white_level, gauss_markov_avar, precision_limit)
 from imuchar_helpers.analysis.noise_terms import TERM_NAMES, _SHAPES, _UNIT_SYSTEMS, _one_channel, _subset, analysis_range
 from imuchar_helpers.errors import ImucharError, positive_number
 
@@ -195,9 +237,13 @@ _OSC_LIMIT = 6.0
 #: Correlation-time grid of the GM profile, points per decade.
 _GM_GRID_PER_DECADE = 5
 
-#: Largest GM correlation time as a share of the longest τ: the process's maximum (τ ≈ 1.89 τc) and
-#: its turn to −½ must be on the curve, else a GM is only a random walk with one more parameter.
-GM_TAU_C_MAX_SHARE = 0.1
+#: Largest GM correlation time as a share of the record's length: a third of it (beyond, the process is a
+#: random walk over the whole record; near it, K and the GM compete and the penalty prefers K).
+GM_TAU_C_MAX_SHARE = 1.0 / 3.0
+
+#: Smallest GM correlation time as a share of the sample interval τ0: the sampled AR(1) form holds below τ0,
+#: where the process is the output chain's filtered white noise (φ = e⁻⁵ at this edge: white to 0.7 %).
+GM_TAU_C_MIN_SHARE = 0.2
 
 #: Two GM processes must have correlation times at least this factor apart (else they are one).
 _GM_SEPARATION = 3.0
@@ -207,115 +253,6 @@ _ROUNDS = 3
 
 #: Greenhall noise exponents α tabulated for the EDF (white PM 2 … random walk −2), interpolated between.
 _ALPHAS = (2, 1, 0, -1, -2)
-
-
-# --------------------------------------------------------------------------- closed forms
-
-
-def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float) -> np.ndarray:
-    """Allan variance of a first-order Gauss-Markov process (exact closed form).
-
-    ``σ²_A(τ) = (σ τc/τ)²·(2τ/τc − 3 + 4 e^{−τ/τc} − e^{−2τ/τc})`` for a process
-    with autocorrelation ``σ² exp(−|t|/τc)`` (IEEE 952 eq. C.23 with
-    q_c² = 2σ²/τc; El-Sheimy et al. 2008 eq. 10). Evaluated with a series for
-    τ ≪ τc, where the bracket cancels to (2/3)(τ/τc)³.
-
-    Parameters
-    ----------
-    tau_s : array_like
-        τ, s.
-    sigma : float
-        Stationary standard deviation (rate unit).
-    tau_c_s : float
-        Correlation time, s.
-
-    Returns
-    -------
-    numpy.ndarray
-        σ²_A(τ), rate unit squared.
-    """
-    return float(sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s))
-
-
-def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: float = 0.0, K: float = 0.0,
-                    R: float = 0.0, gauss_markov=()) -> dict[str, float]:
-    """The best relative precision any estimator can reach on a record: the Whittle Cramér-Rao bound.
-
-    For a Gaussian record of ``n`` samples at ``fs`` Hz with the given terms
-    (IEEE 952 coefficients in the rate unit: Q in U·s, N in U/√s... as
-    :func:`fit_selected_model` reports them; ``gauss_markov`` a sequence of
-    ``(sigma, tau_c_s)``), the periodogram ordinates at the Fourier
-    frequencies f_j = j·fs/n are asymptotically independent with
-    E = S(f_j) and Var(ln) = 1, so the Fisher information of the log
-    coefficients is Σ_j ∇ln S(f_j) ∇ln S(f_j)ᵀ (Whittle 1953; Brockwell and
-    Davis 1991, sec. 10.8). Its inverse bounds the variance of any unbiased
-    estimator. The two-sided rate spectra are N², B²/(2π f), (K/2π)²/f²,
-    (2π f)²·Q²/fs, R²/(2π f)³ and 2σ²τc/(1 + (2π f τc)²), which give the
-    Allan variances of :data:`_SHAPES` and :func:`gauss_markov_avar`.
-
-    Returns
-    -------
-    dict
-        Standard deviation of ln(estimate/truth) per term present (``"Q"``,
-        ``"N"``, ``"B"``, ``"K"``, ``"R"``, ``"GM1 σ"``, ``"GM1 τc"``, ...): the
-        smallest relative spread of that term.
-
-    Examples
-    --------
-    White noise alone: σ is known to 1/√(2n), whatever its level.
-
-    >>> limit = precision_limit(20_000, 100.0, N=0.01)
-    >>> round(limit["N"] * (2 * 20_000) ** 0.5, 3)
-    1.0
-    """
-    n = int(n)
-    fs = positive_number(fs, "precision_limit: fs [Hz]")
-    if n < 4:
-        raise ImucharError(f"precision_limit: n = {n}; give at least 4 samples")
-    f = np.arange(1, n // 2 + 1) * (fs / n)
-    w = 2.0 * math.pi * f
-    parts = {}
-    if Q:
-        parts["Q"] = w**2 * Q**2 / fs
-    if N:
-        parts["N"] = np.full_like(f, N**2)
-    if B:
-        parts["B"] = B**2 / w
-    if K:
-        parts["K"] = K**2 / w**2
-    if R:
-        parts["R"] = R**2 / w**3
-    tau_parts = {}
-    for g, (sigma, tau_c) in enumerate(gauss_markov, start=1):
-        x = (w * tau_c) ** 2
-        parts[f"GM{g} σ"] = 2.0 * sigma**2 * tau_c / (1.0 + x)
-        tau_parts[f"GM{g} τc"] = parts[f"GM{g} σ"] * (1.0 - x) / (1.0 + x)  # ∂S/∂ln τc
-    if not parts:
-        raise ImucharError("precision_limit: give at least one nonzero term")
-    total = sum(parts.values())
-    gradients = {name: part / total for name, part in (parts | tau_parts).items()}
-    names = list(gradients)
-    g = np.array(list(gradients.values()))
-    information = g @ g.T
-    covariance = np.linalg.pinv(information)
-    # θ = ln(coefficient²) for the variances (ln σ = θ/2), θ = ln τc for a correlation time.
-    return {name: float(math.sqrt(max(covariance[i, i], 0.0)) * (1.0 if name.endswith("τc") else 0.5))
-            for i, name in enumerate(names)}
-
-
-def _gm_shape(tau: np.ndarray, tau_c: float) -> np.ndarray:
-    x = tau / tau_c
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        bracket = 2.0 * x - 3.0 + 4.0 * np.exp(-x) - np.exp(-2.0 * x)
-        series = (2.0 / 3.0) * x**3 - 0.5 * x**4 + (7.0 / 30.0) * x**5
-        bracket = np.where(x < 1e-2, series, bracket)
-        return bracket / x**2
-
-
-def _gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float) -> np.ndarray:
-    """∂ shape/∂ ln τc, by a central difference on the log scale."""
-    h = 1e-4
-    return (_gm_shape(tau, tau_c * math.exp(h)) - _gm_shape(tau, tau_c * math.exp(-h))) / (2 * h)
 
 
 # --------------------------------------------------------------------------- result types
@@ -345,10 +282,11 @@ class GaussMarkovTerm:
     tau_c_lower_s: float
     tau_c_upper_s: float
     unit: str
+    tau0_s: float | None = None  # the sample interval of the sampled (AR(1)) form; None: continuous time
 
     def avar(self, tau_s) -> np.ndarray:
-        """Its Allan variance at ``tau_s``."""
-        return gauss_markov_avar(tau_s, self.sigma, self.tau_c_s)
+        """Its Allan variance at ``tau_s`` (the sampled AR(1) form where ``tau0_s`` is set)."""
+        return float(self.sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(self.tau_c_s), self.tau0_s)
 
     def to_dict(self) -> dict:
         return {
@@ -437,13 +375,25 @@ class NoiseModel:
     selected_by: str
     tau_range_s: tuple
     rate_unit: str = "deg/s"
+    output_filter: tuple = ()
+    white_fitted: float | None = None
+    trust: object = None  # a noise_limits.Trust once the model-free limits are applied
 
     def components(self, tau) -> dict[str, np.ndarray]:
-        """Each term's own Allan deviation at ``tau`` (s): "Q".."R" and "GM1", "GM2", ..."""
+        """Each term's own Allan deviation at ``tau`` (s): "Q".."R", "GM1", "GM2", ... and "LP1", ...
+
+        With an output filter (``output_filter``: Gauss-Markov terms whose τc is at or below the fitted range's
+        first τ, the sensor's band-limited white noise), "N" is the plain white part (``white_fitted``) and
+        "LP1", ... the filtered part, so that the components add up; ``terms["N"]`` is their sum's white level.
+        """
         tau = np.asarray(tau, dtype=float)
         out = {name: np.sqrt(term.value**2 * _SHAPES[name](tau)) for name, term in self.terms.items()}
+        if getattr(self, "output_filter", ()) and "N" in out:
+            out["N"] = np.sqrt((self.white_fitted or 0.0) ** 2 * _SHAPES["N"](tau))
         for k, gm in enumerate(self.gauss_markov, start=1):
             out[f"GM{k}"] = np.sqrt(gm.avar(tau))
+        for k, gm in enumerate(getattr(self, "output_filter", ()), start=1):
+            out[f"LP{k}"] = np.sqrt(gm.avar(tau))
         return out
 
     def adev(self, tau) -> np.ndarray:
@@ -460,6 +410,8 @@ class NoiseModel:
             "candidates": [c.to_dict() for c in self.candidates],
             "selected_by": self.selected_by,
             "tau_range_s": [_plain(self.tau_range_s[0]), _plain(self.tau_range_s[1])],
+            "output_filter": [gm.to_dict() for gm in self.output_filter],
+            **({"trust": self.trust.to_dict()} if self.trust is not None else {}),
         }
 
 
@@ -488,6 +440,7 @@ class Overbound:
     tau_range_s: tuple
     confidence: float
     rate_unit: str = "deg/s"
+    tightness: float | None = None  # the largest ratio of its ADEV to the measured upper bound over the range
 
     def components(self, tau) -> dict[str, np.ndarray]:
         """Each overbound term's own Allan deviation at ``tau`` (s)."""
@@ -505,26 +458,7 @@ class Overbound:
             "inflation": {name: _plain(v) if math.isfinite(v) else None for name, v in self.inflation.items()},
             "tau_range_s": [_plain(self.tau_range_s[0]), _plain(self.tau_range_s[1])],
             "confidence": float(self.confidence),
-        }
-
-
-@dataclass(frozen=True)
-class Resolution:
-    """Quantization of a channel: LSB (``unit``; None when the data look continuous), levels, noise in LSB."""
-
-    lsb: float | None
-    unit: str
-    levels: int
-    noise_to_lsb: float | None
-    warning: str | None = None
-
-    def to_dict(self) -> dict:
-        return {
-            "lsb": _plain(self.lsb),
-            "unit": self.unit,
-            "levels": int(self.levels),
-            "noise_to_lsb": _plain(self.noise_to_lsb),
-            "warning": self.warning,
+            "tightness": _plain(self.tightness),
         }
 
 
@@ -684,6 +618,7 @@ class _Covariance:
     bias_log: np.ndarray  # E[ln σ̂² − ln σ²]
     model: np.ndarray
     edf: np.ndarray
+    log_cov: np.ndarray | None = None  # the log-scale covariance without the model discrepancy
 
 
 class _Problem:
@@ -700,14 +635,17 @@ class _Problem:
         self.edf_table = _edf_table(one.m, self.n_phase, one.overlapping) if edf_table is None else edf_table
         self.spectral = _Spectral(self.tau, fs, one.n_terms) if spectral else None
         self.columns = {name: _SHAPES[name](self.tau) for name in TERM_NAMES}
-        lo, hi = self.tau[0], self.tau[-1]
-        grid_lo, grid_hi = 2.0 * lo, hi * GM_TAU_C_MAX_SHARE
+        self.tau0 = 1.0 / fs
+        record_s = self.n_phase / fs
+        grid_lo, grid_hi = GM_TAU_C_MIN_SHARE * self.tau0, record_s * GM_TAU_C_MAX_SHARE
         if grid_hi > grid_lo:
             count = max(int(_GM_GRID_PER_DECADE * math.log10(grid_hi / grid_lo)) + 1, 2)
             self.tc_grid = np.geomspace(grid_lo, grid_hi, count)
         else:
             self.tc_grid = np.array([])
         self.tc_bounds = (grid_lo, grid_hi)
+        #: Model discrepancy: a variance ε² of ln σ² per fitted point, added to the sampling covariance (0: none).
+        self.discrepancy = 0.0
 
     @functools.cached_property
     def bias_table(self) -> np.ndarray:
@@ -717,7 +655,7 @@ class _Problem:
     def parts(self, fit: _Fit) -> dict[str, np.ndarray]:
         parts = {name: fit.coefficients[name] * self.columns[name] for name in fit.terms}
         for k, (variance, tau_c) in enumerate(fit.gms):
-            parts[f"GM{k + 1}"] = variance * _gm_shape(self.tau, tau_c)
+            parts[f"GM{k + 1}"] = variance * _gm_shape(self.tau, tau_c, self.tau0)
         return parts
 
     def covariance(self, fit: _Fit):
@@ -733,11 +671,18 @@ class _Problem:
         psd = self.spectral.psd(fit.coefficients, fit.gms)
         rho = self.spectral.correlation(psd)
         sd = model * np.sqrt(2.0 / edf)
-        chol = _cholesky(rho * np.outer(sd, sd))
+        eps2 = self.discrepancy
+        chol = _cholesky(rho * np.outer(sd, sd) + np.diag(eps2 * model**2))
         sd_log = np.sqrt(scipy.special.polygamma(1, edf / 2.0))
-        chol_log = _cholesky(rho * np.outer(sd_log, sd_log))
+        log_cov = rho * np.outer(sd_log, sd_log)
+        chol_log = _cholesky(log_cov + eps2 * np.eye(log_cov.shape[0]))
         bias_log = _for_alpha(self.bias_table, alpha)
-        return _Covariance(chol, chol_log, bias_log, model, edf)
+        return _Covariance(chol, chol_log, bias_log, model, edf, log_cov)
+
+    def log_residual(self, fit: _Fit, cov: "_Covariance") -> np.ndarray:
+        """ln σ̂² − E[ln σ̂²] under ``fit`` at the fitted points (unwhitened)."""
+        model = np.maximum(sum(self.parts(fit).values()), np.finfo(float).tiny)
+        return np.log(self.avar) - cov.bias_log - np.log(model)
 
     def refine(self, start: _Fit, cov: "_Covariance") -> tuple[_Fit, np.ndarray, np.ndarray]:
         """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""
@@ -752,7 +697,7 @@ class _Problem:
             upper.append(math.log(1e3 * cap))
         gm_caps = []
         for variance, tau_c in start.gms:
-            cap = float(np.min(self.avar / np.maximum(_gm_shape(self.tau, tau_c), 1e-300)))
+            cap = float(np.min(self.avar / np.maximum(_gm_shape(self.tau, tau_c, self.tau0), 1e-300)))
             gm_caps.append(cap)
             theta0.append(math.log(max(variance, 1e-3 * cap)))
             lower.append(math.log(1e-10 * cap))
@@ -771,7 +716,7 @@ class _Problem:
             gv = np.exp(theta[n_t:n_t + n_g])
             gt = np.exp(theta[n_t + n_g:])
             cols = [c[k] * self.columns[t] for k, t in enumerate(terms)]
-            gshape = [_gm_shape(self.tau, tc) for tc in gt]
+            gshape = [_gm_shape(self.tau, tc, self.tau0) for tc in gt]
             cols += [gv[g] * gshape[g] for g in range(n_g)]
             model = np.maximum(np.sum(cols, axis=0), np.finfo(float).tiny)
             return cols, gv, gt, model
@@ -782,7 +727,7 @@ class _Problem:
         def jacobian(theta):
             cols, gv, gt, model = pieces(theta)
             d = [col / model for col in cols]
-            d += [gv[g] * _gm_dshape_dlog_tc(self.tau, gt[g]) / model for g in range(n_g)]
+            d += [gv[g] * _gm_dshape_dlog_tc(self.tau, gt[g], self.tau0) / model for g in range(n_g)]
             return -solve(np.column_stack(d))
 
         result = scipy.optimize.least_squares(residual, theta0, jac=jacobian, bounds=(lower, upper), method="trf",
@@ -806,15 +751,15 @@ class _Problem:
             return _Fit(terms, dict(zip(terms, c)), [], chi2)
         if self.tc_grid.size == 0:
             return _Fit(terms, {name: 0.0 for name in terms}, [], math.inf)
-        gm_cols = {tc: chol @ _gm_shape(self.tau, tc) for tc in self.tc_grid}
+        gm_cols = {tc: chol @ _gm_shape(self.tau, tc, self.tau0) for tc in self.tc_grid}
 
         def objective(tcs):
             cols = base + [gm_cols[tc] if tc in gm_cols else
-                           chol @ _gm_shape(self.tau, tc) for tc in tcs]
+                           chol @ _gm_shape(self.tau, tc, self.tau0) for tc in tcs]
             return _nnls(np.column_stack(cols), y)
 
         best = (math.inf, None)
-        grid = self.tc_grid if n_gm == 1 else self.tc_grid[::2]
+        grid = self.tc_grid if n_gm == 1 else self.tc_grid[::2] if n_gm == 2 else self.tc_grid[::3]
         for tcs in itertools.combinations(grid, n_gm):
             if n_gm > 1 and any(b / a < _GM_SEPARATION for a, b in zip(tcs, tcs[1:])):
                 continue
@@ -901,6 +846,29 @@ def _nnls(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
     return c / norms, float(residual**2)
 
 
+#: The model discrepancy ε (sd of ln σ² per point) is estimated only where χ²/dof exceeds this.
+DISCREPANCY_CHI2_RATIO = 2.0
+
+
+def _discrepancy(residual: np.ndarray, log_cov: np.ndarray, dof: int) -> float:
+    """ε² ≥ 0 with r'(C + ε²I)⁻¹r = dof (0 where χ² ≤ ``DISCREPANCY_CHI2_RATIO`` × dof already)."""
+    dof = max(int(dof), 1)
+    lam, q = np.linalg.eigh(log_cov)
+    lam = np.maximum(lam, 1e-300)
+    w = (q.T @ residual) ** 2
+
+    def chi2(e2):
+        return float(np.sum(w / (lam + e2)))
+
+    if chi2(0.0) <= DISCREPANCY_CHI2_RATIO * dof:
+        return 0.0
+    lo, hi = 1e-12, max(float(np.sum(w)) / dof, 1e-10) * 4.0
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if chi2(mid) > dof else (lo, mid)
+    return hi
+
+
 def _candidate_name(terms: tuple, n_gm: int) -> str:
     return "+".join(list(terms) + [f"GM{k + 1}" for k in range(n_gm)])
 
@@ -966,7 +934,9 @@ def fit_selected_model(
         each with 0..``max_gauss_markov`` Gauss-Markov processes (36 models
         for 2).
     max_gauss_markov : int, default 2
-        Most Gauss-Markov processes in a candidate (0, 1 or 2).
+        Most Gauss-Markov processes in a candidate (0 to 3). Three are allowed on request: by default two, since
+        a sum of three slow processes can mimic a flicker floor (one 5 h validation record in ten took
+        N+K+GM1+GM2+GM3 for N+B+K), and on the real ADIS16405 units no axis selected more than two.
     rate_unit : str, default "deg/s"
         Unit of the rate the ADEV was computed from ("deg/s", "rad/s",
         "m/s²"); only names the term units (Q in U·s, N in U·√s, ...).
@@ -982,15 +952,15 @@ def fit_selected_model(
     ------
     ImucharError
         Not an AllanResult, several channels, fewer than 3 τ points, a bad
-        candidate or ``max_gauss_markov`` outside 0..2.
+        candidate or ``max_gauss_markov`` outside 0..3.
     """
     fs = positive_number(fs, "fit_selected_model: fs [Hz]")
     if isinstance(result, AllanResult) and result.adev.ndim != 1:
         raise ImucharError(
             f"fit_selected_model: the Allan result has {result.n_channels} channels; pass result.channel(i)"
         )
-    if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 2):
-        raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1 or 2, got {max_gauss_markov!r}")
+    if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 3):
+        raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1, 2 or 3, got {max_gauss_markov!r}")
     full, _ = _one_channel(result, None)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     specs = _parse_candidates(candidates, int(max_gauss_markov))
@@ -1010,27 +980,35 @@ def fit_selected_model(
     weights = problem.avar * np.sqrt(2.0 / problem.edf_data)
     c, _ = _nnls(np.column_stack([problem.columns[t] / weights for t in pilot_terms]), problem.avar / weights)
     pilot = _Fit(pilot_terms, dict(zip(pilot_terms, c)), [], math.inf)
-    pilot_gm = 1 if int(max_gauss_markov) >= 1 and problem.tc_grid.size else 0
+    pilot_gm = min(int(max_gauss_markov), 2) if problem.tc_grid.size else 0
     for _ in range(2):
+        cov = problem.covariance(_nonzero(pilot))
+        pilot, _, _ = problem.refine(problem.fit(pilot_terms, pilot_gm, cov.chol), cov)
+    # Model discrepancy (the output chain's shape, a periodic line, a drift: what no candidate is): where the fullest
+    # model's χ² exceeds its degrees of freedom, a variance ε² per point that brings χ²/dof to 1 is added (a
+    # method-of-moments random effect, DerSimonian and Laird 1986), so that no τ range's sampling precision alone
+    # decides the fit; on a record the model describes, ε² = 0 and nothing changes.
+    for _ in range(2):
+        cov = problem.covariance(_nonzero(pilot))
+        eps2 = _discrepancy(problem.log_residual(pilot, cov), cov.log_cov,
+                            problem.tau.size - len(pilot_terms) - 2 * pilot_gm)
+        if eps2 <= problem.discrepancy * 1.05:
+            break
+        problem.discrepancy = eps2
         cov = problem.covariance(_nonzero(pilot))
         pilot, _, _ = problem.refine(problem.fit(pilot_terms, pilot_gm, cov.chol), cov)
     common = problem.covariance(_nonzero(pilot))
 
     n = problem.tau.size
-    scored, at_edge = [], []
+    scored = []
     for terms, n_gm in specs:
         k = len(terms) + 2 * n_gm
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)
-        entry = (fit.chi2 + _penalty(terms, n_gm), fit, terms, n_gm, k)
-        if any(not problem.tc_bounds[0] * _TC_EDGE < tau_c < problem.tc_bounds[1] / _TC_EDGE for _, tau_c in fit.gms):
-            at_edge.append(entry)  # its correlation time is not resolved: equivalent to a white or random-walk line
-        else:
-            scored.append(entry)
-    n_at_edge = len(at_edge)
-    if not scored:  # only candidates whose τc sits at the range's edge (a user's list of Gauss-Markov models)
-        scored, n_at_edge = at_edge, 0
+        # A τc at its range's edge is kept (τ0/5: white; a third of the record: a random walk over it); the penalty
+        # of its two parameters then prefers N or K, which say the same with one.
+        scored.append((fit.chi2 + _penalty(terms, n_gm), fit, terms, n_gm, k))
     if not scored:
         raise ImucharError(
             f"fit_selected_model: every candidate has as many parameters as the {n} τ points fitted; "
@@ -1052,6 +1030,11 @@ def fit_selected_model(
     param_cov = np.linalg.pinv(jac.T @ jac) * max(1.0, chi2 / dof)
     sd = np.sqrt(np.maximum(np.diag(param_cov), 0.0))
     z = float(scipy.stats.norm.ppf(0.5 + one.confidence / 2.0))
+    if problem.discrepancy > 0:
+        # The test of fit is against the sampling error alone: the discrepancy widened the intervals, it does not
+        # make a model that misses the curve pass.
+        whitened = _cholesky(cov.log_cov) @ problem.log_residual(fit, cov)
+        chi2 = float(whitened @ whitened)
 
     model_terms = {}
     for j, name in enumerate(terms):
@@ -1061,17 +1044,48 @@ def fit_selected_model(
         half = 0.5 * z * sd[j]
         model_terms[name] = ModelTerm(median * _mean_factor(0.5 * sd[j]), median * _exp(-half), median * _exp(half),
                                       units[name])
-    gm_terms = []
+    gm_terms, filter_terms, short = [], [], []
     n_t = len(terms)
+    tau0 = 1.0 / fs
     for g, (variance, tau_c) in enumerate(fit.gms):
         if f"GM{g}" in fit.at_floor:
             continue
         sigma = math.sqrt(variance)
         half, spread = 0.5 * z * sd[n_t + g], z * sd[n_t + n_gm + g]
-        gm_terms.append(GaussMarkovTerm(
-            sigma * _mean_factor(0.5 * sd[n_t + g]), sigma * _exp(-half), sigma * _exp(half),
-            tau_c * _mean_factor(sd[n_t + n_gm + g]), tau_c * _exp(-spread), tau_c * _exp(spread), units["B"],
-        ))
+        # A correlation time at or below the fitted range's first τ: white noise band-limited by the output chain.
+        is_filter = tau_c <= float(one.tau_s[0]) * (1 + 1e-9)
+        factor_s, factor_t = (1.0, 1.0) if is_filter else (_mean_factor(0.5 * sd[n_t + g]), _mean_factor(sd[n_t + n_gm + g]))
+        term = GaussMarkovTerm(sigma * factor_s, sigma * _exp(-half), sigma * _exp(half),
+                               tau_c * factor_t, tau_c * _exp(-spread), tau_c * _exp(spread), units["B"], tau0)
+        (filter_terms if is_filter else gm_terms).append(term)
+        if is_filter:
+            short.append(g)
+    white_fitted = None
+    if short:
+        # N is the white level where the −½ slope holds: the plain white N² plus each band-limited white's
+        # s²·τ0(1+φ)/(1−φ); its interval by the delta method on the joint covariance of the log parameters.
+        grad = np.zeros(sd.size)
+        level = 0.0
+        if "N" in terms and "N" not in fit.at_floor:
+            j = terms.index("N")
+            level += fit.coefficients["N"]
+            grad[j] = fit.coefficients["N"]
+            white_fitted = math.sqrt(fit.coefficients["N"])
+        else:
+            white_fitted = 0.0
+        for g in short:
+            variance, tau_c = fit.gms[g]
+            w = ar1_white_level(tau_c, tau0)
+            h = 1e-4
+            dw = (ar1_white_level(tau_c * math.exp(h), tau0) - ar1_white_level(tau_c * math.exp(-h), tau0)) / (2 * h)
+            level += variance * w
+            grad[n_t + g] = variance * w
+            grad[n_t + n_gm + g] = variance * dw
+        grad /= level
+        sd_level = math.sqrt(max(float(grad @ param_cov @ grad), 0.0))
+        median, half = math.sqrt(level), 0.5 * z * sd_level
+        model_terms["N"] = ModelTerm(median * _mean_factor(0.5 * sd_level), median * _exp(-half), median * _exp(half),
+                                     units["N"])
 
     # Normalised residuals on every τ of the range (the fit used a thinned grid).
     parts_all = every.parts(fit)
@@ -1085,7 +1099,7 @@ def fit_selected_model(
     ranked = sorted(scored, key=lambda s: s[0])
     runner = ranked[1] if len(ranked) > 1 else None
     name = _candidate_name(terms, n_gm)
-    dropped = len(model_terms) < len(terms) or len(gm_terms) < n_gm
+    dropped = len(model_terms) < len(terms) or len(gm_terms) + len(filter_terms) < n_gm
     selected_by = (
         f"χ² + {VARIANCE_PENALTY:.2f} per variance ({RAMP_PENALTY:.2f} for the ramp R) and {TAU_C_PENALTY:.2f} per "
         f"correlation time of a GLS fit to ln AVAR on {n} τ points (each added term must pass a likelihood-ratio test "
@@ -1094,20 +1108,75 @@ def fit_selected_model(
         f"({ranked[0][0]:.1f}"
         + (f"; next {_candidate_name(runner[2], runner[3])} at {runner[0]:.1f}" if runner else "")
         + ")"
-        + (f"; {n_at_edge} candidate(s) whose Gauss-Markov τc went to the edge of its range "
-           f"({problem.tc_bounds[0]:.3g}–{problem.tc_bounds[1]:.3g} s) left out, their τc unresolved" if n_at_edge else "")
         + ("; terms fitted to a negligible size dropped" if dropped else "")
         + (f"; {range_note}" if range_note else "")
     )
-    return NoiseModel(
+    # The fitted range: from the lower edge to the last point with at least MIN_FIT_EDF degrees of freedom.
+    in_fit = one.edf >= MIN_FIT_EDF
+    in_fit[:3] = True
+    fitted_one = _subset(one, np.flatnonzero(in_fit))
+    white_shape = None
+    if filter_terms and model_terms.get("N") is not None and model_terms["N"].value > 0:
+        level = math.sqrt(sum(
+            [(white_fitted or 0.0) ** 2] + [gm.sigma**2 * ar1_white_level(gm.tau_c_s, tau0) for gm in filter_terms]))
+        white_shape = ((white_fitted or 0.0) ** 2 / fitted_one.tau_s
+                       + sum(gm.avar(fitted_one.tau_s) for gm in filter_terms)) / level**2
+    model_terms, gm_terms, clipped = _clip_to_curve(fitted_one, model_terms, gm_terms, white_shape)
+    draft = NoiseModel(
         terms=model_terms,
         gauss_markov=tuple(sorted(gm_terms, key=lambda g: g.tau_c_s)),
+        output_filter=tuple(sorted(filter_terms, key=lambda g: g.tau_c_s)),
+        white_fitted=white_fitted,
         fit_quality=quality,
         candidates=candidate_fits,
         selected_by=selected_by,
-        tau_range_s=(float(one.tau_s[0]), float(one.tau_s[-1])),
+        tau_range_s=(float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1])),
         rate_unit=rate_unit,
     )
+    judged = _subset(fitted_one, np.flatnonzero((fitted_one.edf >= noise_limits.BAND_MIN_EDF) | (np.arange(fitted_one.tau_s.size) < 3)))
+    misfit, misfit_tau = noise_limits.band_misfit(judged, draft.adev(judged.tau_s))
+    trust = noise_limits.Trust(noise_limits.trust_level(quality.p_value, misfit, ADEQUATE_P_VALUE), misfit, misfit_tau,
+                               math.sqrt(problem.discrepancy),
+                               noise_limits.curve_limits(fitted_one, white_shape=white_shape), tuple(clipped))
+    return dataclasses.replace(draft, trust=trust)
+
+
+def _clip_to_curve(fitted: AllanResult, model_terms: dict, gm_terms: list, white_shape=None) -> tuple[dict, list, list]:
+    """Every term and interval clipped to the curve's model-free limits over the fitted range (:mod:`noise_limits`)."""
+    limits = noise_limits.curve_limits(fitted, white_shape=white_shape)
+    clipped, out = [], {}
+    for name, term in model_terms.items():
+        value, lower, upper, hit = noise_limits.clip_term(term.value, term.lower, term.upper, limits[name])
+        out[name] = ModelTerm(value, lower, upper, term.unit)
+        if hit:
+            clipped.append(name)
+    gms = []
+    for k, gm in enumerate(gm_terms, start=1):
+        limit = noise_limits.gm_sigma_limit(fitted, _gm_shape(fitted.tau_s, gm.tau_c_s, gm.tau0_s))
+        value, lower, upper, hit = noise_limits.clip_term(gm.sigma, gm.sigma_lower, gm.sigma_upper, limit)
+        gms.append(dataclasses.replace(gm, sigma=value, sigma_lower=lower, sigma_upper=upper))
+        if hit:
+            clipped.append(f"GM{k}")
+    return out, gms, clipped
+
+
+def residuals_on(model: NoiseModel, result: AllanResult) -> NoiseModel:
+    """``model`` with its normalised residuals evaluated on another grid's curve (``result``, one channel).
+
+    The model is fitted on the dense grid; a report that shows an octave or a user's grid gets the residuals of
+    the same model at its own τ (each point's χ² law from its own EDF), so that its panel matches its curve.
+    """
+    full, _ = _one_channel(result, None)
+    low, high = model.tau_range_s
+    inside = (full.tau_s >= low * (1 - 1e-9)) & (full.tau_s <= high * (1 + 1e-9))
+    residuals = np.full(full.tau_s.size, np.nan)
+    if inside.any():
+        avar_model = np.maximum(model.adev(full.tau_s[inside]) ** 2, np.finfo(float).tiny)
+        edf = full.edf[inside]
+        residuals[inside] = scipy.stats.norm.ppf(np.clip(scipy.stats.chi2.cdf(edf * full.avar[inside] / avar_model, edf),
+                                                         1e-12, 1 - 1e-12))
+    residuals.setflags(write=False)
+    return dataclasses.replace(model, fit_quality=dataclasses.replace(model.fit_quality, normalised_residuals=residuals))
 
 
 #: The log-normal mean correction is applied up to this standard deviation of ln(value) (a factor e).
@@ -1194,15 +1263,17 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
         base.append(gm.sigma**2)
         shapes.append(_gm_shape(tau, gm.tau_c_s))
     a = np.column_stack(shapes) / target[:, None]  # relative to the bound: a @ v ≥ 1
-    scale = np.array([max(b, 1e-300) for b in base])
-    scale = np.where(np.array(base) > 0, scale, 1.0 / np.max(a, axis=0))
+    # Each column rescaled by its own size (the variance at which it alone reaches the bound somewhere), so that
+    # every variable is of order one whatever the best fit's values: scaling by the best fit made a K² of 1e-17
+    # a variable of 1e17 and the solver's tolerance then inflated N by hundreds.
+    scale = 1.0 / np.max(a, axis=0)
     a_scaled = a * scale
     bounds = [(b / s, None) for b, s in zip(base, scale)]
     res = scipy.optimize.linprog(a_scaled.sum(axis=0), A_ub=-a_scaled, b_ub=-np.ones(tau.size) * (1 + 1e-9),
                                  bounds=bounds, method="highs")
     if not res.success:
         raise ImucharError(f"overbound: the linear program failed ({res.message}); check the Allan result")
-    v = res.x * scale
+    v = np.maximum(res.x * scale, np.array(base))
     # Guard against solver tolerance: scale everything up to meet every bound exactly.
     worst = float(np.max(1.0 / (a @ v)))
     if worst > 1.0:
@@ -1221,97 +1292,18 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
         sigma = math.sqrt(value)
         gms.append(GaussMarkovTerm(sigma, sigma, sigma, gm.tau_c_s, gm.tau_c_s, gm.tau_c_s, gm.unit))
         inflation[f"GM{k + 1}"] = sigma / gm.sigma
-    return Overbound(terms, tuple(gms), inflation, (float(tau[0]), float(tau[-1])), full.confidence, model.rate_unit)
-
-
-# --------------------------------------------------------------------------- resolution
-
-
-#: More distinct values than this share of the samples: the data look continuous.
-_CONTINUOUS_SHARE = 0.2
-
-#: Noise below this many LSB gets a warning.
-NOISE_LSB_WARNING = 2.0
-
-
-def detect_resolution(x, *, unit: str) -> Resolution:
-    """Quantization step (LSB) of a channel, found from its values.
-
-    The distinct values are sorted and merged within a float tolerance
-    (2e-7 of the largest magnitude or 1e-9 of the range, whichever is larger,
-    so codes scaled to units and stored as decimal text or float32 are not
-    split); the LSB is the greatest common step of their
-    differences: the smallest difference, or a unit fraction of it (1/2 .. 1/10),
-    that every difference is an integer multiple of (to 5 %), refined by
-    least squares over all differences. The data look continuous (``lsb``
-    None) when more than 20 % of the samples are distinct values or no common
-    step exists.
-
-    The noise in LSB is the sample-to-sample noise std(Δx)/√2 (insensitive to
-    slow drift) divided by the LSB. Below 2 LSB the quantizer is not a small
-    additive noise (Widrow's q²/12 model needs the signal to span several
-    levels), and the white-noise term N read from the Allan curve is then
-    partly, or mostly, quantization: the ``warning`` says so.
-
-    Parameters
-    ----------
-    x : array_like
-        One channel's samples.
-    unit : str
-        Unit of ``x`` (names the LSB).
-
-    Returns
-    -------
-    Resolution
-    """
-    try:
-        values = np.asarray(x, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ImucharError("detect_resolution: x is not numeric; pass one channel's samples") from None
-    values = values[np.isfinite(values)]
-    if values.size < 3:
-        raise ImucharError(f"detect_resolution: need at least 3 finite samples, got {values.size}")
-    unique = np.unique(values)
-    span = float(unique[-1] - unique[0])
-    if span == 0:
-        return Resolution(None, unit, 1, None, "the channel is constant: no noise to measure")
-    # Float noise: decimal text or float32 storage moves k·LSB by up to ~1e-7 of the magnitude.
-    tolerance = max(1e-9 * span, 2e-7 * float(np.max(np.abs(unique))))
-    gaps = np.diff(unique)
-    keep = np.concatenate([[True], gaps > tolerance])
-    levels_values = unique[keep]
-    levels = int(levels_values.size)
-    noise = float(np.std(np.diff(values)) / math.sqrt(2.0))
-    if levels > _CONTINUOUS_SHARE * values.size or levels < 2:
-        return Resolution(None, unit, int(unique.size), None, None)  # continuous: every distinct value counts
-    diffs = np.diff(levels_values)
-    smallest = float(diffs.min())
-    lsb = None
-    for divisor in range(1, 11):
-        step = smallest / divisor
-        ratio = diffs / step
-        if np.max(np.abs(ratio - np.round(ratio))) < 0.05:
-            k = np.round(ratio)
-            lsb = float(diffs.sum() / k.sum())
-            break
-    if lsb is None:
-        return Resolution(None, unit, levels, None, None)
-    noise_to_lsb = noise / lsb
-    warning = None
-    if noise_to_lsb < NOISE_LSB_WARNING:
-        warning = (
-            f"noise is {noise_to_lsb:.2g} LSB (LSB {lsb:.4g} {unit}, {levels} levels): below {NOISE_LSB_WARNING:g} LSB "
-            f"quantization is not a small added noise, so the white-noise term N from the Allan curve includes the "
-            f"quantizer's own q²/12 per sample (√(1/12) = 0.29 LSB) and, below about 1 LSB, mostly measures the "
-            f"quantizer, not the sensor; treat N as an upper estimate of the sensor's"
-        )
-    return Resolution(lsb, unit, levels, noise_to_lsb, warning)
+    ob_adev = np.sqrt(np.maximum(a @ v, 0.0) * target)
+    tightness = float(np.max(ob_adev / np.sqrt(target)))
+    return Overbound(terms, tuple(gms), inflation, (float(tau[0]), float(tau[-1])), full.confidence, model.rate_unit,
+                     tightness)
 
 
 # --------------------------------------------------------------------------- methods note
 
 #: The Monte Carlo table written by ``make validate`` (bench/validate_noise_model.py).
 VALIDATION_PATH = Path(__file__).resolve().parents[1] / "data" / "noise_model_validation.md"
+#: The real-parts table written by ``bench/validate_real_parts.py`` (three ADIS16405 units and the phone).
+REAL_PARTS_PATH = Path(__file__).resolve().parents[1] / "data" / "real_parts_validation.md"
 
 
 def methods_note() -> str:
@@ -1330,9 +1322,26 @@ def methods_note() -> str:
         "on the edge of its range); the model so chosen is published, its χ² against the measured curve says "
         "whether it fits, and τ ranges where the data leave the model's band are named. The overbound "
         "inflates white noise, random walk and the Gauss-Markov terms just enough to lie above the measured upper "
-        "confidence bound at every τ.\n\n"
+        "confidence bound at every τ (a linear programme with each column scaled by its own size; its tightness, "
+        "the largest ratio of its ADEV to that bound, is published).\n\n"
+        "**Real parts: the output chain.** A MEMS part filters and decimates before its output register, so the "
+        "first τ of its curve lie below the white line. The Gauss-Markov terms are the sampled AR(1) process "
+        "(exact for correlation times below one sample, as in the GMWM of Guerrier et al. 2013 and Stebler et al. "
+        "2014), with τc from a fifth of a sample to a third of the record and up to two of them (three on request); one whose τc is "
+        "below the fitted range is the sensor's band-limited white noise, counted in N, which is therefore the "
+        "white level where the −½ slope holds. The fitted range starts where the curve, after falling slower than "
+        "τ^−½, first follows −½ for a quarter decade (the chapter says where). Where no candidate reaches χ²/dof, "
+        "a model-discrepancy variance per point (DerSimonian and Laird 1986) keeps the most precise τ from deciding "
+        "the fit alone and widens the intervals. No published value or interval exceeds the curve's model-free "
+        "limits (B ≤ floor/0.6643; N, K, R no higher than σ(τ) allows); where the model leaves the measured band "
+        "by more than 25 %, the slope method's readings are published, labelled so, with no verdict from the model "
+        "(`noise_model.trust` and `noise_model.published` in metrics.json).\n\n"
     )
+    real = ""
+    if REAL_PARTS_PATH.exists():
+        body = REAL_PARTS_PATH.read_text(encoding="utf-8")
+        real = "\n" + (body.split("\n", 1)[1].lstrip() if body.startswith("# ") else body)
     if VALIDATION_PATH.exists():
         body = VALIDATION_PATH.read_text(encoding="utf-8")
-        return text + body.split("\n", 1)[1].lstrip() if body.startswith("# ") else text + body
+        return (text + body.split("\n", 1)[1].lstrip() if body.startswith("# ") else text + body) + real
     return text + "(The Monte Carlo validation has not been run here: `make validate` writes its table.)\n"
