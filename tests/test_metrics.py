@@ -27,7 +27,7 @@ from imuchar_helpers.analysis.noise import white_noise
 from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
 from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
-from imuchar_helpers.build.report import merge_metrics
+from imuchar_helpers.build.report import merge_metrics, write_status
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import load_manifest
@@ -57,6 +57,8 @@ def written_run(tmp_path, simple_run):
     slope, fit = slope_method(adev, units="gyro_deg_s").to_dict(), fit_noise_model(adev, units="gyro_deg_s").to_dict()
     allan = ChapterOutputs(out, "02_allan_variance")
     allan.metrics({"devices": {"imu": {"gyro": {"x": slope | {"fit": fit, "spikes": 0}}}}, "allan": {"sampling": "index"}})
+    for chapter in ("01_static_bias", "02_allan_variance"):  # as the build records them: only built chapters are merged
+        write_status(out, chapter, "ok")
     return run, out
 
 

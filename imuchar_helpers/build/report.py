@@ -195,6 +195,8 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
                             f'</span><div class="reason">{html.escape(merge_status["message"])}</div>')
         else:
             metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
+            if metrics_link and (run_dir / "exports").is_dir():  # the filters' files: Kalibr, VINS, ORB-SLAM3, PX4, ...
+                metrics_link += f'<br><a href="{html.escape(run.id)}/exports/">exports/</a>'
         rows.append(
             f"<tr><td><b>{html.escape(run.id)}</b>{tag}<br>{html.escape(run.title)}</td><td>{html.escape(run.kind)}</td>"
             f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td><td>{metrics_link}</td></tr>"
