@@ -28,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.cache_store import process_alive
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json
 
 #: The folder inside a run's report that holds the withdrawn outputs of its failed chapters.
@@ -195,16 +196,6 @@ def kernel_folder() -> str:
     return tempfile.mkdtemp(prefix=f"{KERNEL_PREFIX}{os.getpid()}-")
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def clean_leftovers(out_root: Path, runs) -> list[Path]:
     """Remove the staging folders in ``OUT/<run>/.staging`` (the caller holds OUT's lock, so no chapter of OUT
     runs) and the kernel folders in TMPDIR whose chapter process is gone; returns what was removed."""
@@ -226,7 +217,7 @@ def clean_leftovers(out_root: Path, runs) -> list[Path]:
         names = []
     for name in names:
         match = _KERNEL_DIR.match(name)
-        if match and not _alive(int(match.group(1))):
+        if match and not process_alive(int(match.group(1))):
             shutil.rmtree(tmp / name, ignore_errors=True)
             removed.append(tmp / name)
     return removed

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.cache_store import process_alive
 
 #: The chapters the plan's make runs at once, from the Makefile's JOBS (see :func:`make_jobs`).
 JOBS_ENV = "IMUCHAR_JOBS"
@@ -156,18 +157,4 @@ def _die_with_parent() -> None:
         pass
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except FileNotFoundError:
-        return False
-    except OSError:
-        pass
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass
-    return True
+_alive = process_alive  # the build's name for it (build.py and distributed.py watch their parent make)
