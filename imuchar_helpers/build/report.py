@@ -150,6 +150,7 @@ th { background: #f3f3f3; }
 .reason { color: #b00020; font-size: 12px; }
 footer { color: #666; font-size: 12px; margin-top: 2em; }
 table.data { font-size: 12px; } table.data td { white-space: normal; }
+td code { overflow-wrap: anywhere; }  /* a long recording path wraps instead of pushing the table past the page */
 h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 """
 
