@@ -49,10 +49,11 @@ from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, canonical_json
 from imuchar_helpers.io.reading import check_source
+from imuchar_helpers.io.cache_store import process_alive
 from imuchar_helpers.io.out_folder import check_out, mark_out
 from imuchar_helpers.build.report import PROJECT_ROOT, display_path, read_status, write_status
 from imuchar_helpers.build.freshness import front_page, inconsistent_runs, merge, tidy  # noqa: F401 - the build's steps
-from imuchar_helpers.build.jobs import (JOBS_ENV, MakeJobs, OutLock, _alive, _die_with_parent,  # noqa: F401 - re-exported
+from imuchar_helpers.build.jobs import (JOBS_ENV, MakeJobs, OutLock, _die_with_parent,  # noqa: F401 - re-exported
                                         _jobserver_fds, check_jobs, default_jobs, make_jobs)
 
 NOTEBOOKS = PROJECT_ROOT / "notebooks"
@@ -431,8 +432,6 @@ def stop_kernels() -> None:
 
 def _kernel_manager_class(log: Path | None):
     """Kernels on IPC sockets in a private folder (no TCP ports open), their own output to the chapter's log."""
-    import tempfile
-
     from jupyter_client.manager import AsyncKernelManager
 
     class LocalKernelManager(AsyncKernelManager):
@@ -660,7 +659,7 @@ def _run_plan(planned: Path, jobs: MakeJobs, fds: tuple[int, ...], parent: int) 
     def watch():
         start_ppid = os.getppid()
         while not stop.wait(0.3):
-            if os.getppid() != start_ppid or (parent and not _alive(parent)):
+            if os.getppid() != start_ppid or (parent and not process_alive(parent)):
                 _say("stopping: the make that started this build is gone")
                 halt()
                 return

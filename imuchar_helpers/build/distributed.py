@@ -262,21 +262,13 @@ def stop_descendants() -> None:
             pass
 
 
-def _running(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except (OSError, IndexError):
-        return False
-
-
 def _watch(stop: threading.Event, parent: int) -> None:
     """Set ``stop`` when the make that started this build is gone (or this process was re-parented)."""
-    from imuchar_helpers.build.build import _alive
+    from imuchar_helpers.io.cache_store import process_alive
 
     start_ppid = os.getppid()
     while not stop.wait(0.3):
-        if os.getppid() != start_ppid or (parent and not _alive(parent)):
+        if os.getppid() != start_ppid or (parent and not process_alive(parent)):
             _say("stopping: the make that started this build is gone")
             stop.set()
 

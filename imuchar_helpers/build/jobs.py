@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.io.cache_store import process_alive
 
 #: The chapters the plan's make runs at once, from the Makefile's JOBS (see :func:`make_jobs`).
 JOBS_ENV = "IMUCHAR_JOBS"
@@ -157,4 +156,3 @@ def _die_with_parent() -> None:
         pass
 
 
-_alive = process_alive  # the build's name for it (build.py and distributed.py watch their parent make)

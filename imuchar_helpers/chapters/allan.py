@@ -31,7 +31,6 @@ from imuchar_helpers.analysis.noise_terms import (FitTerms, NoiseTerm, NoiseTerm
 from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, replace_outliers
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # noqa: F401  (clean_run: the notebook's entry)
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.chapters.exports import export_resolution, kalibr_imu_yaml, terms_beyond_params, matlab_accelparams, matlab_gyroparams, matlab_params_script
 from imuchar_helpers.chapters.filter_exports import device_filter_exports
 from imuchar_helpers.chapters.short_record import is_short, length_text, short_record_terms
