@@ -3,7 +3,7 @@
 For each length it writes a synthetic six-channel static record (one IMU,
 gyro in deg/s with white noise, a bias drift and a random walk, accelerometer
 with gravity on z) as a CSV, builds the chosen chapters with the real build
-(``python -m imuchar_helpers.build report``, what ``make report`` runs), and samples every 0.2 s the ``RssAnon`` of every
+(``python -m imuchar_helpers.pipeline report``, what ``make report`` runs), and samples every 0.2 s the ``RssAnon`` of every
 process of the build's process tree (launchers, kernels, nbconvert) from
 ``/proc/<pid>/status``. Pages of the memory-mapped cache are file-backed
 (``RssFile``) and do not count, as the issue's budget says.
@@ -170,7 +170,7 @@ def build(manifest: Path, out: Path, jobs: int, env: dict, root: Path = ROOT) ->
     py = sys.executable
     start = time.perf_counter()
     # What make report runs: the build's one command (lock, plan, the plan's make with -jN, index, summary).
-    command = [py, "-m", "imuchar_helpers.build", "report", "--runs", str(manifest), "--out", str(out)]
+    command = [py, "-m", "imuchar_helpers.pipeline", "report", "--runs", str(manifest), "--out", str(out)]
     out.mkdir(parents=True, exist_ok=True)
     env = dict(env, MAKEFLAGS=f"-j{jobs}")
     process = subprocess.Popen(command, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

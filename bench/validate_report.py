@@ -4,7 +4,7 @@ Seeded synthetic six-channel static records (one IMU, 5 h at 100 Hz by
 default) whose terms are known (gyro: white noise N, flicker B, rate random
 walk K of 20, 25 and 30 deg/h/√h on x, y and z; accelerometer: velocity
 random walk and flicker) are written as CSV with a layout and a manifest,
-built by ``python -m imuchar_helpers.build report`` (what ``make report``
+built by ``python -m imuchar_helpers.pipeline report`` (what ``make report``
 runs; chapter 02 only), and the *published* values are read back from each
 run's ``metrics.json`` through :func:`imuchar_helpers.metrics.read_metrics`:
 ARW, VRW, bias instability and rate random walk with their bounds, against
@@ -101,7 +101,7 @@ def build(manifest: Path, out: Path, jobs: int) -> tuple[int, str]:
     env = dict(os.environ, MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1", JUPYTER_PLATFORM_DIRS="1",
                MAKEFLAGS=f"-j{jobs}")
     env.pop("IMUCHAR_CACHE", None)
-    command = [sys.executable, "-m", "imuchar_helpers.build", "report", "--runs", str(manifest), "--out", str(out)]
+    command = [sys.executable, "-m", "imuchar_helpers.pipeline", "report", "--runs", str(manifest), "--out", str(out)]
     process = subprocess.run(command, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return process.returncode, process.stdout
 

@@ -2,7 +2,7 @@
 
 Every chapter writes plain JSON through :class:`~imuchar_helpers.io.outputs.ChapterOutputs`
 (``metrics/<chapter>.json``, stamped with :data:`FORMAT_VERSION`); the build merges
-them into ``metrics.json`` (:func:`imuchar_helpers.build.report.merge_metrics`).
+them into ``metrics.json`` (:func:`imuchar_helpers.pipeline.report.merge_metrics`).
 Every reader goes through this module: :func:`read_metrics` or :meth:`RunMetrics.from_json`
 check the format version, validate the document against
 ``imuchar_helpers/data/metrics.schema.json`` and return frozen records, so no

@@ -16,7 +16,7 @@ ALLOWED = {
     "analysis": {"foundation"},
     "plotting": {"foundation", "analysis"},
     "chapters": {"foundation", "io", "analysis", "plotting"},
-    "build": {"foundation", "io", "analysis"},  # the chapters run as notebooks, never imported
+    "pipeline": {"foundation", "io", "analysis"},  # the chapters run as notebooks, never imported
     "replica": {"foundation", "io", "analysis"},  # the synthetic-data generator (make data)
     "package": {"foundation"},
 }

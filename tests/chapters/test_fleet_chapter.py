@@ -175,7 +175,7 @@ def test_lot_slug_is_file_safe(name, slug):
 
 
 def test_plan_has_a_lot_target_and_keeps_the_name_out_of_the_makefile(lot_reports):
-    from imuchar_helpers.build.build import plan
+    from imuchar_helpers.pipeline.build import plan
 
     manifest, reports, units = lot_reports
     text = plan(manifest, reports).read_text()
@@ -195,8 +195,8 @@ def test_plan_has_a_lot_target_and_keeps_the_name_out_of_the_makefile(lot_report
 
 @pytest.mark.notebook
 def test_fleet_chapter_executes_and_the_front_page_shows_the_verdict(lot_reports):
-    from imuchar_helpers.build.fleet import run_fleet
-    from imuchar_helpers.build.report import write_index
+    from imuchar_helpers.pipeline.fleet import run_fleet
+    from imuchar_helpers.pipeline.report import write_index
 
     manifest, reports, _ = lot_reports
     folder = reports / "lots" / lot_slug(LOT)
@@ -227,9 +227,9 @@ def test_a_lot_with_nothing_built_still_gives_its_tables(lot_reports):
 
 
 def test_front_page_shows_a_failed_lot_with_its_reason_escaped(lot_reports):
-    from imuchar_helpers.build.build import summary
-    from imuchar_helpers.build.fleet import lot_dir, lot_summary, lots_section
-    from imuchar_helpers.build.report import write_status
+    from imuchar_helpers.pipeline.build import summary
+    from imuchar_helpers.pipeline.fleet import lot_dir, lot_summary, lots_section
+    from imuchar_helpers.pipeline.report import write_status
 
     manifest, reports, _ = lot_reports
     runs = load_manifest(manifest)

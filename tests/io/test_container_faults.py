@@ -245,7 +245,7 @@ def test_a_device_is_refused_by_the_new_readers(tmp_path):
 
 
 def test_zero_dask_workers_fail_at_once_with_one_line(monkeypatch, capsys, tmp_path):
-    from imuchar_helpers.build import build, distributed
+    from imuchar_helpers.pipeline import build, distributed
 
     monkeypatch.delenv("IMUCHAR_DASK_WORKERS", raising=False)
     for value in ("0", "-1", "two"):

@@ -125,7 +125,7 @@ def metrics_problem(path: Path, run_id: str) -> str | None:
 
 def untrusted_stamps(out_root: Path, run, chapters, *, done_stamp) -> list[Path]:
     """Remove the done stamps of ``run`` that its report folder no longer backs; returns the ones removed."""
-    from imuchar_helpers.build.report import read_status
+    from imuchar_helpers.pipeline.report import read_status
 
     run_dir = Path(out_root) / run.id
     removed = []
@@ -235,9 +235,9 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
     not written, and the plan goes on with the other runs. A chapter built from other bytes than the input's
     current ones is left out, its done stamp removed and the run marked for one more pass of the plan.
     """
-    from imuchar_helpers.build.build import (Digests, _log_traceback, _say, build_dir, describe_failure, done_stamp,
+    from imuchar_helpers.pipeline.build import (Digests, _log_traceback, _say, build_dir, describe_failure, done_stamp,
                                              log_path)
-    from imuchar_helpers.build.report import display_path, merge_metrics, write_status
+    from imuchar_helpers.pipeline.report import display_path, merge_metrics, write_status
     from imuchar_helpers.io.manifest import find_run, load_manifest
 
     run_dir = out_root / run_id
@@ -286,8 +286,8 @@ def front_page(runs: list[Run], out_root: Path) -> Path:
     """``OUT/index.html``, written only when something it is made of changed since it was last written."""
     from importlib import metadata
 
-    from imuchar_helpers.build.build import PACKAGE, Digests, build_dir, helper_sources
-    from imuchar_helpers.build.report import PROVENANCE_PACKAGES, git_commit, write_index
+    from imuchar_helpers.pipeline.build import PACKAGE, Digests, build_dir, helper_sources
+    from imuchar_helpers.pipeline.report import PROVENANCE_PACKAGES, git_commit, write_index
 
     digests = Digests(build_dir(out_root) / "digests.json")
     helpers = "".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources())
@@ -315,8 +315,8 @@ def front_page(runs: list[Run], out_root: Path) -> Path:
 
 def tidy(runs_path: Path, out_root: Path) -> None:
     """At the start of a build (OUT locked): leftovers of killed builds, and the read-once cache's bounds."""
-    from imuchar_helpers.build.build import _say
-    from imuchar_helpers.build.report import display_path
+    from imuchar_helpers.pipeline.build import _say
+    from imuchar_helpers.pipeline.report import display_path
     from imuchar_helpers.io.manifest import load_manifest
     from imuchar_helpers.io.cache_store import Limits, clean
 
@@ -332,7 +332,7 @@ def tidy(runs_path: Path, out_root: Path) -> None:
 
 
 def inconsistent_runs(out_root: Path) -> list[str]:
-    from imuchar_helpers.build.build import build_dir
+    from imuchar_helpers.pipeline.build import build_dir
 
     folder = build_dir(out_root) / "inconsistent"
     return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []

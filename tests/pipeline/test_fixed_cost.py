@@ -26,7 +26,7 @@ def test_chapters_share_one_cache_and_leave_no_kernel_folders(tmp_path):
     out = tmp_path / "reports"
     env = dict(os.environ, TMPDIR=str(temp), MPLBACKEND="Agg")
     env.pop("IMUCHAR_CACHE", None)
-    command = [sys.executable, "-m", "imuchar_helpers.build", "chapter", "--runs", str(manifest), "--out", str(out),
+    command = [sys.executable, "-m", "imuchar_helpers.pipeline", "chapter", "--runs", str(manifest), "--out", str(out),
                "--run", "r", "--chapter", "01_static_bias"]
     done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert (out / "r" / "01_static_bias.html").is_file(), done.stderr

@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.build import build
-from imuchar_helpers.build.report import read_status
+from imuchar_helpers.pipeline import build
+from imuchar_helpers.pipeline.report import read_status
 from imuchar_helpers.errors import ImucharError
 
 HOSTILE = "dir with spaces $(shell touch pwned-make) `touch pwned-tick` ; #x"

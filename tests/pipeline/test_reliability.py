@@ -15,13 +15,13 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, SIMPLE_LAYOUT
 from imuchar_helpers.io import outputs
-from imuchar_helpers.build.build import run_chapter
+from imuchar_helpers.pipeline.build import run_chapter
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.lvm import read_lvm
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.reading import read_run
-from imuchar_helpers.build.report import write_index
+from imuchar_helpers.pipeline.report import write_index
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -95,7 +95,7 @@ def test_a_failed_rebuild_withdraws_the_last_good_report_and_the_index_says_fail
 def test_a_build_killed_midway_leaves_no_finished_looking_file(tmp_path):
     _, manifest = _fixture(tmp_path, n=20_000)
     out = tmp_path / "reports"
-    command = [sys.executable, "-m", "imuchar_helpers.build", "chapter", "--runs", str(manifest), "--out", str(out),
+    command = [sys.executable, "-m", "imuchar_helpers.pipeline", "chapter", "--runs", str(manifest), "--out", str(out),
                "--run", "r", "--chapter", "01_static_bias"]
     process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True)
     assert "running r/01_static_bias" in process.stderr.readline()
@@ -114,7 +114,7 @@ def test_sigterm_leaves_no_kernel_folder_no_staging_and_no_kernel(tmp_path):
     out = tmp_path / "reports"
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    command = [sys.executable, "-m", "imuchar_helpers.build", "chapter", "--runs", str(manifest), "--out", str(out),
+    command = [sys.executable, "-m", "imuchar_helpers.pipeline", "chapter", "--runs", str(manifest), "--out", str(out),
                "--run", "r", "--chapter", "01_static_bias"]
     process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(tmp)})
     assert "running r/01_static_bias" in process.stderr.readline()

@@ -1,6 +1,6 @@
 """Before ``make report`` starts: how long each run that is about to be built should take.
 
-``python -m imuchar_helpers.build.estimate --runs RUNS --out OUT`` prints one
+``python -m imuchar_helpers.pipeline.estimate --runs RUNS --out OUT`` prints one
 line per run whose chapters are missing or older than its recording, from the
 record's length alone (no parse):
 
@@ -103,7 +103,7 @@ def _duration(seconds: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.build.estimate", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.estimate", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))
     parser.add_argument("--out", type=Path, default=Path("reports"))
     args = parser.parse_args(argv)

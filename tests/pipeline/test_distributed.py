@@ -21,9 +21,9 @@ def _outputs(out: Path) -> dict[str, bytes]:
 def test_a_two_worker_cluster_builds_the_same_bytes_as_one_machine(tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    from imuchar_helpers.build.build import plan, run_chapter
-    from imuchar_helpers.build.distributed import build_on_cluster
-    from imuchar_helpers.build.report import merge_metrics
+    from imuchar_helpers.pipeline.build import plan, run_chapter
+    from imuchar_helpers.pipeline.distributed import build_on_cluster
+    from imuchar_helpers.pipeline.report import merge_metrics
     from imuchar_helpers.io.manifest import load_manifest
 
     write_simple_csv(tmp_path / "run.csv", n=13_000)  # 650 s at 20 Hz: long enough for chapters 02 and 05

@@ -157,8 +157,8 @@ h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 
 def write_index(runs: list[Run], out_root: Path) -> Path:
     """Write ``index.html``: every chapter of every run with its status, linked; failed runs with their reason."""
-    from imuchar_helpers.build.dashboard import checked_metrics
-    from imuchar_helpers.build.freshness import stale_page
+    from imuchar_helpers.pipeline.dashboard import checked_metrics
+    from imuchar_helpers.pipeline.freshness import stale_page
 
     rows = []
     for run in runs:
@@ -204,9 +204,9 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
         )
     prov = provenance()
     packages = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
-    from imuchar_helpers.build.dashboard import THESIS_ERRATA, dashboard, device_comparison, model_fit_summary, thesis_comparison
+    from imuchar_helpers.pipeline.dashboard import THESIS_ERRATA, dashboard, device_comparison, model_fit_summary, thesis_comparison
 
-    from imuchar_helpers.build.fleet import lots_section
+    from imuchar_helpers.pipeline.fleet import lots_section
 
     board = _guarded(lambda: _frame_html(dashboard(runs, out_root), "No static run has been built yet."), "dashboard")
     fit_lines = _guarded(lambda: model_fit_summary(runs, out_root), "", [])
@@ -277,7 +277,7 @@ def _guarded(make, what: str, fallback=None):
 def _frame_html(frame, empty: str) -> str:
     if frame is None or frame.empty:
         return f"<p><i>{html.escape(empty)}</i></p>"
-    from imuchar_helpers.build.dashboard import LINE_BREAK
+    from imuchar_helpers.pipeline.dashboard import LINE_BREAK
 
     body = frame.to_html(index=False, na_rep="—", float_format=lambda v: f"{v:.5g}", border=0, classes="data")
     return body.replace(LINE_BREAK, "<br>")
@@ -318,7 +318,7 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
             styles = styles or chapter_styles  # every chapter carries the same JupyterLab stylesheet
             sections.append(f'<section class="chapter"><p class="runline">Run <b>{html.escape(run.id)}</b>: '
                             f'{html.escape(run.title)}</p>{body}</section>')
-    from imuchar_helpers.build.fleet import lot_pages
+    from imuchar_helpers.pipeline.fleet import lot_pages
 
     for name, path in lot_pages(runs, out_root):
         chapter_styles, body = _chapter_body(path.read_text())

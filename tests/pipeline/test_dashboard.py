@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 from conftest import ROOT
-from imuchar_helpers.build.dashboard import dashboard, device_comparison, thesis_comparison, verdict
+from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, thesis_comparison, verdict
 from imuchar_helpers.io.manifest import load_manifest
-from imuchar_helpers.build.report import write_index
+from imuchar_helpers.pipeline.report import write_index
 from imuchar_helpers.metrics import FORMAT_VERSION
 
 
@@ -64,7 +64,7 @@ def test_dashboard_and_thesis_table_from_metrics(tmp_path):
 
 
 def test_dashboard_says_whether_the_model_fits_and_shows_accelerometers(tmp_path):
-    from imuchar_helpers.build.dashboard import model_fit_summary
+    from imuchar_helpers.pipeline.dashboard import model_fit_summary
 
     runs = load_manifest(ROOT / "data/runs.toml")
     static = next(r for r in runs if r.id == "replica-static")

@@ -2,7 +2,7 @@
 
 A 5 h, 100 Hz six-channel record (gyro N 0.15 deg/√h, B 5 deg/h, K 20/25/30
 deg/h/√h on x/y/z; accelerometer VRW 0.05 m/s/√h, B 0.05 mg) goes through
-``python -m imuchar_helpers.build report`` with a layout and a manifest, and the
+``python -m imuchar_helpers.pipeline report`` with a layout and a manifest, and the
 values in its ``metrics.json`` are checked against the truth. ``make validate``
 (``bench/validate_report.py``) does the same on more records and prints the table.
 """

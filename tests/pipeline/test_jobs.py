@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from imuchar_helpers.build import build
+from imuchar_helpers.pipeline import build
 from imuchar_helpers.errors import ImucharError
 
 

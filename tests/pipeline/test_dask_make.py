@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.build import distributed
+from imuchar_helpers.pipeline import distributed
 from imuchar_helpers.errors import ImucharError
 
 _NAMES = ("DASK", "SCHEDULER", "DASK_WORKERS", "IMUCHAR_DASK", "IMUCHAR_SCHEDULER", "IMUCHAR_DASK_WORKERS")

@@ -1,15 +1,15 @@
 """The report build on a Dask distributed cluster: every chapter of every run is one task.
 
 ``make report SCHEDULER=tcp://host:8786`` (a running cluster) or ``make report DASK=local``
-(a cluster of ``DASK_WORKERS`` local processes, default 2): :func:`imuchar_helpers.build.build.report`
+(a cluster of ``DASK_WORKERS`` local processes, default 2): :func:`imuchar_helpers.pipeline.build.report`
 takes the OUT lock and calls :func:`build_with_dask` instead of running the plan's make. The make
 variables reach the build verbatim through ``IMUCHAR_DASK``, ``IMUCHAR_SCHEDULER`` and
 ``IMUCHAR_DASK_WORKERS`` (:func:`settings` checks them: ``DASK`` is ``local``, or ``0``/``off``/empty for
 the plain build; anything else is refused with one line). By hand::
 
-    python -m imuchar_helpers.build.distributed --runs RUNS --out OUT [--scheduler ADDRESS | --local]
+    python -m imuchar_helpers.pipeline.distributed --runs RUNS --out OUT [--scheduler ADDRESS | --local]
 
-Each task calls :func:`imuchar_helpers.build.build.run_chapter`, the same
+Each task calls :func:`imuchar_helpers.pipeline.build.run_chapter`, the same
 function a single-machine ``make report`` runs for one chapter, with its
 failure handling (a failed chapter is recorded for the index and reported
 in one line, never raised) and its atomic writes, so the outputs are the
@@ -45,9 +45,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from imuchar_helpers.build.build import (CHAPTER_NEEDS, done_stamp, front_page, inputs_stamp, merge, plan, run_chapter,
+from imuchar_helpers.pipeline.build import (CHAPTER_NEEDS, done_stamp, front_page, inputs_stamp, merge, plan, run_chapter,
                                          summary)
-from imuchar_helpers.build.report import display_path
+from imuchar_helpers.pipeline.report import display_path
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.manifest import LOTS_FOLDER, load_manifest, lot_slug, lots
 
@@ -117,7 +117,7 @@ def _chapter_task(runs_path: str, out_root: str, run_id: str, chapter: str, *nee
 
 
 def _fleet_task(runs_path: str, out_root: str, slug: str) -> tuple[str, str, bool, float]:
-    from imuchar_helpers.build.fleet import FLEET_CHAPTER, run_fleet
+    from imuchar_helpers.pipeline.fleet import FLEET_CHAPTER, run_fleet
 
     started = time.perf_counter()
     ok = run_fleet(Path(runs_path), Path(out_root), slug)
@@ -146,7 +146,7 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
     """
     from dask.distributed import wait
 
-    from imuchar_helpers.build.fleet import FLEET_CHAPTER
+    from imuchar_helpers.pipeline.fleet import FLEET_CHAPTER
 
     stop = stop or threading.Event()
     runs_path, out_root = Path(runs_path).resolve(), Path(out_root).resolve()
@@ -332,7 +332,7 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.build.distributed", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.distributed", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))
     parser.add_argument("--out", type=Path, default=Path("reports"))
     where = parser.add_mutually_exclusive_group()

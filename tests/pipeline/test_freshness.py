@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.build import build, freshness
-from imuchar_helpers.build.report import merge_metrics, read_status, write_index, write_status
+from imuchar_helpers.pipeline import build, freshness
+from imuchar_helpers.pipeline.report import merge_metrics, read_status, write_index, write_status
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, sha256_file
 from imuchar_helpers.metrics import FORMAT_VERSION
@@ -106,7 +106,7 @@ def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, caps
     for run in "abc":
         for chapter in CHAPTERS:
             _built(out, run, chapter, sha256=_sha(manifest, run))
-    from imuchar_helpers.build import report
+    from imuchar_helpers.pipeline import report
 
     real = report.sha256_file
 

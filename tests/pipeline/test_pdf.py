@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from imuchar_helpers.build.build import run_chapter
+from imuchar_helpers.pipeline.build import run_chapter
 from imuchar_helpers.io.manifest import load_manifest
-from imuchar_helpers.build.report import chromium_binary, print_pdf, write_companion, write_index
+from imuchar_helpers.pipeline.report import chromium_binary, print_pdf, write_companion, write_index
 
 
 @pytest.mark.notebook

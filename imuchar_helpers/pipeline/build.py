@@ -1,12 +1,12 @@
 """The report build, driven by the Makefile.
 
-``python -m imuchar_helpers.build report``   the whole build: lock OUT, plan, run the plan's make, index, summary
-``python -m imuchar_helpers.build plan``     writes OUT/.build/plan.mk and the input-digest stamps of every chapter
-``python -m imuchar_helpers.build chapter``  executes one chapter of one run (papermill) and renders it (nbconvert)
-``python -m imuchar_helpers.build merge``    merges one run's metrics.json
-``python -m imuchar_helpers.build fleet``    executes one lot's fleet chapter (06_fleet) after its runs' merges
-``python -m imuchar_helpers.build index``    writes OUT/index.html
-``python -m imuchar_helpers.build summary``  prints what was built and failed; exits 1 if anything failed
+``python -m imuchar_helpers.pipeline report``   the whole build: lock OUT, plan, run the plan's make, index, summary
+``python -m imuchar_helpers.pipeline plan``     writes OUT/.build/plan.mk and the input-digest stamps of every chapter
+``python -m imuchar_helpers.pipeline chapter``  executes one chapter of one run (papermill) and renders it (nbconvert)
+``python -m imuchar_helpers.pipeline merge``    merges one run's metrics.json
+``python -m imuchar_helpers.pipeline fleet``    executes one lot's fleet chapter (06_fleet) after its runs' merges
+``python -m imuchar_helpers.pipeline index``    writes OUT/index.html
+``python -m imuchar_helpers.pipeline summary``  prints what was built and failed; exits 1 if anything failed
 
 Nothing from a manifest is ever pasted into a makefile or a shell command: the plan
 (``OUT/.build/plan.mk``) names only files inside ``OUT/.build`` (run ids are checked
@@ -51,9 +51,9 @@ from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, ca
 from imuchar_helpers.io.reading import check_source
 from imuchar_helpers.io.cache_store import process_alive
 from imuchar_helpers.io.out_folder import check_out, mark_out
-from imuchar_helpers.build.report import PROJECT_ROOT, display_path, read_status, write_status
-from imuchar_helpers.build.freshness import front_page, inconsistent_runs, merge, tidy  # noqa: F401 - the build's steps
-from imuchar_helpers.build.jobs import (JOBS_ENV, MakeJobs, OutLock, _die_with_parent,  # noqa: F401 - re-exported
+from imuchar_helpers.pipeline.report import PROJECT_ROOT, display_path, read_status, write_status
+from imuchar_helpers.pipeline.freshness import front_page, inconsistent_runs, merge, tidy  # noqa: F401 - the build's steps
+from imuchar_helpers.pipeline.jobs import (JOBS_ENV, MakeJobs, OutLock, _die_with_parent,  # noqa: F401 - re-exported
                                         _jobserver_fds, check_jobs, default_jobs, make_jobs)
 
 NOTEBOOKS = PROJECT_ROOT / "notebooks"
@@ -192,10 +192,10 @@ def plan(runs_path: Path, out_root: Path) -> Path:
     _write_if_changed(folder / "context.json", canonical_json(context))
     digests = Digests(folder / "digests.json")
     helpers = hashlib.sha256("".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources()).encode()).hexdigest()
-    lines = [f"# Generated from the manifest by imuchar_helpers.build plan; do not edit. Run from {BUILD_DIR}/.",
+    lines = [f"# Generated from the manifest by imuchar_helpers.pipeline plan; do not edit. Run from {BUILD_DIR}/.",
              f"PYTHON := {_make_quote(sys.executable)}", ""]
     merges = []
-    from imuchar_helpers.build.freshness import untrusted_stamps
+    from imuchar_helpers.pipeline.freshness import untrusted_stamps
 
     for run in runs:
         untrusted_stamps(out_root, run, run.chapters, done_stamp=done_stamp)
@@ -206,13 +206,13 @@ def plan(runs_path: Path, out_root: Path) -> Path:
             target = f"done/{run.id}/{chapter}.ok"
             needs = " ".join(f"done/{run.id}/{dep}.ok" for dep in CHAPTER_NEEDS.get(chapter, ()) if dep in run.chapters)
             lines += [f"{target}: inputs/{run.id}/{chapter}.sha256 {needs}".rstrip(),
-                      f"\t@$(PYTHON) -m imuchar_helpers.build chapter --context context.json --run {run.id} --chapter {chapter}"]
+                      f"\t@$(PYTHON) -m imuchar_helpers.pipeline chapter --context context.json --run {run.id} --chapter {chapter}"]
             chapter_targets.append(target)
         merge = f"done/{run.id}/metrics.ok"
         lines += [f"{merge}: {' '.join(chapter_targets)}",
-                  f"\t@$(PYTHON) -m imuchar_helpers.build merge --context context.json --run {run.id}"]
+                  f"\t@$(PYTHON) -m imuchar_helpers.pipeline merge --context context.json --run {run.id}"]
         merges.append(merge)
-    from imuchar_helpers.build.fleet import lot_rules
+    from imuchar_helpers.pipeline.fleet import lot_rules
 
     lot_lines, lot_targets = lot_rules(runs, out_root, digests, helpers)
     lines += lot_lines
@@ -360,7 +360,7 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
         logged = _log_traceback(log, exc)
         reason = describe_failure(exc, None if isinstance(exc, ImucharError) or logged is None else logged)
         try:
-            from imuchar_helpers.build.freshness import withdraw
+            from imuchar_helpers.pipeline.freshness import withdraw
 
             if withdraw(run_dir, chapter):  # the last good build's page, numbers and exports are no longer current
                 reason += f"; its last good page and numbers are withdrawn to {display_path(Path(run_dir) / 'stale' / chapter)}"
@@ -437,7 +437,7 @@ def _kernel_manager_class(log: Path | None):
     class LocalKernelManager(AsyncKernelManager):
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            from imuchar_helpers.build.freshness import kernel_folder
+            from imuchar_helpers.pipeline.freshness import kernel_folder
 
             self.transport = "ipc"
             self._socket_dir = kernel_folder()  # named after this process: a later build removes it if we are killed
@@ -534,7 +534,7 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
         executed.replace(run_dir / f"{chapter}.ipynb")
         failed.unlink(missing_ok=True)
         atomic_write_text(run_dir / f"{chapter}.html", page)
-        from imuchar_helpers.build.freshness import record_outputs
+        from imuchar_helpers.pipeline.freshness import record_outputs
 
         record_outputs(run_dir, chapter, placed + [f"{chapter}.ipynb", f"{chapter}.html"])
     finally:
@@ -582,7 +582,7 @@ def summary(runs_path: Path, out_root: Path) -> int:
             built += 1
         else:
             skipped += 1
-    from imuchar_helpers.build.fleet import lot_summary
+    from imuchar_helpers.pipeline.fleet import lot_summary
 
     lots_line, lots_failed = lot_summary(runs, out_root)
     print(f"report: {built} run(s) built, {failed} failed, {skipped} not built{lots_line}; open {display_path(out_root / 'index.html')}")
@@ -598,7 +598,7 @@ def report(runs_path: Path, out_root: Path) -> int:
     ``kill -9``, so no orphaned build races the next one.
     """
     out_root = check_out(out_root)
-    from imuchar_helpers.build import distributed
+    from imuchar_helpers.pipeline import distributed
 
     dask = distributed.settings()  # DASK, SCHEDULER and DASK_WORKERS checked before anything starts
     mark_out(out_root)
@@ -608,7 +608,7 @@ def report(runs_path: Path, out_root: Path) -> int:
     jobs = make_jobs(os.environ.get("MAKEFLAGS", ""), os.environ.get(JOBS_ENV), jobserver_open=bool(fds))
     fds = fds if jobs.jobserver else ()
     with OutLock(out_root):
-        from imuchar_helpers.build import estimate
+        from imuchar_helpers.pipeline import estimate
 
         tidy(runs_path, out_root)
         for line in estimate.estimate(runs_path, out_root):  # before it starts: how long each run should take
@@ -715,7 +715,7 @@ def _stop_on_sigterm() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.build", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline", description=__doc__.splitlines()[0])
     parser.add_argument("command", choices=("report", "plan", "chapter", "merge", "fleet", "index", "summary", "pdf"))
     parser.add_argument("--runs", help="the run manifest (default: $IMUCHAR_RUNS, else data/runs.toml)")
     parser.add_argument("--out", help="the report folder (default: $IMUCHAR_OUT, else reports)")
@@ -737,11 +737,11 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "merge":
             merge(runs_path, out_root, args.run)
         elif args.command == "fleet":
-            from imuchar_helpers.build.fleet import run_fleet
+            from imuchar_helpers.pipeline.fleet import run_fleet
 
             run_fleet(runs_path, out_root, args.lot)
         elif args.command == "pdf":
-            from imuchar_helpers.build.report import print_pdf, write_companion
+            from imuchar_helpers.pipeline.report import print_pdf, write_companion
 
             companion = write_companion(load_manifest(runs_path), out_root)
             _say(f"pdf    {display_path(print_pdf(companion, out_root / 'report.pdf'))}")

@@ -7,7 +7,7 @@ import textwrap
 
 from conftest import SIMPLE_LAYOUT, write_simple_csv
 
-from imuchar_helpers.build.estimate import estimate, estimated_rows
+from imuchar_helpers.pipeline.estimate import estimate, estimated_rows
 from imuchar_helpers.io.cache import cached_run
 from imuchar_helpers.io.layout import load_layout
 

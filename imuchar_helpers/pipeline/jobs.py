@@ -38,7 +38,7 @@ class OutLock:
         except BlockingIOError:
             self.handle.seek(0)
             holder = self.handle.read().strip() or "another process"
-            from imuchar_helpers.build.report import display_path
+            from imuchar_helpers.pipeline.report import display_path
 
             sys.stderr.write(f"waiting: another build ({holder}) is writing {display_path(self.path.parents[1])}; "
                              "this one starts when it ends\n")
