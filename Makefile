@@ -55,7 +55,7 @@ help: ## list the targets
 setup: $(STAMP) ## create .venv from the pinned lock
 
 $(STAMP): requirements.lock pyproject.toml
-	@echo "setting up $(VENV) from requirements.lock ..."
+	@echo "setting up $(VENV) from requirements.lock ..." >&2
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -qq --disable-pip-version-check -r requirements.lock
 	@$(PY) -m pip install -qq --disable-pip-version-check --no-deps --no-build-isolation -e .
