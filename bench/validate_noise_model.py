@@ -350,7 +350,7 @@ def main(argv=None) -> int:
     parser.add_argument("--fs", type=float, default=100.0, help="sampling rate, Hz (default 100)")
     parser.add_argument("--cases", default="all", help="comma-separated case numbers (1-based) or 'all'")
     parser.add_argument("--out", default="imuchar_helpers/data/noise_model_validation.md", help="markdown table to write ('' for none)")
-    parser.add_argument("--readme", default="README.md", help="README whose marked table is updated ('' for none)")
+    parser.add_argument("--readme", default="docs/methods/validation.md", help="page whose marked table is updated ('' for none)")
     args = parser.parse_args(argv)
     chosen = CASES if args.cases == "all" else tuple(CASES[int(i) - 1] for i in args.cases.split(","))
     outcomes = []
