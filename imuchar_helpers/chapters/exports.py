@@ -36,8 +36,8 @@ from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
 DEG_TO_RAD = math.pi / 180.0
 
-# units key -> factor from the raw coefficient's angle/velocity unit to SI (rad or m)
-_TO_SI = {"gyro_deg_s": DEG_TO_RAD, "gyro_rad_s": 1.0, "accel_m_s2": 1.0}
+#: units key -> factor from the raw coefficient's angle/velocity unit to SI (rad or m)
+TO_SI = {"gyro_deg_s": DEG_TO_RAD, "gyro_rad_s": 1.0, "accel_m_s2": 1.0}
 
 
 def _per_axis(terms, kind: str, where: str) -> list[tuple[str, NoiseTerms]]:
@@ -61,7 +61,7 @@ def _per_axis(terms, kind: str, where: str) -> list[tuple[str, NoiseTerms]]:
     return items
 
 
-def _worst_axis(items, symbol: str, where: str) -> dict:
+def worst_axis(items, symbol: str, where: str) -> dict:
     """Largest value over the axes of one coefficient, in SI, with where it came from.
 
     An unresolved axis contributes its upper bound (flagged). An axis with
@@ -70,7 +70,7 @@ def _worst_axis(items, symbol: str, where: str) -> dict:
     candidates = []
     for axis, terms in items:
         term = terms.raw(symbol)
-        to_si = _TO_SI[terms.units]
+        to_si = TO_SI[terms.units]
         if term.resolved:
             candidates.append((float(term.value) * to_si, axis, "value", terms.method, term.reason))
         elif term.upper is not None:
@@ -95,7 +95,7 @@ _ASCII = str.maketrans({"τ": "tau", "½": "1/2", "−": "-", "≤": "<=", "√"
                         "–": "-", "×": "x", "σ": "sigma", "…": "..."})
 
 
-def _ascii(text: str) -> str:
+def ascii_text(text: str) -> str:
     """Plain ASCII, so that any YAML reader (Kalibr on Python 2 included) takes the comments."""
     return text.translate(_ASCII).encode("ascii", "replace").decode("ascii")
 
@@ -164,7 +164,7 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
     ]
     body = []
     for name, items, symbol, unit, label in fields:
-        pick = _worst_axis(items, symbol, where)
+        pick = worst_axis(items, symbol, where)
         note = f"{label}; axis {pick['axis']}; {pick['method']}"
         if pick["kind"] == "upper bound":
             lines.append(
@@ -183,10 +183,10 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
         floors = []
         for axis, terms in items:
             term = terms.raw("B")
-            to_si = _TO_SI[terms.units]
+            to_si = TO_SI[terms.units]
             floors.append(f"{axis} {term.value * to_si:.3e}" if term.resolved else f"{axis} not resolved")
         lines.append(f"# {label} bias instability B [{unit}] (information only): " + ", ".join(floors))
-    return _ascii("\n".join(lines + body) + "\n")
+    return ascii_text("\n".join(lines + body) + "\n")
 
 
 _MATLAB = {
@@ -214,7 +214,7 @@ def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_r
         values = []
         for axis, axis_terms in items:
             term = axis_terms.raw(symbol)
-            to_si = _TO_SI[axis_terms.units]
+            to_si = TO_SI[axis_terms.units]
             if term.resolved:
                 values.append(float(term.value) * to_si)
                 if symbol == "K":
@@ -404,7 +404,7 @@ def matlab_params_script(params: dict, *, kind: str = "gyro", header=()) -> str:
     for k, name in enumerate(names):
         end = ", ..." if k < len(names) - 1 else ");"
         lines.append(f"    '{name}', {_matlab_value(params[name])}{end}  % {units[name]}")
-    return _ascii("\n".join(lines) + "\n")
+    return ascii_text("\n".join(lines) + "\n")
 
 
 def matlab_gyroparams_script(params: dict, *, header=()) -> str:

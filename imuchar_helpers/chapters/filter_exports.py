@@ -17,7 +17,7 @@ import pandas as pd
 
 from imuchar_helpers.analysis.filter_conventions import (PROGRAMS, SOURCES, Field, SensorNoise, ardupilot_rate, floor_tau,
                                                          program_fields, px4_rate)
-from imuchar_helpers.chapters.exports import _TO_SI, DEG_TO_RAD, _ascii, _worst_axis
+from imuchar_helpers.chapters.exports import DEG_TO_RAD, TO_SI, ascii_text, worst_axis
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
@@ -68,7 +68,7 @@ def _gm_si(gm, sensor: str) -> tuple[float, float]:
 
 
 def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
-    """One sensor's SI terms for the filters, each the worst axis (:func:`imuchar_helpers.chapters.exports._worst_axis`).
+    """One sensor's SI terms for the filters, each the worst axis (:func:`imuchar_helpers.chapters.exports.worst_axis`).
 
     ``variant`` "best" reads the published (selected-model) terms with their flicker
     floor and Gauss-Markov terms; "overbound" the overbounding model's N, K and
@@ -79,12 +79,12 @@ def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
     terms = analysis.selected if variant == "best" else analysis.overbound_terms
     items = list(zip(analysis.axes, terms))
     where = f"filter exports, {analysis.device} {analysis.sensor} ({variant})"
-    white = _worst_axis(items, "N", where)
+    white = worst_axis(items, "N", where)
     try:
-        walk = _worst_axis(items, "K", where)
+        walk = worst_axis(items, "K", where)
     except ImucharError:
         walk = None
-    to_si = _TO_SI[terms[0].units]
+    to_si = TO_SI[terms[0].units]
     flicker, floor_at = None, None
     if variant == "best":
         resolved = [(float(t.raw("B").value) * to_si, i) for i, t in enumerate(terms) if t.raw("B").resolved]
@@ -290,7 +290,7 @@ def render(program: str, fields: list[Field], *, header: list[str], sensor_rate:
                                             "analysis: keep your own."], indent="  ", block="imunoise:", vector=3)
     else:
         raise ImucharError(f"render: unknown program {program!r}")
-    return _ascii("\n".join(body) + "\n")
+    return ascii_text("\n".join(body) + "\n")
 
 
 def _axes_lines(*analyses) -> list[str]:

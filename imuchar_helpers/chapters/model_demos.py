@@ -23,8 +23,8 @@ from imuchar_helpers.analysis.gyro_model import (
     GyroParams,
 )
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
-from imuchar_helpers.chapters.model import ChapterSettings, DeviceModel
-from imuchar_helpers.chapters.model_simulation import CONFIDENCE, _adev, derived_seed, quantizer_arw_deg_rt_hr
+from imuchar_helpers.chapters.model import (CONFIDENCE, ChapterSettings, DeviceModel, adev_of, derived_seed,
+                                            quantizer_arw_deg_rt_hr)
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +61,23 @@ def _read(result: AllanResult, tau: float, which: str = "adev") -> float:
     return float(np.exp(np.interp(math.log(tau), np.log(result.tau_s), np.log(values))))
 
 
+def _term_cases(p: GyroParams) -> dict:
+    """The parameter sets :func:`term_by_term` simulates: each term of ``p`` alone, the quantizer, the full model."""
+    n_density, lsb = float(p.noise_density_deg_rt_s[0]), p.resolution_deg_s
+    pure = p.switched_off("white", "flicker", "rrw", "bias", "dynamics", "quantization", "saturation")
+    cases = {}
+    if n_density > 0:
+        cases["white noise (ARW)"] = replace(pure, arw_deg_rt_hr=p.arw_deg_rt_hr)
+    if float(p.bias_instability_deg_s[0]) > 0:
+        cases["flicker (bias instability)"] = replace(pure, bias_instability_deg_hr=p.bias_instability_deg_hr)
+    if float(p.rrw_deg_s_rt_s[0]) > 0:
+        cases["rate random walk"] = replace(pure, rrw_deg_hr_rt_hr=p.rrw_deg_hr_rt_hr)
+    if lsb > 0 and n_density > 0:
+        cases["white noise + quantizer"] = replace(pure, arw_deg_rt_hr=p.arw_deg_rt_hr, resolution_deg_s=lsb)
+    cases["full model"] = p
+    return cases
+
+
 def term_by_term(params: GyroParams, duration_s: float, fs: float, *, seed: int, device: str = "sim",
                  rrw_deg_hr_rt_hr: float | None = None, rrw_note: str = "") -> TermDemo:
     """Simulate each noise term alone, the quantizer's share, and the full model; x axis.
@@ -91,22 +108,11 @@ def term_by_term(params: GyroParams, duration_s: float, fs: float, *, seed: int,
     k = float(p.rrw_deg_s_rt_s[0])
     lsb = p.resolution_deg_s
     n_quant = quantizer_arw_deg_rt_hr(lsb, fs) / ARW_PER_N
-    pure = p.switched_off("white", "flicker", "rrw", "bias", "dynamics", "quantization", "saturation")
-    cases = {}
-    if n_density > 0:
-        cases["white noise (ARW)"] = replace(pure, arw_deg_rt_hr=p.arw_deg_rt_hr)
-    if b > 0:
-        cases["flicker (bias instability)"] = replace(pure, bias_instability_deg_hr=p.bias_instability_deg_hr)
-    if k > 0:
-        cases["rate random walk"] = replace(pure, rrw_deg_hr_rt_hr=p.rrw_deg_hr_rt_hr)
-    if lsb > 0 and n_density > 0:
-        cases["white noise + quantizer"] = replace(pure, arw_deg_rt_hr=p.arw_deg_rt_hr, resolution_deg_s=lsb)
-    cases["full model"] = p
     curves = {}
-    for label, case in cases.items():
+    for label, case in _term_cases(p).items():
         # the x axis alone (its own stream: the same samples as x of a three-axis run); a long record is streamed
         sim = GyroModel(case).simulate_static(duration_s, fs, seed=seed, keep_components=False, axes=("x",))
-        curves[label] = _adev(np.asarray(sim.rate_deg_s[:, 0]), fs)
+        curves[label] = adev_of(np.asarray(sim.rate_deg_s[:, 0]), fs)
         del sim
     tau_first = 1.0 / fs
     tau_last = float(next(iter(curves.values())).tau_s[-1])

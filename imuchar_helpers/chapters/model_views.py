@@ -145,7 +145,7 @@ AGREEMENT_NOTE = (
 
 
 def model_agreement_table(models: Sequence[DeviceModel], simulations: Mapping) -> pd.DataFrame:
-    """:func:`~imuchar_helpers.chapters.model_simulation.published_agreement` as a table, one row per device and axis."""
+    """:func:`~imuchar_helpers.chapters.model.published_agreement` as a table, one row per device and axis."""
     rows = [{"device": r["device"], "axis": r["axis"], "τ from [s]": r["tau_s"][0], "τ to [s]": r["tau_s"][1],
              "points": r["points"], "inside the sim's band": r["inside_band"], "largest |sim/model − 1|": r["largest_rel_error"],
              "median |sim/model − 1|": r["median_rel_error"], "Gauss-Markov terms": r["gauss_markov_terms"]}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from imuchar_helpers.analysis.timing import TimingDiagnostics
+from imuchar_helpers.analysis.timing import TimingDiagnostics, timing_diagnostics, timing_table
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
 
@@ -26,6 +26,18 @@ def timing_sentence(timing: TimingDiagnostics) -> str:
     if timing.n_repeated or timing.n_backwards:
         text += f" It has {timing.n_repeated} repeated and {timing.n_backwards} backwards timestamp(s)."
     return text
+
+
+def timing_part(time_s) -> tuple[TimingDiagnostics, pd.DataFrame, str]:
+    """A record's timing section: its diagnostics (for the metrics), their table and :func:`timing_sentence`.
+
+    Parameters
+    ----------
+    time_s : array_like
+        The record's sample times, s.
+    """
+    timing = timing_diagnostics(time_s)
+    return timing, timing_table(timing), timing_sentence(timing)
 
 
 def bias_std_sentences(table: pd.DataFrame) -> str:

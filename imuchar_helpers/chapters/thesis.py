@@ -15,7 +15,7 @@ import pandas as pd
 from imuchar_helpers.analysis.vibration import cumulative_angle, cumulative_angle_constant_dt
 from imuchar_helpers.chapters.context import axes_in
 from imuchar_helpers.chapters.vibration import QUIESCENT_LABEL, RecordSegmentation, VibrationTest, angle_curves
-from imuchar_helpers.chapters.vibration_views import _join, _span
+from imuchar_helpers.chapters.vibration_views import join_words as _join, span_text as _span
 from imuchar_helpers.io.published import published
 from imuchar_helpers.units import AXES
 

@@ -32,7 +32,7 @@ from imuchar_helpers.analysis.gyro_model import (
     _positive,
 )
 from imuchar_helpers.analysis.noise_terms import slope_method
-from imuchar_helpers.chapters.model import CONFIDENCE, TERMS, DeviceModel, _adev
+from imuchar_helpers.chapters.model import CONFIDENCE, TERMS, DeviceModel, adev_of as _adev
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
 

@@ -181,7 +181,7 @@ def sensitivity_table(sens: Mapping[str, Mapping[str, SensitivityResult]]) -> pd
     return pd.DataFrame(rows).set_index(["device", "axis"]) if rows else pd.DataFrame()
 
 
-def _span(low: float, high: float, fmt: str = ".3g", unit: str = "") -> str:
+def span_text(low: float, high: float, fmt: str = ".3g", unit: str = "") -> str:
     """``"a–b unit"``, or one value where both print the same."""
     a, b = format(low, fmt), format(high, fmt)
     if a == b:
@@ -190,7 +190,8 @@ def _span(low: float, high: float, fmt: str = ".3g", unit: str = "") -> str:
     return f"{a} to {b}{unit}" if ("+" in fmt or low < 0 or high < 0) else f"{a}–{b}{unit}"
 
 
-def _join(items: Sequence[str]) -> str:
+def join_words(items: Sequence[str]) -> str:
+    """``"a, b and c"``: the items as a sentence lists them."""
     items = list(items)
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
@@ -204,13 +205,13 @@ def segmentation_sentence(segmentation: RecordSegmentation, time_s) -> str:
     text = (
         f"The {segmentation.device} accelerometer on the {segmentation.axis} axis defines the segments: its running RMS "
         f"({r.window_s:g} s window) rests at {1e3 * r.quiet_level:.3g} mg between runs, and the threshold is "
-        f"{1e3 * r.threshold:.3g} mg. It finds {len(r.excitation)} run(s): {_join(runs) if runs else 'none'} "
+        f"{1e3 * r.threshold:.3g} mg. It finds {len(r.excitation)} run(s): {join_words(runs) if runs else 'none'} "
         f"(times from the start of the record). {len(r.quiescent)} quiet stretch(es) totalling {quiet_total:.0f} s remain "
         f"once {r.guard_s:g} s is dropped on each side of every run"
     )
     text += f", and {len(r.bursts)} short burst(s) were set aside as not runs." if r.bursts else "."
     if r.overridden:
-        text += f" The boundaries of {_join(list(r.overridden))} come from the manifest's `segments` overrides."
+        text += f" The boundaries of {join_words(list(r.overridden))} come from the manifest's `segments` overrides."
     others = [(name, res) for name, res in segmentation.by_device.items() if name != segmentation.device]
     for name, other in others:
         if isinstance(other, str):
@@ -260,7 +261,7 @@ def grms_sentence(seen: pd.DataFrame, synthetic: bool = False) -> str:
         text = f"The {device} accelerometer reads {runs}, against {quiet * 1e3:.3g} mg_rms at rest"
         if not ratio.empty:
             text += (f"; the part the vibration added, √(g_run² − g_rest²), is "
-                     f"{_span(100 * ratio.min(), 100 * ratio.max(), '.2g', ' %')} of the commanded level")
+                     f"{span_text(100 * ratio.min(), 100 * ratio.max(), '.2g', ' %')} of the commanded level")
         parts.append(text + ".")
     if synthetic:
         parts.append("On this SYNTHETIC replica that fraction is the generator's assumed coupling through the IMUs' "
@@ -293,7 +294,7 @@ def sensitivity_sentence(sens: Mapping[str, Mapping[str, SensitivityResult]], ax
                 )
         hits = [f"{a} (bias)" for a, r in by_axis.items() if r.bias.verdict == "distinguishable from zero"]
         hits += [f"{a} (std)" for a, r in by_axis.items() if r.noise.verdict == "distinguishable from zero"]
-        parts.append(f"Over all its axes, {_join(hits)} {'is' if len(hits) == 1 else 'are'} distinguishable from zero."
+        parts.append(f"Over all its axes, {join_words(hits)} {'is' if len(hits) == 1 else 'are'} distinguishable from zero."
                      if hits else f"No {device} axis shows a bias or std slope distinguishable from zero.")
     return " ".join(parts)
 
@@ -312,7 +313,7 @@ def angle_sentence(stats: pd.DataFrame, axis: str) -> str:
 def tests_sentence(tests: Mapping[str, VibrationTest]) -> str:
     quiet = tests[QUIESCENT_LABEL]
     runs = [t for t in tests.values() if t.kind == EXCITATION]
-    return (f"{len(runs)} run(s) of {_span(min(t.duration_s for t in runs), max(t.duration_s for t in runs), '.0f', ' s')}, and a "
+    return (f"{len(runs)} run(s) of {span_text(min(t.duration_s for t in runs), max(t.duration_s for t in runs), '.0f', ' s')}, and a "
             f"quiescent stitch of {quiet.duration_s:.0f} s joined from {quiet.pieces} piece(s)." if runs else
             f"No runs; a quiescent stitch of {quiet.duration_s:.0f} s.")
 
@@ -328,8 +329,8 @@ def std_sentence(stats: pd.DataFrame, axis: str) -> str:
         if runs.empty:
             continue
         ratio = runs["std"] / quiet["std"]
-        parts.append(f"The {device} {axis} gyro std is {_span(runs['std'].min(), runs['std'].max(), '.4f', ' deg/s')} in "
-                     f"the runs against {quiet['std']:.4f} deg/s at rest (ratio {_span(ratio.min(), ratio.max(), '.2f')}).")
+        parts.append(f"The {device} {axis} gyro std is {span_text(runs['std'].min(), runs['std'].max(), '.4f', ' deg/s')} in "
+                     f"the runs against {quiet['std']:.4f} deg/s at rest (ratio {span_text(ratio.min(), ratio.max(), '.2f')}).")
     devices = list(dict.fromkeys(gyro["device"]))
     if len(devices) == 2:
         a, b = (gyro[(gyro["device"] == d) & (gyro["test"] == QUIESCENT_LABEL)]["std"].iloc[0] for d in devices)
@@ -352,7 +353,7 @@ def summary_sentences(
     runs = segmentation.excitation
     quiet_total = sum(s.duration_s for s in segmentation.quiescent)
     lines = [
-        f"- **Segments from the data.** {len(runs)} run(s) ({_join([s.label for s in runs]) if runs else 'none'}) found from the "
+        f"- **Segments from the data.** {len(runs)} run(s) ({join_words([s.label for s in runs]) if runs else 'none'}) found from the "
         f"{segmentation.device} {axis} accelerometer, and {quiet_total:.0f} s of quiet data in "
         f"{len(segmentation.quiescent)} piece(s) for the quiescent reference.",
     ]
@@ -374,7 +375,7 @@ def summary_sentences(
                 r = by_axis[gaxis]
                 verdicts.append(f"{device} {r.bias.slope:+.2g} ± {r.bias.slope_se:.2g} deg/s per g_rms "
                                 f"({r.bias.verdict})")
-        lines.append(f"- **Vibration sensitivity of the {gaxis} gyro bias.** {_join(verdicts)}.")
+        lines.append(f"- **Vibration sensitivity of the {gaxis} gyro bias.** {join_words(verdicts)}.")
     else:
         lines.append("- **Vibration sensitivity** not computed: the manifest gives no `levels_grms`.")
     return "\n".join(lines)
@@ -388,8 +389,8 @@ def standard_error_sentence(stats: pd.DataFrame) -> str:
     share = gyro["n_eff"] / gyro["n"]
     inflation = np.sqrt(1.0 / share)
     return (f"Neighbouring samples are correlated: over the gyro axes and tests, n_eff is "
-            f"{_span(100 * share.min(), 100 * share.max(), '.3g', ' %')} of the sample count, so the standard error of a "
-            f"mean, std/√n_eff, is {_span(inflation.min(), inflation.max(), '.1f', '×')} the naive std/√n.")
+            f"{span_text(100 * share.min(), 100 * share.max(), '.3g', ' %')} of the sample count, so the standard error of a "
+            f"mean, std/√n_eff, is {span_text(inflation.min(), inflation.max(), '.1f', '×')} the naive std/√n.")
 
 
 def left_out_sentence(data, axis: str) -> str:
@@ -404,7 +405,7 @@ def left_out_sentence(data, axis: str) -> str:
                      f"and the sentences speak of the axes there are ({', '.join(gyro)}).")
     missing = [d for d in data.devices if "gyro" in data.sensors(d) and "accel" not in data.sensors(d)]
     if missing:
-        parts.append(f"{_join(missing)} {'has' if len(missing) == 1 else 'have'} no accelerometer, so {'it is' if len(missing) == 1 else 'they are'} "
+        parts.append(f"{join_words(missing)} {'has' if len(missing) == 1 else 'have'} no accelerometer, so {'it is' if len(missing) == 1 else 'they are'} "
                      "left out of the g_rms tables and of the segment cross-check.")
     return " ".join(parts)
 
@@ -414,3 +415,40 @@ def running_std_sentence(window: int, step: int, fs: float) -> str:
     return (f"Windows of {window} samples ({window / fs:.3g} s at this run's {fs:.4g} Hz), moved on by {step} samples "
             f"({step / fs:.3g} s).")
 
+
+
+#: Each kind's chapter heading, and the overview's one sentence that differs between them (what the shaker drives).
+KIND_HEADINGS = {"sine": "Chapter 3 — Sine sweep", "random": "Chapter 4 — Random vibration"}
+KIND_DRIVES = {
+    "sine": ("For a **sine sweep** the table drives a constant-amplitude sine whose frequency sweeps through the "
+             "test band; each run is one sweep at one level."),
+    "random": ("For **random vibration** the table drives broadband noise shaped to a test spectrum; each run holds one "
+               "overall level (g_rms) for a set time."),
+}
+
+_WHY = ("**Overview.** A gyro on a spacecraft or a vehicle is shaken by its reaction wheels, fans, pumps and "
+        "engines, and at launch by far more. A gyro that reads a different bias, or more noise, while it is "
+        "shaken passes that error straight into the attitude estimate. A vibration test shakes the IMU at "
+        "known levels along one axis, with quiet time between the runs, and compares each run with the quiet "
+        "time. ")
+
+_WHAT = ("This chapter analyses any such run of the manifest, for whatever its devices carry (a gyro, an "
+         "accelerometer or both, each with one to three axes; the runs are found from an accelerometer on the "
+         "shaken axis):\n"
+         "\n"
+         "- the runs and the quiet stretches are **found from the data** (the energy of the accelerometer on "
+         "the shaken axis), not from row numbers;\n"
+         "- the angle drift is integrated on the **real time steps**, not an assumed constant step;\n"
+         "- spectra are **Welch power spectral densities with units**, and the chapter says plainly what a log "
+         "sampled at this run's rate can and cannot show of the shaker's band;\n"
+         "- every mean carries a **standard error** that accounts for correlated samples, and whether "
+         "vibration moves the gyro bias is answered by a **regression on the excitation level** with an "
+         "uncertainty.\n"
+         "\n"
+         "Outline: parameters → load and timing → segments → the tests → tables and figures (raw data, mean "
+         "and std, running std, angle drift, spectra, sensitivity) → summary.")
+
+
+def overview_markdown(kind: str) -> str:
+    """The chapter's heading and overview for a run of ``kind`` (``"sine"`` or ``"random"``), in Markdown."""
+    return f"# {KIND_HEADINGS[kind]}\n\n{_WHY}{KIND_DRIVES[kind]}\n\n{_WHAT}"

@@ -48,6 +48,15 @@ CHAPTERS_BY_KIND = {
     "random": ("04_random_vibration",),
 }
 
+#: The notebook (``notebooks/<name>.ipynb``) that builds a chapter, where it is not the chapter's own name:
+#: one vibration notebook builds the chapter of every sine and random run, its content decided by the run's kind.
+NOTEBOOK_OF = {"03_sine_sweep": "03_vibration", "04_random_vibration": "03_vibration"}
+
+
+def notebook_of(chapter: str) -> str:
+    """The name of the notebook that builds ``chapter`` (:data:`NOTEBOOK_OF`, else the chapter's own name)."""
+    return NOTEBOOK_OF.get(chapter, chapter)
+
 _RUN_KEYS = (
     "id", "title", "csv", "layout", "kind", "devices", "synthetic", "thesis", "datasheets",
     "levels", "levels_grms", "vibration_axis", "segments", "notes", "chapters", "lot", "still", "stillness", *OPTION_TABLES,

@@ -46,7 +46,7 @@ import imuchar_helpers.progress as progress
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.chapter_options import chapter_parameters
 from imuchar_helpers.io.layout import load_layout
-from imuchar_helpers.io.manifest import Run, find_run, load_manifest
+from imuchar_helpers.io.manifest import Run, find_run, load_manifest, notebook_of
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text, canonical_json
 from imuchar_helpers.io.reading import check_source
 from imuchar_helpers.io.cache_store import process_alive
@@ -161,7 +161,7 @@ def chapter_digest(run: Run, chapter: str, digests: Digests, helpers: str) -> st
         "csv": digests.of(run.csv),
         "layout": digests.of(run.layout),
         "datasheets": {name: digests.of(path) for name, path in sorted(run.datasheets.items())},
-        "notebook": digests.of(NOTEBOOKS / f"{chapter}.ipynb"),
+        "notebook": digests.of(NOTEBOOKS / f"{notebook_of(chapter)}.ipynb"),
         "helpers": helpers,
     }
     return hashlib.sha256(canonical_json(parts).encode()).hexdigest()
@@ -498,7 +498,7 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
         try:
             with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
                 papermill.execute_notebook(
-                    str(NOTEBOOKS / f"{chapter}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
+                    str(NOTEBOOKS / f"{notebook_of(chapter)}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
                     kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
                     kernel_manager_class=_kernel_manager_class(_LOG.get()),
                 )

@@ -6,8 +6,8 @@ import numpy as np
 
 from imuchar_helpers.analysis import gyro_model, windowed
 from imuchar_helpers.analysis.gyro_model import GyroParams
-from imuchar_helpers.chapters import model, model_simulation
-from imuchar_helpers.chapters.model import _step_mean_std
+from imuchar_helpers.chapters import model
+from imuchar_helpers.chapters.model import measured, simulation
 from imuchar_helpers.analysis.windowed import block_mean_std
 
 
@@ -30,13 +30,13 @@ def test_the_chapter_streams_a_long_record_and_recovers_its_terms(monkeypatch):
     assert long.adev.adev.shape[1] == 2 and long.axes == ("x", "z")
     # the white noise and the quantizer are the same draws: the short-τ curve is the same to rounding of the flicker
     np.testing.assert_allclose(long.adev.adev[:3], short.adev.adev[:3], rtol=0.02)
-    table = model_simulation.round_trip_table([long], estimator="fit")
+    table = simulation.round_trip_table([long], estimator="fit")
     assert table["pass"].all(), table[["axis", "term", "expected", "lower", "upper", "verdict"]]
 
 
 def test_step_statistics_in_blocks_are_those_of_the_whole_difference(monkeypatch):
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.uniform(0.04, 0.06, 50_001))
-    monkeypatch.setattr(model, "BLOCK", 1000)
+    monkeypatch.setattr(measured, "BLOCK", 1000)
     monkeypatch.setattr(windowed, "BLOCK", 1000)  # block_starts and block_mean_std read it when called
-    assert _step_mean_std(t) == block_mean_std(np.diff(t), ddof=0)
+    assert measured._step_mean_std(t) == block_mean_std(np.diff(t), ddof=0)

@@ -1,9 +1,9 @@
-"""The vibration chapters (03 sine sweep, 04 random vibration): their glue module, figures and notebooks.
+"""The vibration chapters (03 sine sweep, 04 random vibration): their glue package, figures and their one notebook.
 
 Three kinds of test:
 * the SYNTHETIC replica: detected run edges against the generator's truth;
 * ``imuchar_helpers.chapters.vibration`` on small inputs with known answers, and its error paths;
-* each notebook executed on a short fixture run, its metrics checked against values computed directly from the CSV.
+* the notebook executed as each chapter on a short fixture run, its metrics checked against values computed directly from the CSV.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from imuchar_helpers import replica
 from imuchar_helpers.chapters import thesis
 from imuchar_helpers.chapters import vibration as vr
 from imuchar_helpers.chapters import vibration_views as vv
+from imuchar_helpers.chapters.vibration import segments as vsegments
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -184,9 +185,9 @@ def test_segment_record_applies_overrides_and_names_unlabelled_runs_by_position(
 def test_levels_are_matched_by_name_first_then_by_position():
     segments = [Segment(0, 1, "b", "excitation"), Segment(2, 3, "a", "excitation")]
     run = make_run(levels=("a", "b"), levels_grms=(0.5, 0.25))
-    assert vr._levels_by_label(run, segments) == {"b": 0.25, "a": 0.5}
+    assert vsegments._levels_by_label(run, segments) == {"b": 0.25, "a": 0.5}
     unnamed = [Segment(0, 1, "run 1", "excitation"), Segment(2, 3, "run 2", "excitation")]
-    assert vr._levels_by_label(make_run(levels=(), levels_grms=(0.1, 0.2)), unnamed) == {"run 1": 0.1, "run 2": 0.2}
+    assert vsegments._levels_by_label(make_run(levels=(), levels_grms=(0.1, 0.2)), unnamed) == {"run 1": 0.1, "run 2": 0.2}
 
 
 def test_segment_record_error_paths():
@@ -480,9 +481,9 @@ def test_sentences_carry_the_numbers():
     assert "Nyquist frequency of 10.00 Hz" in vv.nyquist_sentence(20.0, (2.0, 2000.0))
     assert "only 0.4 %" in vv.nyquist_sentence(20.0, (2.0, 2000.0))
     assert "none of that band" in vv.nyquist_sentence(20.0, (20.0, 2000.0))
-    assert vv._span(4.0, 4.04, ".2g", " %") == "4 %"
-    assert vv._span(3.0, 5.0, ".0f", " s") == "3–5 s"
-    assert vv._span(-2.1, -1.7, ".2g") == "-2.1 to -1.7"
+    assert vv.span_text(4.0, 4.04, ".2g", " %") == "4 %"
+    assert vv.span_text(3.0, 5.0, ".0f", " s") == "3–5 s"
+    assert vv.span_text(-2.1, -1.7, ".2g") == "-2.1 to -1.7"
 
 
 def test_summary_and_section_sentences_run_on_the_fixture(fixture_analysis):
@@ -549,21 +550,54 @@ def test_added_figures_reject_bad_input():
 # ---------------------------------------------------------------- the notebooks, end to end
 
 
-@pytest.mark.parametrize("chapter", ["03_sine_sweep", "04_random_vibration"])
-def test_committed_vibration_notebooks_are_clean_and_carry_the_thesis_defaults(chapter):
+def test_committed_vibration_notebook_is_clean_and_carries_the_thesis_defaults():
     import nbformat
 
-    nb = nbformat.read(ROOT / "notebooks" / f"{chapter}.ipynb", as_version=4)
+    nb = nbformat.read(ROOT / "notebooks" / "03_vibration.ipynb", as_version=4)
     nbformat.validate(nb)
-    parameters = nb.cells[1]
+    parameters = nb.cells[0]
     assert "parameters" in parameters.metadata.get("tags", [])
     assert "running_std_window: int = 50  #" in parameters.source
     assert "running_std_step: int = 20  #" in parameters.source
+    assert "excitation_low_hz: float = 0.0  #" in parameters.source, "0: the kind's own lower edge"
     for cell in nb.cells:
         if cell.cell_type == "markdown":
             assert "$" not in cell.source, "plain Unicode maths: the HTML is rendered without MathJax"
         else:
             assert not cell.outputs and cell.execution_count is None
+
+
+def test_one_notebook_builds_the_chapter_of_every_vibration_kind():
+    from imuchar_helpers.io.manifest import CHAPTERS_BY_KIND, notebook_of
+
+    assert vr.CHAPTER_BY_KIND == {"sine": "03_sine_sweep", "random": "04_random_vibration"}
+    for kind, chapter in vr.CHAPTER_BY_KIND.items():
+        assert CHAPTERS_BY_KIND[kind] == (chapter,)
+        assert notebook_of(chapter) == "03_vibration"
+    assert notebook_of("02_allan_variance") == "02_allan_variance"
+    names = {p.stem for p in (ROOT / "notebooks").glob("*.ipynb")}
+    assert "03_vibration" in names and not names & {"03_sine_sweep", "04_random_vibration"}, "one vibration notebook"
+
+
+def test_the_kind_decides_the_chapter_its_title_and_its_band(tmp_path):
+    for kind, chapter in (("sine", "03_sine_sweep"), ("random", "04_random_vibration")):
+        (tmp_path / kind).mkdir()
+        manifest, _, _ = write_fixture(tmp_path / kind, ("alpha",), kind=kind)
+        assert vr.vibration_chapter(manifest, "vib") == chapter
+    assert vv.overview_markdown("sine").startswith("# Chapter 3 — Sine sweep\n\n**Overview.** ")
+    assert vv.overview_markdown("random").startswith("# Chapter 4 — Random vibration\n\n**Overview.** ")
+    assert "For a **sine sweep** the table drives" in vv.overview_markdown("sine")
+    assert "For **random vibration** the table drives" in vv.overview_markdown("random")
+    assert vv.overview_markdown("sine").endswith("→ summary.") and vv.overview_markdown("random").endswith("→ summary.")
+    assert vr.excitation_band("sine", 0.0, 2000.0) == (2.0, 2000.0)
+    assert vr.excitation_band("random", 0.0, 2000.0) == (20.0, 2000.0)
+    assert vr.excitation_band("random", 5.0, 500) == (5.0, 500), "the manifest's values as they are"
+
+
+def test_the_vibration_chapter_of_a_static_run_is_one_clear_line(tmp_path):
+    (tmp_path / "runs.toml").write_text('[[runs]]\nid = "s"\ncsv = "run.csv"\nlayout = "layout.toml"\nkind = "static"\n')
+    with pytest.raises(ImucharError, match="run 's' is a static run; the vibration chapter analyses a sine or random run"):
+        vr.vibration_chapter(tmp_path / "runs.toml", "s")
 
 
 FIXTURE_LAYOUT = """
@@ -616,6 +650,7 @@ def test_sine_chapter_executes_on_a_two_device_fixture(tmp_path):
     assert metrics["options"]["03_sine_sweep"]["from_manifest"] == ["guard_s", "running_std_window"]
     assert metrics["options"]["03_sine_sweep"]["values"]["guard_s"] == 8.0 and metrics["options"]["03_sine_sweep"]["values"]["running_std_window"] == 40
     assert metrics["options"]["03_sine_sweep"]["values"]["min_run_s"] == 30.0, "the rest keep the notebook's defaults"
+    assert metrics["options"]["03_sine_sweep"]["values"]["excitation_low_hz"] == 2.0, "a sine sweep's own band"
     assert metrics["segmentation"]["guard_s"] == 8.0
     runs = [s for s in metrics["segments"] if s["kind"] == "excitation"]
     assert [s["label"] for s in runs] == ["low", "mid", "high"]
@@ -645,6 +680,7 @@ def test_sine_chapter_executes_on_a_two_device_fixture(tmp_path):
         assert (out / "vib" / "tables" / f"03_sine_sweep_{table}.csv").is_file(), table
     page = (out / "vib" / "03_sine_sweep.html").read_text()
     assert "data:image/png;base64" in page
+    assert "Chapter 3 — Sine sweep" in page and "Random vibration" not in page
     assert not thesis_phrases(out / "vib" / "03_sine_sweep.ipynb"), thesis_phrases(out / "vib" / "03_sine_sweep.ipynb")
 
 
@@ -664,7 +700,9 @@ def test_random_chapter_executes_on_one_device_without_levels_and_with_an_overri
         signals["alpha"]["gyro"][middle, 0].std(ddof=1), rel=1e-6)
     assert metrics["sensitivity"] == {}
     assert sum(s["kind"] == "quiescent" for s in metrics["segments"]) == 4
+    assert metrics["options"]["04_random_vibration"]["values"]["excitation_low_hz"] == 20.0, "random vibration's band"
     page = (out / "vib" / "04_random_vibration.html").read_text()
+    assert "Chapter 4 — Random vibration" in page and "Sine sweep" not in page
     assert "not computed" in page
     assert not thesis_phrases(out / "vib" / "04_random_vibration.ipynb"), thesis_phrases(out / "vib" / "04_random_vibration.ipynb")
 
@@ -678,21 +716,6 @@ def run_chapter_ok(manifest, out, chapter) -> bool:
         details = sorted(p.name for p in status.glob("*"))
         pytest.fail(f"{chapter} failed; see {details} in {status}")
     return ok
-
-
-def test_the_two_vibration_notebooks_share_every_cell_but_their_title_and_defaults():
-    """Chapters 03 and 04 are one analysis: any edit to one must be made to the other (or this fails)."""
-    import nbformat
-
-    sine, random = (nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
-                    for name in ("03_sine_sweep", "04_random_vibration"))
-    assert len(sine.cells) == len(random.cells)
-    names = [[line.split(":")[0] for line in nb.cells[1].source.splitlines() if not line.startswith("#")] for nb in (sine, random)]
-    assert names[0] == names[1], "the same parameters, in the same order"
-    for i, (a, b) in enumerate(zip(sine.cells[2:], random.cells[2:]), start=2):
-        assert a.cell_type == b.cell_type, f"cell {i}"
-        assert a.source.replace("03_sine_sweep", "<chapter>") == b.source.replace("04_random_vibration", "<chapter>"), (
-            f"cell {i} of 03_sine_sweep and 04_random_vibration differ; make the same change in both")
 
 
 def _subset(data: RunData, keep) -> RunData:

@@ -6,7 +6,7 @@ import pytest
 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.chapter_options import TABLES, chapter_parameters
-from imuchar_helpers.io.manifest import load_manifest
+from imuchar_helpers.io.manifest import load_manifest, notebook_of
 
 STATIC = 'id = "a"\ncsv = "a.csv"\nlayout = "l.toml"\nkind = "static"\n'
 SINE = 'id = "v"\ncsv = "v.csv"\nlayout = "l.toml"\nkind = "sine"\n'
@@ -78,8 +78,8 @@ def test_every_option_is_a_parameter_of_its_notebooks_with_the_same_default():
 
     for table, (chapters, options) in TABLES.items():
         for chapter in chapters:
-            nb = nbformat.read(ROOT / "notebooks" / f"{chapter}.ipynb", as_version=4)
-            source = nb.cells[1].source
+            nb = nbformat.read(ROOT / "notebooks" / f"{notebook_of(chapter)}.ipynb", as_version=4)
+            source = next(c.source for c in nb.cells if "parameters" in c.metadata.get("tags", []))
             for key, option in options.items():
                 assert f"\n{key}: " in source, (chapter, key)
                 if option.default is not None:

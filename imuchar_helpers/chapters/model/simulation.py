@@ -1,7 +1,6 @@
 """Chapter 5's simulation and round trip: each parameter set simulated, its terms recovered and judged.
 
-Part of :mod:`imuchar_helpers.chapters.model` (which re-exports every name here):
-the chapter's Allan settings, the seeds, the simulation of one stationary record
+Part of :mod:`imuchar_helpers.chapters.model`: the simulation of one stationary record
 per (device, parameter set) and what the Allan helpers recover from it, and the
 round trip's verdicts (the conventions are in that module's docstring).
 
@@ -17,73 +16,21 @@ no full-length array of anonymous memory.
 from __future__ import annotations
 
 import math
-import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 import imuchar_helpers.progress as progress
-from imuchar_helpers.analysis.allan import AllanResult, allan_deviation
+from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N, STREAM_ABOVE_SAMPLES, GyroModel, GyroParams
-from imuchar_helpers.analysis.noise_terms import NoiseTerm, fit_noise_model, slope_method
+from imuchar_helpers.analysis.noise_terms import NoiseTerm
 from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
+from imuchar_helpers.chapters.model.measured import DeviceModel
+from imuchar_helpers.chapters.model.settings import CONFIDENCE, ESTIMATORS, TERMS, ChapterSettings, adev_of, derived_seed
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
-
-if TYPE_CHECKING:  # pragma: no cover
-    from imuchar_helpers.chapters.model import ChapterSettings, DeviceModel
-
-__all__ = [
-    "CONFIDENCE",
-    "TERMS",
-    "ESTIMATORS",
-    "derived_seed",
-    "Simulation",
-    "simulate_and_recover",
-    "simulate_sources",
-    "quantizer_arw_deg_rt_hr",
-    "expected_terms",
-    "judge",
-    "round_trip_table",
-    "round_trip_metrics",
-    "published_agreement",
-    "AGREEMENT_MAX_SHARE_OF_RECORD",
-]
-
-#: Two-sided confidence of every Allan bound and noise-term bound in this chapter.
-CONFIDENCE = 0.95
-#: τ grid and EDF noise model of every Allan deviation in this chapter.
-ADEV_TAUS = "octave"
-ADEV_NOISE_MODEL = "auto"
-#: The noise terms of the model: metrics key -> (IEEE 952 symbol, name, unit, GyroParams field).
-TERMS = {
-    "arw_deg_rt_hr": ("N", "ARW", "deg/√h", "arw_deg_rt_hr"),
-    "bias_instability_deg_hr": ("B", "bias instability", "deg/h", "bias_instability_deg_hr"),
-    "rrw_deg_hr_rt_hr": ("K", "RRW", "deg/h/√h", "rrw_deg_hr_rt_hr"),
-}
-ESTIMATORS = {"fit": fit_noise_model, "slope": slope_method}
-
-
-def _adev(rate, fs: float) -> AllanResult:
-    """The chapter's one Allan-deviation call (settings in the module docstring)."""
-    return allan_deviation(rate, fs, taus=ADEV_TAUS, noise_model=ADEV_NOISE_MODEL, confidence=CONFIDENCE)
-
-
-def derived_seed(seed: int, device: str, source: str) -> int:
-    """The seed of one (device, source) simulation, derived from the master seed.
-
-    ``SeedSequence([seed, crc32(device), crc32(source)])``: independent streams
-    for each device and source (or any other label, e.g. ``"terms"``), the
-    same whatever the order of the devices.
-    """
-    key = [int(seed), zlib.crc32(device.encode("utf-8")), zlib.crc32(source.encode("utf-8"))]
-    return int(np.random.SeedSequence(key).generate_state(1)[0])
-
-
-# --------------------------------------------------------------------------- simulation and round trip
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,7 +101,7 @@ def simulate_and_recover(params: GyroParams, duration_s: float, fs: float, *, se
         sim = GyroModel(params).simulate_static(duration_s, fs, seed=seed, keep_components=False, axes=tuple(axes),
                                                 stream_above=stream_above)
     rate = np.asarray(sim.rate_deg_s)
-    adev = _adev(rate, fs)
+    adev = adev_of(rate, fs)
     terms = {name: tuple(fn(adev, channel=i, units="gyro_deg_s") for i in range(len(axes))) for name, fn in ESTIMATORS.items()}
     moments = np.array([block_mean_std(rate[:, i]) for i in range(rate.shape[1])])  # in blocks: no n×3 temporaries
     largest = max(max(float(rate[s:s + BLOCK].max()), -float(rate[s:s + BLOCK].min())) for s in block_starts(rate.shape[0], BLOCK))
@@ -164,7 +111,7 @@ def simulate_and_recover(params: GyroParams, duration_s: float, fs: float, *, se
                       moments[:, 1], largest, tuple(axes))
 
 
-def simulate_sources(model: "DeviceModel", settings: "ChapterSettings") -> dict:
+def simulate_sources(model: DeviceModel, settings: ChapterSettings) -> dict:
     """Simulate each parameter set of ``model`` (seeds from :func:`derived_seed`); ``{source: Simulation}``."""
     return {
         source: simulate_and_recover(
@@ -285,7 +232,7 @@ def round_trip_table(simulations: Sequence[Simulation], *, estimator: str) -> pd
     return pd.DataFrame(rows)
 
 
-def round_trip_metrics(models: Sequence["DeviceModel"], simulations: Mapping, estimator: str) -> dict:
+def round_trip_metrics(models: Sequence[DeviceModel], simulations: Mapping, estimator: str) -> dict:
     """The ``model`` metrics: ``{device: {"input": {source: params}, "recovered": {source: {axis: {term: ...}}}}}``.
 
     Each recovered term carries ``value``, ``lower``, ``upper``, ``pass``,
@@ -335,7 +282,7 @@ def _plain(value) -> float | None:
 AGREEMENT_MAX_SHARE_OF_RECORD = 0.1
 
 
-def published_agreement(models: Sequence["DeviceModel"], simulations: Mapping) -> list[dict]:
+def published_agreement(models: Sequence[DeviceModel], simulations: Mapping) -> list[dict]:
     """The measured set's simulated Allan deviation against the published model's, per device and axis.
 
     Over the τ the Allan chapter fitted (up to :data:`AGREEMENT_MAX_SHARE_OF_RECORD` of the record): the largest
