@@ -73,7 +73,7 @@ def _step_mean_std(time_s) -> tuple[float, float]:
     return mean, float(np.sqrt(squares / max(n, 1)))
 
 
-def measuredadev_of(time_s, rate_deg_s, fs: float, *, sampling: str | None = None,
+def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None,
                   rate_stated: bool = False) -> tuple[AllanResult, str]:
     """Allan deviation of a measured (n, 3) gyro record at ``fs`` Hz, and how the record was gridded.
 
@@ -230,7 +230,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
         axes = data.axes(device, "gyro")
         # a view of the memory-mapped cache (the channels' frame wraps it without a copy), never a second copy
         rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
-        adev, grid_note = measuredadev_of(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
+        adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
                                         rate_stated=stated_rate(data) is not None)
         terms, published, models_json, lsbs, origin = _device_terms(metrics, device, axes, adev, data.sample_rate_hz)
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
