@@ -99,14 +99,18 @@ def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None,
     jitter = float(step_std / step_mean) if len(time_s) > 1 else 0.0
     if sampling is not None:
         if sampling not in ("index", "resample"):
-            raise ImucharError(f"metrics/{ALLAN_METRICS}: allan.sampling={sampling!r} is not 'index' or 'resample'; rebuild chapter 02")
+            raise ImucharError(f"metrics/{ALLAN_METRICS}: allan.sampling={sampling!r} is not 'index' or 'resample'; "
+                               "rebuild chapter 02")
         uniform, fs_uniform = uniform_rate(on_stated_rate(time_s, stated, sampling), rate_deg_s, method=sampling, fs=fs)
         how = ("the samples are treated as equally spaced at the mean rate" if sampling == "index"
-               else "the record is put on a uniform grid (angle-conserving resampling), which pulls the first few τ points down")
-        return adev_of(uniform, fs_uniform), f"its time steps vary by {100 * jitter:.3g} % of their mean and, as in the Allan chapter, {how}"
+               else "the record is put on a uniform grid (angle-conserving resampling), which pulls the first few τ "
+                    "points down")
+        return adev_of(uniform, fs_uniform), (f"its time steps vary by {100 * jitter:.3g} % of their mean and, as in the "
+                                              f"Allan chapter, {how}")
     if jitter < UNIFORM_JITTER:
         uniform, fs_uniform = uniform_rate(time_s, rate_deg_s, method="index", fs=fs)
-        note = f"its time steps are uniform (they vary by less than {100 * UNIFORM_JITTER:g} % of their mean), so the samples are used as they are"
+        note = (f"its time steps are uniform (they vary by less than {100 * UNIFORM_JITTER:g} % of their mean), so the "
+                f"samples are used as they are")
     else:
         uniform, fs_uniform = uniform_rate(on_stated_rate(time_s, stated, "resample"), rate_deg_s, fs=fs)
         note = (f"its time steps vary by {100 * jitter:.3g} % of their mean, so it was put on a uniform grid first "
@@ -251,20 +255,24 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
 
         entry = {"devices": {device: {"gyro": {axis: axis_entry(axis) for axis in AXES}}}}
         base = params.get("datasheet")
-        resolution_note = "the datasheet's range and LSB" if base is not None else "no datasheet: no range, no quantizer"
+        resolution_note = ("the datasheet's range and LSB" if base is not None
+                           else "no datasheet: no range, no quantizer")
         if lsbs is not None:  # the LSB every export writes (the same rule, the same number)
             lsb, where = export_resolution("gyro", sheet, lsbs)
             base = replace(base or GyroParams(), resolution_deg_s=0.0 if lsb is None else lsb)
             resolution_note = f"LSB {0.0 if lsb is None else lsb:.4g} deg/s: {where}, as in the exports"
         measured = GyroParams.from_metrics(entry, device, base=base)
-        notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis", f"resolution: {resolution_note}")
+        notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis",
+                 f"resolution: {resolution_note}")
         if len(axes) < 3:
             notes += (f"the run carries gyro {', '.join(axes)} only: the three-axis model repeats {axes[0]} on "
                       f"{', '.join(a for a in AXES if a not in axes)}, which no table, curve or metric reports",)
         params["measured"] = replace(measured, notes=measured.notes + notes)
         fit_tau = {axis: tuple(models_json[axis]["tau_range_s"]) for axis in axes
-                   if axis in models_json and models_json[axis].get("tau_range_s") and None not in models_json[axis]["tau_range_s"]}
-        models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes), published, fit_tau,
+                   if axis in models_json and models_json[axis].get("tau_range_s")
+                   and None not in models_json[axis]["tau_range_s"]}
+        models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes), published,
+                                  fit_tau,
                                   _left_out(axes, published, models_json), resolution_note))
     return models
 
@@ -299,7 +307,8 @@ def _device_terms(metrics: RunMetrics | None, device: str, axes, adev: AllanResu
 
 
 def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
-    """Sentences naming each term of the selected model, or of the export, that the measured simulation does not carry."""
+    """Sentences naming each term of the selected model, or of the export, that the measured simulation does not
+    carry."""
     out = []
     for axis in axes:
         selected = set((models_json.get(axis) or {}).get("terms", {}))
@@ -308,7 +317,8 @@ def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
             if term is None or term.get("value") is not None:
                 continue
             if symbol in selected:
-                out.append(f"{axis} {name} ({symbol}): in the selected model but not published ({term.get('reason') or 'no reason given'}); "
+                out.append(f"{axis} {name} ({symbol}): in the selected model but not published "
+                           f"({term.get('reason') or 'no reason given'}); "
                            f"left out of the simulation, as of metrics.json and the exports")
             elif symbol == "K" and term.get("upper") is not None:
                 out.append(f"{axis} {name} (K): not in the selected model; the exports write its upper bound "
@@ -318,7 +328,8 @@ def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
 
 
 def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
-    """The published terms of one axis as :class:`NoiseTerms` in deg/s units (raw coefficients), for the export's function."""
+    """The published terms of one axis as :class:`NoiseTerms` in deg/s units (raw coefficients), for the export's
+    function."""
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
         term = published.get(key) or {}
@@ -343,6 +354,7 @@ def measured_gyroparams(model: DeviceModel) -> dict | None:
         return None
     p = model.params["measured"]
     terms = [_noise_terms(model.published[axis if axis in model.axes else model.axes[0]], axis) for axis in AXES]
-    return matlab_gyroparams(terms, constant_bias_deg_s=np.asarray(p.constant_bias_deg_s), resolution_deg_s=p.resolution_deg_s,
+    return matlab_gyroparams(terms, constant_bias_deg_s=np.asarray(p.constant_bias_deg_s),
+                             resolution_deg_s=p.resolution_deg_s,
                              range_deg_s=p.range_deg_s)
 

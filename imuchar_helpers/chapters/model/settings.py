@@ -90,9 +90,12 @@ class ChapterSettings:
     def sentence(self) -> str:
         """One Markdown sentence naming what will be simulated."""
         same = (
-            "the run's own length and rate, so simulated and measured curves have the same τ range and the same confidence"
-            if math.isclose(self.duration_s, self.run_duration_s, rel_tol=1e-9) and math.isclose(self.fs_hz, self.run_fs_hz, rel_tol=1e-9)
-            else f"not the run's own {self.run_duration_s / 3600:.3g} h at {self.run_fs_hz:.4g} Hz, so the simulated curves "
+            "the run's own length and rate, so simulated and measured curves have the same τ range and the same "
+            "confidence"
+            if math.isclose(self.duration_s, self.run_duration_s, rel_tol=1e-9)
+            and math.isclose(self.fs_hz, self.run_fs_hz, rel_tol=1e-9)
+            else f"not the run's own {self.run_duration_s / 3600:.3g} h at {self.run_fs_hz:.4g} Hz, so the simulated "
+            f"curves "
             f"span a different τ range and carry different bounds than the measured ones"
         )
         return (
@@ -124,7 +127,8 @@ def chapter_settings(data, devices: str, duration_s: float, fs_hz: float, seed: 
     available = tuple(d for d in data.devices if "gyro" in data.sensors(d))
     if not available:
         raise ImucharError(
-            f"{data.source}: the run has no gyro (its devices carry accelerometers only), and chapter 05 simulates gyros; "
+            f"{data.source}: the run has no gyro (its devices carry accelerometers only), and chapter 05 simulates "
+            "gyros; "
             "leave it out with the run's manifest key chapters = [\"01_static_bias\", \"02_allan_variance\"]"
         )
     if devices.strip().lower() == "all":
@@ -149,6 +153,7 @@ def chapter_settings(data, devices: str, duration_s: float, fs_hz: float, seed: 
     duration = float(duration_s) if duration_s > 0 else run_duration
     if duration * fs < 1000:
         raise ImucharError(
-            f"duration_s={duration:g} s at {fs:g} Hz gives {duration * fs:.0f} samples; simulate at least 1000 for an Allan curve"
+            f"duration_s={duration:g} s at {fs:g} Hz gives {duration * fs:.0f} samples; simulate at least 1000 for an "
+            "Allan curve"
         )
     return ChapterSettings(chosen, duration, fs, int(seed), estimator, run_duration, run_fs)

@@ -28,7 +28,8 @@ from imuchar_helpers.analysis.gyro_model import ARW_PER_N, STREAM_ABOVE_SAMPLES,
 from imuchar_helpers.analysis.noise_terms import NoiseTerm
 from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
 from imuchar_helpers.chapters.model.measured import DeviceModel
-from imuchar_helpers.chapters.model.settings import CONFIDENCE, ESTIMATORS, TERMS, ChapterSettings, adev_of, derived_seed
+from imuchar_helpers.chapters.model.settings import (CONFIDENCE, ESTIMATORS, TERMS, ChapterSettings, adev_of,
+                                                     derived_seed)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
 
@@ -102,9 +103,11 @@ def simulate_and_recover(params: GyroParams, duration_s: float, fs: float, *, se
                                                 stream_above=stream_above)
     rate = np.asarray(sim.rate_deg_s)
     adev = adev_of(rate, fs)
-    terms = {name: tuple(fn(adev, channel=i, units="gyro_deg_s") for i in range(len(axes))) for name, fn in ESTIMATORS.items()}
+    terms = {name: tuple(fn(adev, channel=i, units="gyro_deg_s") for i in range(len(axes)))
+             for name, fn in ESTIMATORS.items()}
     moments = np.array([block_mean_std(rate[:, i]) for i in range(rate.shape[1])])  # in blocks: no n×3 temporaries
-    largest = max(max(float(rate[s:s + BLOCK].max()), -float(rate[s:s + BLOCK].min())) for s in block_starts(rate.shape[0], BLOCK))
+    largest = max(max(float(rate[s:s + BLOCK].max()), -float(rate[s:s + BLOCK].min()))
+                  for s in block_starts(rate.shape[0], BLOCK))
     duration = sim.duration_s
     del rate, sim  # a streamed record's scratch file goes with it
     return Simulation(device, source, int(seed), params, float(fs), duration, adev, terms, moments[:, 0],
@@ -311,7 +314,8 @@ def published_agreement(models: Sequence[DeviceModel], simulations: Mapping) -> 
             want = np.sqrt(p.allan_variance(tau[pick], sim.fs_hz, axis=AXES.index(axis)))
             off = np.abs(adev / want - 1.0)
             out.append({"device": model.device, "axis": axis, "tau_s": [float(tau[pick][0]), float(tau[pick][-1])],
-                        "points": int(pick.sum()), "inside_band": int(np.count_nonzero((want >= lower) & (want <= upper))),
+                        "points": int(pick.sum()),
+                        "inside_band": int(np.count_nonzero((want >= lower) & (want <= upper))),
                         "largest_rel_error": float(off.max()), "median_rel_error": float(np.median(off)),
                         "gauss_markov_terms": len(p.gauss_markov[AXES.index(axis)]), "confidence": CONFIDENCE})
     return out
