@@ -105,8 +105,8 @@ def measured_adev(time_s, rate_deg_s, fs: float, *, sampling: str | None = None,
         how = ("the samples are treated as equally spaced at the mean rate" if sampling == "index"
                else "the record is put on a uniform grid (angle-conserving resampling), which pulls the first few τ "
                     "points down")
-        return adev_of(uniform, fs_uniform), (f"its time steps vary by {100 * jitter:.3g} % of their mean and, as in the "
-                                              f"Allan chapter, {how}")
+        note = f"its time steps vary by {100 * jitter:.3g} % of their mean and, as in the Allan chapter, {how}"
+        return adev_of(uniform, fs_uniform), note
     if jitter < UNIFORM_JITTER:
         uniform, fs_uniform = uniform_rate(time_s, rate_deg_s, method="index", fs=fs)
         note = (f"its time steps are uniform (they vary by less than {100 * UNIFORM_JITTER:g} % of their mean), so the "
