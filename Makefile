@@ -11,6 +11,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-from-lock
 REPLICA_STAMP := data/replica/.generated
+# The plug-in (imuchar_helpers/plugins.py) whose replica `make data` writes.
+REPLICA_PLUGIN := thesis
 
 export PY
 # The manifest's and the report folder's paths reach the build only through the environment (taken verbatim, never
@@ -61,11 +63,11 @@ $(STAMP): requirements.lock pyproject.toml
 	@$(PY) -m pip install -qq --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
-data: $(REPLICA_STAMP) ## generate the SYNTHETIC replica of the thesis recordings
+data: $(REPLICA_STAMP) ## generate the SYNTHETIC replica recordings (the published reference's plug-in)
 
-$(REPLICA_STAMP): imuchar_helpers/replica.py imuchar_helpers/analysis/noise.py imuchar_helpers/data/thesis_published.toml | $(STAMP)
+$(REPLICA_STAMP): imuchar_helpers/$(REPLICA_PLUGIN)/replica.py imuchar_helpers/analysis/noise.py imuchar_helpers/$(REPLICA_PLUGIN)/data/published.toml | $(STAMP)
 	@echo "generating the SYNTHETIC replica in data/replica ..."
-	@$(PY) -m imuchar_helpers.replica data/replica
+	@$(PY) -m imuchar_helpers.$(REPLICA_PLUGIN).replica data/replica
 	@touch $@
 
 # One build per OUT at a time (a lock in OUT/.build); the build stops if this make is killed. See imuchar_helpers/pipeline/build.py.

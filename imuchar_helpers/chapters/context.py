@@ -8,10 +8,10 @@ A notebook's first code cell after its parameters is::
 so each chapter reads its run the same way, writes to the same place, and shows
 the same header (with the SYNTHETIC label where it applies).
 
-Thesis-only parts of a chapter go through one guard, :attr:`ChapterContext.is_thesis_run`
-(the manifest's ``thesis = true``), usually as ``if ctx.thesis_part("key"):``, which
-shows the chapter's thesis text of that key (:mod:`imuchar_helpers.chapters.thesis`)
-and returns True on a thesis run, and shows and computes nothing on any other run.
+A plug-in's parts of a chapter (:mod:`imuchar_helpers.plugins`: a published reference that a run turns on in
+its manifest) go through one guard, ``if ctx.plugin_part(name, "key"):``, which shows the plug-in's text of that
+key for the chapter and returns True on a run that turns the plug-in on, and shows and computes nothing on any
+other run.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from pathlib import Path
 
 import imuchar_helpers.progress as progress
 from imuchar_helpers.errors import ImucharError, ImucharWarning
+from imuchar_helpers.plugins import chapter_note, synthetic_note
 from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
 from imuchar_helpers.io.layout import Layout, load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
@@ -52,13 +53,6 @@ SYNTHETIC_NOTE = (
     "**SYNTHETIC DATA.** This run was generated, not measured: its numbers exercise the method, "
     "they say nothing about a real IMU."
 )
-
-THESIS_SYNTHETIC_NOTE = (
-    "**SYNTHETIC DATA.** This run is the project's seeded replica of the thesis testbed "
-    "recordings, calibrated to the thesis's published tables and datasheet noise terms. "
-    "It is not a measurement; it exercises the method on data shaped like the thesis's."
-)
-
 
 _MARKDOWN_SPECIAL = re.compile(r"([\\`*_{}\[\]()#+\-.!|~:])")
 
@@ -149,26 +143,20 @@ class ChapterContext:
             return float(self.data.sample_rate_hz)
         return nominal_rate_hz(self.data.time_s)
 
-    @property
-    def is_thesis_run(self) -> bool:
-        """Whether the run is the thesis's (manifest ``thesis = true``): the one guard of every thesis-only part."""
-        return bool(self.run.thesis)
+    def plugin_part(self, name: str, key: str) -> bool:
+        """On a run that turns plug-in ``name`` on, show its text ``key`` of this chapter and return True; on any other
+        run, nothing and False.
 
-    def thesis_part(self, key: str) -> bool:
-        """On a thesis run, show this chapter's thesis text ``key`` and return True; on any other run, nothing and False.
-
-        The texts are :data:`imuchar_helpers.chapters.thesis.NOTES`; a notebook writes
-        ``if ctx.thesis_part("comparison"):`` above the thesis-only computation, so
+        The texts are the plug-in's (:mod:`imuchar_helpers.plugins`); a notebook writes
+        ``if ctx.plugin_part(name, "comparison"):`` above the plug-in's computation, so
         that neither its prose nor its work reaches another run's report.
         """
-        if not self.is_thesis_run:
+        text = chapter_note(self.run, name, self.chapter, key)
+        if text is None:
             return False
-        from IPython.display import Markdown, display
-
-        from imuchar_helpers.chapters.thesis import note
-
-        text = note(self.chapter, key)
         if text:
+            from IPython.display import Markdown, display
+
             display(Markdown(text))
         return True
 
@@ -209,7 +197,7 @@ class ChapterContext:
                  f"{f' ({md_text(about)})' if about else ''}  ",
                  f"**Devices** {self.sensor_description()}; sampling rate {self.data.sample_rate_hz:.4g} Hz ({md_text(self.data.rate_source)})"]
         if self.run.synthetic:
-            lines.insert(0, f"> {THESIS_SYNTHETIC_NOTE if self.is_thesis_run else SYNTHETIC_NOTE}\n")
+            lines.insert(0, f"> {synthetic_note(self.run) or SYNTHETIC_NOTE}\n")
         if self.run.notes:
             lines.append(f"\n{md_text(self.run.notes)}")
         if self.still is not None and (part := selection_markdown(self.still, self.chapter)):

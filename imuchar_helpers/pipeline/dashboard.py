@@ -1,4 +1,4 @@
-"""The front page's tables, computed from the runs' metrics.json: the dashboard and the thesis comparison.
+"""The front page's tables, computed from the runs' metrics.json: the dashboard and the devices side by side.
 
 Every cell comes from a metrics file or a datasheet; a quantity a chapter did
 not produce (not built yet, not resolved by the data) shows as "—" with the
@@ -13,10 +13,8 @@ import pandas as pd
 
 from imuchar_helpers.analysis.noise_terms import NO_VALUE, verdict
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.units import AXES
 from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.io.manifest import Run
-from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
 from imuchar_helpers.metrics import AxisMetrics, RunMetrics, TermMetric, read_metrics
 
 DASH = NO_VALUE
@@ -198,76 +196,6 @@ def model_fit_summary(runs: list[Run], out_root: Path) -> list[str]:
             else:
                 lines.append(f"{run.id}, {device}: the noise model fits on all {total} axes.")
     return lines
-
-
-def thesis_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
-    """Every published number of Tables 1–4 beside this project's recomputation on the replica runs."""
-    pub = published()
-    rows = []
-
-    def add(table, quantity, device, axis, thesis_value, ours, unit, note=""):
-        rows.append({"table": table, "quantity": quantity, "device": device, "axis": axis, "unit": unit,
-                     "thesis": thesis_value, "this project": ours, "note": note})
-
-    by_kind = {run.kind: load_metrics(out_root, run) for run in runs if run.thesis}
-    empty = RunMetrics.empty()
-    static = by_kind.get("static", empty)
-    for device in ("epson", "sbg"):
-        for sensor, unit in (("gyro", "deg/s"), ("accel", "m/s²")):
-            for i, axis in enumerate(AXES):
-                got = static.axis(device, sensor, axis)
-                for stat in ("mean", "std"):
-                    ours = None if got is None else got.bias if stat == "mean" else got.std
-                    add("Table 1", f"{sensor} {stat}", device, axis, pub["table1"][device][sensor][stat][i], ours, unit,
-                        "replica calibrated to this table")
-        for i, axis in enumerate(AXES):
-            got = static.axis(device, "gyro", axis)
-            for key, label in (("arw_deg_rt_hr", "ARW"), ("bias_instability_deg_hr", "bias instability")):
-                note = ""
-                if key == "arw_deg_rt_hr":
-                    note = "thesis formula A2 garbled; ARW = 60·N"
-                    if device == "epson" and axis == "z":
-                        note = "thesis value ~10× its x and y: a reading error"
-                    own = replica_white_arw_deg_rt_hr().get(device)
-                    value = (got.term(key).value if got and got.term(key) else None)
-                    if own is not None and value is not None:
-                        agree = "is" if abs(value / own - 1) < 0.05 else "is not"
-                        note += (f"; the replica's own white noise is {own:g} deg/√h and the selected model {agree} within 5 % of it "
-                                 f"(its white angle noise is a separate −1 term)")
-                term = got.term(key) if got else None
-                add("Table 2", label, device, axis, pub["table2"][device][key][i], term.value if term else None,
-                    "deg/√h" if key == "arw_deg_rt_hr" else "deg/h", note)
-    for table, kind in (("Table 3", "sine"), ("Table 4", "random")):
-        vib = by_kind.get(kind, empty).vibration
-        levels = pub["table3" if kind == "sine" else "table4"]["levels"]
-        for device in ("epson", "sbg"):
-            for stat in ("std", "mean"):
-                values = pub["table3" if kind == "sine" else "table4"][device][stat]
-                for i, axis in enumerate(AXES):
-                    for j, level in enumerate(levels):
-                        found = vib.get(level, {}).get(device, {}).get("gyro", {}).get(axis)
-                        ours = getattr(found, stat) if found else None
-                        note = "thesis column headed 1/8G, 1/4G, 1/2G by mistake" if kind == "random" and stat == "std" and j < 3 else ""
-                        add(table, f"gyro {stat}, {level}", device, axis, values[i][j], ours, "deg/s", note)
-    frame = pd.DataFrame(rows)
-    if not frame.empty:
-        frame["ratio"] = [o / t if isinstance(o, (int, float)) and t else None for o, t in zip(frame["this project"], frame["thesis"])]
-    return frame
-
-
-#: The thesis's method errors, in the project's words, for the front page.
-THESIS_ERRATA = (
-    ("ARW formula A2", "The thesis's ARW = √(τ·60) is garbled. N is the −½-slope line at τ = 1 s; with rates in deg/s, ARW in deg/√h is 60·N."),
-    ("Epson z ARW", "Table 2's 0.8686 deg/√h is about ten times the Epson's x and y while its std matches theirs: almost certainly a reading error."),
-    ("std against ARW", "For white rate noise σ ≈ N·√fs. The Epson's 0.012 deg/s at 20 Hz implies ARW ≈ 0.16 deg/√h, not Table 2's 0.071; the SBG's 0.0486 implies ≈ 0.65, not 0.33. The thesis never checked."),
-    ("constant dt", "The angle drift was integrated with a fixed 0.05 s while the real steps were 51 ± 12 ms; the project integrates over the real timestamps."),
-    ("uniform sampling", "Allan variance assumes a uniform grid; the jittered steps were not treated. The Allan chapter states its treatment and shows the effect."),
-    ("PSD units", "Spectra were raw fft magnitudes, without units. The project uses Welch's one-sided density in (deg/s)²/Hz and g²/Hz."),
-    ("Nyquist", "At ~20 Hz nothing above ~10 Hz is seen: a 2 Hz–2 kHz excitation aliases or is filtered inside the IMU. The thesis's PSD figures of the table are control spectra, not IMU data."),
-    ("row ranges", "Runs were cut by hard-coded row numbers; the project finds them from the accelerometer's energy."),
-    ("Table 4 headers", "Its std columns are headed 1/8G, 1/4G, 1/2G but hold the 0.67, 0.48 and 0.21 g_rms runs; its quiescent column repeats Table 3's."),
-    ("Simulink mean", "A zero-bias model with 0.2 deg/√h white noise cannot give a 5 h mean of −0.045 deg/s: the standard error of that mean is thousands of times smaller. The model chapter computes it and works through the candidates."),
-)
 
 
 def device_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:

@@ -24,6 +24,7 @@ from imuchar_helpers.io.outputs import sha256_file
 from imuchar_helpers.io.manifest import Run
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge
 from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.plugins import front_page_intro, front_page_sections
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 PROVENANCE_PACKAGES = ("numpy", "scipy", "pandas", "matplotlib", "AllanTools", "papermill", "nbconvert", "pyarrow")
@@ -204,7 +205,7 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
         )
     prov = provenance()
     packages = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
-    from imuchar_helpers.pipeline.dashboard import THESIS_ERRATA, dashboard, device_comparison, model_fit_summary, thesis_comparison
+    from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, load_metrics, model_fit_summary
 
     from imuchar_helpers.pipeline.fleet import lots_section
 
@@ -212,20 +213,12 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
     fit_lines = _guarded(lambda: model_fit_summary(runs, out_root), "", [])
     board += f"<ul>{''.join(f'<li>{html.escape(line)}</li>' for line in fit_lines)}</ul>" if fit_lines else ""
     devices = _guarded(lambda: _frame_html(device_comparison(runs, out_root), "No run has been built yet."), "device table")
-    thesis_rows = _guarded(lambda: thesis_comparison(runs, out_root), "", None) if any(r.thesis for r in runs) else None
-    thesis_html = ""
-    if thesis_rows is not None:
-        errata = "".join(f"<li><b>{html.escape(k)}.</b> {html.escape(v)}</li>" for k, v in THESIS_ERRATA)
-        thesis_html = f"""<h2 id="thesis">The thesis and this project</h2>
-<p>Every number of the thesis's Tables 1–4 beside its recomputation on the replica runs. The replica is SYNTHETIC and
-calibrated to Tables 1, 3 and 4, so agreement there checks the pipeline; Table 2 is recomputed from the replica's noise.</p>
-<details><summary>{len(thesis_rows)} published numbers (click to open)</summary>{_frame_html(thesis_rows, "")}</details>
-<h3>What the thesis got wrong, and what this project does instead</h3><ul>{errata}</ul>"""
-    # The thesis is named only where a run of the manifest is compared with it; a user's own report speaks of its devices.
-    any_thesis = any(run.thesis for run in runs)
-    intro = ("A reproducible companion to K. H. Young (2015), <i>Characterization Tests of IMUs for Small Satellite "
-             "Implementation</i>, and the same analysis for any IMU." if any_thesis else
-             f"The characterization of {len(runs)} recorded run(s): {html.escape(', '.join(sorted({run.id for run in runs})))}.")
+    # A plug-in's section (a published reference some run of the manifest turns on), through the one hook.
+    sections = _guarded(lambda: front_page_sections(runs, lambda run: load_metrics(out_root, run)), "", [])
+    plugin_html = "".join(section.before + _frame_html(section.table, "") + section.after for section in sections)
+    # A reference is named only where a run of the manifest is compared with it; a user's own report speaks of its devices.
+    intro = front_page_intro(runs) or (
+        f"The characterization of {len(runs)} recorded run(s): {html.escape(', '.join(sorted({run.id for run in runs})))}.")
     synthetic_note = (" Runs marked SYNTHETIC are the project's seeded replica recordings, not measurements."
                       if any(run.synthetic for run in runs) else "")
     page = f"""<!DOCTYPE html>
@@ -241,7 +234,7 @@ interval with the datasheet value.</p>
 {board}
 <h2 id="devices">The devices side by side</h2>
 {devices}
-{thesis_html}
+{plugin_html}
 {_guarded(lambda: lots_section(runs, out_root), "lots table")}
 <h2 id="chapters">Chapters</h2>
 <table><tr><th>run</th><th>kind</th><th>data</th><th>chapters</th><th>metrics</th></tr>
@@ -305,7 +298,7 @@ def _chapter_body(page: str) -> tuple[str, str]:
 
 
 def write_companion(runs: list[Run], out_root: Path) -> Path:
-    """One HTML document for printing: the front page, then every built chapter of every run in thesis order."""
+    """One HTML document for printing: the front page, then every built chapter of every run in chapter order."""
     front = (out_root / "index.html").read_text() if (out_root / "index.html").is_file() else write_index(runs, out_root).read_text()
     front_body = front.split("<body>", 1)[1].rsplit("</body>", 1)[0]
     styles, sections = "", []

@@ -1,9 +1,9 @@
 """The thesis's published values, as data.
 
 These are the numbers printed in Young (2015), typed in once in
-``imuchar_helpers/data/thesis_published.toml``. They are never inputs to an
+``imuchar_helpers/thesis/data/published.toml``. They are never inputs to an
 analysis; the SYNTHETIC replica generator is calibrated to them, and the
-thesis chapters and the front page compare with them.
+thesis's chapter sections and front-page section compare with them.
 """
 
 from __future__ import annotations
@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-PUBLISHED_PATH = Path(__file__).resolve().parents[1] / "data" / "thesis_published.toml"
+PUBLISHED_PATH = Path(__file__).resolve().parent / "data" / "published.toml"
+#: The devices of the thesis's tables, in their order.
+DEVICES = ("epson", "sbg")
 
 
 @cache
@@ -32,7 +34,7 @@ def vibration_table(table: str, device: str, quantity: str) -> np.ndarray:
 def replica_white_arw_deg_rt_hr() -> dict[str, float]:
     """The white rate noise (ARW, deg/√h) the SYNTHETIC replica gives a device directly, per device.
 
-    The replica (``imuchar_helpers.replica``) builds the SBG's white rate
+    The replica (``imuchar_helpers.thesis.replica``) builds the SBG's white rate
     noise at its Table 2 datasheet ARW and fills the rest of its std with
     white angle noise, so a noise model must give that ARW back; the Epson's
     white noise is scaled to Table 1's std instead and has no such value.

@@ -39,9 +39,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 
-from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
-from imuchar_helpers.io.published import published
+from imuchar_helpers.thesis.published import published
+from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2
 
 N_COLUMNS = 36
 STEP_MEAN_S = 0.051
