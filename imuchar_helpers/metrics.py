@@ -119,7 +119,7 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
 
 
 def _subscripts(path) -> str:
-    """``['devices']['epson']['gyro']`` (unambiguous with keys such as "1/8 g_rms"), or "the top level"."""
+    """``['devices']['imu']['gyro']`` (unambiguous with keys such as "1/8 g_rms"), or "the top level"."""
     return "".join(f"[{p!r}]" for p in path) or "the top level"
 
 

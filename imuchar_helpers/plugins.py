@@ -11,6 +11,7 @@ A plug-in module offers the names of :class:`Plugin`:
   :meth:`imuchar_helpers.chapters.context.ChapterContext.plugin_part` shows above the plug-in's part of a chapter;
 * ``SYNTHETIC_NOTE``: the SYNTHETIC label of a chapter's banner for its runs;
 * ``FRONT_PAGE_INTRO``: the front page's opening sentence (HTML) when a run of the manifest turns it on;
+* ``DEVICE_COLORS``: its devices' colours in every figure (device id -> colour);
 * ``front_page_section(runs, metrics_of)``: its section of the front page from its runs' metrics
   (:class:`FrontPageSection`), ``metrics_of(run)`` being the front page's reader of a run's checked metrics.
 """
@@ -52,6 +53,7 @@ class Plugin(Protocol):
 
     SYNTHETIC_NOTE: str
     FRONT_PAGE_INTRO: str
+    DEVICE_COLORS: dict[str, str]
 
     def chapter_note(self, chapter: str, key: str) -> str:
         """Chapter ``chapter``'s text ``key`` (Markdown), "" when it has none."""
@@ -93,6 +95,11 @@ def chapter_note(run, name: str, chapter: str, key: str) -> str | None:
 def synthetic_note(run) -> str | None:
     """The SYNTHETIC label of the first plug-in the run turns on, else None (the banner's own label)."""
     return next((load(name).SYNTHETIC_NOTE for name in enabled(run)), None)
+
+
+def device_colors() -> dict[str, str]:
+    """Every registered plug-in's device colours (device id -> colour), so a device has one colour in every figure."""
+    return {device: color for name in REGISTRY for device, color in load(name).DEVICE_COLORS.items()}
 
 
 def front_page_intro(runs: Sequence) -> str | None:

@@ -1,14 +1,17 @@
-"""The import rule of ARCHITECTURE.md, checked on every module's imports (top-level and inside functions) with ast."""
+"""The import rule of ARCHITECTURE.md, checked on every module's imports (top-level and inside functions) with ast;
+and the thesis kept a plug-in: nothing outside imuchar_helpers/thesis imports it or names its devices."""
 
 from __future__ import annotations
 
 import ast
+import json
+import re
 from pathlib import Path
 
 from conftest import ROOT
 
 PACKAGE = ROOT / "imuchar_helpers"
-FOUNDATION = {"errors", "units", "metrics", "progress"}
+FOUNDATION = {"errors", "units", "metrics", "progress", "plugins"}
 #: layer -> the layers its modules may import (besides their own, the standard library and third-party packages).
 ALLOWED = {
     "foundation": set(),
@@ -17,7 +20,8 @@ ALLOWED = {
     "plotting": {"foundation", "analysis"},
     "chapters": {"foundation", "io", "analysis", "plotting"},
     "pipeline": {"foundation", "io", "analysis"},  # the chapters run as notebooks, never imported
-    "replica": {"foundation", "io", "analysis"},  # the synthetic-data generator (make data)
+    # the thesis as a plug-in (its replica, tables, chapter parts, front-page section): reached through plugins.py only
+    "thesis": {"foundation", "io", "analysis", "plotting", "chapters"},
     "package": {"foundation"},
 }
 #: Imports that break the rule today, each with the change that removes it. Emptied as they go.
@@ -89,3 +93,81 @@ def test_the_checker_sees_imports_inside_functions_and_relative_ones(tmp_path):
     assert found == {"imuchar_helpers.analysis.allan", "imuchar_helpers.io", "imuchar_helpers.chapters.model"}
     broken = _broken({("imuchar_helpers.analysis.probe", target) for target in found})
     assert len(broken) == 2 and "analysis may import foundation" in broken[0]
+
+
+# --------------------------------------------------------------------------- the thesis as a plug-in
+
+#: The plug-in's package: nothing outside it imports it (device-neutral code goes through imuchar_helpers.plugins).
+PLUGIN = "imuchar_helpers.thesis"
+#: What device-neutral code may not name: the plug-in's reference and its devices.
+PLUGIN_WORDS = re.compile(r"epson|sbg|thesis", re.IGNORECASE)
+#: The hook's name, the only mention allowed: the manifest key ``thesis`` as a quoted key, a field or keyword
+#: (``thesis: bool``, ``thesis=``, ``run.thesis``, ``thesis = false``), the registry's module name, or the Makefile's plug-in.
+HOOK_NAME = re.compile(r'"thesis"|(?<![\w.])thesis(?=\s*(?::\s*bool\b|=))|(?<=\.)thesis\b|imuchar_helpers\.thesis\b'
+                       r"|^REPLICA_PLUGIN := thesis$")
+#: Mentions that remain, each with the change that removes it. Emptied as they go.
+KNOWN_MENTIONS = {
+    # the plug-in's metrics key (chapter 5's thesis part writes it): named by the metrics contract until plug-ins
+    # declare their own metrics keys there
+    ("imuchar_helpers/metrics.py", "thesis_replication"),
+    ("imuchar_helpers/data/metrics.schema.json", "thesis_replication"),
+    # the row-range figure's legend is the thesis's own figure: it moves into the plug-in with the vibration notebook
+    ("imuchar_helpers/plotting/vibration.py", "thesis row ranges on this file"),
+}
+#: Notebooks that import the plug-in outside its guarded cells today: they become the one vibration notebook.
+KNOWN_NOTEBOOK_IMPORTS = {"03_sine_sweep.ipynb", "04_random_vibration.ipynb"}
+
+
+def test_nothing_outside_the_plugin_imports_it():
+    outside = sorted(f"{source} imports {target}" for source, target in _edges()
+                     if (target == PLUGIN or target.startswith(PLUGIN + ".")) and not source.startswith(PLUGIN))
+    assert not outside, "only imuchar_helpers.plugins reaches the thesis (by name, at run time):\n  " + "\n  ".join(outside)
+
+
+def _mentions(text: str) -> list[str]:
+    """Each line of ``text`` that names the plug-in's reference or devices other than by the hook's name."""
+    return [line.strip() for line in text.splitlines() if PLUGIN_WORDS.search(HOOK_NAME.sub("", line))]
+
+
+def _device_neutral_files() -> list[Path]:
+    files = [p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix in {".py", ".json", ".toml", ".md", ".tpl", ".j2"}
+             and "__pycache__" not in p.parts and not p.relative_to(PACKAGE).parts[0] == "thesis"]
+    return sorted(files) + [ROOT / "Makefile"]
+
+
+def _known(path: Path, line: str) -> bool:
+    where = path.relative_to(ROOT).as_posix()
+    return any(where == file and phrase in line for file, phrase in KNOWN_MENTIONS)
+
+
+def test_device_neutral_code_names_only_the_hook():
+    found = [f"{path.relative_to(ROOT)}: {line}" for path in _device_neutral_files()
+             for line in _mentions(path.read_text(encoding="utf-8")) if not _known(path, line)]
+    assert not found, ("device-neutral code names the thesis or its devices; move it into imuchar_helpers/thesis "
+                       "and reach it through imuchar_helpers/plugins.py:\n  " + "\n  ".join(found))
+
+
+def test_the_known_mentions_still_exist():
+    """A mention that no longer occurs is deleted from KNOWN_MENTIONS, so the rule only gets stricter."""
+    gone = [(file, phrase) for file, phrase in sorted(KNOWN_MENTIONS) if phrase not in (ROOT / file).read_text(encoding="utf-8")]
+    assert not gone, f"remove from KNOWN_MENTIONS: {gone}"
+
+
+def test_the_hook_name_check_tells_the_hook_from_the_reference():
+    assert _mentions('REGISTRY = {"thesis": "imuchar_helpers.thesis"}\n    thesis: bool\nthesis=_flag(entry, "thesis")') == []
+    assert _mentions("if run.thesis:\n    thesis = false   # a plug-in's key") == []
+    assert _mentions("the thesis's Table 1") and _mentions('DEVICES = ("epson", "sbg")') and _mentions("thesis_table2(x)")
+
+
+def _plugin_cells(notebook: Path) -> list[tuple[bool, str]]:
+    """(whether the cell goes through the hook's guard, its source) of each code cell that imports the plug-in."""
+    cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
+    sources = ["".join(cell["source"]) for cell in cells if cell["cell_type"] == "code"]
+    return [('plugin_part("thesis"' in source, source) for source in sources if PLUGIN in source]
+
+
+def test_notebooks_import_the_plugin_only_in_its_guarded_cells():
+    found = [f"{notebook.name}: {source.splitlines()[0]}" for notebook in sorted((ROOT / "notebooks").glob("*.ipynb"))
+             if notebook.name not in KNOWN_NOTEBOOK_IMPORTS for guarded, source in _plugin_cells(notebook) if not guarded]
+    assert not found, "import imuchar_helpers.thesis only under ctx.plugin_part(\"thesis\", ...):\n  " + "\n  ".join(found)
+    assert all((ROOT / "notebooks" / name).is_file() for name in KNOWN_NOTEBOOK_IMPORTS), "remove it from KNOWN_NOTEBOOK_IMPORTS"

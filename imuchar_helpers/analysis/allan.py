@@ -837,8 +837,8 @@ def _trapezoid_angle(times: np.ndarray, rate: np.ndarray, out: np.ndarray) -> np
 def uniform_rate(time_s, rate, *, method: str = "resample", fs=None):
     """Put a jittered rate record on a uniform grid for Allan analysis.
 
-    Allan variance assumes uniform sampling (τ = m/fs). The thesis testbed
-    polled three IMUs in one loop, so its steps are 51 ± 12 ms.
+    Allan variance assumes uniform sampling (τ = m/fs). A logger that polls
+    several IMUs in one loop has jittered steps (51 ± 12 ms, say).
 
     * ``method="resample"`` (default): integrate the rate to an angle with the
       real timestamps (trapezoid rule), interpolate the angle linearly onto the

@@ -80,7 +80,7 @@ def response_demo(
         Sensor parameters (noise terms are ignored).
     fs : float
         Sampling rate, Hz. Pick it well above the natural frequency to see the
-        dynamics; at the thesis's 20 Hz a 30 Hz resonance is not resolved.
+        dynamics; at 20 Hz a 30 Hz resonance is not resolved.
     step_deg_s : float
         Step height, deg/s.
     sine_hz : float, optional
@@ -95,7 +95,7 @@ def response_demo(
     fn = quiet.natural_frequency_hz
     lsb = quiet.resolution_deg_s
     scale_x = quiet.scale_cross[0][0]
-    # inputs are sized by the output they produce, so a scale factor (the thesis's 0.125) still reaches the range
+    # inputs are sized by the output they produce, so a scale factor (0.125, say) still reaches the range
     drive = 1.0 / scale_x if scale_x != 0 else 1.0
     full_range = quiet.range_deg_s if quiet.range_deg_s is not None else 10.0 * abs(step_deg_s)
     sine_hz = _positive(sine_hz if sine_hz is not None else (fn if fn is not None else fs / 20.0), "sine_hz")

@@ -3,8 +3,8 @@
 The reference is the Aerospace Blockset Three-Axis Gyroscope block [1]_
 (measured rate = scale-factor/cross-coupling matrix × true rate + bias +
 g-sensitive bias + white noise, through optional second-order dynamics and
-saturation). The thesis (Young 2015, sec. 4.4) built a reduced version of it
-with a 16-bit saturation. To make every region of the Allan deviation appear
+saturation). A published reference may build a reduced version of it
+(with a 16-bit saturation, say). To make every region of the Allan deviation appear
 this model also adds the IEEE Std 952 [2]_ bias-instability and rate-random-walk
 terms, and rounds the output to the LSB.
 
@@ -36,8 +36,8 @@ The default is the zero-order hold (``scipy.signal.cont2discrete``,
 ``method="zoh"``): it is exact when the true rate is held constant over each
 sample interval, which is how a sampled rate drives a continuous block, so the
 step response equals the continuous one at every sample; its poles are
-``exp(p·T)``, so it is stable and has unit DC gain at any rate, including the
-thesis's 20 Hz where the Simulink-default ωn = 190 rad/s lies above Nyquist
+``exp(p·T)``, so it is stable and has unit DC gain at any rate, including
+20 Hz, where the Simulink-default ωn = 190 rad/s lies above Nyquist
 (62.8 rad/s) and a prewarped bilinear map is undefined. Its price on sinusoids
 is the hold's half-sample delay and ``sinc(f/fs)`` droop. ``"foh"`` (triangle
 hold, exact for piecewise-linear input) has no delay and a ``sinc²(f/fs)``

@@ -264,7 +264,7 @@ class GyroParams:
         """Parameters from a :class:`~imuchar_helpers.io.datasheets.Datasheet`.
 
         The datasheet's scalar ARW, bias instability and RRW apply to all three
-        axes (the thesis quotes the x axis only). Absent optional values switch
+        axes (a datasheet often quotes one axis only). Absent optional values switch
         their term off: no RRW, no dynamics. Constant bias, g-sensitivity and
         cross coupling are not datasheet values here and stay zero / identity.
         """
@@ -305,7 +305,7 @@ class GyroParams:
             The run's metrics (:func:`imuchar_helpers.metrics.read_metrics`), or
             a dict in that format (validated against the schema).
         device : str
-            Device id, e.g. ``"epson"``.
+            Device id, e.g. ``"imu"``.
         base : GyroParams, optional
             Supplies what measurements do not: scale/cross coupling,
             g-sensitivity, dynamics, range, resolution, temperature terms

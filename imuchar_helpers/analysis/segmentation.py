@@ -1,6 +1,6 @@
 """Find vibration runs and quiescent stretches from the data, not from row numbers.
 
-The thesis cut its vibration files into runs by hard-coded row ranges, which
+Hard-coded row ranges, a common way of cutting vibration files into runs,
 fit one file only. Here the runs are found from the energy of the
 accelerometer on the vibrated axis:
 

@@ -1,6 +1,6 @@
 """Power spectral densities with units, band RMS and spectral-line finding.
 
-The thesis drew its IMU "PSDs" from raw ``fft`` magnitudes, which carry no
+Raw ``fft`` magnitudes, sometimes drawn as IMU "PSDs", carry no
 unit and depend on the record length. Here every spectrum is a one-sided
 power spectral *density* from Welch's method [1]_ (``scipy.signal.welch``,
 ``scaling="density"``), in signal-unit² per Hz: (deg/s)²/Hz for a gyro,
@@ -135,7 +135,7 @@ class PsdResult:
 def nyquist_hz(fs: float) -> float:
     """The Nyquist frequency ``fs/2``, Hz, for a sampling rate ``fs`` in Hz.
 
-    Content above it is not resolved: at the thesis's ~20 Hz polling, a
+    Content above it is not resolved: at ~20 Hz polling, a
     2 Hz-2 kHz vibration shows up (if at all) folded into 0-10 Hz.
 
     Examples

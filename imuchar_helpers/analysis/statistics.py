@@ -1,4 +1,4 @@
-"""Bias and standard deviation per device, sensor and axis (the thesis's Table 1)."""
+"""Bias and standard deviation per device, sensor and axis (a static run's first table)."""
 
 from __future__ import annotations
 

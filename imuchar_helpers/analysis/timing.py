@@ -1,6 +1,6 @@
 """Timing diagnostics: how regularly a run was sampled.
 
-The thesis testbed polled three IMUs in one loop, so its steps were 51 ± 12 ms
+A logger that polls several IMUs in one loop has steps of, say, 51 ± 12 ms
 rather than a clean 50 ms. Methods that assume a uniform grid (Allan variance,
 Welch PSD) and integrals over time (angle drift) depend on knowing this.
 """

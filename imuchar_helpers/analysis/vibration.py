@@ -1,6 +1,6 @@
 """Vibration-test statistics: running std, integrated angle, per-segment tables, sensitivity.
 
-The thesis compared each vibration run with a quiescent stitch through a
+A vibration run is compared with a quiescent stitch through a
 running standard deviation (50-sample window, 20-sample step), an
 "integrated cumulative sum" of the bias-removed gyro rate, and tables of mean
 and std per run (its Tables 3 and 4). This module does the same with three
@@ -80,9 +80,9 @@ class RunningStd:
 def running_std(x, *, window: int = 50, step: int = 20, time_s=None) -> RunningStd:
     """Running standard deviation over windows of ``window`` samples every ``step`` samples.
 
-    The thesis used a 50-sample window stepped by 20 (about 2.5 s every 1 s at
+    A published reference used a 50-sample window stepped by 20 (about 2.5 s every 1 s at
     20 Hz). Every full window is returned, the first starting at the first
-    sample. (The thesis loop stored each value at its window's start index, so
+    sample. (That reference's loop stored each value at its window's start index, so
     its array held zeros between the computed points; only the computed
     points are kept here.)
 
@@ -133,7 +133,7 @@ def cumulative_angle(rate_deg_s, time_s, *, bias_deg_s=None) -> np.ndarray:
 
     ``angle[0] = 0`` and ``angle[k] = Σ_{i<k} ½(r_i + r_{i+1})·(t_{i+1} - t_i)``
     with ``r = rate - bias`` (trapezoid rule). By default the bias is the sample
-    mean of the record, as in the thesis. With jittered steps the final angle
+    mean of the record, as is usual. With jittered steps the final angle
     is then ``T·(time-weighted mean - sample mean)``, not zero: it shows how
     much the sampling irregularity matters. Pass ``bias_deg_s`` (e.g. the
     quiescent mean) to see the angle a bias shift under vibration accumulates.
@@ -167,7 +167,7 @@ def cumulative_angle(rate_deg_s, time_s, *, bias_deg_s=None) -> np.ndarray:
 
 
 def cumulative_angle_constant_dt(rate_deg_s, dt: float = 0.05) -> np.ndarray:
-    """The thesis's integrated cumulative sum: ``cumsum((rate - mean)·dt)``, deg.
+    """The integrated cumulative sum on an assumed constant step: ``cumsum((rate - mean)·dt)``, deg.
 
     Shown for comparison only. It assumes every step is ``dt`` (0.05 s), while
     the logs were polled at 51 ± 12 ms, and it ends at zero by construction,
@@ -296,7 +296,7 @@ def segment_statistics(
     -------
     pandas.DataFrame
         One row per segment and channel, columns :data:`STAT_COLUMNS`:
-        ``mean``, ``std`` (ddof = 1, as the thesis tables), ``rms``
+        ``mean``, ``std`` (ddof = 1, as MATLAB's ``std``), ``rms``
         (√mean(x²), raw) in the channel unit; ``n`` samples; ``n_eff`` from
         :func:`effective_sample_size`; ``sem = std/√n_eff``;
         ``final_angle_deg`` the last value of :func:`cumulative_angle` (NaN for

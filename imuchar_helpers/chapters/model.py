@@ -2,8 +2,8 @@
 
 The notebook ``05_gyro_model`` stays thin by calling :func:`analyse_model`, which
 returns a frozen :class:`ModelAnalysis`; its tables and sentences are views in
-:mod:`imuchar_helpers.chapters.model_views`, and the thesis's Simulink run (thesis
-runs only) is in :mod:`imuchar_helpers.chapters.thesis_model`. The functions here
+:mod:`imuchar_helpers.chapters.model_views`, and a plug-in's part (its runs only) is
+the plug-in's (:mod:`imuchar_helpers.plugins`). The functions here
 build the two parameter sets of each device (datasheet, measured), simulate
 them, run the same Allan helpers on the simulations as on the data, and judge
 every noise term recovered against the term put in.

@@ -5,7 +5,7 @@ different records, so both notebooks (one set of cells, see
 ``tests/chapters/test_vibration_chapters.py``) call :func:`analyse_vibration`,
 which returns a frozen :class:`VibrationAnalysis`; the tables and sentences are
 views of it in :mod:`imuchar_helpers.chapters.vibration_views`, and what only a
-thesis run shows is in :mod:`imuchar_helpers.chapters.thesis`. The steps:
+plug-in's run shows is the plug-in's (:mod:`imuchar_helpers.plugins`). The steps:
 
 1. :func:`segment_record` finds the runs and the quiet stretches from the
    accelerometer on the vibrated axis (:mod:`imuchar_helpers.analysis.segmentation`);
@@ -360,8 +360,8 @@ def running_std_by_test(
 ) -> dict:
     """Running std of one axis: test label -> device -> :class:`~imuchar_helpers.analysis.vibration.RunningStd`.
 
-    Windows of ``window`` samples every ``step`` samples (the thesis used 50
-    and 20), on each test's own time axis; the unit is the sensor's (deg/s for gyros).
+    Windows of ``window`` samples every ``step`` samples (50
+    and 20, say), on each test's own time axis; the unit is the sensor's (deg/s for gyros).
     """
     out = {}
     for label, test in tests.items():

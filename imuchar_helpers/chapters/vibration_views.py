@@ -66,7 +66,7 @@ def device_agreement_table(segmentation: RecordSegmentation) -> pd.DataFrame:
 
 
 def truth_table(segmentation: RecordSegmentation, plan) -> pd.DataFrame:
-    """Detected run edges against known true ones (e.g. :func:`imuchar_helpers.replica.vibration_plan`), s.
+    """Detected run edges against known true ones (e.g. a SYNTHETIC generator's plan), s.
 
     ``plan`` is a sequence of objects with ``label``, ``start_s`` and ``end_s``
     (the truth's end is exclusive: the last sample inside lies up to one step before it).
@@ -91,7 +91,7 @@ def tests_table(tests: Mapping[str, VibrationTest]) -> pd.DataFrame:
 
 
 def mean_std_table(stats: pd.DataFrame, *, sensor: str = "gyro") -> pd.DataFrame:
-    """The thesis's Table 3/4 layout: rows (device, axis), columns (std | mean, test), in the sensor's unit."""
+    """The published mean-and-std layout: rows (device, axis), columns (std | mean, test), in the sensor's unit."""
     part = stats[stats["sensor"] == sensor]
     order = list(dict.fromkeys(part["test"]))
     wide = part.pivot_table(index=["device", "axis"], columns="test", values=["std", "mean"], sort=False)

@@ -33,9 +33,9 @@ Schema
 ::
 
     [device]                       # required
-    name = "epson"                 # short id used in layouts and metrics
-    model = "Epson IMU (model not named in the thesis)"
-    source = "Young 2015, Table 2, datasheet column (x axis)"
+    name = "imu"                   # short id used in layouts and metrics
+    model = "The IMU's make and model"
+    source = "the datasheet, its revision and page"
 
     [gyro]                         # required: one white-noise key and one bias key
     arw_deg_rt_hr = 0.2            # or noise_density_deg_s_rt_hz / noise_density_mdps_rt_hz
@@ -141,7 +141,7 @@ class Datasheet:
     Attributes
     ----------
     name, model, source : str
-        Short device id ("epson", "sbg"), model description and citation of the values.
+        Short device id ("imu"), model description and citation of the values.
     gyro_arw_deg_rt_hr : float
         Gyro angle random walk, deg/√h (from whichever convention the file used).
     gyro_bias_instability_deg_hr : float

@@ -10,7 +10,7 @@ A manifest is a TOML file (the default is ``data/runs.toml``)::
     kind = "static"                   # static, sine or random
     devices = ["imu"]                 # optional: a subset of the layout's devices
     synthetic = false                 # optional: label the report SYNTHETIC
-    thesis = false                    # optional: compare with the thesis's tables
+    thesis = false                    # optional: a plug-in's key (imuchar_helpers/plugins.py) turns it on
     datasheets = { imu = "datasheets/my_imu.toml" }   # optional
     levels = ["1/8 g_rms", "1/4 g_rms", "1/2 g_rms"]  # vibration runs: names of the runs in time order
     levels_grms = [0.125, 0.25, 0.5]                  # vibration runs: their excitation, g_rms
@@ -41,7 +41,7 @@ from imuchar_helpers.units import AXES
 
 KINDS = ("static", "sine", "random")
 
-#: The chapters that run for each kind of test, in thesis order.
+#: The chapters that run for each kind of test, in chapter order.
 CHAPTERS_BY_KIND = {
     "static": ("01_static_bias", "02_allan_variance", "05_gyro_model"),
     "sine": ("03_sine_sweep",),
@@ -285,7 +285,7 @@ def _run(entry: dict, number: int, path: Path) -> Run:
             raise ImucharError(f"{path}: 'devices' in {where} names a device twice ({devices}); list each once")
     datasheets = entry.get("datasheets", {})
     if not isinstance(datasheets, dict) or not all(isinstance(v, str) and v.strip() for v in datasheets.values()):
-        raise ImucharError(f"{path}: 'datasheets' in {where} must be a table like {{ epson = \"datasheets/epson.toml\" }}, not {datasheets!r}")
+        raise ImucharError(f"{path}: 'datasheets' in {where} must be a table like {{ imu = \"datasheets/imu.toml\" }}, not {datasheets!r}")
     levels = tuple(_list(entry, "levels", str, '["1/8 g_rms", "1/4 g_rms"]', source=path, where=where))
     levels_grms = tuple(float(v) for v in _list(entry, "levels_grms", (int, float), "[0.125, 0.25, 0.5]", source=path, where=where))
     if not all(math.isfinite(v) and v > 0 for v in levels_grms):

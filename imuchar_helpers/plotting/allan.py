@@ -1,10 +1,10 @@
-"""Allan-deviation figures (the thesis's Fig. 26/27 and Appendix A, done with bounds and read-off lines).
+"""Allan-deviation figures, with confidence bounds and read-off lines.
 
 Layout choice: one panel per sensor axis, devices overlaid, with a shared
 y scale. The review question is "which IMU is quieter, on which axis, in
 which τ region": overlaying the devices on one panel answers it without
 reading across panels, and the shared scale keeps axis-to-axis comparisons
-honest (an outlier axis, like the thesis's Epson z ARW, shows at a glance).
+honest (an outlier axis shows at a glance).
 """
 
 from __future__ import annotations

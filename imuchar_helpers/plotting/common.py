@@ -18,11 +18,11 @@ import numpy as np  # noqa: E402
 
 import imuchar_helpers.progress as progress
 from imuchar_helpers.analysis.windowed import minmax_envelope
+from imuchar_helpers.plugins import device_colors
 from imuchar_helpers.units import AXES
 
 DEVICE_COLORS = {
-    "epson": "#1f77b4",
-    "sbg": "#d62728",
+    **device_colors(),  # the plug-ins' devices (imuchar_helpers/plugins.py)
     "phone": "#2ca02c",
     "sim": "#9467bd",
 }

@@ -64,8 +64,8 @@ def plot_simulated_series(
     max_points : int
         Points per panel before the envelope is used.
     reference_deg_s : float, optional
-        A level to mark on every panel, deg/s (e.g. the thesis's simulated
-        mean, −0.045), drawn dashed and labelled ``reference_label``.
+        A level to mark on every panel, deg/s (e.g. a published reference's
+        simulated mean, −0.045), drawn dashed and labelled ``reference_label``.
     reference_label : str
         Legend text for that level.
 

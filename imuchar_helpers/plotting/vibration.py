@@ -49,7 +49,7 @@ def _draw_envelope(ax, time_s, values, color, label, max_points=4000, linewidth=
 
 
 def plot_segments(time_s, accel, segmentation, *, unit: str, title: str | None = None):
-    """The whole record with runs and quiescent stretches shaded (cf. thesis Fig. 39).
+    """The whole record with runs and quiescent stretches shaded.
 
     Parameters
     ----------
@@ -200,10 +200,10 @@ def plot_cumulative_angle(
     Parameters
     ----------
     angles : mapping
-        Test label -> curve name (``"epson x"``) -> ``(time_s, angle_deg)``.
+        Test label -> curve name (``"imu x"``) -> ``(time_s, angle_deg)``.
         The first word of a curve name picks the device colour.
     dashed : sequence of str
-        Curve names drawn dashed, e.g. the thesis's constant-0.05 s version.
+        Curve names drawn dashed, e.g. an assumed constant-step version.
     title : str, optional
 
     Returns

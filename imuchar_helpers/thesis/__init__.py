@@ -18,5 +18,6 @@ from __future__ import annotations
 from imuchar_helpers.thesis.front_page import FRONT_PAGE_INTRO, front_page_section
 from imuchar_helpers.thesis.notes import SYNTHETIC_NOTE
 from imuchar_helpers.thesis.notes import note as chapter_note
+from imuchar_helpers.thesis.published import DEVICE_COLORS
 
-__all__ = ["FRONT_PAGE_INTRO", "SYNTHETIC_NOTE", "chapter_note", "front_page_section"]
+__all__ = ["DEVICE_COLORS", "FRONT_PAGE_INTRO", "SYNTHETIC_NOTE", "chapter_note", "front_page_section"]

@@ -17,6 +17,8 @@ import numpy as np
 PUBLISHED_PATH = Path(__file__).resolve().parent / "data" / "published.toml"
 #: The devices of the thesis's tables, in their order.
 DEVICES = ("epson", "sbg")
+#: Their colours in every figure (:func:`imuchar_helpers.plugins.device_colors`).
+DEVICE_COLORS = {"epson": "#1f77b4", "sbg": "#d62728"}
 
 
 @cache

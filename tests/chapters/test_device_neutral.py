@@ -1,7 +1,7 @@
 """Device-neutral chapters: a run that is not the thesis's reads nothing of the thesis.
 
 The thesis's prose, tables and figures appear only for runs with ``thesis = true``
-(one guard, ``ChapterContext.is_thesis_run``/``thesis_part``). These tests render
+(one guard, ``ChapterContext.plugin_part("thesis", key)``). These tests render
 non-thesis runs through the chapters and fail on the thesis's phrases; the model
 and vibration notebook tests (test_model_chapter.py, test_vibration_chapters.py)
 use :func:`thesis_phrases` on their own non-thesis fixtures.
@@ -19,8 +19,9 @@ import pytest
 from IPython.display import Markdown
 
 from conftest import ROOT
-from imuchar_helpers.chapters import thesis
 from imuchar_helpers.chapters.context import ChapterContext, open_chapter
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.thesis.notes import NOTES
 
 #: What only the thesis's part of a chapter may say.
 THESIS_PHRASES = re.compile(
@@ -51,7 +52,7 @@ def thesis_phrases(notebook) -> list[str]:
 
 def test_the_phrase_check_finds_the_thesis_in_the_thesis_notes():
     # the check can fail: every chapter's thesis text trips it
-    for chapter, notes in thesis.NOTES.items():
+    for chapter, notes in NOTES.items():
         for key, text in notes.items():
             assert THESIS_PHRASES.search(text), (chapter, key)
 
@@ -105,15 +106,17 @@ def test_the_banner_gives_the_layout_description_and_the_thesis_note_only_on_a_t
     assert "layout simple (a bench IMU)" in banner and "thesis" in banner
 
 
-def test_thesis_part_is_the_one_guard(tmp_path, simple_run, monkeypatch):
+def test_plugin_part_is_the_one_guard(tmp_path, simple_run, monkeypatch):
     shown = []
     monkeypatch.setattr("IPython.display.display", lambda obj: shown.append(obj))
     ctx = _context(tmp_path, simple_run, thesis_run=False)
-    assert not ctx.is_thesis_run and ctx.thesis_part("table1") is False and shown == []
+    assert ctx.plugin_part("thesis", "table1") is False and shown == []
     ctx = _context(tmp_path, simple_run, thesis_run=True)
-    assert ctx.is_thesis_run and ctx.thesis_part("table1") is True
+    assert ctx.plugin_part("thesis", "table1") is True
     assert len(shown) == 1 and isinstance(shown[0], Markdown) and "Table 1" in shown[0].data
-    assert ctx.thesis_part("no such note") is True and len(shown) == 1, "a key without text shows nothing"
+    assert ctx.plugin_part("thesis", "no such note") is True and len(shown) == 1, "a key without text shows nothing"
+    with pytest.raises(ImucharError, match="no plug-in named 'thesys'"):
+        ctx.plugin_part("thesys", "table1")
 
 
 def test_show_table_saves_and_displays_formatted(tmp_path, simple_run, monkeypatch):

@@ -20,8 +20,6 @@ import pytest
 
 from conftest import ROOT
 from test_device_neutral import thesis_phrases, visible_text
-from imuchar_helpers import replica
-from imuchar_helpers.chapters import thesis
 from imuchar_helpers.chapters import vibration as vr
 from imuchar_helpers.chapters import vibration_views as vv
 from imuchar_helpers.errors import ImucharError
@@ -37,7 +35,9 @@ from imuchar_helpers.plotting.vibration import (
 )
 from imuchar_helpers.io.reading import RunData, read_run
 from imuchar_helpers.analysis.segmentation import Segment
-from imuchar_helpers.io.published import published, vibration_table
+from imuchar_helpers.thesis import replica
+from imuchar_helpers.thesis import vibration as thesis
+from imuchar_helpers.thesis.published import published, vibration_table
 from imuchar_helpers.analysis.vibration import cumulative_angle
 
 G = STANDARD_GRAVITY_M_S2

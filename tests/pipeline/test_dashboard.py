@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from conftest import ROOT
-from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, thesis_comparison, verdict
+from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, verdict
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.pipeline.report import write_index
 from imuchar_helpers.metrics import FORMAT_VERSION
@@ -20,7 +20,7 @@ def test_verdicts_use_the_whole_interval():
     assert verdict(None, 0.2) == "—"
 
 
-def test_dashboard_and_thesis_table_from_metrics(tmp_path):
+def test_dashboard_and_device_table_from_metrics(tmp_path):
     runs = load_manifest(ROOT / "data/runs.toml")
     static = next(r for r in runs if r.id == "replica-static")
     sine = next(r for r in runs if r.id == "replica-sine")
@@ -46,12 +46,6 @@ def test_dashboard_and_thesis_table_from_metrics(tmp_path):
     assert "worse than datasheet (1.25×)" in row["ARW [deg/√h]"]
     assert row["bias instability [deg/h]"].startswith("not resolved")
     assert "sine: -0.01 ± 0.02 (not distinguishable from zero)" in row["vibration sensitivity [deg/s per g_rms]"]
-    thesis = thesis_comparison(runs, tmp_path)
-    arw = thesis[(thesis.table == "Table 2") & (thesis.quantity == "ARW") & (thesis.device == "epson") & (thesis.axis == "x")].iloc[0]
-    assert arw["thesis"] == 0.0710 and arw["this project"] == 0.25
-    t3 = thesis[(thesis.table == "Table 3") & (thesis.quantity == "gyro std, 1/8 g_rms") & (thesis.device == "epson") & (thesis.axis == "x")].iloc[0]
-    assert t3["thesis"] == 0.0116 and t3["this project"] == 0.0116 and t3["ratio"] == 1.0
-    assert len(thesis[thesis.table == "Table 4"]) == 2 * 2 * 3 * 4
     side = device_comparison(runs, tmp_path)
     assert "epson" in set(side.device)
     vib = side[(side.device == "epson") & (side.run == sine.id)].iloc[0]
@@ -59,7 +53,6 @@ def test_dashboard_and_thesis_table_from_metrics(tmp_path):
     assert vib["gyro std, mean of axes [deg/s]"] == "0.01260 (quiescent)"
     page = write_index(runs, tmp_path).read_text()
     assert "Dashboard" in page and "0.25 [0.24, 0.26]<br>datasheet 0.2<br>worse than datasheet" in page
-    assert "What the thesis got wrong" in page
     assert "<script" not in page and "<link" not in page, "the front page needs no network"
 
 

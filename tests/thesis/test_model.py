@@ -1,4 +1,4 @@
-"""The thesis's Simulink run redone and the test of its reported mean (imuchar_helpers.chapters.thesis_model)."""
+"""The thesis's Simulink run redone and the test of its reported mean (imuchar_helpers.thesis.model, .mean, .simulink)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import pytest
 from scipy import stats
 
 from imuchar_helpers.analysis import noise
-from imuchar_helpers.chapters.thesis_model import explain_thesis_mean, thesis_simulink_epson, thesis_simulink_params
+from imuchar_helpers.thesis.mean import explain_thesis_mean
+from imuchar_helpers.thesis.simulink import thesis_simulink_epson, thesis_simulink_params
 from imuchar_helpers.errors import ImucharError
 
 
@@ -78,7 +79,7 @@ def test_explain_rejects_a_zero_mean():
 def test_thesis_replication_metrics():
     import math
 
-    from imuchar_helpers.chapters.thesis_model import thesis_replication, thesis_summary_line
+    from imuchar_helpers.thesis.model import thesis_replication, thesis_summary_line
 
     replication = thesis_replication(seed=2015, n_seeds=0)
     thesis = replication.metrics()
