@@ -102,7 +102,8 @@ PLUGIN = "imuchar_helpers.thesis"
 #: What device-neutral code may not name: the plug-in's reference and its devices.
 PLUGIN_WORDS = re.compile(r"epson|sbg|thesis", re.IGNORECASE)
 #: The hook's name, the only mention allowed: the manifest key ``thesis`` as a quoted key, a field or keyword
-#: (``thesis: bool``, ``thesis=``, ``run.thesis``, ``thesis = false``), the registry's module name, or the Makefile's plug-in.
+#: (``thesis: bool``, ``thesis=``, ``run.thesis``, ``thesis = false``), the registry's module name, or the Makefile's
+#: plug-in.
 HOOK_NAME = re.compile(r'"thesis"|(?<![\w.])thesis(?=\s*(?::\s*bool\b|=))|(?<=\.)thesis\b|imuchar_helpers\.thesis\b'
                        r"|^REPLICA_PLUGIN := thesis$")
 #: Mentions that remain, each with the change that removes it. Emptied as they go.
@@ -121,7 +122,8 @@ KNOWN_NOTEBOOK_IMPORTS = {"03_sine_sweep.ipynb", "04_random_vibration.ipynb"}
 def test_nothing_outside_the_plugin_imports_it():
     outside = sorted(f"{source} imports {target}" for source, target in _edges()
                      if (target == PLUGIN or target.startswith(PLUGIN + ".")) and not source.startswith(PLUGIN))
-    assert not outside, "only imuchar_helpers.plugins reaches the thesis (by name, at run time):\n  " + "\n  ".join(outside)
+    assert not outside, ("only imuchar_helpers.plugins reaches the thesis (by name, at run time):\n  "
+                         + "\n  ".join(outside))
 
 
 def _mentions(text: str) -> list[str]:
@@ -130,7 +132,8 @@ def _mentions(text: str) -> list[str]:
 
 
 def _device_neutral_files() -> list[Path]:
-    files = [p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix in {".py", ".json", ".toml", ".md", ".tpl", ".j2"}
+    suffixes = {".py", ".json", ".toml", ".md", ".tpl", ".j2"}
+    files = [p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix in suffixes
              and "__pycache__" not in p.parts and not p.relative_to(PACKAGE).parts[0] == "thesis"]
     return sorted(files) + [ROOT / "Makefile"]
 
@@ -149,14 +152,17 @@ def test_device_neutral_code_names_only_the_hook():
 
 def test_the_known_mentions_still_exist():
     """A mention that no longer occurs is deleted from KNOWN_MENTIONS, so the rule only gets stricter."""
-    gone = [(file, phrase) for file, phrase in sorted(KNOWN_MENTIONS) if phrase not in (ROOT / file).read_text(encoding="utf-8")]
+    gone = [(file, phrase) for file, phrase in sorted(KNOWN_MENTIONS)
+            if phrase not in (ROOT / file).read_text(encoding="utf-8")]
     assert not gone, f"remove from KNOWN_MENTIONS: {gone}"
 
 
 def test_the_hook_name_check_tells_the_hook_from_the_reference():
-    assert _mentions('REGISTRY = {"thesis": "imuchar_helpers.thesis"}\n    thesis: bool\nthesis=_flag(entry, "thesis")') == []
+    assert _mentions('REGISTRY = {"thesis": "imuchar_helpers.thesis"}\n    thesis: bool\n') == []
+    assert _mentions('thesis=_flag(entry, "thesis")') == []
     assert _mentions("if run.thesis:\n    thesis = false   # a plug-in's key") == []
-    assert _mentions("the thesis's Table 1") and _mentions('DEVICES = ("epson", "sbg")') and _mentions("thesis_table2(x)")
+    assert _mentions("the thesis's Table 1") and _mentions('DEVICES = ("epson", "sbg")')
+    assert _mentions("thesis_table2(x)")
 
 
 def _plugin_cells(notebook: Path) -> list[tuple[bool, str]]:
@@ -167,7 +173,10 @@ def _plugin_cells(notebook: Path) -> list[tuple[bool, str]]:
 
 
 def test_notebooks_import_the_plugin_only_in_its_guarded_cells():
-    found = [f"{notebook.name}: {source.splitlines()[0]}" for notebook in sorted((ROOT / "notebooks").glob("*.ipynb"))
-             if notebook.name not in KNOWN_NOTEBOOK_IMPORTS for guarded, source in _plugin_cells(notebook) if not guarded]
-    assert not found, "import imuchar_helpers.thesis only under ctx.plugin_part(\"thesis\", ...):\n  " + "\n  ".join(found)
-    assert all((ROOT / "notebooks" / name).is_file() for name in KNOWN_NOTEBOOK_IMPORTS), "remove it from KNOWN_NOTEBOOK_IMPORTS"
+    notebooks = [nb for nb in sorted((ROOT / "notebooks").glob("*.ipynb")) if nb.name not in KNOWN_NOTEBOOK_IMPORTS]
+    found = [f"{nb.name}: {source.splitlines()[0]}" for nb in notebooks for guarded, source in _plugin_cells(nb)
+             if not guarded]
+    assert not found, ("import imuchar_helpers.thesis only under ctx.plugin_part(\"thesis\", ...):\n  "
+                       + "\n  ".join(found))
+    missing = [name for name in KNOWN_NOTEBOOK_IMPORTS if not (ROOT / "notebooks" / name).is_file()]
+    assert not missing, f"remove from KNOWN_NOTEBOOK_IMPORTS: {missing}"

@@ -25,7 +25,8 @@ def test_a_run_turns_a_plugin_on_by_its_manifest_key():
 def test_the_figures_keep_the_plugins_device_colours():
     from imuchar_helpers.plotting.common import device_color
 
-    assert device_color("sbg", 0) == "#d62728" and device_color("epson", 3) == "#1f77b4" and device_color("phone") == "#2ca02c"
+    assert device_color("sbg", 0) == "#d62728" and device_color("epson", 3) == "#1f77b4"
+    assert device_color("phone") == "#2ca02c"
 
 
 def test_an_unknown_plugin_is_an_error():

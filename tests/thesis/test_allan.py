@@ -14,7 +14,8 @@ from imuchar_helpers.thesis.replica import SBG_DATASHEET_ARW_DEG_RT_HR
 
 
 def test_replica_sbg_white_noise_is_the_replicas_own():
-    """The replica SBG: white rate noise 0.16 deg/√h under white angle noise; the published ARW is 0.16, not the slope's 0.24."""
+    """The replica SBG: white rate noise 0.16 deg/√h under white angle noise; the published ARW is 0.16, not the
+    slope's 0.24."""
     WHITE_ARW_DEG_RT_HR = replica_white_arw_deg_rt_hr()
     assert WHITE_ARW_DEG_RT_HR["sbg"] == SBG_DATASHEET_ARW_DEG_RT_HR  # the generator and the report agree on the truth
 

@@ -37,10 +37,10 @@ def _built(tmp_path):
 def test_the_table_of_published_numbers_from_metrics(tmp_path):
     runs = _built(tmp_path)
     thesis = comparison_table([r for r in runs if r.thesis], lambda run: load_metrics(tmp_path, run))
-    arw = thesis[(thesis.table == "Table 2") & (thesis.quantity == "ARW") & (thesis.device == "epson") & (thesis.axis == "x")].iloc[0]
+    epson_x = (thesis.device == "epson") & (thesis.axis == "x")
+    arw = thesis[(thesis.table == "Table 2") & (thesis.quantity == "ARW") & epson_x].iloc[0]
     assert arw["thesis"] == 0.0710 and arw["this project"] == 0.25
-    t3 = thesis[(thesis.table == "Table 3") & (thesis.quantity == "gyro std, 1/8 g_rms") & (thesis.device == "epson")
-                & (thesis.axis == "x")].iloc[0]
+    t3 = thesis[(thesis.table == "Table 3") & (thesis.quantity == "gyro std, 1/8 g_rms") & epson_x].iloc[0]
     assert t3["thesis"] == 0.0116 and t3["this project"] == 0.0116 and t3["ratio"] == 1.0
     assert len(thesis[thesis.table == "Table 4"]) == 2 * 2 * 3 * 4
     assert list(thesis["table"].drop_duplicates()) == ["Table 1", "Table 2", "Table 3", "Table 4"]
@@ -50,7 +50,8 @@ def test_the_table_of_published_numbers_from_metrics(tmp_path):
 def test_the_front_page_shows_the_section_only_with_a_thesis_run(tmp_path):
     runs = _built(tmp_path)
     page = write_index(runs, tmp_path).read_text()
-    assert "What the thesis got wrong" in page and '<h2 id="thesis">' in page and "A reproducible companion to K. H. Young" in page
+    assert "What the thesis got wrong" in page and '<h2 id="thesis">' in page
+    assert "A reproducible companion to K. H. Young" in page
     mine = [r for r in runs if not r.thesis]
     page = write_index(mine, tmp_path).read_text()
     assert "thesis" not in page.lower() and "Young" not in page
@@ -59,6 +60,7 @@ def test_the_front_page_shows_the_section_only_with_a_thesis_run(tmp_path):
 def test_the_errata_are_decided_once_and_worded_per_place():
     assert arw_note("epson", "z", "chapter") == "thesis value ~10× its x and y with the same std: a reading error"
     assert arw_note("epson", "z", "front_page") == "thesis value ~10× its x and y: a reading error"
-    assert arw_note("sbg", "z", "front_page") == arw_note("epson", "x", "front_page") == "thesis formula A2 garbled; ARW = 60·N"
+    formula = "thesis formula A2 garbled; ARW = 60·N"
+    assert arw_note("sbg", "z", "front_page") == arw_note("epson", "x", "front_page") == formula
     assert table4_header_note("random", "std", 2) and not table4_header_note("random", "std", 3)
     assert not table4_header_note("sine", "std", 0) and not table4_header_note("random", "mean", 0)
