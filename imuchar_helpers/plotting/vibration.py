@@ -49,7 +49,7 @@ def _draw_envelope(ax, time_s, values, color, label, max_points=4000, linewidth=
 
 
 def plot_segments(time_s, accel, segmentation, *, unit: str, title: str | None = None):
-    """The whole record with runs and quiescent stretches shaded (cf. thesis Fig. 39).
+    """The whole record with runs and quiescent stretches shaded.
 
     Parameters
     ----------
@@ -200,10 +200,10 @@ def plot_cumulative_angle(
     Parameters
     ----------
     angles : mapping
-        Test label -> curve name (``"epson x"``) -> ``(time_s, angle_deg)``.
+        Test label -> curve name (``"imu x"``) -> ``(time_s, angle_deg)``.
         The first word of a curve name picks the device colour.
     dashed : sequence of str
-        Curve names drawn dashed, e.g. the thesis's constant-0.05 s version.
+        Curve names drawn dashed, e.g. an assumed constant-step version.
     title : str, optional
 
     Returns
@@ -386,7 +386,7 @@ def plot_sensitivity(points, fits: Mapping[str, Mapping[str, object]] | None = N
 
 
 def plot_row_ranges(time_s, accel, segmentation, spans: Mapping[str, tuple[float, float]], *, unit: str,
-                    title: str | None = None):
+                    title: str | None = None, spans_label: str = "row ranges on this file"):
     """The record with the runs found from the data shaded and fixed row ranges drawn as bars above it.
 
     Parameters
@@ -400,6 +400,8 @@ def plot_row_ranges(time_s, accel, segmentation, spans: Mapping[str, tuple[float
     unit : str
         Accelerometer unit.
     title : str, optional
+    spans_label : str, optional
+        The legend of the bars (whose row ranges they are).
 
     Returns
     -------
@@ -416,7 +418,7 @@ def plot_row_ranges(time_s, accel, segmentation, spans: Mapping[str, tuple[float
     level = high + 0.08 * (high - low)
     for name, (start, end) in spans.items():
         ax.plot([start, end], [level, level], color="#1f3b73", lw=5, solid_capstyle="butt",
-                label="thesis row ranges on this file" if name == next(iter(spans)) else None)
+                label=spans_label if name == next(iter(spans)) else None)
         ax.text(0.5 * (start + end), level, f"{name}\n", ha="center", va="bottom", fontsize=8, color="#1f3b73")
     ax.set_ylim(low, high + 0.3 * (high - low))
     ax.set_xlim(time_s[0], time_s[-1])

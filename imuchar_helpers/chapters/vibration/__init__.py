@@ -6,7 +6,7 @@ builds both: it opens the run as the chapter its kind builds (:func:`open_vibrat
 calls :func:`analyse_vibration`, which returns a frozen :class:`VibrationAnalysis`; the
 tables and sentences are views of it in :mod:`imuchar_helpers.chapters.vibration_views`,
 the figures are :mod:`~imuchar_helpers.chapters.vibration.figures`, and what only a
-thesis run shows is in :mod:`imuchar_helpers.chapters.thesis`. The steps:
+plug-in's run shows is the plug-in's (:mod:`imuchar_helpers.plugins`). The steps:
 
 1. :func:`segment_record` finds the runs and the quiet stretches from the
    accelerometer on the vibrated axis (:mod:`~imuchar_helpers.chapters.vibration.segments`);

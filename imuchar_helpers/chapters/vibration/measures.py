@@ -204,8 +204,8 @@ def running_std_by_test(
 ) -> dict:
     """Running std of one axis: test label -> device -> :class:`~imuchar_helpers.analysis.vibration.RunningStd`.
 
-    Windows of ``window`` samples every ``step`` samples (the thesis used 50
-    and 20), on each test's own time axis; the unit is the sensor's (deg/s for gyros).
+    Windows of ``window`` samples every ``step`` samples (50 and 20, say),
+    on each test's own time axis; the unit is the sensor's (deg/s for gyros).
     """
     out = {}
     for label, test in tests.items():
