@@ -14,24 +14,14 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.validation import regular_file
 from imuchar_helpers.units import STILLNESS_DEFAULTS
 
 
 def load_toml(path: str | Path, what: str) -> dict[str, Any]:
     """Parse the TOML file ``path`` (a ``what``, e.g. "layout"), or raise one clear line."""
-    import os
-    import stat
-
-    path = Path(path)
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        raise ImucharError(f"{path}: {what} file not found; check the path (relative paths are taken from the manifest's folder)") from None
-    except OSError as exc:
-        raise ImucharError(f"{path}: the {what} file cannot be opened ({exc.strerror}); check the path") from None
-    if not stat.S_ISREG(mode):
-        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
-        raise ImucharError(f"{path}: is {kind}; point it at the {what}'s .toml file")
+    path = regular_file(path, None, fix=f"point it at the {what}'s .toml file",
+                        missing=f"{what} file not found; check the path (relative paths are taken from the manifest's folder)")
     try:
         with path.open("rb") as handle:
             return tomllib.load(handle)

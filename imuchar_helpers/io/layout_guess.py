@@ -35,7 +35,7 @@ import numpy as np
 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.config import comment_text, toml_string
-from imuchar_helpers.io.reading import _open_text
+from imuchar_helpers.io.reading.source import open_text
 from imuchar_helpers.io.validation import guess_time_unit, regular_file, table_rows
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2, PLAUSIBLE_ARW_DEG_RT_HR, gyro_unit_evidence
 
@@ -382,7 +382,7 @@ def _is_number(cell: str) -> bool:
 
 def _guess_csv(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
     try:
-        with _open_text(path) as handle:
+        with open_text(path) as handle:
             sample = handle.read(256 * 1024)
     except (UnicodeDecodeError, OSError, EOFError) as exc:
         raise ImucharError(f"{path}: cannot be read as a text table ({type(exc).__name__}); is it a bag, a .ulg or a Parquet file with another suffix?") from None

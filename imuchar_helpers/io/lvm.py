@@ -41,6 +41,7 @@ import numpy as np
 import pandas as pd
 
 from imuchar_helpers.errors import ImucharError, ImucharWarning, positive_number
+from imuchar_helpers.io.validation import regular_file
 
 END_OF_HEADER = "***End_of_Header***"
 _RATE_DISAGREEMENT = 0.01
@@ -99,8 +100,6 @@ class LvmRecord:
 
 
 def _read_lines(path: Path) -> list[str]:
-    from imuchar_helpers.io.validation import regular_file
-
     regular_file(path, "a LabVIEW measurement (.lvm) file")
     try:
         raw = path.read_bytes()

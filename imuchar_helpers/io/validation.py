@@ -341,27 +341,41 @@ def guess_time_unit(step: float, n_rows: float | None = None) -> str | None:
     return min(fits, key=lambda u: abs(math.log10(step * TIME_UNITS_TO_S[u] / 0.01)))
 
 
-_KINDS = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
-          stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
+#: What a path is when it is not a regular file, by its ``stat`` type.
+FILE_KINDS = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
+              stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
+#: What :func:`regular_file` says of a missing recording.
+RECORDING_MISSING = "file not found; check the run's csv path in the manifest (relative to the manifest's folder)"
 
 
-def regular_file(path: str | Path, what: str = "a recording", *, folder_ok: bool = False) -> Path:
+def regular_file(path: str | Path, what: str | None = "a recording", *, folder_ok: bool = False,
+                 missing: str = RECORDING_MISSING, fix: str | None = None) -> Path:
     """``path`` when it is a regular file (or, with ``folder_ok``, a folder), else one line, before anything opens it.
 
     A FIFO or a device is never opened (opening a FIFO blocks until a writer comes, for ever).
+
+    Parameters
+    ----------
+    what : str or None
+        What the file should be ("a Parquet file"): "is a folder, not a Parquet file"; None says only what it is.
+    missing : str
+        The message (after the path) when nothing is there.
+    fix : str, optional
+        What to do when it is a folder, a FIFO or a device (default: the file inside the folder, or a regular copy).
     """
     path = Path(path)
     try:
         mode = os.stat(path).st_mode
     except FileNotFoundError:
-        raise ImucharError(f"{path}: file not found; check the run's csv path in the manifest (relative to the manifest's folder)") from None
+        raise ImucharError(f"{path}: {missing}") from None
     except OSError as exc:
         raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the path") from None
     if stat.S_ISREG(mode) or (folder_ok and stat.S_ISDIR(mode)):
         return path
-    kind = _KINDS.get(stat.S_IFMT(mode), "not a regular file")
-    fix = "point the run at the file inside it" if stat.S_ISDIR(mode) else "copy the recording into a regular file"
-    raise ImucharError(f"{path}: is {kind}, not {what}; {fix}")
+    kind = FILE_KINDS.get(stat.S_IFMT(mode), "not a regular file")
+    if fix is None:
+        fix = "point the run at the file inside it" if stat.S_ISDIR(mode) else "copy the recording into a regular file"
+    raise ImucharError(f"{path}: is {kind}" + (f", not {what}" if what else "") + f"; {fix}")
 
 
 def table_rows(path: Path, fmt: str, seen: int) -> float | None:

@@ -14,7 +14,8 @@ from conftest import SIMPLE_LAYOUT
 
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io import cache
-from imuchar_helpers.io.cache import cached_run, default_root
+from imuchar_helpers.io.cache import cached_run, conversion, default_root
+from imuchar_helpers.io.cache import chunked as streamed
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
 
@@ -88,8 +89,8 @@ def test_a_changed_input_or_layout_gets_a_new_cache(tmp_path, layout):
 def test_chunked_conversion_equals_the_whole_file_read(tmp_path, layout, monkeypatch):
     csv = _write_csv(tmp_path / "run.csv", 20_000, repeat_at=12_345)
     gz = _write_csv(tmp_path / "run.csv.gz", 20_000, repeat_at=12_345, gz=True)
-    monkeypatch.setattr(cache, "IN_MEMORY_LIMIT_BYTES", 1000)
-    monkeypatch.setattr(cache, "CHUNK_BYTES", 50_000)  # many chunks, row boundaries inside them
+    monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 1000)
+    monkeypatch.setattr(streamed, "CHUNK_BYTES", 50_000)  # many chunks, row boundaries inside them
     for path in (csv, gz):
         fresh, fresh_warnings = _warned(lambda: read_run(path, layout))
         chunked, chunked_warnings = _warned(lambda: cached_run(path, layout, root=tmp_path / "cache"))
@@ -98,8 +99,8 @@ def test_chunked_conversion_equals_the_whole_file_read(tmp_path, layout, monkeyp
 
 
 def test_chunked_conversion_reports_bad_input_like_the_reader(tmp_path, layout, monkeypatch):
-    monkeypatch.setattr(cache, "IN_MEMORY_LIMIT_BYTES", 100)
-    monkeypatch.setattr(cache, "CHUNK_BYTES", 20_000)
+    monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 100)
+    monkeypatch.setattr(streamed, "CHUNK_BYTES", 20_000)
     csv = _write_csv(tmp_path / "run.csv", 3000)
     lines = csv.read_text().splitlines()
     fields = lines[2500].split(",")
@@ -150,8 +151,8 @@ def test_the_real_phone_record_reads_the_same_through_the_cache(tmp_path):
 
 @pytest.mark.parametrize("final_newline", [True, False])
 def test_chunked_conversion_drops_a_truncated_last_line_as_the_reader_does(tmp_path, layout, monkeypatch, final_newline):
-    monkeypatch.setattr(cache, "IN_MEMORY_LIMIT_BYTES", 100)
-    monkeypatch.setattr(cache, "CHUNK_BYTES", 20_000)
+    monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 100)
+    monkeypatch.setattr(streamed, "CHUNK_BYTES", 20_000)
     for gz in (False, True):
         csv = _write_csv(tmp_path / f"cut{final_newline}.csv", 3000)
         text = csv.read_text().rstrip("\n") + "\n" + "1e9,0.1,0.2" + ("\n" if final_newline else "")

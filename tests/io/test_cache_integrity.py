@@ -17,6 +17,7 @@ from conftest import SIMPLE_LAYOUT
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io import cache, cache_store
 from imuchar_helpers.io.cache import cached_run, tree_sha256
+from imuchar_helpers.io.cache.arrays import npy_header
 from imuchar_helpers.io.cache_store import CacheCorrupt, Limits
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
@@ -108,12 +109,12 @@ def test_a_full_disk_leaves_no_partial_entry_and_says_so(run, monkeypatch):
             raise OSError(errno.ENOSPC, "No space left on device")
         return real_save(path, *args, **kwargs)
 
-    monkeypatch.setattr(cache.np, "save", full)
+    monkeypatch.setattr(np, "save", full)
     with pytest.raises(ImucharError, match="disk holding the read-once cache is full.*Free some space"):
         cached_run(csv, layout, root=root)
     left = [p.name for p in root.iterdir() if p.name != "inputs" and not p.name.endswith(".lock")]
     assert left == [], f"no partial entry or temporary folder: {left}"
-    monkeypatch.setattr(cache.np, "save", real_save)
+    monkeypatch.setattr(np, "save", real_save)
     cached_run(csv, layout, root=root)  # the next build, with space, converts it
 
 
@@ -207,7 +208,7 @@ def test_the_check_of_a_1e7_sample_record_costs_one_read_pass(tmp_path):
     n = 10_000_000
     np.save(folder / "time.npy", np.arange(n, dtype=np.float64) * 1e-3)
     with open(folder / "channels.npy", "wb") as handle:
-        handle.write(cache._npy_header({"descr": "<f8", "fortran_order": False, "shape": (6, n)}))
+        handle.write(npy_header({"descr": "<f8", "fortran_order": False, "shape": (6, n)}))
         for i in range(6):
             handle.write(np.random.default_rng(i).standard_normal(n).data)
     meta = {"files": cache_store.durable_files(folder)}

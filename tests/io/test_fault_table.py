@@ -18,6 +18,8 @@ from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
 from helpers import sensors_toml
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io import cache
+from imuchar_helpers.io.cache import chunked as streamed
+from imuchar_helpers.io.cache import conversion
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.recording import read_recording
 
@@ -248,8 +250,8 @@ def read(reader: str, path: Path, layout: Path, folder: Path, monkeypatch):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ImucharWarning)
         if reader == "chunked":
-            monkeypatch.setattr(cache, "IN_MEMORY_LIMIT_BYTES", 0)  # every CSV through the chunked conversion
-            monkeypatch.setattr(cache, "CHUNK_BYTES", 4096)  # and in many chunks
+            monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 0)  # every CSV through the chunked conversion
+            monkeypatch.setattr(streamed, "CHUNK_BYTES", 4096)  # and in many chunks
             run = cache.cached_run(path, load_layout(layout), root=folder / "cache")
         else:
             run = read_recording(path, load_layout(layout))

@@ -29,7 +29,7 @@ def test_the_digest_is_of_the_files_bytes(tmp_path, simple_layout, compress):
 def test_a_file_that_changes_while_it_is_read_is_an_error(tmp_path, simple_layout, monkeypatch):
     csv = tmp_path / "run.csv"
     write_simple_csv(csv, n=300)
-    real = reading._read_table
+    real = reading.run.read_table
 
     def read_then_append(path, *args):
         result = real(path, *args)
@@ -37,7 +37,7 @@ def test_a_file_that_changes_while_it_is_read_is_an_error(tmp_path, simple_layou
             handle.write("15500.0,0.001,0.001,0.001,0.01,0.01,1.0\n")
         return result
 
-    monkeypatch.setattr(reading, "_read_table", read_then_append)
+    monkeypatch.setattr(reading.run, "read_table", read_then_append)
     with pytest.raises(ImucharError, match=r"run\.csv: the file changed while it was being read"):
         read_run(csv, load_layout(simple_layout))
 
