@@ -207,6 +207,42 @@ def load_layout(path: str | Path) -> Layout:
         if table in doc and not isinstance(doc[table], dict):
             raise ImucharError(f"{path}: '{table}' must be a [{table}] table, not {doc[table]!r}")
     meta = doc.get("layout", {})
+    header, rate, delimiter, comment = _layout_table(meta, source=path)
+    fmt, topic, instance = _format_keys(meta, source=path)
+    time_column, time_unit, time_source = _time_table(doc, fmt, rate, source=path)
+    devices, device_topics = _devices(doc.get("devices"), fmt, source=path)
+    if device_topics:  # a device's topic is the layout's topic too (the last one given)
+        topic = list(device_topics.values())[-1]
+    _check_unique(time_column, devices, source=path, device_topics=device_topics)
+    notes = doc.get("columns", {})
+    if not isinstance(notes, dict):
+        raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not {notes!r}")
+    return Layout(
+        path=path,
+        name=str(meta.get("name", path.stem)),
+        description=str(meta.get("description", "")),
+        header=header,
+        comment=comment,
+        delimiter=delimiter,
+        sample_rate_hz=float(rate) if rate is not None else None,
+        time_column=time_column,
+        time_unit=time_unit,
+        devices=devices,
+        column_notes={str(k): str(v) for k, v in notes.items()},
+        reconstructed=bool(meta.get("reconstructed", False)),
+        format=fmt,
+        topic=topic,
+        instance=instance,
+        time_source=time_source,
+        stillness=stillness_table(doc.get("stillness", {}), source=path, where="[stillness]"),
+        ros_topic=_ros_topic(meta.get("ros_topic"), source=path),
+        device_topics=device_topics,
+    )
+
+
+def _layout_table(meta: dict, *, source: Path) -> tuple[bool, float | None, str, str | None]:
+    """[layout]'s header, sample_rate_hz, delimiter and comment, checked."""
+    path = source
     check_keys(meta, _LAYOUT_KEYS, source=path, where="[layout]")
     for key in ("header", "reconstructed"):
         if key in meta and not isinstance(meta[key], bool):
@@ -222,8 +258,12 @@ def load_layout(path: str | Path) -> Layout:
     comment = meta.get("comment")
     if comment is not None and (not isinstance(comment, str) or not comment.strip() or comment == delimiter):
         raise ImucharError(f"{path}: 'comment' in [layout] must be the characters that start a comment line, such as \"#\", not {comment!r}")
+    return header, rate, delimiter, comment
 
-    fmt, topic, instance = _format_keys(meta, source=path)
+
+def _time_table(doc: dict, fmt: str, rate, *, source: Path) -> tuple[Column | None, str | None, str | None]:
+    """[time] for the layout's format: (column, unit, bag clock), each None where the format does not use it."""
+    path = source
     time_column = time_unit = time_source = None
     time = doc.get("time", {})
     if "time" in doc:
@@ -255,8 +295,12 @@ def load_layout(path: str | Path) -> Layout:
     elif time:  # lvm
         raise ImucharError(f"{path}: an lvm layout takes its time from the file (its time column or header Delta_X); "
                            "remove [time] and set [layout] sample_rate_hz to override the rate")
+    return time_column, time_unit, time_source
 
-    devices_doc = doc.get("devices")
+
+def _devices(devices_doc, fmt: str, *, source: Path) -> tuple[dict[str, dict[str, SensorColumns]], dict[str, str]]:
+    """[devices.*]: each device's sensors, and the topics of the devices that name one (rosbag layouts)."""
+    path = source
     if not isinstance(devices_doc, dict) or not devices_doc:
         raise ImucharError(f"{path}: the layout lists no devices; add a [devices.<name>.gyro] table with columns and unit")
     devices: dict[str, dict[str, SensorColumns]] = {}
@@ -276,49 +320,29 @@ def load_layout(path: str | Path) -> Layout:
             if not isinstance(topic, str) or not topic:
                 raise ImucharError(f"{path}: topic in [devices.{device}] must be a topic name such as \"/imu/data\", not {topic!r}")
             device_topics[device] = topic
-        devices[device] = {}
-        for sensor, spec in ((k, v) for k, v in sensors.items() if k != "topic"):
-            where = f"[devices.{device}.{sensor}]"
-            if not isinstance(spec, dict):
-                raise ImucharError(f"{path}: {where} must be a table with columns and unit, not {spec!r}")
-            check_keys(spec, _SENSOR_KEYS, source=path, where=where)
-            columns = require(spec, "columns", list, source=path, where=where)
-            axes = _axes(spec, columns, source=path, where=where)
-            unit = _normalise_unit(require(spec, "unit", str, source=path, where=where))
-            factors = SENSOR_UNITS[sensor]
-            if unit not in factors:
-                raise ImucharError(f"{path}: unit '{unit}' in {where} is not a {sensor} unit; use one of {', '.join(factors)}")
-            cols = tuple(_column(c, source=path, where=f"{where} column {c!r}") for c in columns)
-            if fmt in ("rosbag", "ulog") and not all(isinstance(c, str) for c in cols):
-                example = '"angular_velocity.x"' if fmt == "rosbag" else '"gyro_rad[0]"'
-                raise ImucharError(f"{path}: {where} columns of a {fmt} layout are message field paths such as {example}, not {columns}")
-            pairs = sorted(zip(axes, cols), key=lambda pair: AXES.index(pair[0]))  # x before y before z
-            devices[device][sensor] = SensorColumns(tuple(c for _, c in pairs), unit, factors[unit], tuple(a for a, _ in pairs))
-    _check_unique(time_column, devices, source=path, device_topics=device_topics)
-    notes = doc.get("columns", {})
-    if not isinstance(notes, dict):
-        raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not {notes!r}")
-    return Layout(
-        path=path,
-        name=str(meta.get("name", path.stem)),
-        description=str(meta.get("description", "")),
-        header=header,
-        comment=comment,
-        delimiter=delimiter,
-        sample_rate_hz=float(rate) if rate is not None else None,
-        time_column=time_column,
-        time_unit=time_unit,
-        devices=devices,
-        column_notes={str(k): str(v) for k, v in notes.items()},
-        reconstructed=bool(meta.get("reconstructed", False)),
-        format=fmt,
-        topic=topic,
-        instance=instance,
-        time_source=time_source,
-        stillness=stillness_table(doc.get("stillness", {}), source=path, where="[stillness]"),
-        ros_topic=_ros_topic(meta.get("ros_topic"), source=path),
-        device_topics=device_topics,
-    )
+        devices[device] = {sensor: _sensor(spec, sensor, fmt, source=path, where=f"[devices.{device}.{sensor}]")
+                           for sensor, spec in sensors.items() if sensor != "topic"}
+    return devices, device_topics
+
+
+def _sensor(spec, sensor: str, fmt: str, *, source: Path, where: str) -> SensorColumns:
+    """One [devices.<name>.<sensor>] table: its columns (x, y, z order), axes and unit."""
+    path = source
+    if not isinstance(spec, dict):
+        raise ImucharError(f"{path}: {where} must be a table with columns and unit, not {spec!r}")
+    check_keys(spec, _SENSOR_KEYS, source=path, where=where)
+    columns = require(spec, "columns", list, source=path, where=where)
+    axes = _axes(spec, columns, source=path, where=where)
+    unit = _normalise_unit(require(spec, "unit", str, source=path, where=where))
+    factors = SENSOR_UNITS[sensor]
+    if unit not in factors:
+        raise ImucharError(f"{path}: unit '{unit}' in {where} is not a {sensor} unit; use one of {', '.join(factors)}")
+    cols = tuple(_column(c, source=path, where=f"{where} column {c!r}") for c in columns)
+    if fmt in ("rosbag", "ulog") and not all(isinstance(c, str) for c in cols):
+        example = '"angular_velocity.x"' if fmt == "rosbag" else '"gyro_rad[0]"'
+        raise ImucharError(f"{path}: {where} columns of a {fmt} layout are message field paths such as {example}, not {columns}")
+    pairs = sorted(zip(axes, cols), key=lambda pair: AXES.index(pair[0]))  # x before y before z
+    return SensorColumns(tuple(c for _, c in pairs), unit, factors[unit], tuple(a for a, _ in pairs))
 
 
 def _ros_topic(value, *, source) -> str | None:

@@ -276,34 +276,12 @@ def _run(entry: dict, number: int, path: Path) -> Run:
                                f"which a {kind} run does not use; remove it"
                                + (' (to analyse part of a static record, use still = [[start_s, end_s], ...])'
                                   if key == "segments" else ""))
-    devices = entry.get("devices")
-    if devices is not None:
-        devices = _list(entry, "devices", str, '["imu"] (device names from the layout)', source=path, where=where)
-        if not devices:
-            raise ImucharError(f"{path}: 'devices' in {where} is empty; list at least one device of the layout, or leave the key out for all of them")
-        if len(set(devices)) != len(devices):
-            raise ImucharError(f"{path}: 'devices' in {where} names a device twice ({devices}); list each once")
+    devices = _devices(entry, source=path, where=where)
     datasheets = entry.get("datasheets", {})
     if not isinstance(datasheets, dict) or not all(isinstance(v, str) and v.strip() for v in datasheets.values()):
         raise ImucharError(f"{path}: 'datasheets' in {where} must be a table like {{ epson = \"datasheets/epson.toml\" }}, not {datasheets!r}")
-    levels = tuple(_list(entry, "levels", str, '["1/8 g_rms", "1/4 g_rms"]', source=path, where=where))
-    levels_grms = tuple(float(v) for v in _list(entry, "levels_grms", (int, float), "[0.125, 0.25, 0.5]", source=path, where=where))
-    if not all(math.isfinite(v) and v > 0 for v in levels_grms):
-        raise ImucharError(f"{path}: 'levels_grms' in {where} must be positive finite g_rms values, not {list(levels_grms)}")
-    if levels and levels_grms and len(levels) != len(levels_grms):
-        raise ImucharError(f"{path}: {where} has {len(levels)} levels but {len(levels_grms)} levels_grms; list one g_rms per level")
-    axis = _text(entry, "vibration_axis", "x", source=path, where=where)
-    if axis not in AXES:
-        raise ImucharError(f"{path}: 'vibration_axis' in {where} is {axis!r}; use one of {', '.join(AXES)}")
-    only = entry.get("chapters")
-    if only is not None:
-        valid = CHAPTERS_BY_KIND[kind]
-        if not isinstance(only, list) or not only or not all(isinstance(c, str) for c in only):
-            raise ImucharError(f"{path}: 'chapters' in {where} must be a list such as {list(valid)}")
-        for chapter in only:
-            if chapter not in valid:
-                hint = suggest(chapter, valid, otherwise=f"a {kind} run has {', '.join(valid)}", cutoff=0.6)
-                raise ImucharError(f"{path}: {where} lists chapter '{chapter}'; {hint}")
+    levels, levels_grms, axis = _vibration_keys(entry, source=path, where=where)
+    only = _chapters(entry, kind, source=path, where=where)
     lot = _check_lot(entry["lot"], path=path, where=where) if "lot" in entry else None
     if lot is not None and kind != "static":
         raise ImucharError(f"{path}: {where} is a {kind} run but names lot '{lot}'; a lot groups the static runs of its units")
@@ -329,6 +307,49 @@ def _run(entry: dict, number: int, path: Path) -> Run:
         still=_still(entry, source=path, where=where),
         stillness=_stillness(entry, source=path, where=where),
     )
+
+
+def _devices(entry: dict, *, source: Path, where: str) -> list[str] | None:
+    """A run's ``devices``: a non-empty list of distinct device names, or None for all of the layout's."""
+    path = source
+    devices = entry.get("devices")
+    if devices is not None:
+        devices = _list(entry, "devices", str, '["imu"] (device names from the layout)', source=path, where=where)
+        if not devices:
+            raise ImucharError(f"{path}: 'devices' in {where} is empty; list at least one device of the layout, or leave the key out for all of them")
+        if len(set(devices)) != len(devices):
+            raise ImucharError(f"{path}: 'devices' in {where} names a device twice ({devices}); list each once")
+    return devices
+
+
+def _vibration_keys(entry: dict, *, source: Path, where: str) -> tuple[tuple[str, ...], tuple[float, ...], str]:
+    """A run's ``levels``, ``levels_grms`` (one per level) and ``vibration_axis``, checked."""
+    path = source
+    levels = tuple(_list(entry, "levels", str, '["1/8 g_rms", "1/4 g_rms"]', source=path, where=where))
+    levels_grms = tuple(float(v) for v in _list(entry, "levels_grms", (int, float), "[0.125, 0.25, 0.5]", source=path, where=where))
+    if not all(math.isfinite(v) and v > 0 for v in levels_grms):
+        raise ImucharError(f"{path}: 'levels_grms' in {where} must be positive finite g_rms values, not {list(levels_grms)}")
+    if levels and levels_grms and len(levels) != len(levels_grms):
+        raise ImucharError(f"{path}: {where} has {len(levels)} levels but {len(levels_grms)} levels_grms; list one g_rms per level")
+    axis = _text(entry, "vibration_axis", "x", source=path, where=where)
+    if axis not in AXES:
+        raise ImucharError(f"{path}: 'vibration_axis' in {where} is {axis!r}; use one of {', '.join(AXES)}")
+    return levels, levels_grms, axis
+
+
+def _chapters(entry: dict, kind: str, *, source: Path, where: str) -> list[str] | None:
+    """A run's ``chapters``: a non-empty list of its kind's chapters, or None for all of them."""
+    path = source
+    only = entry.get("chapters")
+    if only is not None:
+        valid = CHAPTERS_BY_KIND[kind]
+        if not isinstance(only, list) or not only or not all(isinstance(c, str) for c in only):
+            raise ImucharError(f"{path}: 'chapters' in {where} must be a list such as {list(valid)}")
+        for chapter in only:
+            if chapter not in valid:
+                hint = suggest(chapter, valid, otherwise=f"a {kind} run has {', '.join(valid)}", cutoff=0.6)
+                raise ImucharError(f"{path}: {where} lists chapter '{chapter}'; {hint}")
+    return only
 
 
 def find_run(runs: list[Run], run_id: str, *, source: str | Path = "manifest") -> Run:

@@ -19,8 +19,11 @@ from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.lvm import read_lvm
+from imuchar_helpers.io.parquet import read_parquet
 from imuchar_helpers.io.reading import RunData, read_run
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
+from imuchar_helpers.io.rosbag import read_rosbag
+from imuchar_helpers.io.ulog import read_ulog
 
 
 def read_recording(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None) -> RunData:
@@ -51,16 +54,10 @@ def read_recording(path: str | Path, layout: Layout, *, devices: Sequence[str] |
         source = "time column" if layout.time_column is not None else "sample_rate_hz (no time column)"
         return dataclasses.replace(run, time_source=source)
     if layout.format == "rosbag":
-        from imuchar_helpers.io.rosbag import read_rosbag
-
         return read_rosbag(path, layout, devices=devices)
     if layout.format == "ulog":
-        from imuchar_helpers.io.ulog import read_ulog
-
         return read_ulog(path, layout, devices=devices)
     if layout.format == "parquet":
-        from imuchar_helpers.io.parquet import read_parquet
-
         return read_parquet(path, layout, devices=devices)
     if layout.format == "lvm":
         return read_lvm_run(path, layout, devices=devices)

@@ -50,7 +50,7 @@ References
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -240,74 +240,101 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
             info = choose_topic(path, bag_topics(path), topic, where=where)
         on_topic = connections[info.topic]
         _one_node(path, info.topic, on_topic)
-        receive, stamps, values = [], [], {column: [] for column in paths}
-        frames: dict[str, int] = {}
-        has_header = True
-        for connection, timestamp, raw in reader.messages(connections=on_topic):
-            message = reader.deserialize(raw, connection.msgtype)
-            receive.append(timestamp)
-            if has_header:
-                header = getattr(message, "header", None)
-                stamp = getattr(header, "stamp", None)
-                if stamp is None:
-                    has_header = False
-                else:
-                    stamps.append(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
-                    frame = str(getattr(header, "frame_id", ""))
-                    frames[frame] = frames.get(frame, 0) + 1
-            for column, tokens in paths.items():
-                try:
-                    values[column].append(float(get_field(message, tokens)))
-                except (AttributeError, IndexError, KeyError, TypeError, ValueError):
-                    fields = ", ".join(getattr(message, "__slots__", ()) or [f for f in vars(message) if not f.startswith("_")])
-                    raise ImucharError(f"{path}: column {column!r} ({where}) is not a numeric field of {info.topic} "
-                                       f"({connection.msgtype}, fields {fields}); write a field path such as "
-                                       "\"angular_velocity.x\"") from None
-    if len(receive) < 2:
-        raise ImucharError(f"{path}: topic {info.topic} holds {len(receive)} message(s); a run needs at least two samples")
-    indexed = sum(int(getattr(c, "msgcount", 0) or 0) for c in on_topic)
-    index_note = ([f"{path}: the bag's index counts {indexed} messages on {info.topic} but {len(receive)} were read (a damaged "
-                   "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag reindex)"]
-                  if indexed and indexed != len(receive) else [])
-    if len(frames) > 1:
-        listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(), key=lambda kv: -kv[1])[:4])
-        raise ImucharError(f"{path}: topic {info.topic} carries {len(frames)} sensors (header.frame_id {listed}{' ...' if len(frames) > 4 else ''}); "
-                           "several publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag "
-                           "by frame_id (rosbag filter / ros2 bag filter) and read each part as its own run")
-
-    receive_s = np.asarray(receive, dtype=np.int64) / 1e9
-    repairs: list[str] = index_note
-    clocks: dict[str, np.ndarray] = {}
-    stamps_ns = np.asarray(stamps, dtype=np.int64) if has_header else None
-    if layout.time_source == "receive":
-        time_s, time_source, step_name = receive_s, "receive time", "mean receive-time step"
-        if stamps_ns is not None and np.all(stamps_ns != 0):
-            clocks["header stamp"] = stamps_ns / 1e9
-    else:
-        unstamped = int((stamps_ns == 0).sum()) if stamps_ns is not None else len(receive)
-        if unstamped == len(receive):
-            why = "its messages have no header" if stamps_ns is None else "every header stamp is zero"
-            repairs.append(f"{path}: {info.topic} has no header stamps ({why}); using the bag's receive time "
-                           "(set [time] source = \"receive\" in the layout to say so)")
-            time_s, time_source, step_name = receive_s, "receive time", "mean receive-time step"
-        elif unstamped:
-            first = int(np.argmax(stamps_ns == 0)) + 1
-            raise ImucharError(f"{path}: {unstamped} of {len(receive)} messages on {info.topic} have no header stamp (zero; "
-                               f"the first is message {first}); set [time] source = \"receive\" in {where} to use the bag's receive time")
-        else:
-            time_s, time_source, step_name = stamps_ns / 1e9, "header stamp", "mean header-stamp step"
-            clocks["receive time"] = receive_s
-            back = int((np.diff(stamps_ns) < 0).sum())
-            if back > MAX_INTERLEAVED * (len(receive) - 1):
-                raise ImucharError(f"{path}: the header stamps on {info.topic} go back in {back} of {len(receive)} messages as received: "
-                                   "two stamp sequences interleave (several publishers on one topic, or two clocks); record each "
-                                   "publisher on its own topic, or set [time] source = \"receive\" if one node re-stamps them")
-            _one_sequence(path, info.topic, np.sort(stamps_ns))
-    columns = {(device, sensor, axis): np.asarray(values[column]) * to_si for device, sensor, axis, column, to_si in wanted}
+        messages = _read_messages(reader, on_topic, paths, path=path, topic=info.topic, where=where)
+    repairs = _check_messages(path, info.topic, on_topic, messages)
+    time_s, time_source, step_name, clocks = _time_base(path, layout, info.topic, messages, repairs, where=where)
+    columns = {(device, sensor, axis): np.asarray(messages.values[column]) * to_si for device, sensor, axis, column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {info.topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=time_source, step_name=step_name,
                     clocks=clocks, repairs=repairs, what="message", unit_fixed=_STAMP_FIX if time_source == "header stamp" else
                     "the bag's receive times are nanoseconds: check the recording", stamps=time_source)
+
+
+@dataclass
+class _Messages:
+    """What a topic's messages hold: receive times and header stamps (ns), each field's values, the frame_id counts."""
+
+    receive: list[int] = field(default_factory=list)
+    stamps: list[int] = field(default_factory=list)
+    values: dict[str, list[float]] = field(default_factory=dict)
+    frames: dict[str, int] = field(default_factory=dict)
+    has_header: bool = True
+
+
+def _read_messages(reader, on_topic, paths: dict, *, path: Path, topic: str, where: str) -> _Messages:
+    """Every message of ``on_topic``: its receive time, header stamp and frame_id (until one has no header), and the
+    value of each field path in ``paths``."""
+    found = _Messages(values={column: [] for column in paths})
+    for connection, timestamp, raw in reader.messages(connections=on_topic):
+        message = reader.deserialize(raw, connection.msgtype)
+        found.receive.append(timestamp)
+        if found.has_header:
+            header = getattr(message, "header", None)
+            stamp = getattr(header, "stamp", None)
+            if stamp is None:
+                found.has_header = False
+            else:
+                found.stamps.append(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+                frame = str(getattr(header, "frame_id", ""))
+                found.frames[frame] = found.frames.get(frame, 0) + 1
+        for column, tokens in paths.items():
+            try:
+                found.values[column].append(float(get_field(message, tokens)))
+            except (AttributeError, IndexError, KeyError, TypeError, ValueError):
+                fields = ", ".join(getattr(message, "__slots__", ()) or [f for f in vars(message) if not f.startswith("_")])
+                raise ImucharError(f"{path}: column {column!r} ({where}) is not a numeric field of {topic} "
+                                   f"({connection.msgtype}, fields {fields}); write a field path such as "
+                                   "\"angular_velocity.x\"") from None
+    return found
+
+
+def _check_messages(path: Path, topic: str, on_topic, messages: _Messages) -> list[str]:
+    """At least two messages, from one sensor (one frame_id); returns the warning when the index counts other messages."""
+    receive, frames = messages.receive, messages.frames
+    if len(receive) < 2:
+        raise ImucharError(f"{path}: topic {topic} holds {len(receive)} message(s); a run needs at least two samples")
+    indexed = sum(int(getattr(c, "msgcount", 0) or 0) for c in on_topic)
+    index_note = ([f"{path}: the bag's index counts {indexed} messages on {topic} but {len(receive)} were read (a damaged "
+                   "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag reindex)"]
+                  if indexed and indexed != len(receive) else [])
+    if len(frames) > 1:
+        listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(), key=lambda kv: -kv[1])[:4])
+        raise ImucharError(f"{path}: topic {topic} carries {len(frames)} sensors (header.frame_id {listed}{' ...' if len(frames) > 4 else ''}); "
+                           "several publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag "
+                           "by frame_id (rosbag filter / ros2 bag filter) and read each part as its own run")
+    return index_note
+
+
+def _time_base(path: Path, layout: Layout, topic: str, messages: _Messages, repairs: list[str], *,
+               where: str) -> tuple[np.ndarray, str, str, dict[str, np.ndarray]]:
+    """(times in s, their clock, the rate's source, the other clock) from the layout's [time] source; a repair
+    (no header stamps: the receive time) is added to ``repairs``."""
+    receive = messages.receive
+    receive_s = np.asarray(receive, dtype=np.int64) / 1e9
+    clocks: dict[str, np.ndarray] = {}
+    stamps_ns = np.asarray(messages.stamps, dtype=np.int64) if messages.has_header else None
+    if layout.time_source == "receive":
+        if stamps_ns is not None and np.all(stamps_ns != 0):
+            clocks["header stamp"] = stamps_ns / 1e9
+        return receive_s, "receive time", "mean receive-time step", clocks
+    unstamped = int((stamps_ns == 0).sum()) if stamps_ns is not None else len(receive)
+    if unstamped == len(receive):
+        why = "its messages have no header" if stamps_ns is None else "every header stamp is zero"
+        repairs.append(f"{path}: {topic} has no header stamps ({why}); using the bag's receive time "
+                       "(set [time] source = \"receive\" in the layout to say so)")
+        return receive_s, "receive time", "mean receive-time step", clocks
+    if unstamped:
+        first = int(np.argmax(stamps_ns == 0)) + 1
+        raise ImucharError(f"{path}: {unstamped} of {len(receive)} messages on {topic} have no header stamp (zero; "
+                           f"the first is message {first}); set [time] source = \"receive\" in {where} to use the bag's receive time")
+    clocks["receive time"] = receive_s
+    back = int((np.diff(stamps_ns) < 0).sum())
+    if back > MAX_INTERLEAVED * (len(receive) - 1):
+        raise ImucharError(f"{path}: the header stamps on {topic} go back in {back} of {len(receive)} messages as received: "
+                           "two stamp sequences interleave (several publishers on one topic, or two clocks); record each "
+                           "publisher on its own topic, or set [time] source = \"receive\" if one node re-stamps them")
+    _one_sequence(path, topic, np.sort(stamps_ns))
+    return stamps_ns / 1e9, "header stamp", "mean header-stamp step", clocks
 
 
 def _one_node(path: Path, topic: str, connections) -> None:

@@ -9,7 +9,8 @@ import pytest
 from conftest import ROOT, write_simple_csv
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
-from imuchar_helpers.io.layout_guess import _parse_name, guess, guess_layout
+from imuchar_helpers.io.layout_guess import guess, guess_layout
+from imuchar_helpers.io.layout_guess.names import parse_name
 from imuchar_helpers.io.reading import read_run
 from imuchar_helpers.io.recording import read_recording
 
@@ -43,14 +44,14 @@ def test_samsung_recording_guess_matches_the_shipped_layout(tmp_path):
     ("rate_dps", "gyro", None, "deg/s"), ("wz_dph", "gyro", "z", "deg/h"),
 ])
 def test_common_names_and_unit_suffixes(name, sensor, axis, unit):
-    parsed = _parse_name(name)
+    parsed = parse_name(name)
     assert parsed is not None, name
     assert (parsed.sensor, parsed.axis, parsed.unit) == (sensor, axis, unit)
 
 
 @pytest.mark.parametrize("name", ["temperature", "mag_x", "sample_rate", "counter", "status"])
 def test_other_names_are_not_sensors(name):
-    assert _parse_name(name) is None
+    assert parse_name(name) is None
 
 
 def test_short_names_and_units_from_values(tmp_path):
@@ -205,7 +206,7 @@ def test_gyro_unit_from_values_is_right_across_realistic_gyros():
     unit guessed from the values is right every time, for rad/s and deg/s files alike. (Outside that range the
     two readings can both be plausible: a 10 deg/√h part in rad/s reads as a 0.17 deg/√h part in deg/s, which
     is why the guess is labelled and the chapter warns.)"""
-    from imuchar_helpers.io.layout_guess import _gyro_unit
+    from imuchar_helpers.io.layout_guess.evidence import gyro_unit
     from imuchar_helpers.units import GYRO_UNITS_TO_DEG_S
 
     rng = np.random.default_rng(11)
@@ -215,7 +216,7 @@ def test_gyro_unit_from_values_is_right_across_realistic_gyros():
             for unit in ("deg/s", "rad/s"):
                 for _ in range(5):
                     deg_s = rng.uniform(-2, 2, 3) + arw / 60 * np.sqrt(fs) * rng.standard_normal((3000, 3))
-                    guessed, _ = _gyro_unit(deg_s / GYRO_UNITS_TO_DEG_S[unit], fs)
+                    guessed, _ = gyro_unit(deg_s / GYRO_UNITS_TO_DEG_S[unit], fs)
                     if guessed != unit:
                         wrong.append((arw, fs, unit, guessed))
     assert not wrong, wrong
