@@ -21,7 +21,8 @@ from imuchar_helpers.units import STILLNESS_DEFAULTS
 def load_toml(path: str | Path, what: str) -> dict[str, Any]:
     """Parse the TOML file ``path`` (a ``what``, e.g. "layout"), or raise one clear line."""
     path = regular_file(path, None, fix=f"point it at the {what}'s .toml file",
-                        missing=f"{what} file not found; check the path (relative paths are taken from the manifest's folder)")
+                        missing=f"{what} file not found; check the path (relative paths are taken from the manifest's "
+                                "folder)")
     try:
         with path.open("rb") as handle:
             return tomllib.load(handle)

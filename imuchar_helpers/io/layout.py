@@ -216,7 +216,8 @@ def load_layout(path: str | Path) -> Layout:
     _check_unique(time_column, devices, source=path, device_topics=device_topics)
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):
-        raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not {notes!r}")
+        raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not "
+                           f"{notes!r}")
     return Layout(
         path=path,
         name=str(meta.get("name", path.stem)),
@@ -340,7 +341,8 @@ def _sensor(spec, sensor: str, fmt: str, *, source: Path, where: str) -> SensorC
     cols = tuple(_column(c, source=path, where=f"{where} column {c!r}") for c in columns)
     if fmt in ("rosbag", "ulog") and not all(isinstance(c, str) for c in cols):
         example = '"angular_velocity.x"' if fmt == "rosbag" else '"gyro_rad[0]"'
-        raise ImucharError(f"{path}: {where} columns of a {fmt} layout are message field paths such as {example}, not {columns}")
+        raise ImucharError(f"{path}: {where} columns of a {fmt} layout are message field paths such as {example}, not "
+                           f"{columns}")
     pairs = sorted(zip(axes, cols), key=lambda pair: AXES.index(pair[0]))  # x before y before z
     return SensorColumns(tuple(c for _, c in pairs), unit, factors[unit], tuple(a for a, _ in pairs))
 

@@ -316,7 +316,8 @@ def _devices(entry: dict, *, source: Path, where: str) -> list[str] | None:
     if devices is not None:
         devices = _list(entry, "devices", str, '["imu"] (device names from the layout)', source=path, where=where)
         if not devices:
-            raise ImucharError(f"{path}: 'devices' in {where} is empty; list at least one device of the layout, or leave the key out for all of them")
+            raise ImucharError(f"{path}: 'devices' in {where} is empty; list at least one device of the layout, or "
+                               "leave the key out for all of them")
         if len(set(devices)) != len(devices):
             raise ImucharError(f"{path}: 'devices' in {where} names a device twice ({devices}); list each once")
     return devices
@@ -326,11 +327,14 @@ def _vibration_keys(entry: dict, *, source: Path, where: str) -> tuple[tuple[str
     """A run's ``levels``, ``levels_grms`` (one per level) and ``vibration_axis``, checked."""
     path = source
     levels = tuple(_list(entry, "levels", str, '["1/8 g_rms", "1/4 g_rms"]', source=path, where=where))
-    levels_grms = tuple(float(v) for v in _list(entry, "levels_grms", (int, float), "[0.125, 0.25, 0.5]", source=path, where=where))
+    levels_grms = tuple(float(v) for v in _list(entry, "levels_grms", (int, float), "[0.125, 0.25, 0.5]",
+                                                source=path, where=where))
     if not all(math.isfinite(v) and v > 0 for v in levels_grms):
-        raise ImucharError(f"{path}: 'levels_grms' in {where} must be positive finite g_rms values, not {list(levels_grms)}")
+        raise ImucharError(f"{path}: 'levels_grms' in {where} must be positive finite g_rms values, not "
+                           f"{list(levels_grms)}")
     if levels and levels_grms and len(levels) != len(levels_grms):
-        raise ImucharError(f"{path}: {where} has {len(levels)} levels but {len(levels_grms)} levels_grms; list one g_rms per level")
+        raise ImucharError(f"{path}: {where} has {len(levels)} levels but {len(levels_grms)} levels_grms; list one "
+                           "g_rms per level")
     axis = _text(entry, "vibration_axis", "x", source=path, where=where)
     if axis not in AXES:
         raise ImucharError(f"{path}: 'vibration_axis' in {where} is {axis!r}; use one of {', '.join(AXES)}")

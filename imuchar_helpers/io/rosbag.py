@@ -243,10 +243,12 @@ def read_rosbag(path: str | Path, layout: Layout, *, devices: Sequence[str] | No
         messages = _read_messages(reader, on_topic, paths, path=path, topic=info.topic, where=where)
     repairs = _check_messages(path, info.topic, on_topic, messages)
     time_s, time_source, step_name, clocks = _time_base(path, layout, info.topic, messages, repairs, where=where)
-    columns = {(device, sensor, axis): np.asarray(messages.values[column]) * to_si for device, sensor, axis, column, to_si in wanted}
+    columns = {(device, sensor, axis): np.asarray(messages.values[column]) * to_si
+               for device, sensor, axis, column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {info.topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=time_source, step_name=step_name,
-                    clocks=clocks, repairs=repairs, what="message", unit_fixed=_STAMP_FIX if time_source == "header stamp" else
+                    clocks=clocks, repairs=repairs, what="message", unit_fixed=_STAMP_FIX if time_source == "header "
+                                                                                                            "stamp" else
                     "the bag's receive times are nanoseconds: check the recording", stamps=time_source)
 
 
@@ -281,7 +283,8 @@ def _read_messages(reader, on_topic, paths: dict, *, path: Path, topic: str, whe
             try:
                 found.values[column].append(float(get_field(message, tokens)))
             except (AttributeError, IndexError, KeyError, TypeError, ValueError):
-                fields = ", ".join(getattr(message, "__slots__", ()) or [f for f in vars(message) if not f.startswith("_")])
+                fields = ", ".join(getattr(message, "__slots__", ())
+                                   or [f for f in vars(message) if not f.startswith("_")])
                 raise ImucharError(f"{path}: column {column!r} ({where}) is not a numeric field of {topic} "
                                    f"({connection.msgtype}, fields {fields}); write a field path such as "
                                    "\"angular_velocity.x\"") from None
@@ -289,17 +292,20 @@ def _read_messages(reader, on_topic, paths: dict, *, path: Path, topic: str, whe
 
 
 def _check_messages(path: Path, topic: str, on_topic, messages: _Messages) -> list[str]:
-    """At least two messages, from one sensor (one frame_id); returns the warning when the index counts other messages."""
+    """At least two messages, from one sensor (one frame_id); returns the warning when the index counts other
+    messages."""
     receive, frames = messages.receive, messages.frames
     if len(receive) < 2:
         raise ImucharError(f"{path}: topic {topic} holds {len(receive)} message(s); a run needs at least two samples")
     indexed = sum(int(getattr(c, "msgcount", 0) or 0) for c in on_topic)
-    index_note = ([f"{path}: the bag's index counts {indexed} messages on {topic} but {len(receive)} were read (a damaged "
+    index_note = ([f"{path}: the bag's index counts {indexed} messages on {topic} but {len(receive)} were read (a "
+                   "damaged "
                    "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag reindex)"]
                   if indexed and indexed != len(receive) else [])
     if len(frames) > 1:
         listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(), key=lambda kv: -kv[1])[:4])
-        raise ImucharError(f"{path}: topic {topic} carries {len(frames)} sensors (header.frame_id {listed}{' ...' if len(frames) > 4 else ''}); "
+        raise ImucharError(f"{path}: topic {topic} carries {len(frames)} sensors (header.frame_id "
+                           f"{listed}{' ...' if len(frames) > 4 else ''}); "
                            "several publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag "
                            "by frame_id (rosbag filter / ros2 bag filter) and read each part as its own run")
     return index_note
@@ -326,12 +332,15 @@ def _time_base(path: Path, layout: Layout, topic: str, messages: _Messages, repa
     if unstamped:
         first = int(np.argmax(stamps_ns == 0)) + 1
         raise ImucharError(f"{path}: {unstamped} of {len(receive)} messages on {topic} have no header stamp (zero; "
-                           f"the first is message {first}); set [time] source = \"receive\" in {where} to use the bag's receive time")
+                           f"the first is message {first}); set [time] source = \"receive\" in {where} to use the "
+                           "bag's receive time")
     clocks["receive time"] = receive_s
     back = int((np.diff(stamps_ns) < 0).sum())
     if back > MAX_INTERLEAVED * (len(receive) - 1):
-        raise ImucharError(f"{path}: the header stamps on {topic} go back in {back} of {len(receive)} messages as received: "
-                           "two stamp sequences interleave (several publishers on one topic, or two clocks); record each "
+        raise ImucharError(f"{path}: the header stamps on {topic} go back in {back} of {len(receive)} messages as "
+                           "received: "
+                           "two stamp sequences interleave (several publishers on one topic, or two clocks); record "
+                           "each "
                            "publisher on its own topic, or set [time] source = \"receive\" if one node re-stamps them")
     _one_sequence(path, topic, np.sort(stamps_ns))
     return stamps_ns / 1e9, "header stamp", "mean header-stamp step", clocks

@@ -70,14 +70,24 @@ through ``read_run`` itself.
 
 The package's parts
 -------------------
-:mod:`~imuchar_helpers.io.cache.entries` (:func:`cached_run`, :func:`load`), :mod:`~imuchar_helpers.io.cache.keys`
-(the key and the memoised input digest), :mod:`~imuchar_helpers.io.cache.conversion` (an entry written and renamed
-into place), :mod:`~imuchar_helpers.io.cache.chunked` (the streaming conversion), :mod:`~imuchar_helpers.io.cache.arrays`
+:mod:`~imuchar_helpers.io.cache.entries` (:func:`cached_run`, :func:`load`),
+:mod:`~imuchar_helpers.io.cache.keys` (the key and the memoised input digest),
+:mod:`~imuchar_helpers.io.cache.conversion` (an entry written and renamed into place),
+:mod:`~imuchar_helpers.io.cache.chunked` (the streaming conversion), :mod:`~imuchar_helpers.io.cache.arrays`
 (the ``.npy`` files) and :mod:`~imuchar_helpers.io.cache.notices` (its lines on the terminal).
 """
 
 from imuchar_helpers.io.cache.entries import CACHE_ENV, cached_run, default_root, load
 from imuchar_helpers.io.cache.keys import CACHE_VERSION, cache_key, input_sha256, stat_is_regular, tree_sha256
 
-__all__ = ["CACHE_ENV", "CACHE_VERSION", "cache_key", "cached_run", "default_root", "input_sha256", "load", "stat_is_regular",
-           "tree_sha256"]
+__all__ = [
+    "CACHE_ENV",
+    "CACHE_VERSION",
+    "cache_key",
+    "cached_run",
+    "default_root",
+    "input_sha256",
+    "load",
+    "stat_is_regular",
+    "tree_sha256",
+]

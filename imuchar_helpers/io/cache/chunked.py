@@ -85,7 +85,8 @@ class _TimeSteps:
             first = int(np.argmax(steps < 0)) + 1
             raise ImucharError(
                 f"{self.path} line {offset + first}, column {self.index + 1} (time): time goes backwards "
-                f"({joined[first - 1]:.6g} s then {joined[first]:.6g} s); sort the rows by time or split the file into runs")
+                f"({joined[first - 1]:.6g} s then {joined[first]:.6g} s); sort the rows by time or split the file into "
+                "runs")
         if self.first_s is None and t.size:
             self.first_s = float(t[0])
         if t.size:
@@ -123,7 +124,8 @@ def convert_in_chunks(path: Path, layout: Layout, devices, folder: Path, limit: 
         warnings.warn(repair, ImucharWarning, stacklevel=2)
         return result[:4] + ([repair] + list(result[4]),)
     if n == 0:
-        raise ImucharError(f"{path}: the file has a header but no data rows; record data or point the manifest at the right file")
+        raise ImucharError(f"{path}: the file has a header but no data rows; record data or point the manifest at the "
+                           "right file")
     rate, rate_source, repairs = _check_time_base(path, layout, folder, n, first_line, steps)
     _join_channels(folder / "channels.npy", channel_files, n)
     return n, [(device, sensor, axis) for device, sensor, axis, *_ in columns.wanted], rate, rate_source, repairs
@@ -173,9 +175,18 @@ def _check_time_base(path: Path, layout: Layout, folder: Path, n: int, first_lin
     else:
         first_s, last_s = steps.first_s, steps.last_s
     rate, rate_source = sample_rate(layout, n, first_s, last_s, source=path)
-    # The same checks as every reader's (validation.check_time), on the memory-mapped time base; repeated stamps among them.
-    repairs = check_time(path, layout, np.load(folder / "time.npy", mmap_mode="r"), rate_hz=rate, rate_source=rate_source,
-                         stamped=steps is not None, unit=layout.time_unit, locate=lambda row: f"line {first_line + row}")
+    # The same checks as every reader's (validation.check_time), on the memory-mapped time base; repeated stamps
+    # among them.
+    repairs = check_time(
+        path,
+        layout,
+        np.load(folder / "time.npy", mmap_mode="r"),
+        rate_hz=rate,
+        rate_source=rate_source,
+        stamped=steps is not None,
+        unit=layout.time_unit,
+        locate=lambda row: f"line {first_line + row}",
+    )
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=3)
     return rate, rate_source, repairs

@@ -124,7 +124,8 @@ def mapped(folder: Path, meta: dict, source) -> RunData:
     columns = pd.MultiIndex.from_tuples([tuple(c) for c in meta["columns"]], names=["device", "sensor", "axis"])
     n = int(meta["n_samples"])
     if time_s.shape != (n,) or channels.shape != (len(columns), n):
-        raise ValueError(f"arrays of shape {time_s.shape} and {channels.shape} for {n} samples of {len(columns)} channels")
+        raise ValueError(f"arrays of shape {time_s.shape} and {channels.shape} for {n} samples of {len(columns)} "
+                         "channels")
     frame = pd.DataFrame(channels.T, columns=columns, copy=False)
     clocks = {name: np.asarray(np.load(folder / f"clock_{name}.npy", mmap_mode="r")) for name in meta.get("clocks", [])}
     for message in meta["warnings"]:

@@ -23,8 +23,9 @@ rate cannot be read from the numbers.
 The package's parts: :mod:`~imuchar_helpers.io.layout_guess.names` (what a column's name says),
 :mod:`~imuchar_helpers.io.layout_guess.evidence` (units from values), :mod:`~imuchar_helpers.io.layout_guess.table`
 (a table's column map), :mod:`~imuchar_helpers.io.layout_guess.tables` and :mod:`~imuchar_helpers.io.layout_guess.logs`
-(each format), :mod:`~imuchar_helpers.io.layout_guess.text` (the TOML lines) and :mod:`~imuchar_helpers.io.layout_guess.entry`
-(:func:`guess` and the command line, ``python -m imuchar_helpers.io.layout_guess``).
+(each format), :mod:`~imuchar_helpers.io.layout_guess.text` (the TOML lines) and
+:mod:`~imuchar_helpers.io.layout_guess.entry` (:func:`guess` and the command line,
+``python -m imuchar_helpers.io.layout_guess``).
 """
 
 from imuchar_helpers.io.layout_guess.entry import guess, guess_layout, main, recording_format

@@ -73,7 +73,8 @@ def guess_layout(path: str | Path, *, rows: int = 2000, rate_hz: float | None = 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.io.layout_guess",
-                                     description="Print a starting layout for a recording (CSV, Parquet, LVM, ULog, ROS bag).")
+                                     description="Print a starting layout for a recording (CSV, Parquet, LVM, ULog, "
+                                                 "ROS bag).")
     parser.add_argument("recording", type=Path)
     parser.add_argument("--rate", type=float, default=None, help="sampling rate, Hz, for a table without a time column")
     args = parser.parse_args(argv)

@@ -30,7 +30,11 @@ def time_unit_from_values(column: np.ndarray, n_rows: float | None = None) -> tu
     unit = guess_time_unit(step, n_rows) or guess_time_unit(step)
     if unit is None:
         unit = min(factors, key=lambda u: abs(math.log(1.0 / (step * factors[u]) / _TYPICAL_RATE_HZ)))
-        return unit, f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}, though no unit gives an IMU's rate: CHECK"
+        return (
+            unit,
+            f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}, though no unit gives an "
+            "IMU's rate: CHECK",
+        )
     span = f", {n_rows * step * factors[unit]:.4g} s in all" if n_rows else ""
     return unit, f"a median step of {step:g}, {1.0 / (step * factors[unit]):.4g} Hz if in {unit}{span}"
 

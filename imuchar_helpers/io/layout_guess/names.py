@@ -12,13 +12,46 @@ _GYRO_WORDS = ("gyro", "gyr", "gyroscope", "omega", "angvel", "angular", "ang", 
 _ACCEL_WORDS = ("acc", "accel", "accelerometer", "acceleration", "linacc", "linear", "a", "f")
 #: Unit spellings in names (as token sequences after normalisation), per sensor.
 _UNIT_TOKENS = {
-    "gyro": {("dps",): "deg/s", ("degs",): "deg/s", ("deg", "s"): "deg/s", ("degps",): "deg/s", ("deg", "sec"): "deg/s",
-             ("deg",): "deg/s", ("rads",): "rad/s", ("rad", "s"): "rad/s", ("radps",): "rad/s", ("rad", "sec"): "rad/s",
-             ("rad",): "rad/s", ("dph",): "deg/h", ("deg", "h"): "deg/h", ("degph",): "deg/h", ("deg", "hr"): "deg/h"},
-    "accel": {("mps2",): "m/s^2", ("m", "s2"): "m/s^2", ("ms2",): "m/s^2", ("m", "s", "2"): "m/s^2", ("mss",): "m/s^2",
-              ("m", "s", "s"): "m/s^2", ("g",): "g", ("mg",): "mg"},
-    "time": {("s",): "s", ("sec",): "s", ("secs",): "s", ("seconds",): "s", ("ms",): "ms", ("msec",): "ms", ("us",): "us",
-             ("usec",): "us", ("micros",): "us", ("ns",): "ns", ("nsec",): "ns"},
+    "gyro": {
+        ("dps",): "deg/s",
+        ("degs",): "deg/s",
+        ("deg", "s"): "deg/s",
+        ("degps",): "deg/s",
+        ("deg", "sec"): "deg/s",
+        ("deg",): "deg/s",
+        ("rads",): "rad/s",
+        ("rad", "s"): "rad/s",
+        ("radps",): "rad/s",
+        ("rad", "sec"): "rad/s",
+        ("rad",): "rad/s",
+        ("dph",): "deg/h",
+        ("deg", "h"): "deg/h",
+        ("degph",): "deg/h",
+        ("deg", "hr"): "deg/h",
+    },
+    "accel": {
+        ("mps2",): "m/s^2",
+        ("m", "s2"): "m/s^2",
+        ("ms2",): "m/s^2",
+        ("m", "s", "2"): "m/s^2",
+        ("mss",): "m/s^2",
+        ("m", "s", "s"): "m/s^2",
+        ("g",): "g",
+        ("mg",): "mg",
+    },
+    "time": {
+        ("s",): "s",
+        ("sec",): "s",
+        ("secs",): "s",
+        ("seconds",): "s",
+        ("ms",): "ms",
+        ("msec",): "ms",
+        ("us",): "us",
+        ("usec",): "us",
+        ("micros",): "us",
+        ("ns",): "ns",
+        ("nsec",): "ns",
+    },
 }
 _TIME_WORDS = ("t", "time", "timestamp", "stamp", "seconds", "secs", "sec", "epoch", "elapsed")
 #: Array indices as axes: ``gyro_rad[0]`` is x.
@@ -82,7 +115,11 @@ def parse_name(name: str) -> ColumnName | None:
                 continue
             prefix = [t for t in tokens[:i] if t not in _NOISE_PREFIXES]
             if axis is None:  # a one-axis sensor: what follows the sensor word names it (accelerometer_base)
-                prefix += [t for t in tokens[i + 1:] if t not in _NOISE_PREFIXES and t not in ("velocity", "vel", "acceleration")]
+                prefix += [
+                    t
+                    for t in tokens[i + 1 :]
+                    if t not in _NOISE_PREFIXES and t not in ("velocity", "vel", "acceleration")
+                ]
             device = re.sub(r"[^a-z0-9_]", "_", "_".join(prefix)) or "imu"
             return ColumnName(sensor, axis, unit, device)
     return None
@@ -96,7 +133,14 @@ def is_time_name(name: str) -> str | None:
     if tuple(tokens) in _UNIT_TOKENS["time"]:  # a column named just "ms" or "s"
         return _UNIT_TOKENS["time"][tuple(tokens)]
     tokens, unit = _strip_unit(tokens, "time")
-    if tokens and all(t in _TIME_WORDS or t in ("sys", "system", "log", "recv", "receive", "header", "utc", "unix", "sample", "field")
-                      for t in tokens) and any(t in _TIME_WORDS for t in tokens):
+    if (
+        tokens
+        and all(
+            t in _TIME_WORDS
+            or t in ("sys", "system", "log", "recv", "receive", "header", "utc", "unix", "sample", "field")
+            for t in tokens
+        )
+        and any(t in _TIME_WORDS for t in tokens)
+    ):
         return unit or ""
     return None

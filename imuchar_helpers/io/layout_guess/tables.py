@@ -23,7 +23,8 @@ def guess_csv(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
         with open_text(path) as handle:
             sample = handle.read(256 * 1024)
     except (UnicodeDecodeError, OSError, EOFError) as exc:
-        raise ImucharError(f"{path}: cannot be read as a text table ({type(exc).__name__}); is it a bag, a .ulg or a Parquet file with another suffix?") from None
+        raise ImucharError(f"{path}: cannot be read as a text table ({type(exc).__name__}); is it a bag, a .ulg or a "
+                           "Parquet file with another suffix?") from None
     body = "\n".join(line for line in sample.splitlines() if not line.startswith("#"))
     try:
         delimiter = csv.Sniffer().sniff(body[:20000], delimiters=",;\t ").delimiter
@@ -67,7 +68,10 @@ def guess_parquet(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
         array = batch.column(name) if batch is not None else pa.array([], pa.float64())
         kind = array.type
         if pa.types.is_timestamp(kind) or pa.types.is_duration(kind):
-            columns.append(array.cast(pa.int64()).to_numpy(zero_copy_only=False).astype(float) * {"s": 1, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[kind.unit])
+            columns.append(
+                array.cast(pa.int64()).to_numpy(zero_copy_only=False).astype(float)
+                * {"s": 1, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[kind.unit]
+            )
         elif pa.types.is_integer(kind) or pa.types.is_floating(kind):
             columns.append(array.to_numpy(zero_copy_only=False).astype(float))
         else:
@@ -82,7 +86,16 @@ def guess_lvm(path: Path, rate_hz: float | None) -> LayoutGuess:
         record = read_lvm(path, fs_hz=rate_hz)
     names = list(record.data.columns)
     header = ['format = "lvm"'] + ([f"sample_rate_hz = {rate_hz:g}  # given on the command line"] if rate_hz else [])
-    guess = guess_table(path, "lvm", names, record.data.to_numpy(dtype=float), named=True, header_lines=header,
-                         rate_hz=rate_hz, time_allowed=False, rate_known=(record.fs_hz, record.fs_source))
+    guess = guess_table(
+        path,
+        "lvm",
+        names,
+        record.data.to_numpy(dtype=float),
+        named=True,
+        header_lines=header,
+        rate_hz=rate_hz,
+        time_allowed=False,
+        rate_known=(record.fs_hz, record.fs_source),
+    )
     notes = [f"time: the LVM reader's {record.fs_source}, {record.fs_hz:.6g} Hz"] + [str(w.message) for w in caught]
     return LayoutGuess(path=path, format="lvm", toml=guess.toml, notes=tuple(notes) + guess.notes)

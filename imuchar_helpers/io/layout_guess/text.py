@@ -46,10 +46,14 @@ def column_ref(name: str, index: int, named: bool) -> str:
     return quote(name) if named else str(index + 1)
 
 
-def sensor_table(device: str, sensor: str, refs: list[str], axes: list[str], unit: str, basis: str, axis_note: str = "") -> list[str]:
+def sensor_table(device: str, sensor: str, refs: list[str], axes: list[str], unit: str, basis: str,
+                 axis_note: str = "") -> list[str]:
     lines = ["", f"[devices.{device}.{sensor}]", f"columns = [{', '.join(refs)}]"]
     if tuple(axes) != AXES[: len(axes)] or axis_note:
-        lines.append(f"axes = [{', '.join(quote(a) for a in axes)}]" + (f"  # GUESS: {comment_text(axis_note)}" if axis_note else ""))
+        lines.append(
+            f"axes = [{', '.join(quote(a) for a in axes)}]"
+            + (f"  # GUESS: {comment_text(axis_note)}" if axis_note else "")
+        )
     lines.append(f"unit = {quote(unit)}  # GUESS: from {comment_text(basis)}")
     return lines
 

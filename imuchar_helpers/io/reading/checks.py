@@ -21,7 +21,8 @@ def numeric_column(table: pa.Table, index: int, path: Path, first_data_line: int
     if empty is not None:
         first = int(np.argmax(empty))
         line = row_lines(path, first_data_line, [first])[0]
-        raise ImucharError(f"{path} line {line}, column {index + 1} ({what}): {int(empty.sum())} empty cell(s) starting here; "
+        raise ImucharError(f"{path} line {line}, column {index + 1} ({what}): {int(empty.sum())} empty cell(s) "
+                           "starting here; "
                            "fill them or remove those rows before analysis")
     bad = ~np.isfinite(values)
     if bad.any():
@@ -35,7 +36,9 @@ def numeric_column(table: pa.Table, index: int, path: Path, first_data_line: int
     return values
 
 
-def check_scaled(values: np.ndarray, raw: np.ndarray, path: Path, first_data_line: int, index: int, what: str, sensor: str, unit: str) -> None:
+def check_scaled(
+    values: np.ndarray, raw: np.ndarray, path: Path, first_data_line: int, index: int, what: str, sensor: str, unit: str
+) -> None:
     """After unit scaling: finite, and within what any sensor of that kind can read."""
     bad = ~np.isfinite(values)
     limit = PLAUSIBLE_LIMIT.get(sensor)
@@ -45,28 +48,43 @@ def check_scaled(values: np.ndarray, raw: np.ndarray, path: Path, first_data_lin
             return
         first = int(np.argmax(bad))
         line = row_lines(path, first_data_line, [first])[0]
-        raise ImucharError(f"{path} line {line}, column {index + 1} ({what}): " + limit_message(sensor, float(values[first]), f"{raw[first]:.6g} {unit}"))
+        raise ImucharError(
+            f"{path} line {line}, column {index + 1} ({what}): "
+            + limit_message(sensor, float(values[first]), f"{raw[first]:.6g} {unit}")
+        )
     if bad.any():
         first = int(np.argmax(bad))
         line = row_lines(path, first_data_line, [first])[0]
         raise ImucharError(
-            f"{path} line {line}, column {index + 1} ({what}): {raw[first]:.6g} overflows to infinity when converted from "
+            f"{path} line {line}, column {index + 1} ({what}): {raw[first]:.6g} overflows to infinity when converted "
+            "from "
             f"'{unit}'; it is not a reading: check the cell, the unit and the column map"
         )
 
 
-def check_time_order(time_s: np.ndarray, raw: np.ndarray, path: Path, first_data_line: int, index: int, unit: str | None) -> None:
+def check_time_order(
+    time_s: np.ndarray, raw: np.ndarray, path: Path, first_data_line: int, index: int, unit: str | None
+) -> None:
     steps = np.diff(time_s)
     backwards = steps < 0
     if backwards.any():
         first = int(np.argmax(backwards)) + 1
         line = row_lines(path, first_data_line, [first])[0]
         before, after = raw[first - 1], raw[first]
-        wrap = next((bits for bits in (16, 24, 32, 64) if 0.5 * 2.0**bits <= before < 2.0**bits and after < 0.5 * 2.0**bits
-                     and before - after > 0.5 * 2.0**bits), None)
+        wrap = next(
+            (
+                bits
+                for bits in (16, 24, 32, 64)
+                if 0.5 * 2.0**bits <= before < 2.0**bits
+                and after < 0.5 * 2.0**bits
+                and before - after > 0.5 * 2.0**bits
+            ),
+            None,
+        )
         if wrap is not None:
             raise ImucharError(
-                f"{path} line {line}, column {index + 1} (time): the time counter wraps around ({before:.10g} then {after:.10g} "
+                f"{path} line {line}, column {index + 1} (time): the time counter wraps around ({before:.10g} then "
+                f"{after:.10g} "
                 f"{unit}: an unsigned {wrap}-bit counter restarting at 0); unwrap it (add 2^{wrap} after each wrap) "
                 "or split the file at the wrap"
             )

@@ -39,21 +39,34 @@ def diagnose(path: Path, layout: Layout, skipped: int, used: dict[int, str], n_c
             if bad is not None:
                 return bad[1], None  # a bad line that is not the last one: a real error
             if len(row) < n_columns:
-                bad = (line, f"{path} line {line}: {len(row)} columns where the file has {n_columns}; repair or delete the line")
+                bad = (line, f"{path} line {line}: {len(row)} columns where the file has {n_columns}; repair or delete "
+                             "the line")
                 continue
             if len(row) > n_columns:
-                return (f"{path} line {line}: {len(row)} columns where the file has {n_columns}; repair or delete the line "
+                return (f"{path} line {line}: {len(row)} columns where the file has {n_columns}; repair or delete the "
+                        "line "
                         f"(or check the layout's delimiter {layout.delimiter!r})", None)
-            if line == first_data_line and not layout.header and not any(is_number(c.strip()) for c in row if c.strip()):
-                return (f"{path} line {line}: the first row is all names ({', '.join(c.strip() for c in row[:4])}"
-                        f"{' ...' if len(row) > 4 else ''}), a header, but the layout {layout.path.name} says header = false; "
-                        "set header = true", None)
+            if (
+                line == first_data_line
+                and not layout.header
+                and not any(is_number(c.strip()) for c in row if c.strip())
+            ):
+                return (
+                    f"{path} line {line}: the first row is all names ({', '.join(c.strip() for c in row[:4])}"
+                    f"{' ...' if len(row) > 4 else ''}), a header, but the layout {layout.path.name} says header = "
+                    "false; "
+                    "set header = true",
+                    None,
+                )
             for index, what in used.items():
                 cell = row[index].strip()
                 if cell and not is_number(cell):
                     if line == first_data_line:  # no row read yet: perhaps not a recording, so its text is not quoted
-                        return (f"{path} line {line}, column {index + 1} ({what}): the first data row is not numbers; "
-                                "point the run at the recording, or check the layout's header and column map", None)
+                        return (
+                            f"{path} line {line}, column {index + 1} ({what}): the first data row is not numbers; "
+                            "point the run at the recording, or check the layout's header and column map",
+                            None,
+                        )
                     return (
                         f"{path} line {line}, column {index + 1} ({what}): {quoted(cell)} is not a number; "
                         "fix the cell or check the layout's column map",

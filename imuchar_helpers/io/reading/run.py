@@ -47,12 +47,27 @@ def read_run(path: str | Path, layout: Layout, *, devices: tuple[str, ...] | Non
     frame = _channels(table, columns, path, first_line)
     time_s = _time_base(table, columns, layout, path, first_line)
     rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=path)
-    repairs += check_time(path, layout, time_s, rate_hz=rate, rate_source=rate_source, stamped=columns.time_index is not None,
-                          unit=layout.time_unit, locate=csv_locator(path, first_line))
+    repairs += check_time(
+        path,
+        layout,
+        time_s,
+        rate_hz=rate,
+        rate_source=rate_source,
+        stamped=columns.time_index is not None,
+        unit=layout.time_unit,
+        locate=csv_locator(path, first_line),
+    )
     for message in repairs:
         warnings.warn(message, ImucharWarning, stacklevel=2)
-    return RunData(source=path, time_s=np.ascontiguousarray(time_s, dtype=float), channels=frame,
-                   sample_rate_hz=float(rate), rate_source=rate_source, warnings=tuple(repairs), sha256=digest)
+    return RunData(
+        source=path,
+        time_s=np.ascontiguousarray(time_s, dtype=float),
+        channels=frame,
+        sample_rate_hz=float(rate),
+        rate_source=rate_source,
+        warnings=tuple(repairs),
+        sha256=digest,
+    )
 
 
 def _channels(table: pa.Table, columns: ColumnMap, path: Path, first_line: int) -> pd.DataFrame:

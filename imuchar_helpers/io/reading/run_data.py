@@ -60,14 +60,16 @@ class RunData:
         return tuple(dict.fromkeys(self.channels[device].columns.get_level_values(0)))
 
     def axes(self, device: str, sensor: str) -> tuple[str, ...]:
-        """The axes of ``device``'s ``sensor`` that the run carries, x, y, z first (e.g. ``("x", "y", "z")`` or ``("z",)``).
+        """The axes of ``device``'s ``sensor`` that the run carries, x, y, z first (e.g. ``("x", "y", "z")`` or
+        ``("z",)``).
 
         The columns are in that order whatever the layout's (:func:`imuchar_helpers.io.layout.load_layout` sorts them).
         """
         return tuple(self.channels[device][sensor].columns)
 
     def values(self, device: str, sensor: str) -> np.ndarray:
-        """An (n, k) array of ``device``'s ``sensor``, one column per axis of :meth:`axes` (x, y, z order), in deg/s or m/s²."""
+        """An (n, k) array of ``device``'s ``sensor``, one column per axis of :meth:`axes` (x, y, z order), in deg/s
+        or m/s²."""
         return self.channels[device][sensor].to_numpy()
 
     @staticmethod
@@ -83,8 +85,11 @@ RATE_OVERRIDE = "layout override"
 
 
 
-def sample_rate(layout: Layout, n: int, first_s: float, last_s: float, *, source, step_name: str = "mean time step") -> tuple[float, str]:
-    """A run's rate and its source: the layout's ``sample_rate_hz`` (:data:`RATE_OVERRIDE`), else (n − 1)/span of its times.
+def sample_rate(
+    layout: Layout, n: int, first_s: float, last_s: float, *, source, step_name: str = "mean time step"
+) -> tuple[float, str]:
+    """A run's rate and its source: the layout's ``sample_rate_hz`` (:data:`RATE_OVERRIDE`), else (n − 1)/span of
+    its times.
 
     Every reader (CSV, cache, bags, logs, tables) sets :attr:`RunData.sample_rate_hz` through this.
 

@@ -40,7 +40,8 @@ def preamble(path: Path, layout: Layout) -> tuple[int, list[str] | None, int]:
                     header = [cell.strip() for cell in row]
                     if all(cell and is_number(cell) for cell in header):
                         raise ImucharError(
-                            f"{path} line {reader.line_num}: the header row is all numbers ({quoted(', '.join(header[:4]))}"
+                            f"{path} line {reader.line_num}: the header row is all numbers "
+                            f"({quoted(', '.join(header[:4]))}"
                             f"{' ...' if len(header) > 4 else ''}), so the file has no header; set header = false in "
                             f"[layout] of {layout.path.name} and give the columns as 1-based indices"
                         )
@@ -50,17 +51,23 @@ def preamble(path: Path, layout: Layout) -> tuple[int, list[str] | None, int]:
         fault = bytes_fault(path)
         if fault:
             raise ImucharError(fault) from None
-        raise ImucharError(f"{path}: line {skipped + 1} is not CSV ({quoted(exc)}); check the layout's delimiter") from None
+        raise ImucharError(
+            f"{path}: line {skipped + 1} is not CSV ({quoted(exc)}); check the layout's delimiter"
+        ) from None
     except (OSError, EOFError, zlib.error) as exc:
         raise ImucharError(gzip_reason(path, exc)) from None
     if layout.header and header is None:
         raise ImucharError(f"{path}: the file is empty; it needs a header row and data rows")
     if header is not None:
-        raise ImucharError(f"{path}: the file has a header but no data rows; record data or point the manifest at the right file")
+        raise ImucharError(
+            f"{path}: the file has a header but no data rows; record data or point the manifest at the right file"
+        )
     raise ImucharError(f"{path}: the file is empty; point the manifest at a CSV with data rows")
 
 
-def _column_index(column: Column, header: list[str] | None, n_columns: int, *, path: Path, layout: Layout, what: str) -> int:
+def _column_index(
+    column: Column, header: list[str] | None, n_columns: int, *, path: Path, layout: Layout, what: str
+) -> int:
     """0-based index of a layout column (a header name or a 1-based index)."""
     if isinstance(column, int):
         if column > n_columns:
@@ -70,31 +77,57 @@ def _column_index(column: Column, header: list[str] | None, n_columns: int, *, p
             )
         return column - 1
     if header is None:
-        raise ImucharError(f"{layout.path}: {what} is given by name ('{column}') but the layout says header = false; use a 1-based column index")
+        raise ImucharError(
+            f"{layout.path}: {what} is given by name ('{column}') but the layout says header = false; "
+            "use a 1-based column index"
+        )
     if column not in header:
         names = set(_layout_names(layout))
         if not set(header) & names:
             line = layout.delimiter.join(header)
-            other = next((d for d in (",", ";", "\t", "|", " ") if d != layout.delimiter and set(c.strip() for c in line.split(d)) & names), None)
+            other = next(
+                (
+                    d
+                    for d in (",", ";", "\t", "|", " ")
+                    if d != layout.delimiter and set(c.strip() for c in line.split(d)) & names
+                ),
+                None,
+            )
             if other is not None:
-                raise ImucharError(f"{path}: column '{column}' ({what}) is not in the header (only one column was found: check the "
-                                   f"layout's delimiter; the header is separated by {other!r}, the layout {layout.path.name} says "
-                                   f"{layout.delimiter!r})")
+                raise ImucharError(
+                    f"{path}: column '{column}' ({what}) is not in the header (only one column was "
+                    "found: check the "
+                    f"layout's delimiter; the header is separated by {other!r}, the layout "
+                    f"{layout.path.name} says "
+                    f"{layout.delimiter!r})"
+                )
             # Nothing of the layout is in this first line: it may not be a recording at all, so none of it is quoted.
-            raise ImucharError(f"{path}: none of the columns of the layout {layout.path.name} (such as '{column}') is in the file's "
-                               "first line, so it is not the header this layout describes; point the run at the recording, or "
-                               "fix the layout's column names or delimiter")
-        hint = suggest(column, header, cutoff=0.6,
-                       otherwise=f"the header has {quoted(', '.join(header[:12]))}{' ...' if len(header) > 12 else ''}")
+            raise ImucharError(
+                f"{path}: none of the columns of the layout {layout.path.name} (such as '{column}') is "
+                "in the file's "
+                "first line, so it is not the header this layout describes; point the run at the "
+                "recording, or "
+                "fix the layout's column names or delimiter"
+            )
+        hint = suggest(
+            column,
+            header,
+            cutoff=0.6,
+            otherwise=f"the header has {quoted(', '.join(header[:12]))}{' ...' if len(header) > 12 else ''}",
+        )
         delim = " (only one column was found: check the layout's delimiter)" if len(header) == 1 else ""
-        raise ImucharError(f"{path}: column '{column}' ({what}) is not in the header{delim}; {hint}; fix the layout {layout.path.name}")
+        raise ImucharError(
+            f"{path}: column '{column}' ({what}) is not in the header{delim}; {hint}; fix the layout {layout.path.name}"
+        )
     return header.index(column)
 
 
 def _layout_names(layout: Layout) -> list[str]:
     """Every column name the layout maps (time included)."""
     names = [layout.time_column] if isinstance(layout.time_column, str) else []
-    return names + [c for device in layout.devices.values() for spec in device.values() for c in spec.columns if isinstance(c, str)]
+    return names + [
+        c for device in layout.devices.values() for spec in device.values() for c in spec.columns if isinstance(c, str)
+    ]
 
 
 def _named(header: list[str] | None, index: int) -> str:
@@ -134,7 +167,10 @@ def map_columns(path: Path, layout: Layout, devices: tuple[str, ...] | None) -> 
     chosen = devices if devices is not None else tuple(layout.devices)
     for device in chosen:
         if device not in layout.devices:
-            raise ImucharError(f"{path}: device '{device}' is not in the layout {layout.path.name}; its devices are {', '.join(layout.devices)}")
+            raise ImucharError(
+                f"{path}: device '{device}' is not in the layout {layout.path.name}; its devices are "
+                f"{', '.join(layout.devices)}"
+            )
 
     skipped, header, n_columns = preamble(path, layout)
     used: dict[int, str] = {}
@@ -183,7 +219,9 @@ class _HashingReader(io.RawIOBase):
         return self.digest.hexdigest()
 
 
-def read_table(path: Path, layout: Layout, skipped: int, used: dict[int, str], n_columns: int) -> tuple[pa.Table, list[str], str]:
+def read_table(
+    path: Path, layout: Layout, skipped: int, used: dict[int, str], n_columns: int
+) -> tuple[pa.Table, list[str], str]:
     names = [f"c{i}" for i in range(n_columns)]
     read_options = pacsv.ReadOptions(skip_rows=skipped + (1 if layout.header else 0), column_names=names)
     parse_options = pacsv.ParseOptions(delimiter=layout.delimiter)
@@ -195,9 +233,14 @@ def read_table(path: Path, layout: Layout, skipped: int, used: dict[int, str], n
     try:
         with open(path, "rb") as handle:
             hashed = _HashingReader(handle)
-            source = gzip.GzipFile(fileobj=io.BufferedReader(hashed, 1 << 20), mode="rb") if path.suffix == ".gz" \
+            source = (
+                gzip.GzipFile(fileobj=io.BufferedReader(hashed, 1 << 20), mode="rb")
+                if path.suffix == ".gz"
                 else io.BufferedReader(hashed, 1 << 20)
-            table = pacsv.read_csv(source, read_options=read_options, parse_options=parse_options, convert_options=convert_options)
+            )
+            table = pacsv.read_csv(
+                source, read_options=read_options, parse_options=parse_options, convert_options=convert_options
+            )
             if path.suffix == ".gz":
                 source.read()  # to the end of the gzip data: a truncated or trailing-garbage file fails here
             return table, [], hashed.finish()
@@ -213,6 +256,10 @@ def read_table(path: Path, layout: Layout, skipped: int, used: dict[int, str], n
     digest = hashlib.sha256(raw).hexdigest()
     text = (gzip.decompress(raw) if path.suffix == ".gz" else raw).decode("utf-8-sig")
     text = "".join(line for number, line in enumerate(text.splitlines(keepends=True), start=1) if number != drop_line)
-    table = pacsv.read_csv(io.BytesIO(text.encode()), read_options=read_options, parse_options=parse_options,
-                           convert_options=convert_options)
+    table = pacsv.read_csv(
+        io.BytesIO(text.encode()),
+        read_options=read_options,
+        parse_options=parse_options,
+        convert_options=convert_options,
+    )
     return table, [f"{path} line {drop_line}: truncated last line dropped (it had fewer columns than the rest)"], digest
