@@ -44,6 +44,7 @@ class GrowingNpy:
 
 
 def npy_header(header: dict) -> bytes:
+    """A ``.npy`` version 1.0 header of exactly :data:`NPY_HEADER_BYTES` bytes for ``header``."""
     text = repr(header).encode("latin1")
     pad = NPY_HEADER_BYTES - 10 - len(text) - 1
     if pad < 0:

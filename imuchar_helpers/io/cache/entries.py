@@ -42,6 +42,7 @@ def default_root(out_dir: str | Path) -> Path:
 
 @contextlib.contextmanager
 def locked(lock_path: Path):
+    """Hold an exclusive ``flock`` on ``lock_path`` (created if missing) while the block runs."""
     lock_path.parent.mkdir(parents=True, exist_ok=True)
     with open(lock_path, "a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
@@ -118,6 +119,7 @@ def load(folder: str | Path, *, source: str | Path, check: bool = True) -> RunDa
 
 
 def mapped(folder: Path, meta: dict, source) -> RunData:
+    """The entry's arrays memory-mapped into a :class:`RunData`, its read warnings issued again."""
     # Plain ndarray views of the maps (np.asarray drops the memmap subclass, keeps the mapping).
     time_s = np.asarray(np.load(folder / "time.npy", mmap_mode="r"))
     channels = np.asarray(np.load(folder / "channels.npy", mmap_mode="r"))

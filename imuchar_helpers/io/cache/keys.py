@@ -46,6 +46,7 @@ def tree_sha256(folder: str | Path, *, file_digest=None) -> str:
 
 
 def stat_is_regular(mode: int) -> bool:
+    """Whether a ``stat`` mode is a regular file's."""
     return stat.S_ISREG(mode)
 
 
@@ -69,6 +70,7 @@ def input_sha256(path: str | Path, root: str | Path) -> str:
 
 
 def code_digest() -> str:
+    """SHA-256 of every module of the io package (by its path inside the package and its bytes)."""
     digest = hashlib.sha256()
     for source in sorted(IO_PACKAGE.rglob("*.py")):
         digest.update(source.relative_to(IO_PACKAGE).as_posix().encode() + b"\0" + source.read_bytes())
@@ -84,6 +86,7 @@ def cache_key(path: str | Path, layout: Layout, devices, root: str | Path) -> st
 
 
 def atomic_json(path: Path, value) -> None:
+    """Write ``value`` as JSON to ``path`` durably: a temporary file beside it, fsync'd, renamed into place."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:

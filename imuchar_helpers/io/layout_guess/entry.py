@@ -72,6 +72,7 @@ def guess_layout(path: str | Path, *, rows: int = 2000, rate_hz: float | None = 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: print the guessed layout, its notes on stderr; 2 on an error."""
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.io.layout_guess",
                                      description="Print a starting layout for a recording (CSV, Parquet, LVM, ULog, "
                                                  "ROS bag).")

@@ -14,6 +14,7 @@ from imuchar_helpers.units import AXES
 
 
 def guess_rosbag(path: Path) -> LayoutGuess:
+    """The layout of a ROS bag: its sensor_msgs/Imu topics (one device each when there are several)."""
     location = bag_location(path)
     topics = bag_topics(path)
     imu = sorted((t for t in topics if t.is_imu), key=lambda t: -t.count)
@@ -90,6 +91,7 @@ def _topic_devices(topics: list[str]) -> list[str]:
 
 
 def guess_ulog(path: Path) -> LayoutGuess:
+    """The layout of a PX4 ULog: sensor_combined, else sensor_gyro."""
     topics = ulog_topics(path)
     imu = [t for t in topics if t.name in IMU_TOPICS]
     out = (

@@ -19,6 +19,7 @@ from imuchar_helpers.io.reading.source import open_text
 
 
 def guess_csv(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
+    """The layout of a CSV from its first ``rows`` rows: delimiter, comments, header, then the column map."""
     try:
         with open_text(path) as handle:
             sample = handle.read(256 * 1024)
@@ -57,6 +58,7 @@ def guess_csv(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
 
 
 def guess_parquet(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
+    """The layout of a Parquet file from its schema and first ``rows`` rows."""
     try:
         handle = pq.ParquetFile(path)
         batch = next(handle.iter_batches(batch_size=rows), None)
@@ -81,6 +83,7 @@ def guess_parquet(path: Path, rows: int, rate_hz: float | None) -> LayoutGuess:
 
 
 def guess_lvm(path: Path, rate_hz: float | None) -> LayoutGuess:
+    """The layout of a LabVIEW file from its channels (its time is the file's own)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         record = read_lvm(path, fs_hz=rate_hz)

@@ -39,15 +39,18 @@ class LayoutGuess:
 
 
 def quote(text: str) -> str:
+    """``text`` as a TOML string."""
     return toml_string(text)
 
 
 def column_ref(name: str, index: int, named: bool) -> str:
+    """A column as the layout names it: its quoted name, or its 1-based index in a table without names."""
     return quote(name) if named else str(index + 1)
 
 
 def sensor_table(device: str, sensor: str, refs: list[str], axes: list[str], unit: str, basis: str,
                  axis_note: str = "") -> list[str]:
+    """The lines of a ``[devices.<device>.<sensor>]`` table, each guess with its evidence."""
     lines = ["", f"[devices.{device}.{sensor}]", f"columns = [{', '.join(refs)}]"]
     if tuple(axes) != AXES[: len(axes)] or axis_note:
         lines.append(
@@ -59,6 +62,7 @@ def sensor_table(device: str, sensor: str, refs: list[str], axes: list[str], uni
 
 
 def name_line(path: Path) -> str:
+    """The ``name`` line of ``[layout]``: the recording's name without its suffixes."""
     stem = path.name
     for suffix in (".gz", ".csv", ".txt", ".tsv", ".dat", ".parquet", ".pq", ".lvm", ".ulg", ".bag", ".mcap", ".db3"):
         if stem.lower().endswith(suffix) and len(stem) > len(suffix):

@@ -65,6 +65,7 @@ def check_scaled(
 def check_time_order(
     time_s: np.ndarray, raw: np.ndarray, path: Path, first_data_line: int, index: int, unit: str | None
 ) -> None:
+    """Time never going backwards, else one line naming the first (a wrapping counter's bits named)."""
     steps = np.diff(time_s)
     backwards = steps < 0
     if backwards.any():

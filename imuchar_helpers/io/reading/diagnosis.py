@@ -13,6 +13,7 @@ from imuchar_helpers.io.validation import quoted
 
 
 def is_number(cell: str) -> bool:
+    """Whether ``cell`` reads as a float."""
     try:
         float(cell)
     except ValueError:

@@ -113,6 +113,7 @@ def _check_magic(path: Path, head: bytes) -> None:
 
 
 def open_text(path: Path) -> io.TextIOBase:
+    """The (decompressed) file as UTF-8 text, a byte-order mark dropped, line ends kept."""
     if path.suffix == ".gz":
         return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8-sig", newline="")
     return path.open("r", encoding="utf-8-sig", newline="")
@@ -128,6 +129,7 @@ def raw_bytes(path: Path) -> bytes:
 
 
 def gzip_reason(path: Path, exc: BaseException) -> str:
+    """One line on a failed read of ``path``: truncated, trailing or corrupt gzip data, else the OS's reason."""
     text = str(exc)
     if isinstance(exc, EOFError) or "end-of-stream" in text:
         return (f"{path}: the gzip data is truncated (it ends before its end marker: an interrupted copy or download); "

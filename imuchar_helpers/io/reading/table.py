@@ -222,6 +222,7 @@ class _HashingReader(io.RawIOBase):
 def read_table(
     path: Path, layout: Layout, skipped: int, used: dict[int, str], n_columns: int
 ) -> tuple[pa.Table, list[str], str]:
+    """The used columns as float64 through pyarrow, the repairs made and the sha256 of the bytes parsed."""
     names = [f"c{i}" for i in range(n_columns)]
     read_options = pacsv.ReadOptions(skip_rows=skipped + (1 if layout.header else 0), column_names=names)
     parse_options = pacsv.ParseOptions(delimiter=layout.delimiter)
