@@ -110,7 +110,8 @@ def dense_grid(n_samples: int, per_decade: int, *, rate_seed: int) -> int:
     The limit is one read of the phase per τ (n·8 bytes at the bandwidth of a plain ``numpy.sum`` pass, measured
     here): no method that visits the record once per τ can beat it. Fails (1) if our kernel is slower than numpy.
     """
-    from imuchar_helpers.analysis.allan import _oavar_sums_fused, _phase_fused, averaging_factors, numba
+    from imuchar_helpers.analysis.allan import averaging_factors
+    from imuchar_helpers.analysis.allan.kernels import _oavar_sums_fused, _phase_fused, numba
 
     rate = np.random.default_rng(rate_seed).normal(0.0, 0.012, n_samples)
     phase = np.empty(n_samples + 1)

@@ -33,5 +33,13 @@ def positive_number(value, name: str) -> float:
     return number
 
 
+def positive_rate(value, where: str, name: str = "fs") -> float:
+    """A rate in Hz checked by :func:`positive_number`, named ``"{where}: {name} [Hz]"`` in its message.
+
+    The one check behind every sampling, update or output rate (``fs``, ``fs_hz``, ``update_rate_hz``, ...).
+    """
+    return positive_number(value, f"{where}: {name} [Hz]")
+
+
 class ImucharWarning(UserWarning):
     """Input looked suspicious and was repaired or flagged; the run went on."""

@@ -17,13 +17,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from imuchar_helpers.analysis import allan
+from imuchar_helpers.analysis.allan import kernels
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, averaging_factors, chi2_bounds, uniform_rate
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 NBS14 = SHARED / "nbs14_1000pt"
-ENGINES = ["numpy"] + (["numba"] if allan.numba is not None else [])
+ENGINES = ["numpy"] + (["numba"] if kernels.HAS_NUMBA else [])
 
 
 def _relative(a, b):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from imuchar_helpers.analysis import allan, quality
+from imuchar_helpers.analysis import quality
+from imuchar_helpers.analysis.allan import kernels, resample
 from imuchar_helpers.analysis.allan import allan_deviation, uniform_rate
 from imuchar_helpers.analysis.quality import detect_spikes
 from imuchar_helpers.analysis.timing import timing_diagnostics
@@ -22,7 +23,7 @@ def _old_resample(times, values, fs_out):
 
 
 def test_resampling_in_blocks_is_bit_identical(monkeypatch):
-    monkeypatch.setattr(allan, "_CHECK_BLOCK", 1000)
+    monkeypatch.setattr(resample, "CHECK_BLOCK", 1000)
     rng = np.random.default_rng(8)
     times = 100.0 + np.cumsum(rng.uniform(0.039, 0.063, 12_345))
     values = rng.standard_normal((times.size, 3)) + [0.1, -0.2, 9.8]
@@ -35,7 +36,7 @@ def test_resampling_in_blocks_is_bit_identical(monkeypatch):
 def test_allan_from_a_memory_mapped_phase_is_identical(monkeypatch):
     rate = np.random.default_rng(9).standard_normal((50_000, 2))
     in_memory = allan_deviation(rate, 100.0, taus="dense")
-    monkeypatch.setattr(allan, "PHASE_IN_MEMORY_BYTES", 1024)
+    monkeypatch.setattr(kernels, "PHASE_IN_MEMORY_BYTES", 1024)
     for engine in ("auto", "numpy"):
         mapped = allan_deviation(rate, 100.0, taus="dense", engine=engine)
         np.testing.assert_allclose(mapped.adev, in_memory.adev, rtol=1e-13, atol=0)

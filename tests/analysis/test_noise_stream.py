@@ -121,14 +121,14 @@ def test_allan_deviation_of_a_mapped_record_makes_no_full_length_copy(tmp_path, 
     """What chapter 05 does with a streamed record: the ADEV reads the mapped file, its phase goes to a scratch file."""
     import tracemalloc
 
-    from imuchar_helpers.analysis import allan
+    from imuchar_helpers.analysis.allan import kernels
 
     n = 1 << 21
     mapped = np.lib.format.open_memmap(tmp_path / "rate.npy", mode="w+", dtype=np.float64, shape=(n, 3))
     for start in range(0, n, 1 << 18):
         mapped[start:start + (1 << 18)] = np.random.default_rng(start).standard_normal((1 << 18, 3))
     mapped.flags.writeable = False
-    monkeypatch.setattr(allan, "PHASE_IN_MEMORY_BYTES", 1 << 20)
+    monkeypatch.setattr(kernels, "PHASE_IN_MEMORY_BYTES", 1 << 20)
     allan_deviation(mapped[:10_000], 100.0, noise_model="auto", confidence=0.95)  # compile and import first
     tracemalloc.start()
     try:
