@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from imuchar_helpers.analysis.gyro_effects import _positive, dynamics_transfer_function
+from imuchar_helpers.analysis.gyro_effects import dynamics_transfer_function
 from imuchar_helpers.analysis.gyro_params import GyroParams
 from imuchar_helpers.analysis.gyro_simulation import GyroModel
-from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.errors import ImucharError, positive_number
 
 __all__ = ["ResponseDemo", "response_demo"]
 
@@ -89,7 +89,7 @@ def response_demo(
     discretization : str
         Passed to :class:`GyroModel`.
     """
-    fs = _positive(fs, "fs")
+    fs = positive_number(fs, "fs")
     quiet = params.switched_off("white", "flicker", "rrw", "bias")
     model = GyroModel(quiet, discretization=discretization, initial_state="rest")
     fn = quiet.natural_frequency_hz
@@ -98,9 +98,11 @@ def response_demo(
     # inputs are sized by the output they produce, so a scale factor (the thesis's 0.125) still reaches the range
     drive = 1.0 / scale_x if scale_x != 0 else 1.0
     full_range = quiet.range_deg_s if quiet.range_deg_s is not None else 10.0 * abs(step_deg_s)
-    sine_hz = _positive(sine_hz if sine_hz is not None else (fn if fn is not None else fs / 20.0), "sine_hz")
+    sine_hz = positive_number(sine_hz if sine_hz is not None else (fn if fn is not None else fs / 20.0), "sine_hz")
     if sine_hz >= fs / 2:
-        raise ImucharError(f"sine_hz={sine_hz} is not below Nyquist ({fs / 2} Hz); pick a lower frequency or sample faster")
+        raise ImucharError(
+            f"sine_hz={sine_hz} is not below Nyquist ({fs / 2} Hz); pick a lower frequency or sample faster"
+        )
 
     def run(x_rate):
         rate = np.zeros((x_rate.size, 3))
@@ -109,36 +111,14 @@ def response_demo(
 
     # step: settle time ~ 8/(ζωn), at least 20 samples before and after
     settle_s = 8.0 / (quiet.damping * 2 * math.pi * fn) if fn is not None else 20.0 / fs
-    n_pre = max(5, int(round(0.1 * settle_s * fs)))
-    n_step = max(40, int(round(settle_s * fs)))
-    step_in = np.r_[np.zeros(n_pre), np.full(n_step, float(step_deg_s))]
-    step_t = np.arange(step_in.size) / fs
-    t_fine = np.linspace(0.0, step_t[-1], 20 * step_in.size)
-    if fn is not None:
-        _, y_fine = signal.step(dynamics_transfer_function(fn, quiet.damping), T=t_fine)
-    else:
-        y_fine = np.ones_like(t_fine)
-    t0 = n_pre / fs  # the held step starts at this sample
-    cont = np.where(t_fine >= t0, scale_x * step_deg_s * np.interp(t_fine - t0, t_fine, y_fine), 0.0)
+    step_in, step_t, t_fine, cont = _step_inputs(quiet, fs, step_deg_s, settle_s, scale_x)
 
     # ramp across eight LSBs, slow enough that the dynamics add no visible lag
     ramp_lsb = lsb if lsb > 0 else abs(step_deg_s) / 100.0
     n_ramp = max(200, int(round(20 * settle_s * fs)))
     ramp_in = np.linspace(0.0, 8.0 * ramp_lsb * drive, n_ramp)
 
-    # sine at sine_hz: 5 periods; the continuous reference is lsim of the unheld sine on a 20x grid
-    n_sine = int(round(5 * fs / sine_hz))
-    sine_t = np.arange(n_sine) / fs
-    amplitude = 0.5 * full_range * drive
-    sine_in = amplitude * np.sin(2 * math.pi * sine_hz * sine_t)
-    sine_tc = np.linspace(0.0, sine_t[-1], 20 * n_sine)
-    if fn is not None:
-        tf = dynamics_transfer_function(fn, quiet.damping)
-        _, sine_cont, _ = signal.lsim(tf, scale_x * amplitude * np.sin(2 * math.pi * sine_hz * sine_tc), sine_tc)
-        response = signal.freqs(tf.num, tf.den, worN=[2 * math.pi * sine_hz])[1][0]
-    else:
-        sine_cont = scale_x * amplitude * np.sin(2 * math.pi * sine_hz * sine_tc)
-        response = 1.0 + 0.0j
+    sine_t, sine_in, sine_tc, sine_cont, response = _sine_inputs(quiet, fs, sine_hz, 0.5 * full_range * drive, scale_x)
 
     clip_hz = sine_hz / 10.0
     n_clip = int(round(2 * fs / clip_hz))
@@ -174,3 +154,46 @@ def response_demo(
         clip_input_deg_s=clip_in,
         clip_output_deg_s=run(clip_in),
     )
+
+
+def _step_inputs(quiet: GyroParams, fs: float, step_deg_s: float, settle_s: float, scale_x: float):
+    """The held step of ``step_deg_s`` and its continuous response ``scale_x · H(s)`` on a 20× finer grid.
+
+    Returns the input and its times, and the fine times with the continuous response, deg/s and s.
+    """
+    fn = quiet.natural_frequency_hz
+    n_pre = max(5, int(round(0.1 * settle_s * fs)))
+    n_step = max(40, int(round(settle_s * fs)))
+    step_in = np.r_[np.zeros(n_pre), np.full(n_step, float(step_deg_s))]
+    step_t = np.arange(step_in.size) / fs
+    t_fine = np.linspace(0.0, step_t[-1], 20 * step_in.size)
+    if fn is not None:
+        _, y_fine = signal.step(dynamics_transfer_function(fn, quiet.damping), T=t_fine)
+    else:
+        y_fine = np.ones_like(t_fine)
+    t0 = n_pre / fs  # the held step starts at this sample
+    cont = np.where(t_fine >= t0, scale_x * step_deg_s * np.interp(t_fine - t0, t_fine, y_fine), 0.0)
+    return step_in, step_t, t_fine, cont
+
+
+def _sine_inputs(quiet: GyroParams, fs: float, sine_hz: float, amplitude: float, scale_x: float):
+    """Five periods of a sine at ``sine_hz``, its continuous response and H(jω).
+
+    The continuous reference is lsim of the unheld sine on a 20× finer grid.
+
+    Returns the sample times, the input, the fine times, the continuous response (deg/s, s) and the complex
+    response of H at ``sine_hz``.
+    """
+    fn = quiet.natural_frequency_hz
+    n_sine = int(round(5 * fs / sine_hz))
+    sine_t = np.arange(n_sine) / fs
+    sine_in = amplitude * np.sin(2 * math.pi * sine_hz * sine_t)
+    sine_tc = np.linspace(0.0, sine_t[-1], 20 * n_sine)
+    if fn is not None:
+        tf = dynamics_transfer_function(fn, quiet.damping)
+        _, sine_cont, _ = signal.lsim(tf, scale_x * amplitude * np.sin(2 * math.pi * sine_hz * sine_tc), sine_tc)
+        response = signal.freqs(tf.num, tf.den, worN=[2 * math.pi * sine_hz])[1][0]
+    else:
+        sine_cont = scale_x * amplitude * np.sin(2 * math.pi * sine_hz * sine_tc)
+        response = 1.0 + 0.0j
+    return sine_t, sine_in, sine_tc, sine_cont, response

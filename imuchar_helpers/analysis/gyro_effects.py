@@ -14,14 +14,10 @@ from scipy import signal
 
 from imuchar_helpers.errors import ImucharError, positive_number
 
-__all__ = ["quantize", "saturate", "dynamics_transfer_function", "discretize_dynamics"]
+__all__ = ["DISCRETIZATIONS", "quantize", "saturate", "dynamics_transfer_function", "discretize_dynamics"]
 
-_DISCRETIZATIONS = ("zoh", "foh", "bilinear")
-
-
-def _positive(value, name: str) -> float:
-    return positive_number(value, name)
-
+#: The discretisations of H(s) that :func:`discretize_dynamics` knows.
+DISCRETIZATIONS = ("zoh", "foh", "bilinear")
 
 
 # --------------------------------------------------------------------------- quantization, saturation, dynamics
@@ -96,8 +92,8 @@ def dynamics_transfer_function(natural_frequency_hz: float, damping: float) -> s
     scipy.signal.TransferFunction
         Continuous-time H(s), s in rad/s.
     """
-    wn = 2.0 * math.pi * _positive(natural_frequency_hz, "natural_frequency_hz")
-    zeta = _positive(damping, "damping")
+    wn = 2.0 * math.pi * positive_number(natural_frequency_hz, "natural_frequency_hz")
+    zeta = positive_number(damping, "damping")
     return signal.TransferFunction([wn**2], [1.0, 2.0 * zeta * wn, wn**2])
 
 
@@ -124,7 +120,7 @@ def discretize_dynamics(natural_frequency_hz: float, damping: float, fs: float, 
         Numerator and denominator in z⁻¹ for :func:`scipy.signal.lfilter`;
         dimensionless (deg/s in, deg/s out), with ``sum(b)/sum(a) = 1``.
     """
-    fs = _positive(fs, "fs")
+    fs = positive_number(fs, "fs")
     tf = dynamics_transfer_function(natural_frequency_hz, damping)
     num, den = tf.num, tf.den
     if method in ("zoh", "foh"):
@@ -140,7 +136,7 @@ def discretize_dynamics(natural_frequency_hz: float, damping: float, fs: float, 
         # Tustin with the substitution constant chosen so H(e^{jωn T}) = H(jωn)
         b, a = signal.bilinear(num, den, fs=wn / (2.0 * math.tan(wn / (2.0 * fs))))
     else:
-        raise ImucharError(f"unknown discretisation method {method!r}; use one of {', '.join(_DISCRETIZATIONS)}")
+        raise ImucharError(f"unknown discretisation method {method!r}; use one of {', '.join(DISCRETIZATIONS)}")
     # cont2discrete leaves round-off in a leading numerator zero and the DC gain; fix both exactly
     b = np.where(np.abs(b) < 1e-14 * np.max(np.abs(b)), 0.0, b)
     b = b * (np.sum(a) / np.sum(b))

@@ -71,7 +71,8 @@ Layout
 This module is the public home of the simulator; its parts live by role in
 :mod:`~imuchar_helpers.analysis.gyro_effects` (quantization, saturation,
 dynamics), :mod:`~imuchar_helpers.analysis.gyro_params` (:class:`GyroParams`
-and the unit factors), :mod:`~imuchar_helpers.analysis.gyro_simulation`
+and the unit factors), :mod:`~imuchar_helpers.analysis.gyro_terms` (the
+seeded random and published terms), :mod:`~imuchar_helpers.analysis.gyro_simulation`
 (:class:`GyroModel`, :class:`SimulatedGyro`) and
 :mod:`~imuchar_helpers.analysis.gyro_demo` (:func:`response_demo`), each
 importing only those before it; every name is re-exported here.
@@ -88,15 +89,9 @@ References
 
 from __future__ import annotations
 
-# re-exports: the public names below, and the few others existing code imports from here
+# re-exports: the public names below, and the streamed path's two constants
 from imuchar_helpers.analysis.gyro_demo import ResponseDemo, response_demo
-from imuchar_helpers.analysis.gyro_effects import (
-    _positive,  # noqa: F401
-    discretize_dynamics,
-    dynamics_transfer_function,
-    quantize,
-    saturate,
-)
+from imuchar_helpers.analysis.gyro_effects import discretize_dynamics, dynamics_transfer_function, quantize, saturate
 from imuchar_helpers.analysis.gyro_params import (
     ARW_PER_N,
     BI_PER_B,
@@ -110,7 +105,7 @@ from imuchar_helpers.analysis.gyro_simulation import (
     STREAM_BLOCK,  # noqa: F401
     GyroModel,
     SimulatedGyro,
-    _n_samples,  # noqa: F401
+    sample_count,
 )
 
 __all__ = [
@@ -128,4 +123,5 @@ __all__ = [
     "discretize_dynamics",
     "dynamics_transfer_function",
     "response_demo",
+    "sample_count",
 ]

@@ -12,8 +12,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from imuchar_helpers.analysis.gyro_effects import _positive
-from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.metrics import RunMetrics
 from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H
 
@@ -161,10 +160,11 @@ class GyroParams:
         for name in ("g_sensitivity_deg_s_per_m_s2", "scale_cross"):
             set_(self, name, _mat3(getattr(self, name), name))
         if self.natural_frequency_hz is not None:
-            set_(self, "natural_frequency_hz", _positive(self.natural_frequency_hz, "GyroParams.natural_frequency_hz"))
-        set_(self, "damping", _positive(self.damping, "GyroParams.damping"))
+            fn = positive_number(self.natural_frequency_hz, "GyroParams.natural_frequency_hz")
+            set_(self, "natural_frequency_hz", fn)
+        set_(self, "damping", positive_number(self.damping, "GyroParams.damping"))
         if self.range_deg_s is not None:
-            set_(self, "range_deg_s", _positive(self.range_deg_s, "GyroParams.range_deg_s"))
+            set_(self, "range_deg_s", positive_number(self.range_deg_s, "GyroParams.range_deg_s"))
         if self.resolution_deg_s is None:
             lsb = 2.0 * self.range_deg_s / 2**16 if self.range_deg_s is not None else 0.0
         else:

@@ -7,7 +7,6 @@ re-exports every public name here.
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -19,14 +18,13 @@ import pandas as pd
 from scipy import signal
 
 from imuchar_helpers.analysis import noise
-from imuchar_helpers.analysis.gyro_effects import _DISCRETIZATIONS, _positive, discretize_dynamics, quantize, saturate
+from imuchar_helpers.analysis.gyro_effects import DISCRETIZATIONS, discretize_dynamics, quantize, saturate
 from imuchar_helpers.analysis.gyro_params import GyroParams
-from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.analysis.gyro_terms import PublishedTerms, StaticStreams, term_rng
+from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.units import AXES
 
-__all__ = ["STREAM_ABOVE_SAMPLES", "STREAM_BLOCK", "GyroModel", "SimulatedGyro"]
-
-_TERM_STREAM = {"white": 0, "flicker": 1, "rrw": 2, "angle": 3, "gm": 4}
+__all__ = ["STREAM_ABOVE_SAMPLES", "STREAM_BLOCK", "GyroModel", "SimulatedGyro", "sample_count"]
 
 #: Rows per block of the quantizer and saturation pass (elementwise, so blocks change nothing).
 _OUTPUT_BLOCK = 1 << 18
@@ -57,94 +55,6 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _rng(seed: int, term: str, axis: int, *more: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_TERM_STREAM[term], axis, *more)))
-
-
-def _averaged_gauss_markov(sigma: float, tau_c: float, step: float) -> tuple[float, float, float, float]:
-    """(φ, θ, σ_e, σ_r): the ARMA(1,1) y_k = φ y_{k−1} + e_k + θ e_{k−1} of a Gauss-Markov process averaged over each step.
-
-    The mean over a step h of a process with autocovariance σ² e^{−|t|/τc} has, with a = h/τc and φ = e^{−a},
-    γ₀ = 2σ²(a − 1 + φ)/a² and γ_j = σ²(1 − φ)² φ^{j−1}/a² (j ≥ 1), the autocovariance of an ARMA(1,1) with that
-    φ; w_k = y_k − φ y_{k−1} is then an MA(1) whose lag-0 and lag-1 covariances give θ (the invertible root) and
-    σ_e². σ_r² = γ₀ − σ_e² is the variance of y's part that is independent of its own innovation, for a stationary
-    start. For τc ≫ h the samples are nearly the process's point values (variance → σ², σ_e → 0; θ tends to
-    2 − √3, the root of an averaged random walk); for τc ≪ h, white noise of variance 2σ²τc/h.
-    """
-    a = step / tau_c
-    phi = math.exp(-a)
-    one_minus_phi = -math.expm1(-a)
-    gamma0 = 2.0 * sigma**2 * (a + math.expm1(-a)) / a**2
-    gamma1 = sigma**2 * one_minus_phi**2 / a**2
-    g0 = gamma0 * (1.0 + phi * phi) - 2.0 * phi * gamma1
-    g1 = gamma1 - phi * gamma0
-    rho = g1 / g0 if g0 > 0 else 0.0
-    if abs(rho) < 1e-12:
-        theta, var_e = 0.0, g0
-    else:
-        rho = max(min(rho, 0.5), -0.5)
-        theta = (1.0 - math.sqrt(max(1.0 - 4.0 * rho * rho, 0.0))) / (2.0 * rho)
-        var_e = g1 / theta
-    return phi, theta, math.sqrt(max(var_e, 0.0)), math.sqrt(max(gamma0 - var_e, 0.0))
-
-
-class _PublishedTerms:
-    """The terms of the published model beyond white, flicker and random walk, for one axis, drawn block by block.
-
-    * angle quantization Q: white angle noise θ of standard deviation Q per sample, the rate its difference
-      times fs (σ²(τ) = 3Q²/τ², IEEE 952 C.1.1); one draw ahead carried between blocks;
-    * Gauss-Markov processes (σ, τc): each output sample is the process's mean over its sampling interval
-      (a rate gyro's output is an averaged rate), exactly: :func:`_averaged_gauss_markov`'s ARMA(1,1), started
-      stationary, its state carried between blocks. Its Allan variance is then the continuous closed form
-      the Allan chapter fits at every τ ≥ 1/fs, whatever τc, a τc below the sample interval included;
-    * rate ramp R: R·(t − T/2), deterministic, so the record mean is unchanged.
-
-    Each process draws from its own stream, so the record does not depend on the block size.
-    """
-
-    def __init__(self, params: GyroParams, axis: int, n: int, fs: float, seed: int):
-        self.fs, self.n = fs, n
-        self.q = float(params.quantization_deg[axis])
-        self.ramp = float(params.rate_ramp_deg_s2[axis])
-        self.q_rng = _rng(seed, "angle", axis) if self.q > 0 else None
-        self.q_last = None
-        self.gm = [(*_averaged_gauss_markov(sigma, tau_c, 1.0 / fs), _rng(seed, "gm", axis, g))
-                   for g, (sigma, tau_c) in enumerate(params.gauss_markov[axis]) if sigma > 0]
-        self.gm_state = [None] * len(self.gm)  # (y, e) of the last sample
-
-    @property
-    def active(self) -> bool:
-        return self.q > 0 or bool(self.gm) or self.ramp != 0
-
-    def take(self, start: int, m: int) -> dict[str, np.ndarray]:
-        """The next ``m`` samples (from sample ``start``) of each active term, deg/s."""
-        out = {}
-        if self.q_rng is not None:
-            fresh = self.q * self.q_rng.standard_normal(m + (1 if self.q_last is None else 0))
-            angle = fresh if self.q_last is None else np.concatenate([[self.q_last], fresh])
-            self.q_last = float(angle[-1])
-            out["angle_quantization"] = np.diff(angle) * self.fs
-        if self.gm:
-            total = np.zeros(m)
-            for g, (phi, theta, sd_e, sd_rest, rng) in enumerate(self.gm):
-                if self.gm_state[g] is None:  # stationary start: y₋₁ = e₋₁ + r, r independent of e₋₁
-                    e_prev = sd_e * rng.standard_normal()
-                    y_prev = e_prev + sd_rest * rng.standard_normal()
-                else:
-                    y_prev, e_prev = self.gm_state[g]
-                e = sd_e * rng.standard_normal(m)
-                drive = e.copy()
-                drive[0] += theta * e_prev
-                drive[1:] += theta * e[:-1]
-                part, _ = signal.lfilter([1.0], [1.0, -phi], drive, zi=[phi * y_prev])
-                self.gm_state[g] = (float(part[-1]), float(e[-1]))
-                total += part
-            out["gauss_markov"] = total
-        if self.ramp != 0:
-            out["ramp"] = self.ramp * ((np.arange(start, start + m) - 0.5 * (self.n - 1)) / self.fs)
-        return out
-
-
 def _check_seed(seed) -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ImucharError(f"seed must be a non-negative integer, got {seed!r}; pass e.g. seed=0")
@@ -158,8 +68,9 @@ def _columns(axes) -> list:
     return [AXES.index(a) for a in chosen]
 
 
-def _n_samples(duration_s: float, fs: float) -> int:
-    duration_s = _positive(duration_s, "duration_s")
+def sample_count(duration_s: float, fs: float) -> int:
+    """The number of samples of ``duration_s`` seconds at ``fs`` Hz, ``round(duration_s·fs)``, at least 2."""
+    duration_s = positive_number(duration_s, "duration_s")
     n = int(round(duration_s * fs))
     if n < 2:
         raise ImucharError(f"duration_s={duration_s} at fs={fs} Hz gives {n} samples; simulate at least 2")
@@ -182,6 +93,50 @@ def _scratch_array(shape, scratch_dir) -> np.ndarray:
             os.unlink(path)
         except OSError:  # pragma: no cover - a platform that keeps open files: left to the temp folder's cleaning
             pass
+
+
+def _add_noise_terms(params: GyroParams, analog: np.ndarray, components: dict, n: int, fs: float, seed: int,
+                     keep_components: bool) -> None:
+    """Add white noise, flicker and rate random walk into ``analog`` (n×3), each axis from its own stream.
+
+    With ``keep_components`` each term is also kept in ``components`` (one n×3 array per term).
+    """
+    for term, coefficient, generator in (
+        ("white", params.noise_density_deg_rt_s, noise.white_noise),
+        ("flicker", params.bias_instability_deg_s, noise.flicker_noise),
+        ("rrw", params.rrw_deg_s_rt_s, noise.random_walk_noise),
+    ):
+        if not np.any(coefficient > 0):
+            continue
+        part = np.zeros((n, 3)) if keep_components else None
+        for axis in range(3):
+            if coefficient[axis] > 0:
+                samples = generator(n, fs, float(coefficient[axis]), rng=term_rng(seed, term, axis))
+                if part is None:
+                    analog[:, axis] += samples
+                else:
+                    part[:, axis] = samples
+                del samples
+        if part is not None:
+            components[term] = part
+            analog += part
+
+
+def _add_published_terms(params: GyroParams, analog: np.ndarray, components: dict, n: int, fs: float, seed: int,
+                         keep_components: bool) -> None:
+    """Add the published model's quantization, Gauss-Markov and ramp terms into ``analog`` (n×3)."""
+    published = [PublishedTerms(params, axis, n, fs, seed) for axis in range(3)]
+    for axis, terms in enumerate(published):
+        if not terms.active:
+            continue
+        for name, samples in terms.take(0, n).items():
+            if keep_components:
+                part = components.get(name)
+                if part is None:
+                    part = components[name] = np.zeros((n, 3))
+                part[:, axis] = samples
+            analog[:, axis] += samples
+        del samples
 
 
 # --------------------------------------------------------------------------- simulation
@@ -268,8 +223,8 @@ class GyroModel:
     def __post_init__(self):
         if not isinstance(self.params, GyroParams):
             raise ImucharError(f"GyroModel needs a GyroParams, got {type(self.params).__name__}")
-        if self.discretization not in _DISCRETIZATIONS:
-            raise ImucharError(f"unknown discretization {self.discretization!r}; use one of {', '.join(_DISCRETIZATIONS)}")
+        if self.discretization not in DISCRETIZATIONS:
+            raise ImucharError(f"unknown discretization {self.discretization!r}; use one of {', '.join(DISCRETIZATIONS)}")
         if self.initial_state not in ("steady", "rest"):
             raise ImucharError(f"unknown initial_state {self.initial_state!r}; use 'steady' or 'rest'")
 
@@ -316,7 +271,7 @@ class GyroModel:
         >>> sim.rate_deg_s.shape
         (2000, 3)
         """
-        fs = _positive(fs, "fs")
+        fs = positive_number(fs, "fs")
         seed = _check_seed(seed)
         rate = _rate_array(true_rate, "true_rate")
         n = rate.shape[0]
@@ -324,18 +279,7 @@ class GyroModel:
             raise ImucharError(f"true_rate has {n} rows; simulate at least 2 samples")
         p = self.params
         components: dict[str, np.ndarray] = {}
-
-        # scale factor / cross coupling, then the sensor dynamics, per axis along time
-        scale = np.asarray(p.scale_cross)
-        # copy in the identity case so the read-only component never aliases the caller's array
-        rate_path = rate.copy() if np.array_equal(scale, np.eye(3)) else rate @ scale.T
-        coeffs = self.filter_coefficients(fs)
-        if coeffs is not None:
-            b, a = coeffs
-            zi = np.zeros((max(len(a), len(b)) - 1, 3))
-            if self.initial_state == "steady":
-                zi = np.outer(signal.lfilter_zi(b, a), rate_path[0])
-            rate_path, _ = signal.lfilter(b, a, rate_path, axis=0, zi=zi)
+        rate_path, coeffs = self._rate_path(rate, fs)
         # Without the components kept, every term is added into one n×3 buffer and the output overwrites it
         # block by block: one full-length array instead of one per term (the same sums, in the same order).
         if keep_components:
@@ -347,39 +291,8 @@ class GyroModel:
             components["bias"] = bias
             analog += bias
         del bias
-
-        for term, coefficient, generator in (
-            ("white", p.noise_density_deg_rt_s, noise.white_noise),
-            ("flicker", p.bias_instability_deg_s, noise.flicker_noise),
-            ("rrw", p.rrw_deg_s_rt_s, noise.random_walk_noise),
-        ):
-            if not np.any(coefficient > 0):
-                continue
-            part = np.zeros((n, 3)) if keep_components else None
-            for axis in range(3):
-                if coefficient[axis] > 0:
-                    samples = generator(n, fs, float(coefficient[axis]), rng=_rng(seed, term, axis))
-                    if part is None:
-                        analog[:, axis] += samples
-                    else:
-                        part[:, axis] = samples
-                    del samples
-            if part is not None:
-                components[term] = part
-                analog += part
-
-        published = [_PublishedTerms(p, axis, n, fs, seed) for axis in range(3)]
-        for axis, terms in enumerate(published):
-            if not terms.active:
-                continue
-            for name, samples in terms.take(0, n).items():
-                if keep_components:
-                    part = components.get(name)
-                    if part is None:
-                        part = components[name] = np.zeros((n, 3))
-                    part[:, axis] = samples
-                analog[:, axis] += samples
-            del samples
+        _add_noise_terms(p, analog, components, n, fs, seed, keep_components)
+        _add_published_terms(p, analog, components, n, fs, seed, keep_components)
 
         output = analog if not keep_components else np.empty_like(analog)
         for start in range(0, n, _OUTPUT_BLOCK):
@@ -397,6 +310,22 @@ class GyroModel:
             discretization="none" if coeffs is None else self.discretization,
             components_deg_s=MappingProxyType(kept),
         )
+
+    def _rate_path(self, rate: np.ndarray, fs: float):
+        """The true rate through scale factor / cross coupling and the dynamics, and the filter's ``(b, a)`` or None."""
+        p = self.params
+        # scale factor / cross coupling, then the sensor dynamics, per axis along time
+        scale = np.asarray(p.scale_cross)
+        # copy in the identity case so the read-only component never aliases the caller's array
+        rate_path = rate.copy() if np.array_equal(scale, np.eye(3)) else rate @ scale.T
+        coeffs = self.filter_coefficients(fs)
+        if coeffs is not None:
+            b, a = coeffs
+            zi = np.zeros((max(len(a), len(b)) - 1, 3))
+            if self.initial_state == "steady":
+                zi = np.outer(signal.lfilter_zi(b, a), rate_path[0])
+            rate_path, _ = signal.lfilter(b, a, rate_path, axis=0, zi=zi)
+        return rate_path, coeffs
 
     def simulate_static(
         self, duration_s: float, fs: float, *, seed: int, accel=None, temperature_c=None, keep_components: bool = True,
@@ -421,8 +350,8 @@ class GyroModel:
         scratch_dir : str or os.PathLike, optional
             Folder of the streamed path's scratch files (default: the system's temp folder).
         """
-        fs = _positive(fs, "fs")
-        n = _n_samples(duration_s, fs)
+        fs = positive_number(fs, "fs")
+        n = sample_count(duration_s, fs)
         columns = _columns(axes)
         if accel is not None:
             accel = np.asarray(accel, dtype=float)
@@ -450,15 +379,7 @@ class GyroModel:
         temp = None if temperature_c is None else np.asarray(temperature_c, dtype=float)
         if temp is not None and temp.ndim and temp.shape != (n,):
             raise ImucharError(f"temperature_c must be a finite scalar or {n} values (one per sample), got shape {temp.shape}")
-        density, flicker, walk = p.noise_density_deg_rt_s, p.bias_instability_deg_s, p.rrw_deg_s_rt_s
-        white_rng = {c: _rng(seed, "white", c) for c in columns if density[c] > 0}
-        flicker_streams = {c: noise.FlickerStream(fs, float(flicker[c]), n, rng=_rng(seed, "flicker", c))
-                           for c in columns if flicker[c] > 0}
-        walk_rng = {c: _rng(seed, "rrw", c) for c in columns if walk[c] > 0}
-        walk_carry = {c: 0.0 for c in walk_rng}
-        published = {c: terms for c in columns if (terms := _PublishedTerms(p, c, n, fs, seed)).active}
-        walk_first = {}
-        flicker_sums = np.zeros(len(columns))
+        streams = StaticStreams(p, n, fs, seed, columns)
         output = _scratch_array((n, len(columns)), scratch_dir)
         time_s = _scratch_array((n,), scratch_dir)
 
@@ -471,32 +392,10 @@ class GyroModel:
             if bias is not None:
                 analog += bias[:, columns]
             del bias
-            # the terms in the whole-array path's order (white, flicker, rrw), each axis from its own stream
-            for i, c in enumerate(columns):
-                if c in white_rng:
-                    analog[:, i] += noise.white_noise(m, fs, float(density[c]), rng=white_rng[c])
-            for i, c in enumerate(columns):
-                if c in flicker_streams:
-                    samples = flicker_streams[c].take(m)
-                    flicker_sums[i] += float(samples.sum())
-                    analog[:, i] += samples
-            for i, c in enumerate(columns):
-                if c in walk_rng:
-                    steps = walk[c] / np.sqrt(fs) * walk_rng[c].standard_normal(m)
-                    walk_first.setdefault(c, float(steps[0]))
-                    running = np.empty(m + 1)
-                    running[0] = walk_carry[c]
-                    running[1:] = steps
-                    np.cumsum(running, out=running)  # the whole record's cumsum, one block at a time
-                    walk_carry[c] = float(running[-1])
-                    analog[:, i] += running[1:] - walk_first[c]
-            for i, c in enumerate(columns):
-                if c in published:
-                    for samples in published[c].take(start, m).values():
-                        analog[:, i] += samples
-            output[rows] = analog if flicker_streams else _output_stage(p, analog)
-        if flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
-            mean = flicker_sums / n
+            streams.add(analog, start, m)
+            output[rows] = analog if streams.flicker_streams else _output_stage(p, analog)
+        if streams.flicker_streams:  # the flicker generator's record mean is removed, as flicker_noise does
+            mean = streams.flicker_sums / n
             for start in range(0, n, block_rows):
                 rows = slice(start, start + block_rows)
                 output[rows] = _output_stage(p, output[rows] - mean)

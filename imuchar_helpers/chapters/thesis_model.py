@@ -28,12 +28,11 @@ from imuchar_helpers.analysis.gyro_model import (
     GyroModel,
     GyroParams,
     SimulatedGyro,
-    _n_samples,
-    _positive,
+    sample_count,
 )
 from imuchar_helpers.analysis.noise_terms import slope_method
 from imuchar_helpers.chapters.model import CONFIDENCE, TERMS, DeviceModel, _adev
-from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.units import AXES
 
 THESIS_SIMULINK_MEAN_DEG_S = -0.045  # Young 2015, sec. 4.4, mean of the 5 h Simulink run
@@ -262,8 +261,8 @@ def explain_thesis_mean(
     observed = float(observed_mean_deg_s)
     if not math.isfinite(observed) or observed == 0:
         raise ImucharError(f"observed_mean_deg_s must be a finite non-zero mean, got {observed_mean_deg_s!r}")
-    fs = _positive(fs, "fs")
-    n = _n_samples(duration_s, fs)
+    fs = positive_number(fs, "fs")
+    n = sample_count(duration_s, fs)
     duration = n / fs
     target = abs(observed)
     n_density = arw_deg_rt_hr / ARW_PER_N

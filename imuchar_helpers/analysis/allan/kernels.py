@@ -39,7 +39,8 @@ HAS_NUMBA = numba is not None
 __all__ = ["BLOCK_SAMPLES", "HAS_NUMBA", "PHASE_IN_MEMORY_BYTES", "allan_variances"]
 
 
-def allan_variances(values: np.ndarray, ms: np.ndarray, n_samples: int, overlapping: bool, fused: bool, block_samples: int):
+def allan_variances(values: np.ndarray, ms: np.ndarray, n_samples: int, overlapping: bool, fused: bool,
+                    block_samples: int):
     """Allan variance of every column of ``values`` at every m, and the number of terms per m."""
     n_channels = values.shape[1]
     n_phase = n_samples + 1
