@@ -24,7 +24,8 @@ import time
 
 import numpy as np
 
-from imuchar_helpers.analysis.segmentation import _quiet_level, _running_rms, find_segments
+from imuchar_helpers.analysis.segmentation import find_segments
+from imuchar_helpers.analysis.segmentation.detection import _quiet_level, _running_rms
 from imuchar_helpers.analysis.vibration import running_std
 from imuchar_helpers.analysis.windowed import window_means
 

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
-from imuchar_helpers.errors import ImucharError, positive_number
+from imuchar_helpers.errors import ImucharError, positive_rate
 
 _SIMPLE_UNIT_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_µ°")
 
@@ -143,12 +143,8 @@ def nyquist_hz(fs: float) -> float:
     >>> nyquist_hz(19.6)
     9.8
     """
-    fs = _positive_rate(fs, "nyquist_hz")
+    fs = positive_rate(fs, "nyquist_hz", "sampling rate fs")
     return fs / 2.0
-
-
-def _positive_rate(fs, where: str) -> float:
-    return positive_number(fs, f"{where}: sampling rate fs [Hz]")
 
 
 def default_nperseg(n: int) -> int:
@@ -197,7 +193,7 @@ def welch_psd(
     ImucharError
         For non-finite or too-short data, a bad ``fs`` or ``nperseg``.
     """
-    fs = _positive_rate(fs, "welch_psd")
+    fs = positive_rate(fs, "welch_psd", "sampling rate fs")
     channels = None
     if isinstance(x, pd.DataFrame):
         channels = tuple(str(c) for c in x.columns)

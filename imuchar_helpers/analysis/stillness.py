@@ -203,39 +203,73 @@ def detect_stillness(time_s: np.ndarray, devices: dict, sample_rate_hz: float, *
     reasons = {"gyro rate": 0, "gyro spread": 0, "gravity": 0, "accel spread": 0, "accel vibration": 0}
     largest_rate = largest_dev = largest_spread = 0.0
     for sensors in devices.values():
-        flags = {}
-        gyro = [_window_stats(x, w, n) for x in sensors.get("gyro", [])]
-        accel = [_window_stats(x, w, n) for x in sensors.get("accel", [])]
-        quiet = np.ones(n, dtype=bool)
-        if gyro:
-            flags["gyro spread"] = np.any([e > th.gyro_spread_deg_s for _, _, e in gyro], axis=0)
-            quiet &= ~flags["gyro spread"]
-        if accel:
-            flags["accel spread"] = np.any([e > th.accel_spread_m_s2 for _, _, e in accel], axis=0)
-            flags["accel vibration"] = np.any([s > th.accel_vibration_m_s2 for _, s, _ in accel], axis=0)
-            largest_spread = max(largest_spread, float(max(s.max() for _, s, _ in accel)))
-            if len(accel) == 3:
-                magnitude = np.empty(n)
-                for s in range(0, n, _CHUNK_WINDOWS):  # mean |f| per window, from the samples
-                    e = min(s + _CHUNK_WINDOWS, n)
-                    lo, hi = s * w, (e * w if e < n else n_samples)
-                    norm = np.sqrt(sum(np.asarray(x[lo:hi], dtype=float) ** 2 for x in sensors["accel"]))
-                    edges = np.arange(s, e) * w - lo
-                    magnitude[s:e] = np.add.reduceat(norm, edges) / np.diff(np.append(edges, norm.size))
-                deviation = np.abs(magnitude - th.gravity_m_s2)
-                flags["gravity"] = deviation > th.accel_deviation_m_s2
-                largest_dev = max(largest_dev, float(deviation.max()))
-            quiet &= ~flags["accel spread"] & ~flags["accel vibration"] & ~flags.get("gravity", False)
-        if gyro:
-            means = np.column_stack([m for m, _, _ in gyro])
-            bias = np.median(means[quiet] if quiet.any() else means, axis=0)
-            rate = np.abs(means - bias)
-            flags["gyro rate"] = np.any(rate > th.gyro_rate_deg_s, axis=1)
-            largest_rate = max(largest_rate, float(rate.max()))
+        flags, rate, dev, spread = _device_flags(sensors, w, n, n_samples, th)
+        if spread is not None:
+            largest_spread = max(largest_spread, spread)
+        if dev is not None:
+            largest_dev = max(largest_dev, dev)
+        if rate is not None:
+            largest_rate = max(largest_rate, rate)
         for name, flag in flags.items():
             reasons[name] += int(flag.sum())
             moving |= flag
-    still = ~moving
+    spans = _still_spans(~moving, starts, ends, th.min_still_s)
+    durations = np.full(n, w / sample_rate_hz)
+    durations[-1] = (n_samples - (n - 1) * w) / sample_rate_hz
+    return Stillness(window_samples=w, moving=moving, window_start_s=starts, window_end_s=ends,
+                     window_duration_s=durations, spans_s=tuple(spans),
+                     duration_s=float(t[-1] - t0) if n_samples else 0.0, largest_rate_deg_s=largest_rate,
+                     largest_accel_deviation_m_s2=largest_dev, largest_accel_spread_m_s2=largest_spread,
+                     reasons={k: v for k, v in reasons.items() if v}, thresholds=th)
+
+
+def _device_flags(sensors: dict, w: int, n: int, n_samples: int, th: StillThresholds):
+    """One device's moving windows per test, and its largest rate, gravity deviation and accelerometer spread.
+
+    The three largest values are None where the device lacks the sensor (the gravity deviation also without
+    a three-axis accelerometer).
+    """
+    flags = {}
+    largest_rate = largest_dev = largest_spread = None
+    gyro = [_window_stats(x, w, n) for x in sensors.get("gyro", [])]
+    accel = [_window_stats(x, w, n) for x in sensors.get("accel", [])]
+    quiet = np.ones(n, dtype=bool)
+    if gyro:
+        flags["gyro spread"] = np.any([e > th.gyro_spread_deg_s for _, _, e in gyro], axis=0)
+        quiet &= ~flags["gyro spread"]
+    if accel:
+        flags["accel spread"] = np.any([e > th.accel_spread_m_s2 for _, _, e in accel], axis=0)
+        flags["accel vibration"] = np.any([s > th.accel_vibration_m_s2 for _, s, _ in accel], axis=0)
+        largest_spread = float(max(s.max() for _, s, _ in accel))
+        if len(accel) == 3:
+            deviation = np.abs(_mean_magnitude(sensors["accel"], w, n, n_samples) - th.gravity_m_s2)
+            flags["gravity"] = deviation > th.accel_deviation_m_s2
+            largest_dev = float(deviation.max())
+        quiet &= ~flags["accel spread"] & ~flags["accel vibration"] & ~flags.get("gravity", False)
+    if gyro:
+        means = np.column_stack([m for m, _, _ in gyro])
+        bias = np.median(means[quiet] if quiet.any() else means, axis=0)
+        rate = np.abs(means - bias)
+        flags["gyro rate"] = np.any(rate > th.gyro_rate_deg_s, axis=1)
+        largest_rate = float(rate.max())
+    return flags, largest_rate, largest_dev, largest_spread
+
+
+def _mean_magnitude(axes: list, w: int, n: int, n_samples: int) -> np.ndarray:
+    """The mean magnitude of the specific force |f| per window, from the samples of the three axes."""
+    magnitude = np.empty(n)
+    for s in range(0, n, _CHUNK_WINDOWS):
+        e = min(s + _CHUNK_WINDOWS, n)
+        lo, hi = s * w, (e * w if e < n else n_samples)
+        norm = np.sqrt(sum(np.asarray(x[lo:hi], dtype=float) ** 2 for x in axes))
+        edges = np.arange(s, e) * w - lo
+        magnitude[s:e] = np.add.reduceat(norm, edges) / np.diff(np.append(edges, norm.size))
+    return magnitude
+
+
+def _still_spans(still: np.ndarray, starts: np.ndarray, ends: np.ndarray, min_still_s: float) -> list:
+    """The runs of still windows, less one guard window where they meet motion, at least ``min_still_s`` long."""
+    n = still.size
     spans = []
     for a, b in _runs(still, np.arange(n), np.arange(n)):
         a, b = int(a), int(b)
@@ -245,15 +279,9 @@ def detect_stillness(time_s: np.ndarray, devices: dict, sample_rate_hz: float, *
             b -= 1
         if b >= a:
             start, end = float(starts[a]), float(ends[b])
-            if end - start >= th.min_still_s:
+            if end - start >= min_still_s:
                 spans.append((start, end))
-    durations = np.full(n, w / sample_rate_hz)
-    durations[-1] = (n_samples - (n - 1) * w) / sample_rate_hz
-    return Stillness(window_samples=w, moving=moving, window_start_s=starts, window_end_s=ends,
-                     window_duration_s=durations, spans_s=tuple(spans),
-                     duration_s=float(t[-1] - t0) if n_samples else 0.0, largest_rate_deg_s=largest_rate,
-                     largest_accel_deviation_m_s2=largest_dev, largest_accel_spread_m_s2=largest_spread,
-                     reasons={k: v for k, v in reasons.items() if v}, thresholds=th)
+    return spans
 
 
 def spans_text(spans) -> str:

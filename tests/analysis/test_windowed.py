@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from imuchar_helpers.analysis import windowed
-from imuchar_helpers.analysis.segmentation import _quiet_level, find_segments
+from imuchar_helpers.analysis.segmentation import find_segments
+from imuchar_helpers.analysis.segmentation.detection import _quiet_level
 from imuchar_helpers.analysis.vibration import running_std
 from imuchar_helpers.analysis.windowed import block_mean_std, group_medians, minmax_envelope, window_means
 from imuchar_helpers.plotting.common import envelope
@@ -98,9 +99,9 @@ def test_segmentation_still_finds_the_runs():
 
 
 def test_running_std_in_chunks_is_bit_identical(monkeypatch):
-    import imuchar_helpers.analysis.vibration as vibration
+    from imuchar_helpers.analysis.vibration import series
 
-    monkeypatch.setattr(vibration, "BLOCK", 500)
+    monkeypatch.setattr(series, "BLOCK", 500)
     x = np.random.default_rng(7).standard_normal((10_007, 3))
     got = running_std(x, window=50, step=20).std
     starts = np.arange(0, x.shape[0] - 50 + 1, 20)

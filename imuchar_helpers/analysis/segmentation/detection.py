@@ -1,165 +1,21 @@
-"""Find vibration runs and quiescent stretches from the data, not from row numbers.
-
-The thesis cut its vibration files into runs by hard-coded row ranges, which
-fit one file only. Here the runs are found from the energy of the
-accelerometer on the vibrated axis:
-
-1. **Running RMS.** For every sample, the RMS about the local mean of the
-   samples within ``±window_s/2`` (a running standard deviation on the real,
-   jittered time axis). Removing the window mean rather than the record mean
-   keeps slow drifts and DC shifts (a re-seated fixture, gravity leaking into
-   the axis) from registering as excitation.
-2. **Threshold from the quiet level.** The record is cut into blocks of
-   ``min_duration_s`` (at least two windows); the quietest fifth of them (lowest median running
-   RMS, at least one block) stand for the quiet state. With ``m`` their median
-   running RMS and ``s = 1.4826·MAD`` its robust spread, the threshold is
-   ``m + k_mad·s`` (default k_mad = 5), but at least ``1.2·m`` so that a
-   quantized, nearly constant quiet signal does not put it at the noise floor.
-3. **Runs.** Stretches above the threshold closer than ``merge_gap_s`` are
-   joined (a sweep can dip through a notch of the sensor's response); those
-   shorter than ``min_duration_s`` are not runs but *bursts* (start-up knocks).
-4. **Edges.** Each run edge is refined to the sample where a two-variance
-   Gaussian change-point model fits best within ±5 windows of the threshold
-   crossing (maximum likelihood split; Hinkley 1970), instead of up to half a
-   window early. On 20 Hz data with a run std 3× the quiet std, edges land
-   within 0.75 s of the truth (median 0.2 s); at 2× the worst case is ~1.5 s,
-   the statistical limit of so little contrast.
-5. **Quiescent stretches.** Everything else, minus a guard band of
-   ``guard_s`` on both sides of every run and burst (settling, ramps), in
-   pieces of at least ``min_quiet_s``.
-
-All steps work on time differences, so shifting ``time_s`` by a constant
-shifts every boundary by the same amount.
-
-References
-----------
-.. [1] D. V. Hinkley, "Inference about the change-point in a sequence of
-   random variables", Biometrika 57(1), 1970, pp. 1-17.
-.. [2] P. J. Rousseeuw and C. Croux, "Alternatives to the median absolute
-   deviation", J. Am. Stat. Assoc. 88(424), 1993 (MAD scale factor 1.4826).
-"""
+"""Finding the runs and quiet stretches of a record: the steps of the package docstring, and :func:`find_segments`."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 import imuchar_helpers.progress as progress
+from imuchar_helpers.analysis.segmentation.segments import EXCITATION, QUIESCENT, Segment, SegmentationResult
 from imuchar_helpers.analysis.windowed import group_medians
 from imuchar_helpers.errors import ImucharError
 
-EXCITATION = "excitation"
-QUIESCENT = "quiescent"
+__all__ = ["find_segments", "running_rms"]
+
 _MAD_TO_SIGMA = 1.4826
 _QUIET_BLOCK_FRACTION = 0.2
 _MIN_THRESHOLD_RATIO = 1.2
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A stretch of a record.
-
-    Attributes
-    ----------
-    start_s, end_s : float
-        Times of the first and last sample inside, s (on the record's own axis).
-    label : str
-        ``"1/8 g_rms"``, ``"run 1"``, ``"quiescent 2"``...
-    kind : str
-        ``"excitation"`` or ``"quiescent"``.
-    """
-
-    start_s: float
-    end_s: float
-    label: str
-    kind: str
-
-    @property
-    def duration_s(self) -> float:
-        """``end_s - start_s``, s."""
-        return float(self.end_s - self.start_s)
-
-    def shifted(self, offset_s: float) -> "Segment":
-        """The same segment on a time axis shifted by ``offset_s`` seconds."""
-        return Segment(self.start_s + offset_s, self.end_s + offset_s, self.label, self.kind)
-
-    def to_dict(self) -> dict:
-        return {
-            "label": self.label,
-            "kind": self.kind,
-            "start_s": float(self.start_s),
-            "end_s": float(self.end_s),
-            "duration_s": self.duration_s,
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class SegmentationResult:
-    """Runs and quiet stretches found in a record, with the trace that found them.
-
-    Attributes
-    ----------
-    excitation : tuple of Segment
-        The runs, in time order.
-    quiescent : tuple of Segment
-        The quiet stretches, in time order, guard bands removed.
-    time_s : numpy.ndarray
-        Sample times, s.
-    running_rms : numpy.ndarray
-        Running RMS about the local mean at each sample, in the accelerometer unit.
-    threshold : float
-        The level that separates quiet from excitation, accelerometer unit.
-    threshold_source : str
-        How it was set (``"user"`` or the quiet-level rule).
-    quiet_level : float
-        Median running RMS of the quietest blocks, accelerometer unit.
-    quiet_spread : float
-        1.4826·MAD of the running RMS there, accelerometer unit.
-    bursts : tuple of (float, float)
-        Start and end, s, of above-threshold stretches too short to be runs.
-    overridden : tuple of str
-        Labels of runs whose boundaries came from ``overrides``.
-    window_s, guard_s, min_duration_s : float
-        The options used, s.
-    """
-
-    excitation: tuple[Segment, ...]
-    quiescent: tuple[Segment, ...]
-    time_s: np.ndarray
-    running_rms: np.ndarray
-    threshold: float
-    threshold_source: str
-    quiet_level: float
-    quiet_spread: float
-    bursts: tuple[tuple[float, float], ...]
-    overridden: tuple[str, ...]
-    window_s: float
-    guard_s: float
-    min_duration_s: float
-
-    @property
-    def segments(self) -> tuple[Segment, ...]:
-        """Runs and quiet stretches together, in time order."""
-        return tuple(sorted(self.excitation + self.quiescent, key=lambda s: s.start_s))
-
-    def to_dict(self) -> dict:
-        return {
-            "excitation": [s.to_dict() for s in self.excitation],
-            "quiescent": [s.to_dict() for s in self.quiescent],
-            "threshold": float(self.threshold),
-            "threshold_source": self.threshold_source,
-            "quiet_level": float(self.quiet_level),
-            "quiet_spread": float(self.quiet_spread),
-            "bursts": [{"start_s": float(a), "end_s": float(b)} for a, b in self.bursts],
-            "overridden": list(self.overridden),
-            "window_s": float(self.window_s),
-            "guard_s": float(self.guard_s),
-            "min_duration_s": float(self.min_duration_s),
-            "quiescent_total_s": float(sum(s.duration_s for s in self.quiescent)),
-        }
 
 
 # --------------------------------------------------------------------------- validation
@@ -189,14 +45,6 @@ def _signal_and_time(accel, time_s, where: str) -> tuple[np.ndarray, np.ndarray]
             f"{where}: time_s does not increase at t = {at:.6g} s; sort the samples and drop duplicate times"
         )
     return x, t
-
-
-def _time_mask(time_s: np.ndarray, segments) -> np.ndarray:
-    mask = np.zeros(time_s.size, dtype=bool)
-    for segment in segments:
-        mask |= (time_s >= segment.start_s) & (time_s <= segment.end_s)
-    return mask
-
 
 # --------------------------------------------------------------------------- the steps
 
@@ -239,7 +87,8 @@ def _running_rms(x: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
 def _quiet_level(rms: np.ndarray, t: np.ndarray, block_s: float) -> tuple[float, float]:
     block = np.floor((t - t[0]) / block_s).astype(int)
     n_blocks = int(block[-1]) + 1
-    # t increases, so the block labels are sorted: one slice per block (O(N log N)), not one full mask per block (O(N²)).
+    # t increases, so the block labels are sorted: one slice per block (O(N log N)), not one full mask per block
+    # (O(N²)).
     medians = group_medians(rms, block, n_blocks)
     n_quiet = max(1, int(np.ceil(_QUIET_BLOCK_FRACTION * np.isfinite(medians).sum())))
     quietest = np.argsort(medians, kind="stable")[:n_quiet]
@@ -344,7 +193,6 @@ def _quiet_segments(t: np.ndarray, busy: list[tuple[float, float]], guard_s: flo
             quiet.append((float(t[first]), float(t[last])))
     return [Segment(a, b, f"quiescent {i + 1}", QUIESCENT) for i, (a, b) in enumerate(quiet)]
 
-
 def find_segments(
     accel,
     time_s,
@@ -414,18 +262,7 @@ def find_segments(
     with progress.step("segmentation: running RMS and quiet level", samples=x.size):
         rms = _running_rms(x, t, window_s)
         quiet_level, quiet_spread = _quiet_level(rms, t, max(float(min_duration_s), 2.0 * window_s))
-    if threshold is None:
-        level = max(quiet_level + float(k_mad) * quiet_spread, _MIN_THRESHOLD_RATIO * quiet_level)
-        if level <= 0.0:
-            # a perfectly constant quiet signal: anything that moves is excitation
-            positive = rms[rms > 0]
-            level = 0.5 * float(positive.min()) if positive.size else np.inf
-        source = f"quiet level + {float(k_mad):g}·(1.4826·MAD), at least {_MIN_THRESHOLD_RATIO:g}× the quiet level"
-    else:
-        level = float(threshold)
-        if not np.isfinite(level) or level <= 0:
-            raise ImucharError(f"{where}: threshold={threshold} must be a positive running-RMS level")
-        source = "user"
+    level, source = _threshold_level(rms, quiet_level, quiet_spread, threshold, k_mad, where)
 
     above = _merge(_runs_of(rms > level), t, float(merge_gap_s))
     long_enough = [(a, b) for a, b in above if t[b] - t[a] >= float(min_duration_s)]
@@ -434,25 +271,7 @@ def find_segments(
     detected = [(float(t[a]), float(t[b])) for a, b in runs]
 
     override_segments = _parse_overrides(overrides or [], t, where)
-    kept = [
-        (a, b) for a, b in detected
-        if not any(o.start_s <= b and a <= o.end_s for o in override_segments)
-    ]
-    final: list[tuple[float, float, str | None]] = [(a, b, None) for a, b in kept]
-    final += [(o.start_s, o.end_s, o.label) for o in override_segments]
-    final.sort(key=lambda item: item[0])
-
-    if levels is not None:
-        levels = [str(name) for name in levels]
-        if len(levels) != len(final):
-            raise ImucharError(
-                f"{where}: found {len(final)} excitation runs but levels names {len(levels)} ({levels}); "
-                "set `levels` to match, or give boundary overrides in the run manifest"
-            )
-    excitation = tuple(
-        Segment(a, b, label if label is not None else (levels[i] if levels is not None else f"run {i + 1}"), EXCITATION)
-        for i, (a, b, label) in enumerate(final)
-    )
+    excitation = _label_runs(detected, override_segments, levels, where)
     busy = [(float(t[a]), float(t[b])) for a, b in above] + [(s.start_s, s.end_s) for s in excitation]
     quiescent = tuple(_quiet_segments(t, busy, float(guard_s), float(min_quiet_s)))
     return SegmentationResult(
@@ -472,112 +291,43 @@ def find_segments(
     )
 
 
-# --------------------------------------------------------------------------- using segments
-
-
-def segment_mask(time_s, segments: Sequence[Segment]) -> np.ndarray:
-    """Boolean mask of the samples inside any of ``segments`` (``start_s <= t <= end_s``).
-
-    Parameters
-    ----------
-    time_s : array_like
-        Sample times, s.
-    segments : sequence of Segment
-
-    Returns
-    -------
-    numpy.ndarray of bool
-    """
-    try:
-        t = np.asarray(time_s, dtype=float)
-    except (TypeError, ValueError):
-        raise ImucharError("segment_mask: time_s must be numeric") from None
-    if t.ndim != 1:
-        raise ImucharError(f"segment_mask: time_s must be 1-D, got {t.ndim}-D")
-    return _time_mask(t, segments)
-
-
-@dataclass(frozen=True, eq=False)
-class Stitched:
-    """The samples of several segments joined end to end (the quiescent stitch).
-
-    Attributes
-    ----------
-    values : numpy.ndarray or pandas.DataFrame or pandas.Series
-        The selected samples, same type as the input (DataFrame index reset).
-    time_s : numpy.ndarray
-        A continuous time axis, s: each piece is moved so that it starts one
-        median step after the previous piece ends, so integrals and spectra
-        do not see the minutes-long gaps.
-    source_time_s : numpy.ndarray
-        The samples' original times, s.
-    segment_label : numpy.ndarray of str
-        The label of the segment each sample came from.
-    """
-
-    values: object
-    time_s: np.ndarray
-    source_time_s: np.ndarray
-    segment_label: np.ndarray
-
-
-def stitch(values, time_s, segments: Sequence[Segment]) -> Stitched:
-    """Join the data of ``segments`` in time order.
-
-    Parameters
-    ----------
-    values : array_like or pandas.DataFrame or pandas.Series
-        Samples (rows aligned with ``time_s``), any unit.
-    time_s : array_like
-        Sample times, s, increasing.
-    segments : sequence of Segment
-        Non-overlapping segments, e.g. ``result.quiescent``.
-
-    Returns
-    -------
-    Stitched
-    """
-    where = "stitch"
-    try:
-        t = np.asarray(time_s, dtype=float)
-    except (TypeError, ValueError):
-        raise ImucharError(f"{where}: time_s must be numeric") from None
-    if t.ndim != 1 or t.size < 2:
-        raise ImucharError(f"{where}: time_s must be 1-D with at least 2 samples")
-    if len(values) != t.size:
-        raise ImucharError(f"{where}: values has {len(values)} rows but time_s has {t.size}; pass matching data")
-    if np.any(np.diff(t) <= 0):
-        raise ImucharError(f"{where}: time_s must increase strictly; sort the samples")
-    ordered = sorted(segments, key=lambda s: s.start_s)
-    if not ordered:
-        raise ImucharError(f"{where}: no segments given; nothing to stitch")
-    for a, b in zip(ordered, ordered[1:]):
-        if b.start_s <= a.end_s:
-            raise ImucharError(f"{where}: segments {a.label!r} and {b.label!r} overlap; a sample would appear twice")
-    step = float(np.median(np.diff(t)))
-    pieces, times, sources, labels = [], [], [], []
-    next_start = None
-    for segment in ordered:
-        inside = np.flatnonzero((t >= segment.start_s) & (t <= segment.end_s))
-        if inside.size == 0:
-            continue
-        source = t[inside]
-        shifted = source if next_start is None else source - source[0] + next_start
-        next_start = shifted[-1] + step
-        pieces.append(inside)
-        times.append(shifted)
-        sources.append(source)
-        labels.append(np.full(inside.size, segment.label, dtype=object))
-    if not pieces:
-        raise ImucharError(f"{where}: none of the segments contains a sample of time_s; check their time origin")
-    rows = np.concatenate(pieces)
-    if isinstance(values, (pd.DataFrame, pd.Series)):
-        selected = values.iloc[rows].reset_index(drop=True)
+def _threshold_level(rms: np.ndarray, quiet_level: float, quiet_spread: float, threshold, k_mad,
+                     where: str) -> tuple[float, str]:
+    """The running-RMS level that separates quiet from excitation, and how it was set (step 2 of the module)."""
+    if threshold is None:
+        level = max(quiet_level + float(k_mad) * quiet_spread, _MIN_THRESHOLD_RATIO * quiet_level)
+        if level <= 0.0:
+            # a perfectly constant quiet signal: anything that moves is excitation
+            positive = rms[rms > 0]
+            level = 0.5 * float(positive.min()) if positive.size else np.inf
+        source = f"quiet level + {float(k_mad):g}·(1.4826·MAD), at least {_MIN_THRESHOLD_RATIO:g}× the quiet level"
     else:
-        selected = np.asarray(values)[rows]
-    return Stitched(
-        values=selected,
-        time_s=np.concatenate(times),
-        source_time_s=np.concatenate(sources),
-        segment_label=np.concatenate(labels),
+        level = float(threshold)
+        if not np.isfinite(level) or level <= 0:
+            raise ImucharError(f"{where}: threshold={threshold} must be a positive running-RMS level")
+        source = "user"
+    return level, source
+
+
+def _label_runs(detected: list[tuple[float, float]], override_segments: list[Segment], levels,
+                where: str) -> tuple[Segment, ...]:
+    """The runs found, each replaced by the overrides it overlaps, in time order and named by ``levels``."""
+    kept = [
+        (a, b) for a, b in detected
+        if not any(o.start_s <= b and a <= o.end_s for o in override_segments)
+    ]
+    final: list[tuple[float, float, str | None]] = [(a, b, None) for a, b in kept]
+    final += [(o.start_s, o.end_s, o.label) for o in override_segments]
+    final.sort(key=lambda item: item[0])
+
+    if levels is not None:
+        levels = [str(name) for name in levels]
+        if len(levels) != len(final):
+            raise ImucharError(
+                f"{where}: found {len(final)} excitation runs but levels names {len(levels)} ({levels}); "
+                "set `levels` to match, or give boundary overrides in the run manifest"
+            )
+    return tuple(
+        Segment(a, b, label if label is not None else (levels[i] if levels is not None else f"run {i + 1}"), EXCITATION)
+        for i, (a, b, label) in enumerate(final)
     )
