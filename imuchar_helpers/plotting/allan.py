@@ -14,10 +14,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR, FitTerms, NoiseTerms, model_adev, term_adev
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.plotting.common import device_color, use_report_style
 
 #: Slope labels and read-off τ (None: read at the minimum) of the lines drawn.
@@ -137,21 +139,36 @@ def plot_allan(
     axes = np.atleast_1d(fig.subplots(1, n_panels, sharex=True, sharey=True, squeeze=False)[0])
     confidence = next(iter(results_by_device.values())).confidence
     for panel, ax in enumerate(axes):
-        for index, (device, result) in enumerate(results_by_device.items()):
-            if panel >= result.n_channels:
-                continue
-            one = result.channel(panel)
-            color = device_color(device, index)
-            ax.fill_between(one.tau_s, one.lower, one.upper, color=color, alpha=0.18, lw=0)
-            ax.loglog(one.tau_s, one.adev, color=color, lw=1.6, marker=".", ms=3, label=device)
-            if terms_by_device and device in terms_by_device:
-                terms = _terms_for_channel(terms_by_device[device], panel, result.n_channels)
-                if terms is not None:
-                    _draw_terms(ax, one, terms, color, label_lines=index == 0)
+        _draw_allan_panel(ax, panel, results_by_device, terms_by_device)
         ax.set_title(f"{channel_names[panel]} axis")
         ax.set_xlabel("τ [s]")
         ax.grid(True, which="both", alpha=0.25)
     axes[0].set_ylabel(f"σ(τ) [{unit}]")
+    axes[0].set_ylim(*_allan_ylim(results_by_device, terms_by_device, n_panels))
+    handles, labels = axes[0].get_legend_handles_labels()
+    _add_allan_legend(fig, handles, labels, confidence, bool(terms_by_device), n_panels)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _draw_allan_panel(ax, panel: int, results_by_device: Mapping, terms_by_device: Mapping | None) -> None:
+    """One axis's panel of :func:`plot_allan`: each device's curve and band, and its terms' lines."""
+    for index, (device, result) in enumerate(results_by_device.items()):
+        if panel >= result.n_channels:
+            continue
+        one = result.channel(panel)
+        color = device_color(device, index)
+        ax.fill_between(one.tau_s, one.lower, one.upper, color=color, alpha=0.18, lw=0)
+        ax.loglog(one.tau_s, one.adev, color=color, lw=1.6, marker=".", ms=3, label=device)
+        if terms_by_device and device in terms_by_device:
+            terms = _terms_for_channel(terms_by_device[device], panel, result.n_channels)
+            if terms is not None:
+                _draw_terms(ax, one, terms, color, label_lines=index == 0)
+
+
+def _allan_ylim(results_by_device: Mapping, terms_by_device: Mapping | None, n_panels: int) -> tuple[float, float]:
+    """The y range of :func:`plot_allan`: the data's, extended down to the read-off points within reason."""
     low, high = _data_ylim(results_by_device.values())
     # Keep read-off points in view (K at 3 s often lies far below the curve), within reason.
     if terms_by_device:
@@ -165,14 +182,14 @@ def plot_allan(
         ]
         if read_points:
             low = max(min(low, 0.7 * min(read_points)), low / 20.0)
-    axes[0].set_ylim(low, high)
-    handles, labels = axes[0].get_legend_handles_labels()
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    return low, high
 
+
+def _add_allan_legend(fig, handles: list, labels: list, confidence: float, with_terms: bool, n_panels: int) -> None:
+    """The legend of :func:`plot_allan` below its panels (the band, and the terms' lines and markers)."""
     handles.append(Patch(color="0.6", alpha=0.35, lw=0))
     labels.append(f"{100 * confidence:.0f}% confidence band")
-    if terms_by_device:
+    if with_terms:
         handles.append(Line2D([], [], ls="--", color="0.3"))
         labels.append("fitted −½ / 0 / +½ lines")
         for symbol, text in (("N", "N read at τ = 1 s"), ("B", "B at the minimum"), ("K", "K read at τ = 3 s")):
@@ -181,11 +198,8 @@ def plot_allan(
         handles.append(Line2D([], [], marker="v", color="0.3", ms=5, ls="none"))
         labels.append("point a slope line is drawn through")
     # Below the panels: a legend inside would hide part of some curve.
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3 if n_panels == 1 else 5), fontsize=8,
-               frameon=False)
-    if title:
-        fig.suptitle(title)
-    return fig
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3 if n_panels == 1 else 5),
+               fontsize=8, frameon=False)
 
 
 def plot_term_contributions(
@@ -348,39 +362,10 @@ def plot_noise_model(
         if not isinstance(one, AllanResult):
             raise ImucharError(f"plot_noise_model: axis {axes[k]} is a {type(one).__name__}, not an AllanResult")
         ax, rax = top[k], bottom[k]
-        tau = np.geomspace(one.tau_s[0], one.tau_s[-1], 300)
-        fitted = (tau >= model.tau_range_s[0]) & (tau <= model.tau_range_s[1])
-        ax.fill_between(one.tau_s, one.lower, one.upper, color="0.55", alpha=0.3, lw=0)
-        ax.loglog(one.tau_s, one.adev, color="black", lw=1.6, marker=".", ms=3, label="measured σ(τ)")
         lows.append(float(np.min(one.lower[one.lower > 0])))
         highs.append(float(np.max(one.upper)))
-        for name, curve in model.components(tau).items():
-            if not name.startswith("GM"):
-                term = model.terms.get(name)
-                if term is None or term.value is None or (resolved is not None and name not in resolved[k]):
-                    continue  # a Q (or any) line is drawn only where the model resolves it
-                color = _COMPONENT_STYLE[name][0]
-            else:
-                color = _GM_COLORS[(int(name[2:]) - 1) % len(_GM_COLORS) if name[2:].isdigit() else 0]
-            ax.loglog(tau, curve, ls="--", lw=1.2, color=color, label=_component_label(name, kind))
-        ax.loglog(tau[fitted], model.adev(tau[fitted]), color="#ff7f0e", lw=1.8, label="selected model")
-        ax.loglog(tau[fitted], bound.adev(tau[fitted]), color="#7f3fbf", lw=1.5, ls="-.", label="overbound (for filters)")
-        low_fit, high_fit = model.tau_range_s
-        if low_fit > one.tau_s[0] * (1 + 1e-9):
-            ax.axvspan(one.tau_s[0], low_fit, color="0.85", alpha=0.6, lw=0, label="τ not fitted (outside the model's range)")
-        if high_fit < one.tau_s[-1] * (1 - 1e-9):
-            ax.axvspan(high_fit, one.tau_s[-1], color="0.85", alpha=0.6, lw=0, label="τ not fitted (outside the model's range)")
-        residuals = np.asarray(model.fit_quality.normalised_residuals, dtype=float)
-        rtau = _residual_taus(one, model)
-        rax.axhspan(-1.0, 1.0, color="0.55", alpha=0.25, lw=0, label="±1σ")
-        rax.axhline(0.0, color="0.3", lw=0.8)
-        rax.semilogx(rtau, residuals, color="black", marker=".", ms=3, lw=0.9, label="normalised residual")
-        half_step = math.sqrt(float(np.median(one.tau_s[1:] / one.tau_s[:-1]))) if one.tau_s.size > 1 else 1.1
-        for start, end in model.fit_quality.misfit_tau_s:
-            for a in (ax, rax):  # half a grid step either side, so a one-point range shows
-                a.axvspan(start / half_step, end * half_step, color="#d62728", alpha=0.15, lw=0, label="misfit τ range")
-        limit = max(3.0, min(float(np.nanmax(np.abs(residuals))) * 1.15, 12.0)) if residuals.size else 3.0
-        rax.set_ylim(-limit, limit)
+        _draw_model_curves(ax, one, model, bound, kind, None if resolved is None else resolved[k])
+        _draw_model_residuals(ax, rax, one, model)
         ax.set_title(f"{axes[k]} axis: {'fits' if model.fit_quality.adequate else 'does NOT fit'} "
                      f"(p = {model.fit_quality.p_value:.2g})", fontsize=10)
         rax.set_xlabel("τ [s]")
@@ -397,11 +382,52 @@ def plot_noise_model(
         ax.sharey(top[0])
     top[0].set_ylabel(f"σ(τ) [{unit}]")
     bottom[0].set_ylabel("normalised residual [σ]")
-    from matplotlib.patches import Patch
-
     seen[f"{100 * confidence:.0f}% confidence band"] = Patch(color="0.55", alpha=0.3, lw=0)
     fig.legend(list(seen.values()), list(seen.keys()), loc="outside lower center", ncol=3 if n == 1 else 4, fontsize=8,
                frameon=False)
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _draw_model_curves(ax, one: AllanResult, model, bound, kind: str, resolved) -> None:
+    """An axis's top panel of :func:`plot_noise_model`: the curve, the model's components, the model and overbound.
+
+    ``resolved`` is the axis's set of IEEE 952 symbols whose lines are drawn (None: every term of the model).
+    """
+    tau = np.geomspace(one.tau_s[0], one.tau_s[-1], 300)
+    fitted = (tau >= model.tau_range_s[0]) & (tau <= model.tau_range_s[1])
+    ax.fill_between(one.tau_s, one.lower, one.upper, color="0.55", alpha=0.3, lw=0)
+    ax.loglog(one.tau_s, one.adev, color="black", lw=1.6, marker=".", ms=3, label="measured σ(τ)")
+    for name, curve in model.components(tau).items():
+        if not name.startswith("GM"):
+            term = model.terms.get(name)
+            if term is None or term.value is None or (resolved is not None and name not in resolved):
+                continue  # a Q (or any) line is drawn only where the model resolves it
+            color = _COMPONENT_STYLE[name][0]
+        else:
+            color = _GM_COLORS[(int(name[2:]) - 1) % len(_GM_COLORS) if name[2:].isdigit() else 0]
+        ax.loglog(tau, curve, ls="--", lw=1.2, color=color, label=_component_label(name, kind))
+    ax.loglog(tau[fitted], model.adev(tau[fitted]), color="#ff7f0e", lw=1.8, label="selected model")
+    ax.loglog(tau[fitted], bound.adev(tau[fitted]), color="#7f3fbf", lw=1.5, ls="-.", label="overbound (for filters)")
+    low_fit, high_fit = model.tau_range_s
+    outside = "τ not fitted (outside the model's range)"
+    if low_fit > one.tau_s[0] * (1 + 1e-9):
+        ax.axvspan(one.tau_s[0], low_fit, color="0.85", alpha=0.6, lw=0, label=outside)
+    if high_fit < one.tau_s[-1] * (1 - 1e-9):
+        ax.axvspan(high_fit, one.tau_s[-1], color="0.85", alpha=0.6, lw=0, label=outside)
+
+
+def _draw_model_residuals(ax, rax, one: AllanResult, model) -> None:
+    """An axis's bottom panel of :func:`plot_noise_model`: the normalised residuals, and the misfit τ in both panels."""
+    residuals = np.asarray(model.fit_quality.normalised_residuals, dtype=float)
+    rtau = _residual_taus(one, model)
+    rax.axhspan(-1.0, 1.0, color="0.55", alpha=0.25, lw=0, label="±1σ")
+    rax.axhline(0.0, color="0.3", lw=0.8)
+    rax.semilogx(rtau, residuals, color="black", marker=".", ms=3, lw=0.9, label="normalised residual")
+    half_step = math.sqrt(float(np.median(one.tau_s[1:] / one.tau_s[:-1]))) if one.tau_s.size > 1 else 1.1
+    for start, end in model.fit_quality.misfit_tau_s:
+        for a in (ax, rax):  # half a grid step either side, so a one-point range shows
+            a.axvspan(start / half_step, end * half_step, color="#d62728", alpha=0.15, lw=0, label="misfit τ range")
+    limit = max(3.0, min(float(np.nanmax(np.abs(residuals))) * 1.15, 12.0)) if residuals.size else 3.0
+    rax.set_ylim(-limit, limit)
