@@ -13,6 +13,7 @@ CHECK_BLOCK = 1 << 20
 
 
 def raise_nonfinite(values: np.ndarray, where: str) -> None:
+    """Raise an ImucharError naming the first channel of ``values`` (n_samples, n_channels) with NaN/inf, if any."""
     # Channel by channel in blocks (no full-length boolean array); only a bad channel is looked at whole.
     bad_channel = next((j for j in range(values.shape[1]) for s in range(0, values.shape[0], CHECK_BLOCK)
                         if not np.isfinite(values[s:s + CHECK_BLOCK, j]).all()), None)

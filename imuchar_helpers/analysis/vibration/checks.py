@@ -10,6 +10,7 @@ __all__ = ["float_array", "time_axis"]
 
 
 def float_array(values, name: str, where: str, *, ndim=(1,)) -> np.ndarray:
+    """``values`` as a finite float array of one of the dimensions ``ndim``, or an ImucharError naming ``name``."""
     try:
         array = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -22,6 +23,7 @@ def float_array(values, name: str, where: str, *, ndim=(1,)) -> np.ndarray:
 
 
 def time_axis(time_s, n: int, where: str) -> np.ndarray:
+    """``time_s`` as a finite float array of ``n`` samples that never goes backwards, or an ImucharError."""
     time_s = float_array(time_s, "time_s", where)
     if time_s.size != n:
         raise ImucharError(f"{where}: time_s has {time_s.size} samples but the data has {n}; pass matching arrays")
