@@ -47,6 +47,20 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.metric_records import (
+    AllanSettings,
+    CandidateMetric,
+    FitQuality,
+    GaussMarkovMetric,
+    JsonRecord,
+    PublishedMetric,
+    ResolutionMetric,
+    Segment,
+    Sensitivity,
+    TrustMetric,
+    VibrationStat,
+    records_of,
+)
 
 #: The version of the metrics format, written into every metrics file. Raise it when a
 #: key changes meaning or shape (adding an optional key does not need a new version).
@@ -59,6 +73,9 @@ STD_KEYS = {"gyro": "std_deg_s", "accel": "std_m_s2"}
 #: Per-axis keys that are not noise terms; every other object on an axis is a :class:`TermMetric`.
 _AXIS_FIELDS = ("spikes", "disagreements", "fit", "slope", "noise_model", "resolution", "overbound")
 _FIX = "rebuild the run (make report); a new key is described in imuchar_helpers/data/metrics.schema.json"
+#: The fix a writer's failed check names: the writer's key or value is not in the contract.
+WRITE_FIX = ("not written: describe the key in imuchar_helpers/data/metrics.schema.json (and in metrics.py if it is "
+             "read), or fix the chapter's writer")
 
 
 @lru_cache(maxsize=1)
@@ -78,7 +95,31 @@ def _validator(partial: bool):
     return jsonschema.Draft202012Validator(document)
 
 
-def validate(document: Any, *, where: str = "metrics.json", partial: bool = False) -> None:
+@lru_cache(maxsize=4)
+def schema_validator(path: str | Path):
+    """A draft 2020-12 validator of the JSON Schema at ``path`` (package data), built once."""
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(json.loads(Path(path).read_text(encoding="utf-8")))
+
+
+def check_against(document: Any, validator, *, where: str, fix: str) -> None:
+    """Raise one ImucharError line naming the first key of ``document`` that ``validator`` rejects, or its first NaN.
+
+    The one check behind every contract of the report's files (metrics, fleet.json): ``where`` names the file,
+    ``fix`` what to do about it.
+    """
+    import jsonschema
+
+    error = jsonschema.exceptions.best_match(validator.iter_errors(document))
+    if error is not None:
+        raise ImucharError(f"{where}: at {_subscripts(error.absolute_path)}: {error.message}; {fix}")
+    bad = _non_finite(document)
+    if bad is not None:
+        raise ImucharError(f"{where}: at {_subscripts(bad)}: a NaN or infinite number; write null for a missing value")
+
+
+def validate(document: Any, *, where: str = "metrics.json", partial: bool = False, fix: str = _FIX) -> None:
     """Check ``document`` against the schema; raise one ImucharError line naming the first bad key.
 
     Parameters
@@ -90,6 +131,8 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
     partial : bool
         True for a chapter's own file (``metrics/<chapter>.json``): the run's
         identity (``run_id``, ``source``, ...) is added only by the merge.
+    fix : str
+        What the message tells the reader to do (a writer's check says :data:`WRITE_FIX`).
 
     Raises
     ------
@@ -108,14 +151,16 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
     if version != FORMAT_VERSION:
         found = "no format_version" if version is None else f"format_version {version!r}"
         raise ImucharError(f"{where}: {found}, but this imuchar reads format {FORMAT_VERSION}; rebuild the run (make report)")
-    import jsonschema
+    check_against(document, _validator(partial), where=where, fix=fix)
 
-    error = jsonschema.exceptions.best_match(_validator(partial).iter_errors(document))
-    if error is not None:
-        raise ImucharError(f"{where}: at {_subscripts(error.absolute_path)}: {error.message}; {_FIX}")
-    bad = _non_finite(document)
-    if bad is not None:
-        raise ImucharError(f"{where}: at {_subscripts(bad)}: a NaN or infinite number; write null for a missing value")
+
+def check_written(document: Any, *, where: str, partial: bool = False) -> None:
+    """:func:`validate` a metrics document about to be written (a chapter's file, or the merged ``metrics.json``).
+
+    A key or value the schema does not allow is the writer's mistake, never the data's: the one line names the
+    file, the key and :data:`WRITE_FIX`, and nothing is written.
+    """
+    validate(document, where=where, partial=partial, fix=WRITE_FIX)
 
 
 def _subscripts(path) -> str:
@@ -208,56 +253,61 @@ def _terms(obj: Mapping | None) -> dict[str, TermMetric]:
 
 
 @dataclass(frozen=True)
-class NoiseModelMetric:
+class NoiseModelMetric(JsonRecord):
     """The selected noise model of one axis (issue 10): its terms, Gauss-Markov processes, fit quality and the choice.
 
-    ``terms`` are keyed by IEEE 952 symbol (Q, N, B, K, R); ``gauss_markov``,
-    ``fit_quality`` and ``candidates`` are kept as written (see the schema).
+    ``terms`` are keyed by IEEE 952 symbol (Q, N, B, K, R); ``output_filter`` holds the Gauss-Markov terms
+    folded into N (at or below the fitted range's first τ); ``tau_range_s`` is the fitted range, s; ``distrust``
+    the terms not to trust when the model does not fit (the chapter's words).
     """
 
-    terms: Mapping[str, TermMetric]
-    gauss_markov: tuple = ()
-    fit_quality: Mapping | None = None
-    candidates: tuple = ()
+    terms: Mapping[str, TermMetric] = field(default_factory=dict)
+    gauss_markov: tuple[GaussMarkovMetric, ...] = ()
+    output_filter: tuple[GaussMarkovMetric, ...] = ()
+    fit_quality: FitQuality | None = None
+    candidates: tuple[CandidateMetric, ...] = ()
     selected_by: str | None = None
-    extra: Mapping = field(default_factory=dict)
+    tau_range_s: tuple | None = None
+    trust: TrustMetric | None = None
+    published: PublishedMetric | None = None
+    distrust: tuple[str, ...] = ()
+    _parsers = {"terms": _terms, "gauss_markov": records_of(GaussMarkovMetric),
+                "output_filter": records_of(GaussMarkovMetric), "fit_quality": FitQuality.from_json,
+                "candidates": records_of(CandidateMetric), "trust": TrustMetric.from_json,
+                "published": PublishedMetric.from_json}
 
     @property
     def adequate(self) -> bool | None:
         """Whether the model fits the measured curve (None when no fit quality was written)."""
-        return None if self.fit_quality is None else self.fit_quality.get("adequate")
-
-    @property
-    def distrust(self) -> tuple[str, ...]:
-        """The terms not to trust when the model does not fit (the chapter's words)."""
-        return tuple(self.extra.get("distrust") or ())
+        return None if self.fit_quality is None else self.fit_quality.adequate
 
     @property
     def trust_level(self) -> str | None:
         """"fits", "approximate" or "misfit" (how far the model follows the curve); None in older files."""
-        return (self.extra.get("trust") or {}).get("level")
+        return None if self.trust is None else self.trust.level
 
     @property
     def published_source(self) -> str:
         """"model" or "slope": what the axis's legacy keys publish ("model" in older files)."""
-        return (self.extra.get("published") or {}).get("source") or "model"
+        return (None if self.published is None else self.published.source) or "model"
 
     @property
     def distrusted(self) -> bool:
         """True where no candidate follows the curve: read the published terms as the slope method's, give no verdict."""
         return self.trust_level == "misfit"
 
-    @classmethod
-    def from_json(cls, obj: Mapping) -> NoiseModelMetric:
-        known = {"terms", "gauss_markov", "fit_quality", "candidates", "selected_by"}
-        return cls(terms=_terms(obj.get("terms")), gauss_markov=tuple(obj.get("gauss_markov", ())),
-                   fit_quality=obj.get("fit_quality"), candidates=tuple(obj.get("candidates", ())),
-                   selected_by=obj.get("selected_by"), extra={k: v for k, v in obj.items() if k not in known})
 
-    def to_json(self) -> dict:
-        out = {"terms": {k: t.to_json() for k, t in self.terms.items()}, "gauss_markov": list(self.gauss_markov),
-               "candidates": list(self.candidates), "fit_quality": self.fit_quality, "selected_by": self.selected_by}
-        return _dropping_none(out) | dict(self.extra)
+@dataclass(frozen=True)
+class OverboundMetric(JsonRecord):
+    """A conservative model whose ADEV bounds the measured curve: its terms, inflation factors and tightness."""
+
+    terms: Mapping[str, TermMetric] = field(default_factory=dict)
+    gauss_markov: tuple[GaussMarkovMetric, ...] = ()
+    inflation: Mapping[str, float | None] = field(default_factory=dict)
+    tightness: float | None = None
+    tau_range_s: tuple | None = None
+    confidence: float | None = None
+    _parsers = {"terms": _terms, "gauss_markov": records_of(GaussMarkovMetric)}
 
 
 @dataclass(frozen=True)
@@ -279,8 +329,8 @@ class AxisMetrics:
     spikes: int | None = None
     disagreements: tuple[str, ...] | None = None
     noise_model: NoiseModelMetric | None = None
-    resolution: Mapping | None = None
-    overbound: Mapping | None = None
+    resolution: ResolutionMetric | None = None
+    overbound: OverboundMetric | None = None
 
     def term(self, key: str) -> TermMetric | None:
         """The published term ``key`` (e.g. ``"arw_deg_rt_hr"``), or None when no chapter wrote it."""
@@ -289,19 +339,20 @@ class AxisMetrics:
     @classmethod
     def from_json(cls, sensor: str, obj: Mapping) -> AxisMetrics:
         skip = {BIAS_KEYS[sensor], STD_KEYS[sensor], *_AXIS_FIELDS}
-        model = obj.get("noise_model")
+        model, resolution, bound = obj.get("noise_model"), obj.get("resolution"), obj.get("overbound")
         return cls(sensor=sensor, bias=obj.get(BIAS_KEYS[sensor]), std=obj.get(STD_KEYS[sensor]),
                    terms=_terms({k: v for k, v in obj.items() if k not in skip}), fit=_terms(obj.get("fit")),
                    slope=_terms(obj.get("slope")), spikes=obj.get("spikes"),
                    disagreements=None if "disagreements" not in obj else tuple(obj["disagreements"]),
                    noise_model=None if model is None else NoiseModelMetric.from_json(model),
-                   resolution=obj.get("resolution"), overbound=obj.get("overbound"))
+                   resolution=None if resolution is None else ResolutionMetric.from_json(resolution),
+                   overbound=None if bound is None else OverboundMetric.from_json(bound))
 
     def to_json(self) -> dict:
         out = {BIAS_KEYS[self.sensor]: self.bias, STD_KEYS[self.sensor]: self.std, "spikes": self.spikes,
-               "disagreements": None if self.disagreements is None else list(self.disagreements),
-               "resolution": self.resolution, "overbound": self.overbound,
-               "noise_model": None if self.noise_model is None else self.noise_model.to_json()}
+               "disagreements": None if self.disagreements is None else list(self.disagreements)}
+        for name in ("noise_model", "resolution", "overbound"):
+            out[name] = None if getattr(self, name) is None else getattr(self, name).to_json()
         for name in ("fit", "slope"):
             if getattr(self, name):
                 out[name] = {k: t.to_json() for k, t in getattr(self, name).items()}
@@ -313,53 +364,15 @@ Devices = Mapping[str, Mapping[str, Mapping[str, AxisMetrics]]]
 
 
 @dataclass(frozen=True)
-class Segment:
-    """A stretch of a vibration record: an excitation run or a quiescent gap (times on the file's clock)."""
-
-    label: str
-    kind: str
-    start_s: float
-    end_s: float
-
-
-@dataclass(frozen=True)
-class VibrationStat:
-    """One channel's statistics over one segment group (``vibration.<level>.<device>.<sensor>.<axis>``)."""
-
-    mean: float | None = None
-    std: float | None = None
-    n: int | None = None
-    n_eff: float | None = None
-    sem: float | None = None
-    unit: str | None = None
-    g_rms: float | None = None
-    final_angle_deg: float | None = None
-    final_angle_rest_bias_deg: float | None = None
-
-
-@dataclass(frozen=True)
-class Sensitivity:
-    """A gyro axis's vibration sensitivity: bias (and std) slope against g_rms with its standard error and verdict."""
-
-    bias_slope_deg_s_per_grms: float | None = None
-    bias_slope_se: float | None = None
-    bias_slope_ci95: tuple | None = None
-    std_slope_deg_s_per_grms: float | None = None
-    std_slope_se: float | None = None
-    levels_grms: tuple = ()
-    verdict: str | None = None
-    std_verdict: str | None = None
-
-
-@dataclass(frozen=True)
 class RunMetrics:
     """A run's metrics, typed. Build one with :meth:`from_json` or :func:`read_metrics`.
 
     Identity and provenance (``run_id``, ``title``, ``kind``, ``synthetic``,
     ``source``, ``chapters``, ``provenance``) are None in a chapter's own file.
-    Chapter payloads whose inner shape is the chapter's own business (``allan``
-    settings, ``segmentation``, ``model``, ``thesis_replication``, ``spikes``)
-    are kept as the plain JSON the chapter wrote.
+    Chapter payloads whose inner shape is the chapter's own business
+    (``segmentation``, ``model``, ``thesis_replication``, ``spikes``) are kept
+    as the plain JSON the chapter wrote; the Allan chapter's settings are
+    :class:`~imuchar_helpers.metric_records.AllanSettings`.
     """
 
     format_version: int
@@ -375,7 +388,7 @@ class RunMetrics:
     input_warnings: tuple[str, ...] = ()
     spikes: Mapping | None = None
     devices: Devices = field(default_factory=dict)
-    allan: Mapping | None = None
+    allan: AllanSettings | None = None
     segments: tuple[Segment, ...] = ()
     segmentation: Mapping | None = None
     nyquist_hz: float | None = None
@@ -395,7 +408,8 @@ class RunMetrics:
     def from_json(cls, document: Any, *, where: str = "metrics.json", partial: bool = False) -> RunMetrics:
         """Validate ``document`` (see :func:`validate`) and type it."""
         validate(document, where=where, partial=partial)
-        plain = {k: v for k, v in document.items() if k not in ("devices", "segments", "vibration", "sensitivity", "input_warnings")}
+        plain = {k: v for k, v in document.items()
+                 if k not in ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")}
         devices = {device: {sensor: {axis: AxisMetrics.from_json(sensor, entry) for axis, entry in axes.items()}
                             for sensor, axes in sensors.items()} for device, sensors in document.get("devices", {}).items()}
         vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis, stat in axes.items()}
@@ -403,7 +417,9 @@ class RunMetrics:
                      for level, by_device in document.get("vibration", {}).items()}
         sensitivity = {device: {axis: Sensitivity(**_tuples(_known(Sensitivity, entry))) for axis, entry in axes.items()}
                        for device, axes in document.get("sensitivity", {}).items()}
+        allan = document.get("allan")
         return cls(**plain, devices=devices, vibration=vibration, sensitivity=sensitivity,
+                   allan=None if allan is None else AllanSettings.from_json(allan),
                    segments=tuple(Segment(**s) for s in document.get("segments", ())),
                    input_warnings=tuple(document.get("input_warnings", ())), present=frozenset(document))
 
@@ -430,11 +446,20 @@ class RunMetrics:
                             for level, by_device in self.vibration.items()}
         out["sensitivity"] = {device: {axis: _record_json(s) for axis, s in axes.items()} for device, axes in self.sensitivity.items()}
         out["input_warnings"] = list(self.input_warnings)
+        out["allan"] = None if self.allan is None else self.allan.to_json()
         return {k: v for k, v in out.items() if k in self.present or (v is not None and v != [] and v != {})}
 
     def axis(self, device: str, sensor: str, axis: str) -> AxisMetrics | None:
         """The record of one axis, or None when no chapter measured it."""
         return self.devices.get(device, {}).get(sensor, {}).get(axis)
+
+    def axes_of(self, device: str, sensor: str) -> Mapping[str, AxisMetrics]:
+        """``{axis: AxisMetrics}`` of one sensor, empty when no chapter measured it."""
+        return self.devices.get(device, {}).get(sensor, {})
+
+    def vibration_stats(self, level: str, device: str, sensor: str) -> Mapping[str, VibrationStat]:
+        """``{axis: VibrationStat}`` of one sensor over one level (or ``"quiescent"``), empty when not measured."""
+        return self.vibration.get(level, {}).get(device, {}).get(sensor, {})
 
     def sensor(self, device: str, sensor: str, *, where: str = "metrics") -> Mapping[str, AxisMetrics]:
         """``{axis: AxisMetrics}`` of one sensor; an ImucharError naming what is there when it is absent."""

@@ -114,7 +114,7 @@ def test_the_issue_10_structures_are_allowed():
                          {"sigma": 0.001, "tau_c_s": 400.0, "unit": "deg/s", "lower": {"sigma": 0.0008, "tau_c_s": 250.0},
                           "upper": {"sigma": 0.0013, "tau_c_s": None}}],
         "fit_quality": {"chi2": 41.2, "dof": 38, "p_value": 0.33, "adequate": True, "misfit_tau_s": [[300.0, 900.0]]},
-        "candidates": ["N+B", {"name": "N+B+K+GM1", "terms": ["N", "B", "K"], "bic": -12.0, "selected": True}],
+        "candidates": [{"name": "N+B"}, {"name": "N+B+K+GM1", "terms": ["N", "B", "K"], "bic": -12.0, "selected": True}],
         "selected_by": "BIC", "tau_range_s": [0.05, 3600.0], "distrust": ["K"],
     }
     axis = {"bias_deg_s": 0.03, "arw_deg_rt_hr": TERM, "slope": {"arw_deg_rt_hr": TERM}, "noise_model": noise_model,
@@ -126,8 +126,8 @@ def test_the_issue_10_structures_are_allowed():
     metrics = RunMetrics.from_json(document, partial=True)
     x = metrics.axis("imu", "gyro", "x")
     assert x.noise_model.adequate is True and x.noise_model.terms["K"].resolved is False and x.noise_model.distrust == ("K",)
-    assert x.resolution["levels"] == 18 and x.slope["arw_deg_rt_hr"] == TermMetric.from_json(TERM)
-    assert x.disagreements[0].startswith("the slope method's") and x.overbound["inflation"]["N"] == 1.12
+    assert x.resolution.levels == 18 and x.slope["arw_deg_rt_hr"] == TermMetric.from_json(TERM)
+    assert x.disagreements[0].startswith("the slope method's") and x.overbound.inflation["N"] == 1.12
     assert metrics.to_json() == document
     bad = copy.deepcopy(document)
     bad["devices"]["imu"]["gyro"]["x"]["noise_model"]["fit_quality"]["adequate"] = "yes"
