@@ -461,6 +461,10 @@ class RunMetrics:
         """``{axis: VibrationStat}`` of one sensor over one level (or ``"quiescent"``), empty when not measured."""
         return self.vibration.get(level, {}).get(device, {}).get(sensor, {})
 
+    def vibration_stat(self, level: str, device: str, sensor: str, axis: str) -> VibrationStat | None:
+        """One channel's statistics over one level (or ``"quiescent"``), or None when not measured."""
+        return self.vibration_stats(level, device, sensor).get(axis)
+
     def sensor(self, device: str, sensor: str, *, where: str = "metrics") -> Mapping[str, AxisMetrics]:
         """``{axis: AxisMetrics}`` of one sensor; an ImucharError naming what is there when it is absent."""
         try:

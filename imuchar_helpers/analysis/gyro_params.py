@@ -7,15 +7,13 @@ re-exports every public name here.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from imuchar_helpers.analysis.gyro_effects import _positive
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.metrics import RunMetrics
-from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H
+from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H
 
 __all__ = ["ARW_PER_N", "BI_PER_B", "RRW_PER_K", "SIMULINK_NATURAL_FREQUENCY_HZ", "SIMULINK_DAMPING", "GyroParams"]
 
@@ -27,8 +25,6 @@ SIMULINK_DAMPING = 0.707  # block default ζ
 
 _OFF_TERMS = ("white", "flicker", "rrw", "angle_quantization", "gauss_markov", "ramp", "bias", "dynamics", "quantization",
               "saturation")
-#: Units a Gauss-Markov σ may carry in metrics, and their factor to deg/s.
-_GM_UNITS = {"deg/s": 1.0, "rad/s": 180.0 / math.pi, "deg/h": 1.0 / 3600.0}
 
 
 def _vec3(value, name: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -287,68 +283,34 @@ class GyroParams:
         )
 
     @classmethod
-    def from_metrics(cls, metrics: RunMetrics | Mapping, device: str, *, base: GyroParams | None = None) -> GyroParams:
-        """Parameters measured by the project, read from a run's metrics.
+    def measured(cls, *, constant_bias_deg_s, arw_deg_rt_hr, bias_instability_deg_hr, rrw_deg_hr_rt_hr,
+                 quantization_deg=0.0, rate_ramp_deg_hr2=0.0, gauss_markov=((), (), ()), notes=(),
+                 base: GyroParams | None = None) -> GyroParams:
+        """Parameters measured on a run, from plain values: every noise term and the constant bias, per axis.
 
-        Reads ``devices.<device>.gyro.<axis>`` for axis x, y, z (see
-        :mod:`imuchar_helpers.metrics`): the bias (becomes the constant bias),
-        the terms ``arw_deg_rt_hr``, ``bias_instability_deg_hr``,
-        ``rrw_deg_hr_rt_hr`` and, where written, ``quantization_deg`` and
-        ``rate_ramp_deg_hr2``, and the Gauss-Markov processes of
-        ``noise_model.gauss_markov`` (σ and τc): every term of the published
-        model. An unresolved term (value None) switches that term off on that
-        axis; its ``reason`` is kept in :attr:`notes`.
+        A term of zero is off on that axis (say why in ``notes``). The values are plain numbers: where they
+        were read from (a run's report) is the caller's business.
 
         Parameters
         ----------
-        metrics : RunMetrics or mapping
-            The run's metrics (:func:`imuchar_helpers.metrics.read_metrics`), or
-            a dict in that format (validated against the schema).
-        device : str
-            Device id, e.g. ``"epson"``.
+        constant_bias_deg_s, arw_deg_rt_hr, bias_instability_deg_hr, rrw_deg_hr_rt_hr : scalar or (3,) float
+            The run's mean (deg/s) and the measured ARW, bias instability and RRW (see the attributes).
+        quantization_deg, rate_ramp_deg_hr2 : scalar or (3,) float
+            Q and R of the selected model, where it has them.
+        gauss_markov : three tuples of (σ deg/s, τc s)
+            The selected model's Gauss-Markov processes per axis.
+        notes : sequence of str
+            Appended to ``base``'s notes: where the values come from, which terms are off and why.
         base : GyroParams, optional
             Supplies what measurements do not: scale/cross coupling,
             g-sensitivity, dynamics, range, resolution, temperature terms
             (e.g. ``GyroParams.from_datasheet(...)``). Default: none of them.
         """
-        where = f"metrics['devices'][{device!r}]['gyro']"
-        run = metrics if isinstance(metrics, RunMetrics) else RunMetrics.excerpt(metrics)
-        gyro = run.sensor(device, "gyro")
-        terms = ("arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr")
-        optional = ("quantization_deg", "rate_ramp_deg_hr2")
-        values: dict[str, list[float]] = {name: [] for name in ("bias_deg_s", *terms, *optional)}
-        processes = []
-        notes = [f"measured values from {where}"]
-        for axis in AXES:
-            entry = gyro.get(axis)
-            if entry is None:
-                raise ImucharError(f"{where} has no axis '{axis}'; every axis x, y, z is needed")
-            if entry.bias is None:
-                raise ImucharError(f"{where}['{axis}'] has no bias_deg_s; run the static chapter (01) first")
-            values["bias_deg_s"].append(float(entry.bias))
-            for term in terms:
-                metric = entry.term(term)
-                if metric is None:
-                    raise ImucharError(f"{where}['{axis}'] has no '{term}'; it must be an object with a 'value' (float or null)")
-                values[term].append(0.0 if metric.value is None else float(metric.value))
-                if metric.value is None:
-                    notes.append(f"{axis} {term} off: {metric.reason or 'no value measured (no reason given)'}")
-            for term in optional:  # terms of the selected model a metrics file of an older chapter may lack
-                metric = entry.term(term)
-                values[term].append(0.0 if metric is None or metric.value is None else float(metric.value))
-            processes.append(_processes(entry, f"{where}['{axis}']"))
         base = base or cls()
-        return replace(
-            base,
-            constant_bias_deg_s=tuple(values["bias_deg_s"]),
-            arw_deg_rt_hr=tuple(values["arw_deg_rt_hr"]),
-            bias_instability_deg_hr=tuple(values["bias_instability_deg_hr"]),
-            rrw_deg_hr_rt_hr=tuple(values["rrw_deg_hr_rt_hr"]),
-            quantization_deg=tuple(values["quantization_deg"]),
-            rate_ramp_deg_hr2=tuple(values["rate_ramp_deg_hr2"]),
-            gauss_markov=tuple(processes),
-            notes=base.notes + tuple(notes),
-        )
+        return replace(base, constant_bias_deg_s=constant_bias_deg_s, arw_deg_rt_hr=arw_deg_rt_hr,
+                       bias_instability_deg_hr=bias_instability_deg_hr, rrw_deg_hr_rt_hr=rrw_deg_hr_rt_hr,
+                       quantization_deg=quantization_deg, rate_ramp_deg_hr2=rate_ramp_deg_hr2,
+                       gauss_markov=gauss_markov, notes=base.notes + tuple(notes))
 
     def to_dict(self) -> dict:
         """Plain JSON-able dict (lists of floats, ``None`` where a term is absent)."""
@@ -356,20 +318,3 @@ class GyroParams:
             return [plain(v) for v in value] if isinstance(value, tuple) else value
 
         return {f.name: plain(getattr(self, f.name)) for f in fields(self)}
-
-
-def _processes(entry, where: str) -> tuple:
-    """The (σ deg/s, τc s) pairs of an axis's ``noise_model.gauss_markov`` (none without a noise model)."""
-    model = entry.noise_model
-    if model is None:
-        return ()
-    out = []
-    for k, gm in enumerate(model.gauss_markov, start=1):
-        unit = gm.get("unit", "deg/s") if isinstance(gm, Mapping) else None
-        sigma = gm.get("sigma") if isinstance(gm, Mapping) else None
-        tau_c = gm.get("tau_c_s") if isinstance(gm, Mapping) else None
-        if unit not in _GM_UNITS or sigma is None or tau_c is None:
-            raise ImucharError(f"{where}['noise_model']['gauss_markov'][{k - 1}] needs sigma, tau_c_s and a unit among "
-                               f"{', '.join(_GM_UNITS)}; got {gm!r}; rebuild chapter 02 of this run")
-        out.append((float(sigma) * _GM_UNITS[unit], float(tau_c)))
-    return tuple(out)

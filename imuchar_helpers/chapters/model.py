@@ -55,6 +55,7 @@ import numpy as np
 from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
 from imuchar_helpers.chapters.cleaning import clean_run
 from imuchar_helpers.chapters.exports import export_resolution, matlab_gyroparams
+from imuchar_helpers.chapters.measured_params import gyro_params_from_metrics
 from imuchar_helpers.units import AXES
 from imuchar_helpers.analysis.allan import AllanResult, uniform_rate
 from imuchar_helpers.analysis.windowed import BLOCK, block_starts
@@ -392,7 +393,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     chapter's ``allan.robust`` is true), range and dynamics from the datasheet
     set when there is one, and the LSB by the exports' rule (the datasheet's,
     else the one measured in the data). A term the Allan analysis did not
-    resolve is off in the measured set (see ``GyroParams.from_metrics``) and
+    resolve is off in the measured set (see :func:`gyro_params_from_metrics`) and
     named in ``left_out``.
     The measured Allan curve treats the timestamps as the Allan chapter did
     (``metrics["allan"]["sampling"]``), or by :func:`measured_adev`'s rule.
@@ -410,8 +411,9 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     models = []
     if metrics is not None and not isinstance(metrics, RunMetrics):
         metrics = RunMetrics.excerpt(metrics, where=f"metrics/{ALLAN_METRICS}")
-    sampling = (metrics.allan or {}).get("sampling") if metrics is not None else None
-    if metrics is not None and (metrics.allan or {}).get("robust"):
+    allan = metrics.allan if metrics is not None else None
+    sampling = allan.sampling if allan is not None else None
+    if allan is not None and allan.robust:
         data = clean_run(data, robust=True).data  # the series the Allan chapter fitted its model to
     for device in settings.devices:
         axes = data.axes(device, "gyro")
@@ -419,7 +421,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
         rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
         adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
                                         rate_stated=stated_rate(data) is not None)
-        chapter_terms = metrics.devices.get(device, {}).get("gyro") if metrics is not None else None
+        chapter_terms = (metrics.axes_of(device, "gyro") or None) if metrics is not None else None
         if chapter_terms is not None:
             for axis in axes:
                 missing = [key for key in TERMS if axis not in chapter_terms or chapter_terms[axis].term(key) is None]
@@ -431,9 +433,9 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
             terms = {axis: {key: chapter_terms[axis].term(key).to_json() for key in TERMS} for axis in axes}
             published = {axis: {key: chapter_terms[axis].term(key).to_json() for key in MODEL_TERMS
                                 if chapter_terms[axis].term(key) is not None} for axis in axes}
-            models_json = {axis: chapter_terms[axis].noise_model.to_json() for axis in axes
-                           if chapter_terms[axis].noise_model is not None}
-            lsbs = [(chapter_terms[axis].resolution or {}).get("lsb") for axis in axes]
+            noise_models = {axis: chapter_terms[axis].noise_model for axis in axes
+                            if chapter_terms[axis].noise_model is not None}
+            lsbs = [chapter_terms[axis].resolution.lsb if chapter_terms[axis].resolution else None for axis in axes]
             origin = f"the Allan chapter's metrics (metrics/{ALLAN_METRICS})"
         else:
             terms = measure_gyro_terms(adev, axes)
@@ -441,7 +443,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
                 "this chapter (the Allan chapter's values are not available): slope method on the run's "
                 f"overlapping Allan deviation at {data.sample_rate_hz:.4g} Hz, octave τ, {100 * CONFIDENCE:.0f} % bounds"
             )
-            published, models_json, lsbs = {}, {}, None
+            published, noise_models, lsbs = {}, {}, None
+        models_json = {axis: model.to_json() for axis, model in noise_models.items()}
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
         del rate
         params = {}
@@ -465,24 +468,24 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
             lsb, where = export_resolution("gyro", sheet, lsbs)
             base = replace(base or GyroParams(), resolution_deg_s=0.0 if lsb is None else lsb)
             resolution_note = f"LSB {0.0 if lsb is None else lsb:.4g} deg/s: {where}, as in the exports"
-        measured = GyroParams.from_metrics(entry, device, base=base)
+        measured = gyro_params_from_metrics(entry, device, base=base)
         notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis", f"resolution: {resolution_note}")
         if len(axes) < 3:
             notes += (f"the run carries gyro {', '.join(axes)} only: the three-axis model repeats {axes[0]} on "
                       f"{', '.join(a for a in AXES if a not in axes)}, which no table, curve or metric reports",)
         params["measured"] = replace(measured, notes=measured.notes + notes)
-        fit_tau = {axis: tuple(models_json[axis]["tau_range_s"]) for axis in axes
-                   if axis in models_json and models_json[axis].get("tau_range_s") and None not in models_json[axis]["tau_range_s"]}
+        fit_tau = {axis: tuple(model.tau_range_s) for axis, model in noise_models.items()
+                   if model.tau_range_s and None not in model.tau_range_s}
         models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes), published, fit_tau,
-                                  _left_out(axes, published, models_json), resolution_note))
+                                  _left_out(axes, published, noise_models), resolution_note))
     return models
 
 
-def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
+def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
     """Sentences naming each term of the selected model, or of the export, that the measured simulation does not carry."""
     out = []
     for axis in axes:
-        selected = set((models_json.get(axis) or {}).get("terms", {}))
+        selected = set(noise_models[axis].terms) if axis in noise_models else set()
         for key, (symbol, name, unit, _) in MODEL_TERMS.items():
             term = published.get(axis, {}).get(key)
             if term is None or term.get("value") is not None:

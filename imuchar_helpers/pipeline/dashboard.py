@@ -108,20 +108,20 @@ def model_fit_text(entry: AxisMetrics | None) -> str:
     quality = model.fit_quality if model else None
     if not quality:
         return DASH
-    p = quality.get("p_value")
+    p = quality.p_value
     p_text = f"p = {p:.2g}" if isinstance(p, (int, float)) else "p unknown"
     if model.published_source == "slope":
         why = "no model follows the curve" if model.distrusted else "as the manifest asks"
-        head = "fits" if quality.get("adequate") else "does NOT fit"
+        head = "fits" if quality.adequate else "does NOT fit"
         return LINE_BREAK.join([f"{head} ({p_text})", f"terms are the slope method's ({why})"])
-    if quality.get("adequate"):
+    if quality.adequate:
         return f"fits ({p_text})"
     if model.trust_level == "approximate":
-        misfit = (model.extra.get("trust") or {}).get("band_misfit")
+        misfit = model.trust.band_misfit
         within = f"within {100 * misfit:.0f} % of the curve's band" if isinstance(misfit, (int, float)) else "close to the curve"
         return LINE_BREAK.join([f"approximate ({p_text}): {within}", "intervals include the model's error"])
-    ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a, b in quality.get("misfit_tau_s") or [])
-    distrust = ", ".join(model.extra.get("distrust") or ()) or "any term"
+    ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a, b in quality.misfit_tau_s)
+    distrust = ", ".join(model.distrust) or "any term"
     return LINE_BREAK.join([f"does NOT fit ({p_text})" + (f" at τ = {ranges}" if ranges else ""), f"do not trust {distrust}"])
 
 
@@ -153,10 +153,10 @@ def dashboard(runs: list[Run], out_root: Path) -> pd.DataFrame:
         metrics = load_metrics(out_root, run)
         sheets = _datasheets(run)
         note = withdrawn_note(metrics)
-        for device, sensors in metrics.devices.items():
+        for device in metrics.devices:
             sheet = sheets.get(device)
             for sensor, terms, unit in (("gyro", GYRO_TERMS, "deg/s"), ("accel", ACCEL_TERMS, "m/s²")):
-                for axis, entry in sensors.get(sensor, {}).items():  # the axes the device carries
+                for axis, entry in metrics.axes_of(device, sensor).items():  # the axes the device carries
                     if entry.bias is None and not any(entry.term(key) for key, _, _ in terms):
                         continue
                     row = {"run": run.id + (LINE_BREAK + note if note else ""), "device": device, "sensor": sensor, "axis": axis,
@@ -190,7 +190,7 @@ def model_fit_summary(runs: list[Run], out_root: Path) -> list[str]:
                         continue
                     total += 1
                     if not entry.noise_model.adequate:
-                        bad.append(f"{sensor} {axis} (do not trust {', '.join(entry.noise_model.extra.get('distrust') or ()) or 'any term'})")
+                        bad.append(f"{sensor} {axis} (do not trust {', '.join(entry.noise_model.distrust) or 'any term'})")
             if not total:
                 continue
             if bad:
@@ -238,14 +238,14 @@ def thesis_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
                 add("Table 2", label, device, axis, pub["table2"][device][key][i], term.value if term else None,
                     "deg/√h" if key == "arw_deg_rt_hr" else "deg/h", note)
     for table, kind in (("Table 3", "sine"), ("Table 4", "random")):
-        vib = by_kind.get(kind, empty).vibration
+        vib = by_kind.get(kind, empty)
         levels = pub["table3" if kind == "sine" else "table4"]["levels"]
         for device in ("epson", "sbg"):
             for stat in ("std", "mean"):
                 values = pub["table3" if kind == "sine" else "table4"][device][stat]
                 for i, axis in enumerate(AXES):
                     for j, level in enumerate(levels):
-                        found = vib.get(level, {}).get(device, {}).get("gyro", {}).get(axis)
+                        found = vib.vibration_stat(level, device, "gyro", axis)
                         ours = getattr(found, stat) if found else None
                         note = "thesis column headed 1/8G, 1/4G, 1/2G by mistake" if kind == "random" and stat == "std" and j < 3 else ""
                         add(table, f"gyro {stat}, {level}", device, axis, values[i][j], ours, "deg/s", note)
@@ -275,8 +275,8 @@ def device_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
     rows = []
     for run in runs:
         metrics = load_metrics(out_root, run)
-        for device, sensors in metrics.devices.items():
-            gyro = sensors.get("gyro", {})
+        for device in metrics.devices:
+            gyro = metrics.axes_of(device, "gyro")
             stds = [entry.std for entry in gyro.values() if entry.std is not None]
             row = {"device": device, "run": run.id, "kind": run.kind,
                    "gyro std, mean of axes [deg/s]": f"{sum(stds) / len(stds):.5f}" if stds else DASH}
@@ -284,10 +284,9 @@ def device_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
                 values = sorted(t.value for entry in gyro.values() if (t := entry.term(key)) is not None and t.resolved)
                 row[f"{label}, median of axes"] = f"{values[len(values) // 2]:.3g}" if values else DASH
             rows.append(row)
-        quiet = metrics.vibration.get("quiescent", {})
         for device, axes in metrics.sensitivity.items():
             slopes = [e.bias_slope_deg_s_per_grms for e in axes.values() if e.bias_slope_deg_s_per_grms is not None]
-            stds = [stat.std for stat in quiet.get(device, {}).get("gyro", {}).values() if stat.std is not None]
+            stds = [stat.std for stat in metrics.vibration_stats("quiescent", device, "gyro").values() if stat.std is not None]
             if slopes or stds:
                 rows.append({"device": device, "run": run.id, "kind": run.kind,
                              "gyro std, mean of axes [deg/s]": f"{sum(stds) / len(stds):.5f} (quiescent)" if stds else DASH,

@@ -385,51 +385,6 @@ def test_from_datasheet():
     assert any("assumption gyro.range_deg_s" in n for n in params.notes)
 
 
-def metrics_for(device="epson"):
-    def term(value, reason=None):
-        return {"value": value, "lower": None if value is None else 0.9 * value, "upper": None if value is None else 1.1 * value,
-                "method": "slope-line", "reason": reason}
-
-    axes = {}
-    for axis, (bias, arw, bi) in zip("xyz", [(0.0355, 0.071, 8.63), (0.0562, 0.0917, 8.297), (0.0097, 0.0871, 9.72)]):
-        axes[axis] = {"bias_deg_s": bias, "std_deg_s": 0.012, "arw_deg_rt_hr": term(arw), "bias_instability_deg_hr": term(bi),
-                      "rrw_deg_hr_rt_hr": term(None, "no +1/2 slope region within 5 h")}
-    axes["z"]["arw_deg_rt_hr"] = term(None, "no -1/2 slope region")
-    return {"devices": {device: {"gyro": axes}}}
-
-
-def test_from_metrics_reads_values_and_records_switched_off_terms():
-    base = GyroParams(range_deg_s=150.0, natural_frequency_hz=FN_HZ)
-    params = GyroParams.from_metrics(metrics_for(), "epson", base=base)
-    assert params.constant_bias_deg_s == (0.0355, 0.0562, 0.0097)
-    assert params.arw_deg_rt_hr == (0.071, 0.0917, 0.0)
-    assert params.bias_instability_deg_hr == (8.63, 8.297, 9.72)
-    assert params.rrw_deg_hr_rt_hr == (0.0, 0.0, 0.0)
-    assert (params.range_deg_s, params.natural_frequency_hz) == (150.0, FN_HZ)
-    assert any(n.startswith("z arw_deg_rt_hr off: no -1/2 slope region") for n in params.notes)
-    assert sum("rrw_deg_hr_rt_hr off" in n for n in params.notes) == 3
-    sim = GyroModel(params).simulate_static(60, 20.0, seed=0)
-    assert "rrw" not in sim.components_deg_s
-    assert np.all(sim.components_deg_s["white"][:, 2] == 0)
-
-
-def test_from_metrics_errors():
-    with pytest.raises(ImucharError, match="devices present: epson"):
-        GyroParams.from_metrics(metrics_for(), "sbg")
-    bad = metrics_for()
-    bad["devices"]["epson"]["gyro"]["y"]["bias_instability_deg_hr"]["value"] = -1.0
-    with pytest.raises(ImucharError, match=r"\['y'\]\['bias_instability_deg_hr'\]\['value'\]"):
-        GyroParams.from_metrics(bad, "epson")
-    bad = metrics_for()
-    del bad["devices"]["epson"]["gyro"]["x"]["arw_deg_rt_hr"]["value"]
-    with pytest.raises(ImucharError, match="'value' is a required property"):
-        GyroParams.from_metrics(bad, "epson")
-    bad = metrics_for()
-    del bad["devices"]["epson"]["gyro"]["z"]
-    with pytest.raises(ImucharError, match="no axis 'z'"):
-        GyroParams.from_metrics(bad, "epson")
-
-
 @pytest.mark.parametrize(
     "kwargs, pattern",
     [

@@ -65,22 +65,6 @@ def test_bad_gauss_markov_terms_are_one_clear_line():
         GyroParams(gauss_markov=((0.01,), (), ()))
 
 
-def test_from_metrics_reads_every_published_term():
-    def axis(gm):
-        term = {"value": None, "lower": None, "upper": None, "unit": "u", "method": "m", "reason": "r"}
-        return {"bias_deg_s": 0.01, "arw_deg_rt_hr": term | {"value": 2.0}, "bias_instability_deg_hr": term | {"value": 40.0},
-                "rrw_deg_hr_rt_hr": term, "quantization_deg": term | {"value": 0.003}, "rate_ramp_deg_hr2": term,
-                "noise_model": {"terms": {}, "gauss_markov": gm}}
-    gm = [{"sigma": 0.0132, "tau_c_s": 14.0, "unit": "deg/s", "lower": {}, "upper": {}}]
-    metrics = {"devices": {"d": {"gyro": {"x": axis(gm), "y": axis([]), "z": axis([])}}}}
-    params = GyroParams.from_metrics(metrics, "d")
-    assert params.gauss_markov == (((0.0132, 14.0),), (), ())
-    assert params.quantization_deg == (0.003,) * 3 and params.rrw_deg_hr_rt_hr == (0.0,) * 3
-    bad = {"devices": {"d": {"gyro": {"x": axis([{"sigma": 1.0, "tau_c_s": 2.0, "unit": "furlong"}]), "y": axis([]), "z": axis([])}}}}
-    with pytest.raises(ImucharError, match="gauss_markov"):
-        GyroParams.from_metrics(bad, "d")
-
-
 @pytest.mark.parametrize("tau_c", [0.003, 0.02, 1.0])
 def test_a_gauss_markov_process_is_averaged_over_each_sample_as_the_closed_form_assumes(tau_c):
     """At τ0 too, and for a τc below the sample interval: the output is the mean rate over each interval."""
