@@ -180,20 +180,24 @@ def _non_finite(value, path=()):
     return None
 
 
-def read_metrics(path: str | Path, *, partial: bool = False) -> RunMetrics:
-    """Read, check and type a metrics file (``metrics.json``, or with ``partial`` a chapter's ``metrics/<chapter>.json``)."""
+def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
+    """A report file's parsed JSON (NaN refused); one ImucharError line naming the file when it cannot be read or parsed."""
     path = Path(path)
 
     def no_nan(constant):
         raise ValueError(f"{constant} is not JSON")
 
     try:
-        document = json.loads(path.read_text(encoding="utf-8"), parse_constant=no_nan)
+        return json.loads(path.read_text(encoding="utf-8"), parse_constant=no_nan)
     except OSError as exc:
         raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the report folder's permissions") from None
     except ValueError as exc:  # also UnicodeDecodeError and json.JSONDecodeError
-        raise ImucharError(f"{path}: not valid JSON ({exc}); {_FIX}") from None
-    return RunMetrics.from_json(document, where=str(path), partial=partial)
+        raise ImucharError(f"{path}: not valid JSON ({exc}); {fix}") from None
+
+
+def read_metrics(path: str | Path, *, partial: bool = False) -> RunMetrics:
+    """Read, check and type a metrics file (``metrics.json``, or with ``partial`` a chapter's ``metrics/<chapter>.json``)."""
+    return RunMetrics.from_json(load_json(path), where=str(Path(path)), partial=partial)
 
 
 # --------------------------------------------------------------------------- records

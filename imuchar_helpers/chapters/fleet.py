@@ -1,9 +1,10 @@
 """The fleet chapter's data, tables and sentences: every unit of a lot side by side, the lot's statistics, its verdict.
 
 Keeps ``notebooks/06_fleet.ipynb`` thin: the notebook calls :func:`load_lot`
-and :func:`analyse_lot` once and shows the views built here. The statistics
-are :mod:`imuchar_helpers.analysis.fleet`'s; the numbers come from each unit's
-``metrics.json`` (chapters 1 and 2) and its datasheet.
+and :func:`analyse_lot` once, shows the views built here and writes ``fleet.json``
+with :func:`write_fleet` (the contract of :mod:`imuchar_helpers.fleet_metrics`).
+The statistics are :mod:`imuchar_helpers.analysis.fleet`'s; the numbers come from
+each unit's ``metrics.json`` (chapters 1 and 2) and its datasheet.
 """
 
 from __future__ import annotations
@@ -17,9 +18,11 @@ import pandas as pd
 from imuchar_helpers.analysis.fleet import MIN_UNITS, lot_term
 from imuchar_helpers.analysis.noise_terms import NO_VALUE, verdict
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.fleet_metrics import FLEET_FORMAT_VERSION, check_fleet_written
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.io.manifest import Run, load_manifest, lot_slug, lots
-from imuchar_helpers.metrics import BIAS_KEYS, STD_KEYS, RunMetrics, read_metrics
+from imuchar_helpers.io.outputs import ChapterOutputs
+from imuchar_helpers.metrics import BIAS_KEYS, STD_KEYS, RunMetrics, TermMetric, read_metrics
 from imuchar_helpers.units import AXES
 
 
@@ -33,6 +36,8 @@ class FleetTerm:
     datasheet_field: str | None = None
 
 
+#: The lot's document, beside its chapter's page (the front page reads it).
+FLEET_FILE = "fleet.json"
 #: The terms compared across units, per sensor, in table order.
 FLEET_TERMS = {
     "gyro": (FleetTerm("bias_deg_s", "bias [deg/s]", "linear"), FleetTerm("std_deg_s", "std [deg/s]", "log"),
@@ -108,8 +113,8 @@ def load_lot(manifest: str | Path, lot: str, report_dir: str | Path) -> Lot:
     return Lot(name, lot_slug(name), tuple(members), metrics, sheets)
 
 
-def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str):
-    """A unit's term: a float (bias, std), a term as a plain dict (value, lower, upper, ...), or None."""
+def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str) -> float | TermMetric | None:
+    """A unit's term: a float (bias, std), a noise term (value, lower, upper, ...), or None."""
     measured = lot.metrics[unit].axis(device, sensor, axis)
     if measured is None:
         return None
@@ -117,13 +122,12 @@ def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str):
         return measured.bias
     if key == STD_KEYS[sensor]:
         return measured.std
-    term = measured.term(key)
-    return None if term is None else term.to_json()
+    return measured.term(key)
 
 
 def _value(entry) -> float | None:
-    if isinstance(entry, dict):
-        entry = entry.get("value")
+    if isinstance(entry, TermMetric):
+        entry = entry.value
     return None if entry is None or not math.isfinite(float(entry)) else float(entry)
 
 
@@ -172,14 +176,14 @@ def _cell(entry) -> str:
     """A unit's term for a table: value [lower, upper], or "not resolved (< upper)"."""
     if entry is None:
         return NO_VALUE
-    if not isinstance(entry, dict):
+    if not isinstance(entry, TermMetric):
         return f"{float(entry):.5g}"
-    if entry.get("value") is None:
-        upper = entry.get("upper")
+    if entry.value is None:
+        upper = entry.upper
         return f"not resolved (< {upper:.3g})" if upper is not None else "not resolved"
-    lower, upper = entry.get("lower"), entry.get("upper")
+    lower, upper = entry.lower, entry.upper
     bounds = f" [{lower:.3g}, {upper:.3g}]" if lower is not None and upper is not None else ""
-    return f"{entry['value']:.4g}{bounds}"
+    return f"{entry.value:.4g}{bounds}"
 
 
 UNIT_COLUMNS = ("unit", "device", "sensor", "axis", "term", "value", "lower", "upper", "reason", "outlier",
@@ -197,14 +201,14 @@ def unit_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
         for unit in lot.units:
             entry = _entry(lot, unit, device, sensor, axis, key)
             sheet = _datasheet_value(lot, unit, device, term)
-            term_dict = entry if isinstance(entry, dict) else None
+            noise = entry if isinstance(entry, TermMetric) else None
             rows.append({"unit": unit, "device": device, "sensor": sensor, "axis": axis, "term": key,
-                         "value": _value(entry), "lower": term_dict.get("lower") if term_dict else None,
-                         "upper": term_dict.get("upper") if term_dict else None,
-                         "reason": term_dict.get("reason") if term_dict else None,
+                         "value": _value(entry), "lower": noise.lower if noise else None,
+                         "upper": noise.upper if noise else None,
+                         "reason": noise.reason if noise else None,
                          "outlier": unit in stats.outliers, "outside_tolerance": unit in stats.outside,
                          "datasheet": sheet,
-                         "verdict": verdict(term_dict, sheet) if term.datasheet_field and term_dict else NO_VALUE})
+                         "verdict": verdict(noise.to_json(), sheet) if term.datasheet_field and noise else NO_VALUE})
     return pd.DataFrame(rows, columns=UNIT_COLUMNS)
 
 
@@ -383,7 +387,11 @@ def verdict_markdown(verdict_: LotVerdict) -> str:
 
 
 def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: float, confidence: float, alpha: float) -> dict:
-    """``fleet.json``: the lot, its units, every term's statistics and the verdict (plain JSON types)."""
+    """``fleet.json``: the lot, its units, every term's statistics and the verdict (plain JSON types).
+
+    Its shape is ``imuchar_helpers/data/fleet.schema.json``, stamped with
+    :data:`~imuchar_helpers.fleet_metrics.FLEET_FORMAT_VERSION`; :func:`write_fleet` writes it checked.
+    """
     terms = {}
     for (device, sensor, axis, key), stats in analysis.items():
         ti = stats.interval
@@ -394,11 +402,24 @@ def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: floa
             "outliers": list(stats.outliers), "outside_tolerance": list(stats.outside),
             "tolerance_interval": None if ti is None else {"lower": ti.lower, "upper": ti.upper, "k_factor": ti.k_factor,
                                                           "n": ti.n, "method": ti.method}}
-    return {"lot": lot.name, "slug": lot.slug, "units": list(lot.units), "missing": list(lot.missing),
+    return {"format_version": FLEET_FORMAT_VERSION, "lot": lot.name, "slug": lot.slug, "units": list(lot.units), "missing": list(lot.missing),
             "coverage": coverage, "confidence": confidence, "alpha": alpha,
             "verdict": {"code": verdict_.code, "sentence": verdict_.sentence,
                         "outliers": list(verdict_.outliers), "worse_than_datasheet": list(verdict_.worse)},
             "devices": terms}
+
+
+def write_fleet(out: ChapterOutputs, lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: float,
+                confidence: float, alpha: float) -> Path:
+    """Write the lot's ``fleet.json`` (:func:`fleet_json`) into the chapter's folder, checked against its schema.
+
+    Raises
+    ------
+    ImucharError
+        One line naming the file and the key, when the document breaks the fleet contract (nothing is written).
+    """
+    document = fleet_json(lot, analysis, verdict_, coverage=coverage, confidence=confidence, alpha=alpha)
+    return out.checked_json(FLEET_FILE, document, check=check_fleet_written)
 
 
 def overview_markdown(lot: Lot) -> str:
@@ -429,7 +450,7 @@ def term_figure(lot: Lot, analysis: dict, device: str, sensor: str, key: str):
     bounds = {}
     for axis in stats:
         entries = [_entry(lot, u, device, sensor, axis, key) for u in lot.units]
-        bounds[axis] = [(e.get("lower"), e.get("upper")) if isinstance(e, dict) else None for e in entries]
+        bounds[axis] = [(e.lower, e.upper) if isinstance(e, TermMetric) else None for e in entries]
     sheets = {_datasheet_value(lot, u, device, term) for u in lot.units} - {None}
     return plot_lot_term(stats, bounds, label=term.label, datasheet=sheets.pop() if len(sheets) == 1 else None,
                          title=f"{device} {sensor} {term.label.split(' [')[0]} across lot {lot.name}")

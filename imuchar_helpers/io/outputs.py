@@ -9,19 +9,21 @@ byte-identical.
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import json
 import math
-import hashlib
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.metrics import FORMAT_VERSION, check_written
 
 CSV_FLOAT_FORMAT = "%.10g"
 _UMASK = os.umask(0)
@@ -74,6 +76,25 @@ def canonical_json(value: Any) -> str:
     return json.dumps(jsonable(value), indent=2, sort_keys=True, allow_nan=False, ensure_ascii=False) + "\n"
 
 
+def write_json(path: str | Path, document: Any, *, check: Callable[..., None]) -> Path:
+    """Write ``document`` as canonical JSON, atomically, once its contract accepts it.
+
+    Parameters
+    ----------
+    path : path
+        The file to write.
+    document : object
+        Anything :func:`jsonable` turns into plain JSON.
+    check : callable
+        ``check(plain, where=str(path))``: the contract's check of the plain document, raising one ImucharError
+        line naming the file, the key and the fix (e.g. :func:`imuchar_helpers.metrics.check_written`). Nothing
+        is written when it raises.
+    """
+    plain = jsonable(document)
+    check(plain, where=str(path))
+    return atomic_write_text(path, canonical_json(plain))
+
+
 def deep_merge(base: dict, extra: Mapping) -> dict:
     """Merge ``extra`` into ``base`` recursively (``extra`` wins on conflicts); returns ``base``."""
     for key, value in extra.items():
@@ -108,10 +129,17 @@ class ChapterOutputs:
     def metrics(self, entries: Mapping) -> None:
         """Add ``entries`` to this chapter's metrics (deep-merged) and write them, stamped with the format version.
 
-        The keys and their shapes are the metrics contract (:mod:`imuchar_helpers.metrics`).
+        The keys and their shapes are the metrics contract (:mod:`imuchar_helpers.metrics`): what it does not
+        allow raises one ImucharError line naming the file and the key, and neither the file nor this
+        chapter's metrics change.
         """
-        deep_merge(self._metrics, entries)
-        atomic_write_text(self.metrics_path, canonical_json(self._metrics))
+        merged = deep_merge(copy.deepcopy(self._metrics), entries)
+        write_json(self.metrics_path, merged, check=partial(check_written, partial=True))
+        self._metrics = merged
+
+    def checked_json(self, relative: str, document: Any, *, check: Callable[..., None]) -> Path:
+        """Write a document of its own contract (``fleet.json``, ...) at ``<out_dir>/<relative>``, checked by ``check``."""
+        return write_json(self.out_dir / relative, document, check=check)
 
     def table(self, name: str, frame: pd.DataFrame) -> Path:
         """Write a table as ``tables/<chapter>_<name>.csv`` with fixed float formatting."""

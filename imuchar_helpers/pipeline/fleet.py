@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import hashlib
 import html
-import json
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.fleet_metrics import StaleFleetError, read_fleet
 from imuchar_helpers.io.manifest import LOTS_FOLDER, Run, load_manifest, lot_slug, lots
 from imuchar_helpers.io.outputs import canonical_json
 from imuchar_helpers.pipeline.report import display_path, read_status
@@ -75,7 +75,7 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
         href = f"{LOTS_FOLDER}/{lot_slug(name)}"
         status = read_status(folder, FLEET_CHAPTER)
         fleet = folder / "fleet.json"
-        verdict = _verdict(fleet) if status["status"] == "ok" else {}
+        verdict = _verdict(fleet) if status["status"] == "ok" else ("—", "")
         if status["status"] == "ok":
             chapter = (f'<a href="{href}/{FLEET_CHAPTER}.html">{FLEET_TITLE}</a> <span class="ok">✔</span>'
                        f' · <a href="{href}/fleet.json">fleet.json</a>')
@@ -83,24 +83,30 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
             chapter = f'{FLEET_TITLE} <span class="failed">✘ failed</span><div class="reason">{html.escape(status["message"])}</div>'
         else:
             chapter = f'{FLEET_TITLE} <span class="notbuilt">(not built)</span>'
-        code = html.escape(str(verdict.get("code", "—")))
+        code, sentence = verdict
         rows.append(f"<tr><td><b>{html.escape(name)}</b></td><td>{len(members)}</td><td>{chapter}</td>"
-                    f"<td><b>{code}</b><br>{html.escape(str(verdict.get('sentence', '')))}</td></tr>")
+                    f"<td><b>{html.escape(code)}</b><br>{html.escape(sentence)}</td></tr>")
     return ("<h2 id=\"lots\">Lots</h2>\n<p>Runs that name the same <code>lot</code> are the units of one lot; its fleet "
             "chapter compares them (every unit's terms, the lot's median and spread, a normal tolerance interval, "
             "outliers, datasheet verdicts).</p>\n<table><tr><th>lot</th><th>units</th><th>chapter</th><th>verdict</th></tr>"
             + "".join(rows) + "</table>")
 
 
-def _verdict(fleet: Path) -> dict:
-    """The lot's verdict from its fleet.json; a damaged file is shown as one line, never stops the front page."""
+def _verdict(fleet: Path) -> tuple[str, str]:
+    """(code, sentence): the lot's verdict from its fleet.json (:func:`imuchar_helpers.fleet_metrics.read_fleet`).
+
+    A file of an older format is "stale", a damaged one an "error", each with its one line: never a stop of
+    the front page.
+    """
     if not fleet.is_file():
-        return {}
+        return "—", ""
     try:
-        verdict = json.loads(fleet.read_text(encoding="utf-8")).get("verdict", {})
-        return verdict if isinstance(verdict, dict) else {"code": "error", "sentence": f"{fleet}: no verdict object"}
-    except (OSError, ValueError, AttributeError) as exc:
-        return {"code": "error", "sentence": f"{fleet}: cannot be read ({type(exc).__name__}); run make report again"}
+        verdict = read_fleet(fleet).verdict
+    except StaleFleetError as exc:
+        return "stale", str(exc)
+    except ImucharError as exc:
+        return "error", str(exc)
+    return verdict.code, verdict.sentence
 
 
 def lot_summary(runs: list[Run], out_root: Path) -> tuple[str, int]:

@@ -22,8 +22,8 @@ from pathlib import Path
 
 from imuchar_helpers.io.outputs import sha256_file
 from imuchar_helpers.io.manifest import Run
-from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge
-from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge, write_json
+from imuchar_helpers.metrics import FORMAT_VERSION, check_written
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 PROVENANCE_PACKAGES = ("numpy", "scipy", "pandas", "matplotlib", "AllanTools", "papermill", "nbconvert", "pyarrow")
@@ -134,7 +134,7 @@ def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None)
     merged["source"]["sha256"] = digests.pop() if len(digests) == 1 else None
     if len(set(analysed.values())) > 1:
         merged["source"]["sha256_by_chapter"] = analysed
-    atomic_write_text(run_dir / "metrics.json", canonical_json(merged))
+    write_json(run_dir / "metrics.json", merged, check=check_written)
     return merged
 
 

@@ -10,8 +10,9 @@ import pytest
 
 from imuchar_helpers.chapters import fleet as fl
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.fleet_metrics import FLEET_FORMAT_VERSION, StaleFleetError, read_fleet
 from imuchar_helpers.io.manifest import load_manifest, lot_slug
-from imuchar_helpers.io.outputs import canonical_json
+from imuchar_helpers.io.outputs import ChapterOutputs, canonical_json
 from imuchar_helpers.metrics import FORMAT_VERSION
 
 LOT = 'BMI088 "batch" 3; $(rm -rf x) `id` ünïcode'
@@ -108,6 +109,81 @@ def test_lot_analysis_names_the_noisy_unit(lot_reports):
     assert fl.figure_terms(analysis, "imu", "gyro") == ["bias_deg_s", "std_deg_s", "arw_deg_rt_hr"]
     fig = fl.term_figure(lot, analysis, "imu", "gyro", "arw_deg_rt_hr")
     assert len(fig.axes) == 3 and fig.axes[0].get_xscale() == "log"
+
+
+def _lot_document(lot_reports):
+    manifest, reports, _ = lot_reports
+    lot = fl.load_lot(manifest, LOT, reports)
+    analysis = fl.analyse_lot(lot)
+    verdict = fl.lot_verdict(lot, fl.unit_rows(lot, analysis), fl.lot_rows(lot, analysis))
+    return lot, analysis, verdict
+
+
+def test_fleet_json_is_versioned_written_checked_and_read_back_typed(lot_reports, tmp_path):
+    lot, analysis, verdict = _lot_document(lot_reports)
+    out = ChapterOutputs(tmp_path / "lot", "06_fleet")
+    path = fl.write_fleet(out, lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05)
+    assert path == tmp_path / "lot" / "fleet.json"
+    doc = json.loads(path.read_text())
+    assert doc["format_version"] == FLEET_FORMAT_VERSION
+    assert path.read_text() == canonical_json(fl.fleet_json(lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05))
+    fleet = read_fleet(path)
+    assert fleet.to_json() == doc, "the typed records lose nothing"
+    assert (fleet.lot, fleet.verdict.code, fleet.verdict.outliers) == (LOT, "fail", (NOISY,))
+    arw = fleet.term("imu", "gyro", "y", "arw_deg_rt_hr")
+    assert arw.outliers == (NOISY,) and arw.scale == "log" and arw.tolerance_interval.n == 11
+    assert fleet.term("imu", "gyro", "y", "bias_instability_deg_hr").tolerance_interval is None
+    assert fleet.term("imu", "magnetometer", "y", "arw_deg_rt_hr") is None
+
+
+@pytest.mark.parametrize(
+    "change, pattern",
+    [
+        (lambda d: d["verdict"].update(code="maybe"), r"at \['verdict'\]\['code'\]: 'maybe' is not one of"),
+        (lambda d: d["devices"]["imu"]["gyro"]["x"]["arw_deg_rt_hr"].update(scale="cubic"),
+         r"at \['devices'\]\['imu'\]\['gyro'\]\['x'\]\['arw_deg_rt_hr'\]\['scale'\]"),
+        (lambda d: d.update(alpha=None), r"at \['alpha'\]: None is not of type 'number'"),
+        (lambda d: d.update(lots=[]), r"at the top level: Additional properties are not allowed \('lots' was unexpected\)"),
+    ],
+    ids=["verdict-code", "scale", "nan-alpha", "unknown-key"],
+)
+def test_a_bad_fleet_json_is_not_written_and_names_the_key(lot_reports, tmp_path, monkeypatch, change, pattern):
+    lot, analysis, verdict = _lot_document(lot_reports)
+    good = fl.fleet_json
+
+    def broken(*args, **kwargs):
+        document = json.loads(canonical_json(good(*args, **kwargs)))
+        change(document)
+        return document
+
+    monkeypatch.setattr(fl, "fleet_json", broken)
+    out = ChapterOutputs(tmp_path / "lot", "06_fleet")
+    with pytest.raises(ImucharError, match=r"fleet\.json: " + pattern + r".*not written: describe the key in "
+                       r"imuchar_helpers/data/fleet\.schema\.json") as info:
+        fl.write_fleet(out, lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05)
+    assert "\n" not in str(info.value) and not (tmp_path / "lot" / "fleet.json").exists()
+
+
+def test_an_old_unversioned_fleet_json_shows_as_stale_in_one_line(lot_reports, tmp_path):
+    from imuchar_helpers.pipeline.fleet import lot_dir, lots_section
+    from imuchar_helpers.pipeline.report import write_status
+
+    manifest, reports, _ = lot_reports
+    lot, analysis, verdict = _lot_document(lot_reports)
+    old = fl.fleet_json(lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05)
+    old.pop("format_version")
+    folder = lot_dir(reports, LOT)
+    (folder / "fleet.json").parent.mkdir(parents=True, exist_ok=True)
+    (folder / "fleet.json").write_text(canonical_json(old))
+    write_status(folder, "06_fleet", "ok")
+    with pytest.raises(StaleFleetError, match=r"fleet\.json: no format_version: written by an older imuchar; "
+                       r"the next make report rebuilds the lot's chapter"):
+        read_fleet(folder / "fleet.json")
+    section = lots_section(load_manifest(manifest), reports)
+    assert "<b>stale</b><br>" in section and "no format_version: written by an older imuchar" in section
+    (folder / "fleet.json").write_text("{")
+    section = lots_section(load_manifest(manifest), reports)
+    assert "<b>error</b><br>" in section and "fleet.json: not valid JSON" in section
 
 
 def test_a_clean_lot_passes_and_a_missing_unit_is_listed(lot_reports):
