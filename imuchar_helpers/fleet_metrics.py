@@ -18,10 +18,11 @@ A file without a ``format_version`` was written before fleet.json had one: it is
 
 Examples
 --------
->>> validate_fleet({"lot": "A"}, where="fleet.json")
-Traceback (most recent call last):
-...
-imuchar_helpers.fleet_metrics.StaleFleetError: fleet.json: no format_version: written by an older imuchar; the next make report rebuilds the lot's chapter
+>>> try:
+...     validate_fleet({"lot": "A"}, where="fleet.json")
+... except StaleFleetError as exc:
+...     print(str(exc).split("; ")[0])
+fleet.json: no format_version: written by an older imuchar
 """
 
 from __future__ import annotations

@@ -3,10 +3,14 @@
 Every chapter writes plain JSON through :class:`~imuchar_helpers.io.outputs.ChapterOutputs`
 (``metrics/<chapter>.json``, stamped with :data:`FORMAT_VERSION`); the build merges
 them into ``metrics.json`` (:func:`imuchar_helpers.pipeline.report.merge_metrics`).
-Every reader goes through this module: :func:`read_metrics` or :meth:`RunMetrics.from_json`
-check the format version, validate the document against
-``imuchar_helpers/data/metrics.schema.json`` and return frozen records, so no
-module walks the nested dicts by hand.
+Both writes are checked first (:func:`check_written`): a key or value the schema
+does not allow is one ImucharError line naming the file and the key, and nothing is
+written. Every reader goes through this module: :func:`read_metrics` or
+:meth:`RunMetrics.from_json` check the format version, validate the document against
+``imuchar_helpers/data/metrics.schema.json`` and return frozen records (the smaller
+ones in :mod:`imuchar_helpers.metric_records`), parsed once, so no module walks the
+nested dicts by hand. The one check (:func:`check_against`) also serves fleet.json's
+contract (:mod:`imuchar_helpers.fleet_metrics`).
 
 Layout of the document (optional parts in brackets)::
 
@@ -16,7 +20,8 @@ Layout of the document (optional parts in brackets)::
         bias_deg_s | bias_m_s2, std_deg_s | std_m_s2, spikes,
         <term key>: TermMetric ...            (the published noise terms)
         [fit.<term key>] [slope.<term key>]   (the other estimators' terms)
-        [noise_model] [resolution] [overbound] (the selected noise model, issue 10)
+        [noise_model] [resolution] [overbound] (the selected noise model, issue 10: NoiseModelMetric,
+                                              ResolutionMetric, OverboundMetric)
         [disagreements]                       (where the estimators disagree, in words)
     [allan] [segments] [segmentation] [nyquist_hz] [vibration] [sensitivity]
     [model] [thesis_replication] [clocks] [still]
@@ -181,7 +186,8 @@ def _non_finite(value, path=()):
 
 
 def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
-    """A report file's parsed JSON (NaN refused); one ImucharError line naming the file when it cannot be read or parsed."""
+    """A report file's parsed JSON (NaN refused); one ImucharError line naming the file when it cannot be read or
+    parsed (``fix`` says what to do about a file that is not JSON)."""
     path = Path(path)
 
     def no_nan(constant):
@@ -196,7 +202,8 @@ def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
 
 
 def read_metrics(path: str | Path, *, partial: bool = False) -> RunMetrics:
-    """Read, check and type a metrics file (``metrics.json``, or with ``partial`` a chapter's ``metrics/<chapter>.json``)."""
+    """Read, check and type a metrics file (``metrics.json``, or with ``partial`` a chapter's
+    ``metrics/<chapter>.json``)."""
     return RunMetrics.from_json(load_json(path), where=str(Path(path)), partial=partial)
 
 

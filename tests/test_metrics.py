@@ -114,7 +114,8 @@ def test_the_issue_10_structures_are_allowed():
                          {"sigma": 0.001, "tau_c_s": 400.0, "unit": "deg/s", "lower": {"sigma": 0.0008, "tau_c_s": 250.0},
                           "upper": {"sigma": 0.0013, "tau_c_s": None}}],
         "fit_quality": {"chi2": 41.2, "dof": 38, "p_value": 0.33, "adequate": True, "misfit_tau_s": [[300.0, 900.0]]},
-        "candidates": [{"name": "N+B"}, {"name": "N+B+K+GM1", "terms": ["N", "B", "K"], "bic": -12.0, "selected": True}],
+        "candidates": [{"name": "N+B"},
+                       {"name": "N+B+K+GM1", "terms": ["N", "B", "K"], "bic": -12.0, "selected": True}],
         "selected_by": "BIC", "tau_range_s": [0.05, 3600.0], "distrust": ["K"],
     }
     axis = {"bias_deg_s": 0.03, "arw_deg_rt_hr": TERM, "slope": {"arw_deg_rt_hr": TERM}, "noise_model": noise_model,
@@ -129,10 +130,36 @@ def test_the_issue_10_structures_are_allowed():
     assert x.resolution.levels == 18 and x.slope["arw_deg_rt_hr"] == TermMetric.from_json(TERM)
     assert x.disagreements[0].startswith("the slope method's") and x.overbound.inflation["N"] == 1.12
     assert metrics.to_json() == document
+    model = x.noise_model  # parsed once into typed records: no reader walks the dicts
+    assert model.fit_quality.p_value == 0.33 and model.fit_quality.misfit_tau_s == ((300.0, 900.0),)
+    assert model.gauss_markov[0].sigma_upper == 0.0035 and model.gauss_markov[0].tau_c_upper_s is None
+    assert model.gauss_markov[1].tau_c_lower_s == 250.0 and model.gauss_markov[1].sigma_lower == 0.0008
+    best = model.candidates[1]
+    assert best.selected and best.terms == ("N", "B", "K") and best.extra == {"bic": -12.0}
+    assert model.tau_range_s == (0.05, 3600.0) and model.trust is None and model.published_source == "model"
+    assert x.overbound.terms["N"].value == 0.0031 and x.overbound.extra == {"report": {"arw_deg_rt_hr": 0.19}}
     bad = copy.deepcopy(document)
     bad["devices"]["imu"]["gyro"]["x"]["noise_model"]["fit_quality"]["adequate"] = "yes"
     with pytest.raises(ImucharError, match=r"\['noise_model'\]\['fit_quality'\]\['adequate'\]: 'yes' is not of type 'boolean'"):
         validate(bad, partial=True)
+
+
+def test_trust_what_is_published_and_the_allan_settings_are_typed():
+    trust = {"level": "approximate", "band_misfit": 0.31, "band_misfit_tau_s": 40.0, "band_tolerance": 0.25,
+             "discrepancy": 0.1, "limits": {"N": 0.003, "K": None}, "clipped": ["K"]}
+    published = {"source": "slope", "reason": "no model follows the curve", "publish": "model", "fit_tau_s": None}
+    model = {"terms": {"N": TERM}, "trust": trust, "published": published, "output_filter": [], "distrust": ["K"]}
+    document = _doc(imu={"gyro": {"x": {"noise_model": model}}}) | {
+        "allan": {"sampling": "index", "robust": True, "publish": "model", "fit_tau_s": [1.0, 100.0], "taus": "octave"}}
+    metrics = RunMetrics.from_json(document, partial=True)
+    noise = metrics.axis("imu", "gyro", "x").noise_model
+    assert noise.trust_level == "approximate" and noise.trust.band_misfit == 0.31 and noise.trust.clipped == ("K",)
+    assert noise.published_source == "slope" and noise.published.fit_tau_s is None and not noise.distrusted
+    assert noise.adequate is None and noise.fit_quality is None and noise.distrust == ("K",)
+    allan = metrics.allan
+    assert allan.sampling == "index" and allan.robust and allan.fit_tau_s == (1.0, 100.0) and allan.extra == {"taus": "octave"}
+    assert metrics.axes_of("imu", "gyro")["x"].noise_model == noise and metrics.axes_of("imu", "accel") == {}
+    assert metrics.to_json() == document
 
 
 @pytest.mark.parametrize(

@@ -402,7 +402,8 @@ def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: floa
             "outliers": list(stats.outliers), "outside_tolerance": list(stats.outside),
             "tolerance_interval": None if ti is None else {"lower": ti.lower, "upper": ti.upper, "k_factor": ti.k_factor,
                                                           "n": ti.n, "method": ti.method}}
-    return {"format_version": FLEET_FORMAT_VERSION, "lot": lot.name, "slug": lot.slug, "units": list(lot.units), "missing": list(lot.missing),
+    return {"format_version": FLEET_FORMAT_VERSION, "lot": lot.name, "slug": lot.slug, "units": list(lot.units),
+            "missing": list(lot.missing),
             "coverage": coverage, "confidence": confidence, "alpha": alpha,
             "verdict": {"code": verdict_.code, "sentence": verdict_.sentence,
                         "outliers": list(verdict_.outliers), "worse_than_datasheet": list(verdict_.worse)},

@@ -26,7 +26,8 @@ MEASURED_TERMS = ("arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr"
 OPTIONAL_TERMS = ("quantization_deg", "rate_ramp_deg_hr2")
 
 
-def gyro_params_from_metrics(metrics: RunMetrics | Mapping, device: str, *, base: GyroParams | None = None) -> GyroParams:
+def gyro_params_from_metrics(metrics: RunMetrics | Mapping, device: str, *,
+                             base: GyroParams | None = None) -> GyroParams:
     """Parameters measured by the project, read from a run's metrics.
 
     Reads ``devices.<device>.gyro.<axis>`` for axis x, y, z (see

@@ -138,7 +138,8 @@ class ChapterOutputs:
         self._metrics = merged
 
     def checked_json(self, relative: str, document: Any, *, check: Callable[..., None]) -> Path:
-        """Write a document of its own contract (``fleet.json``, ...) at ``<out_dir>/<relative>``, checked by ``check``."""
+        """Write a document of its own contract (``fleet.json``, ...) at ``<out_dir>/<relative>``, checked by
+        ``check`` (see :func:`write_json`)."""
         return write_json(self.out_dir / relative, document, check=check)
 
     def table(self, name: str, frame: pd.DataFrame) -> Path:

@@ -286,7 +286,8 @@ def device_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
             rows.append(row)
         for device, axes in metrics.sensitivity.items():
             slopes = [e.bias_slope_deg_s_per_grms for e in axes.values() if e.bias_slope_deg_s_per_grms is not None]
-            stds = [stat.std for stat in metrics.vibration_stats("quiescent", device, "gyro").values() if stat.std is not None]
+            quiet = metrics.vibration_stats("quiescent", device, "gyro")
+            stds = [stat.std for stat in quiet.values() if stat.std is not None]
             if slopes or stds:
                 rows.append({"device": device, "run": run.id, "kind": run.kind,
                              "gyro std, mean of axes [deg/s]": f"{sum(stds) / len(stds):.5f} (quiescent)" if stds else DASH,

@@ -126,7 +126,8 @@ def test_fleet_json_is_versioned_written_checked_and_read_back_typed(lot_reports
     assert path == tmp_path / "lot" / "fleet.json"
     doc = json.loads(path.read_text())
     assert doc["format_version"] == FLEET_FORMAT_VERSION
-    assert path.read_text() == canonical_json(fl.fleet_json(lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05))
+    want = fl.fleet_json(lot, analysis, verdict, coverage=0.95, confidence=0.90, alpha=0.05)
+    assert path.read_text() == canonical_json(want)
     fleet = read_fleet(path)
     assert fleet.to_json() == doc, "the typed records lose nothing"
     assert (fleet.lot, fleet.verdict.code, fleet.verdict.outliers) == (LOT, "fail", (NOISY,))
@@ -143,7 +144,7 @@ def test_fleet_json_is_versioned_written_checked_and_read_back_typed(lot_reports
         (lambda d: d["devices"]["imu"]["gyro"]["x"]["arw_deg_rt_hr"].update(scale="cubic"),
          r"at \['devices'\]\['imu'\]\['gyro'\]\['x'\]\['arw_deg_rt_hr'\]\['scale'\]"),
         (lambda d: d.update(alpha=None), r"at \['alpha'\]: None is not of type 'number'"),
-        (lambda d: d.update(lots=[]), r"at the top level: Additional properties are not allowed \('lots' was unexpected\)"),
+        (lambda d: d.update(lots=[]), r"at the top level: Additional properties are not allowed \('lots' was"),
     ],
     ids=["verdict-code", "scale", "nan-alpha", "unknown-key"],
 )

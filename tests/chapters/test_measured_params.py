@@ -14,12 +14,13 @@ FN_HZ = 30.0
 
 def metrics_for(device="epson"):
     def term(value, reason=None):
-        return {"value": value, "lower": None if value is None else 0.9 * value, "upper": None if value is None else 1.1 * value,
-                "method": "slope-line", "reason": reason}
+        return {"value": value, "lower": None if value is None else 0.9 * value,
+                "upper": None if value is None else 1.1 * value, "method": "slope-line", "reason": reason}
 
     axes = {}
     for axis, (bias, arw, bi) in zip("xyz", [(0.0355, 0.071, 8.63), (0.0562, 0.0917, 8.297), (0.0097, 0.0871, 9.72)]):
-        axes[axis] = {"bias_deg_s": bias, "std_deg_s": 0.012, "arw_deg_rt_hr": term(arw), "bias_instability_deg_hr": term(bi),
+        axes[axis] = {"bias_deg_s": bias, "std_deg_s": 0.012, "arw_deg_rt_hr": term(arw),
+                      "bias_instability_deg_hr": term(bi),
                       "rrw_deg_hr_rt_hr": term(None, "no +1/2 slope region within 5 h")}
     axes["z"]["arw_deg_rt_hr"] = term(None, "no -1/2 slope region")
     return {"devices": {device: {"gyro": axes}}}
@@ -60,23 +61,26 @@ def test_from_metrics_errors():
 def test_from_metrics_reads_every_published_term():
     def axis(gm):
         term = {"value": None, "lower": None, "upper": None, "unit": "u", "method": "m", "reason": "r"}
-        return {"bias_deg_s": 0.01, "arw_deg_rt_hr": term | {"value": 2.0}, "bias_instability_deg_hr": term | {"value": 40.0},
-                "rrw_deg_hr_rt_hr": term, "quantization_deg": term | {"value": 0.003}, "rate_ramp_deg_hr2": term,
+        return {"bias_deg_s": 0.01, "arw_deg_rt_hr": term | {"value": 2.0},
+                "bias_instability_deg_hr": term | {"value": 40.0}, "rrw_deg_hr_rt_hr": term,
+                "quantization_deg": term | {"value": 0.003}, "rate_ramp_deg_hr2": term,
                 "noise_model": {"terms": {}, "gauss_markov": gm}}
     gm = [{"sigma": 0.0132, "tau_c_s": 14.0, "unit": "deg/s", "lower": {}, "upper": {}}]
     metrics = {"devices": {"d": {"gyro": {"x": axis(gm), "y": axis([]), "z": axis([])}}}}
     params = gyro_params_from_metrics(metrics, "d")
     assert params.gauss_markov == (((0.0132, 14.0),), (), ())
     assert params.quantization_deg == (0.003,) * 3 and params.rrw_deg_hr_rt_hr == (0.0,) * 3
-    bad = {"devices": {"d": {"gyro": {"x": axis([{"sigma": 1.0, "tau_c_s": 2.0, "unit": "furlong"}]), "y": axis([]), "z": axis([])}}}}
-    with pytest.raises(ImucharError, match=r"\['x'\]\['noise_model'\]\['gauss_markov'\]\[0\] needs sigma, tau_c_s and a unit"):
+    furlong = axis([{"sigma": 1.0, "tau_c_s": 2.0, "unit": "furlong"}])
+    bad = {"devices": {"d": {"gyro": {"x": furlong, "y": axis([]), "z": axis([])}}}}
+    with pytest.raises(ImucharError, match=r"\['x'\]\['noise_model'\]\['gauss_markov'\]\[0\] needs sigma, tau_c_s"):
         gyro_params_from_metrics(bad, "d")
 
 
 def test_the_analysis_builds_the_measured_set_from_plain_values():
     base = GyroParams(range_deg_s=150.0, notes=("datasheet",))
-    params = GyroParams.measured(constant_bias_deg_s=(0.1, 0.2, 0.3), arw_deg_rt_hr=0.2, bias_instability_deg_hr=(6.0, 0.0, 6.0),
-                                 rrw_deg_hr_rt_hr=0.0, gauss_markov=(((0.01, 20.0),), (), ()), notes=["y B off"], base=base)
+    params = GyroParams.measured(constant_bias_deg_s=(0.1, 0.2, 0.3), arw_deg_rt_hr=0.2,
+                                 bias_instability_deg_hr=(6.0, 0.0, 6.0), rrw_deg_hr_rt_hr=0.0,
+                                 gauss_markov=(((0.01, 20.0),), (), ()), notes=["y B off"], base=base)
     assert params.constant_bias_deg_s == (0.1, 0.2, 0.3) and params.arw_deg_rt_hr == (0.2,) * 3
     assert params.range_deg_s == 150.0 and params.notes == ("datasheet", "y B off")
     assert params.gauss_markov == (((0.01, 20.0),), (), ())

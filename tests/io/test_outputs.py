@@ -47,13 +47,14 @@ def test_a_bad_metrics_write_fails_naming_the_file_the_key_and_the_fix(tmp_path,
     assert "\n" not in str(info.value)
     assert out.metrics_path.read_text() == before, "nothing is written"
     out.metrics({"sample_rate_hz": 20.0})  # the refused entries are not kept for the next write
-    assert json.loads(out.metrics_path.read_text()) == {"format_version": FORMAT_VERSION, "sample_rate_hz": 20.0} | GYRO_X
+    want = {"format_version": FORMAT_VERSION, "sample_rate_hz": 20.0} | GYRO_X
+    assert json.loads(out.metrics_path.read_text()) == want
 
 
 def test_write_json_checks_before_it_writes(tmp_path):
     path = tmp_path / "doc.json"
     write_json(path, {"format_version": FORMAT_VERSION, "nyquist_hz": 10.0}, check=lambda doc, where: None)
-    with pytest.raises(ImucharError, match=r"doc\.json: at \['nyquist_hz'\]: -1\.0 is less than or equal to the minimum"):
+    with pytest.raises(ImucharError, match=r"doc\.json: at \['nyquist_hz'\]: -1\.0 is less than or equal to"):
         write_json(path, {"format_version": FORMAT_VERSION, "nyquist_hz": -1.0},
                    check=lambda doc, where: check_written(doc, where=where, partial=True))
     assert json.loads(path.read_text())["nyquist_hz"] == 10.0
@@ -61,7 +62,8 @@ def test_write_json_checks_before_it_writes(tmp_path):
 
 def test_a_merge_the_contract_refuses_is_not_written_and_names_the_key(tmp_path, simple_run):
     csv, layout, _ = simple_run
-    (tmp_path / "runs.toml").write_text(f'[[runs]]\nid = "r"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\nkind = "static"\n')
+    (tmp_path / "runs.toml").write_text(f'[[runs]]\nid = "r"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\n'
+                                        'kind = "static"\n')
     (run,) = load_manifest(tmp_path / "runs.toml")
     out = tmp_path / "reports" / "r"
     ChapterOutputs(out, "01_static_bias").metrics(GYRO_X)
