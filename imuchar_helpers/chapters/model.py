@@ -61,7 +61,7 @@ from imuchar_helpers.analysis.allan import AllanResult, uniform_rate
 from imuchar_helpers.analysis.windowed import BLOCK, block_starts
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.metrics import RunMetrics, read_metrics
+from imuchar_helpers.metrics import RunMetrics, TermMetric, read_metrics
 from imuchar_helpers.analysis.gyro_model import GyroParams
 from imuchar_helpers.analysis.noise_terms import NoiseTerm, NoiseTerms, slope_method
 from imuchar_helpers.chapters.model_simulation import (  # noqa: F401  (re-exported: the chapter's one namespace)
@@ -354,8 +354,8 @@ class DeviceModel:
         an axis the run lacks repeats the first present axis's measured terms
         and is left out of every table, curve and metric.
     published : dict
-        ``{axis: {metrics key: term}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote (empty
-        when the terms were measured here).
+        ``{axis: {metrics key: TermMetric}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote
+        (empty when the terms were measured here).
     fit_tau_s : dict
         ``{axis: (lo, hi)}``: the τ range the Allan chapter fitted its model over (empty when measured here).
     left_out : tuple of str
@@ -431,7 +431,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
                         f"(each a {{value, lower, upper, method, reason}} object); rebuild chapter 02 of this run"
                     )
             terms = {axis: {key: chapter_terms[axis].term(key).to_json() for key in TERMS} for axis in axes}
-            published = {axis: {key: chapter_terms[axis].term(key).to_json() for key in MODEL_TERMS
+            published = {axis: {key: chapter_terms[axis].term(key) for key in MODEL_TERMS
                                 if chapter_terms[axis].term(key) is not None} for axis in axes}
             noise_models = {axis: chapter_terms[axis].noise_model for axis in axes
                             if chapter_terms[axis].noise_model is not None}
@@ -458,7 +458,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
 
         def axis_entry(axis):
             own = same[axis]
-            out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own], **published.get(own, {})}
+            out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own],
+                   **{key: term.to_json() for key, term in published.get(own, {}).items()}}
             return out | ({"noise_model": models_json[own]} if own in models_json else {})
 
         entry = {"devices": {device: {"gyro": {axis: axis_entry(axis) for axis in AXES}}}}
@@ -488,14 +489,14 @@ def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
         selected = set(noise_models[axis].terms) if axis in noise_models else set()
         for key, (symbol, name, unit, _) in MODEL_TERMS.items():
             term = published.get(axis, {}).get(key)
-            if term is None or term.get("value") is not None:
+            if term is None or term.value is not None:
                 continue
             if symbol in selected:
-                out.append(f"{axis} {name} ({symbol}): in the selected model but not published ({term.get('reason') or 'no reason given'}); "
+                out.append(f"{axis} {name} ({symbol}): in the selected model but not published ({term.reason or 'no reason given'}); "
                            f"left out of the simulation, as of metrics.json and the exports")
-            elif symbol == "K" and term.get("upper") is not None:
+            elif symbol == "K" and term.upper is not None:
                 out.append(f"{axis} {name} (K): not in the selected model; the exports write its upper bound "
-                           f"{term['upper']:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
+                           f"{term.upper:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
                            f"the simulation leaves it out because the published model has none")
     return tuple(out)
 
@@ -504,13 +505,13 @@ def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
     """The published terms of one axis as :class:`NoiseTerms` in deg/s units (raw coefficients), for the export's function."""
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
-        term = published.get(key) or {}
+        term = published.get(key) or TermMetric(None)
 
         def plain(value):
             return None if value is None else float(value) / factor
 
-        raw[symbol] = NoiseTerm(plain(term.get("value")), plain(term.get("lower")), plain(term.get("upper")), "deg/s",
-                                term.get("method") or "published", term.get("reason"))
+        raw[symbol] = NoiseTerm(plain(term.value), plain(term.lower), plain(term.upper), "deg/s",
+                                term.method or "published", term.reason)
     return NoiseTerms(units="gyro_deg_s", rate_unit="deg/s", channel=None, method="published", **raw)
 
 

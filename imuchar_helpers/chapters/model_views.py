@@ -119,9 +119,9 @@ def published_model_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
         for axis in model.axes:
             i = AXES.index(axis)
             for key, (symbol, name, unit, _) in MODEL_TERMS.items():
-                term = model.published[axis].get(key) or {}
+                term = model.published[axis].get(key)
                 simulated = float(getattr(p, key)[i])
-                value = term.get("value")
+                value = None if term is None else term.value
                 status = "simulated" if value is not None else (
                     next((t.split(": ", 1)[1] for t in model.left_out if t.startswith(f"{axis} ") and f"({symbol})" in t),
                          "not in the selected model: left out"))
