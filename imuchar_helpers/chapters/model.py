@@ -411,9 +411,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     models = []
     if metrics is not None and not isinstance(metrics, RunMetrics):
         metrics = RunMetrics.excerpt(metrics, where=f"metrics/{ALLAN_METRICS}")
-    allan = metrics.allan if metrics is not None else None
-    sampling = allan.sampling if allan is not None else None
-    if allan is not None and allan.robust:
+    sampling = metrics.allan.sampling if metrics is not None and metrics.allan else None
+    if metrics is not None and metrics.allan and metrics.allan.robust:
         data = clean_run(data, robust=True).data  # the series the Allan chapter fitted its model to
     for device in settings.devices:
         axes = data.axes(device, "gyro")
@@ -444,7 +443,6 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
                 f"overlapping Allan deviation at {data.sample_rate_hz:.4g} Hz, octave τ, {100 * CONFIDENCE:.0f} % bounds"
             )
             published, noise_models, lsbs = {}, {}, None
-        models_json = {axis: model.to_json() for axis, model in noise_models.items()}
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
         del rate
         params = {}
@@ -460,7 +458,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
             own = same[axis]
             out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own],
                    **{key: term.to_json() for key, term in published.get(own, {}).items()}}
-            return out | ({"noise_model": models_json[own]} if own in models_json else {})
+            return out | ({"noise_model": noise_models[own].to_json()} if own in noise_models else {})
 
         entry = {"devices": {device: {"gyro": {axis: axis_entry(axis) for axis in AXES}}}}
         base = params.get("datasheet")
