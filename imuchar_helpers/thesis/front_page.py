@@ -55,14 +55,14 @@ def _table2_rows(add, pub: dict, static: RunMetrics, device: str) -> None:
 
 def _vibration_rows(add, pub: dict, by_kind: dict) -> None:
     for table, kind in (("Table 3", "sine"), ("Table 4", "random")):
-        vib = by_kind.get(kind, RunMetrics.empty()).vibration
+        vib = by_kind.get(kind, RunMetrics.empty())
         levels = pub["table3" if kind == "sine" else "table4"]["levels"]
         for device in DEVICES:
             for stat in ("std", "mean"):
                 values = pub["table3" if kind == "sine" else "table4"][device][stat]
                 for i, axis in enumerate(AXES):
                     for j, level in enumerate(levels):
-                        found = vib.get(level, {}).get(device, {}).get("gyro", {}).get(axis)
+                        found = vib.vibration_stat(level, device, "gyro", axis)
                         ours = getattr(found, stat) if found else None
                         add(table, f"gyro {stat}, {level}", device, axis, values[i][j], ours, "deg/s",
                             table4_header_note(kind, stat, j))

@@ -19,11 +19,12 @@ from imuchar_helpers.analysis.windowed import BLOCK, block_starts
 from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
 from imuchar_helpers.chapters.cleaning import clean_run
 from imuchar_helpers.chapters.exports import export_resolution, matlab_gyroparams
+from imuchar_helpers.chapters.measured_params import gyro_params_from_metrics
 from imuchar_helpers.chapters.model.settings import (ALLAN_METRICS, CONFIDENCE, MODEL_TERMS, SOURCES, TERMS,
                                                      ChapterSettings, adev_of)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
-from imuchar_helpers.metrics import RunMetrics, read_metrics
+from imuchar_helpers.metrics import RunMetrics, TermMetric, read_metrics
 from imuchar_helpers.units import AXES
 
 
@@ -170,8 +171,8 @@ class DeviceModel:
         an axis the run lacks repeats the first present axis's measured terms
         and is left out of every table, curve and metric.
     published : dict
-        ``{axis: {metrics key: term}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote (empty
-        when the terms were measured here).
+        ``{axis: {metrics key: TermMetric}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote
+        (empty when the terms were measured here).
     fit_tau_s : dict
         ``{axis: (lo, hi)}``: the τ range the Allan chapter fitted its model over (empty when measured here).
     left_out : tuple of str
@@ -209,7 +210,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     chapter's ``allan.robust`` is true), range and dynamics from the datasheet
     set when there is one, and the LSB by the exports' rule (the datasheet's,
     else the one measured in the data). A term the Allan analysis did not
-    resolve is off in the measured set (see ``GyroParams.from_metrics``) and
+    resolve is off in the measured set (see :func:`gyro_params_from_metrics`) and
     named in ``left_out``.
     The measured Allan curve treats the timestamps as the Allan chapter did
     (``metrics["allan"]["sampling"]``), or by :func:`measured_adev`'s rule.
@@ -227,8 +228,8 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     models = []
     if metrics is not None and not isinstance(metrics, RunMetrics):
         metrics = RunMetrics.excerpt(metrics, where=f"metrics/{ALLAN_METRICS}")
-    sampling = (metrics.allan or {}).get("sampling") if metrics is not None else None
-    if metrics is not None and (metrics.allan or {}).get("robust"):
+    sampling = metrics.allan.sampling if metrics is not None and metrics.allan else None
+    if metrics is not None and metrics.allan and metrics.allan.robust:
         data = clean_run(data, robust=True).data  # the series the Allan chapter fitted its model to
     for device in settings.devices:
         axes = data.axes(device, "gyro")
@@ -236,7 +237,7 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
         rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
         adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
                                         rate_stated=stated_rate(data) is not None)
-        terms, published, models_json, lsbs, origin = _device_terms(metrics, device, axes, adev, data.sample_rate_hz)
+        terms, published, noise_models, lsbs, origin = _device_terms(metrics, device, axes, adev, data.sample_rate_hz)
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
         del rate
         params = {}
@@ -250,8 +251,9 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
 
         def axis_entry(axis):
             own = same[axis]
-            out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own], **published.get(own, {})}
-            return out | ({"noise_model": models_json[own]} if own in models_json else {})
+            out = {"bias_deg_s": float(bias[axes.index(own)]), **terms[own],
+                   **{key: term.to_json() for key, term in published.get(own, {}).items()}}
+            return out | ({"noise_model": noise_models[own].to_json()} if own in noise_models else {})
 
         entry = {"devices": {device: {"gyro": {axis: axis_entry(axis) for axis in AXES}}}}
         base = params.get("datasheet")
@@ -261,29 +263,28 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
             lsb, where = export_resolution("gyro", sheet, lsbs)
             base = replace(base or GyroParams(), resolution_deg_s=0.0 if lsb is None else lsb)
             resolution_note = f"LSB {0.0 if lsb is None else lsb:.4g} deg/s: {where}, as in the exports"
-        measured = GyroParams.from_metrics(entry, device, base=base)
+        measured = gyro_params_from_metrics(entry, device, base=base)
         notes = (f"noise terms from {origin}", "constant bias: the run's mean per axis",
                  f"resolution: {resolution_note}")
         if len(axes) < 3:
             notes += (f"the run carries gyro {', '.join(axes)} only: the three-axis model repeats {axes[0]} on "
                       f"{', '.join(a for a in AXES if a not in axes)}, which no table, curve or metric reports",)
         params["measured"] = replace(measured, notes=measured.notes + notes)
-        fit_tau = {axis: tuple(models_json[axis]["tau_range_s"]) for axis in axes
-                   if axis in models_json and models_json[axis].get("tau_range_s")
-                   and None not in models_json[axis]["tau_range_s"]}
+        fit_tau = {axis: tuple(model.tau_range_s) for axis, model in noise_models.items()
+                   if model.tau_range_s and None not in model.tau_range_s}
         models.append(DeviceModel(device, params, origin, terms, bias, adev, sheet, grid_note, tuple(axes), published,
                                   fit_tau,
-                                  _left_out(axes, published, models_json), resolution_note))
+                                  _left_out(axes, published, noise_models), resolution_note))
     return models
 
 
 def _device_terms(metrics: RunMetrics | None, device: str, axes, adev: AllanResult, fs: float) -> tuple:
-    """(terms, published, models_json, lsbs, origin) of one device's measured set, for :func:`device_models`.
+    """(terms, published, noise_models, lsbs, origin) of one device's measured set, for :func:`device_models`.
 
     From the Allan chapter's ``metrics`` where they hold the device's gyro (every axis must carry the three terms
     of :data:`TERMS`), else N, B and K by the slope method on ``adev`` measured here (no published model, no LSB).
     """
-    chapter_terms = metrics.devices.get(device, {}).get("gyro") if metrics is not None else None
+    chapter_terms = (metrics.axes_of(device, "gyro") or None) if metrics is not None else None
     if chapter_terms is None:
         origin = (
             "this chapter (the Allan chapter's values are not available): slope method on the run's "
@@ -298,31 +299,31 @@ def _device_terms(metrics: RunMetrics | None, device: str, axes, adev: AllanResu
                 f"(each a {{value, lower, upper, method, reason}} object); rebuild chapter 02 of this run"
             )
     terms = {axis: {key: chapter_terms[axis].term(key).to_json() for key in TERMS} for axis in axes}
-    published = {axis: {key: chapter_terms[axis].term(key).to_json() for key in MODEL_TERMS
+    published = {axis: {key: chapter_terms[axis].term(key) for key in MODEL_TERMS
                         if chapter_terms[axis].term(key) is not None} for axis in axes}
-    models_json = {axis: chapter_terms[axis].noise_model.to_json() for axis in axes
-                   if chapter_terms[axis].noise_model is not None}
-    lsbs = [(chapter_terms[axis].resolution or {}).get("lsb") for axis in axes]
-    return terms, published, models_json, lsbs, f"the Allan chapter's metrics (metrics/{ALLAN_METRICS})"
+    noise_models = {axis: chapter_terms[axis].noise_model for axis in axes
+                    if chapter_terms[axis].noise_model is not None}
+    lsbs = [chapter_terms[axis].resolution.lsb if chapter_terms[axis].resolution else None for axis in axes]
+    return terms, published, noise_models, lsbs, f"the Allan chapter's metrics (metrics/{ALLAN_METRICS})"
 
 
-def _left_out(axes, published: Mapping, models_json: Mapping) -> tuple:
+def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
     """Sentences naming each term of the selected model, or of the export, that the measured simulation does not
     carry."""
     out = []
     for axis in axes:
-        selected = set((models_json.get(axis) or {}).get("terms", {}))
+        selected = set(noise_models[axis].terms) if axis in noise_models else set()
         for key, (symbol, name, unit, _) in MODEL_TERMS.items():
             term = published.get(axis, {}).get(key)
-            if term is None or term.get("value") is not None:
+            if term is None or term.value is not None:
                 continue
             if symbol in selected:
                 out.append(f"{axis} {name} ({symbol}): in the selected model but not published "
-                           f"({term.get('reason') or 'no reason given'}); "
+                           f"({term.reason or 'no reason given'}); "
                            f"left out of the simulation, as of metrics.json and the exports")
-            elif symbol == "K" and term.get("upper") is not None:
+            elif symbol == "K" and term.upper is not None:
                 out.append(f"{axis} {name} (K): not in the selected model; the exports write its upper bound "
-                           f"{term['upper']:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
+                           f"{term.upper:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
                            f"the simulation leaves it out because the published model has none")
     return tuple(out)
 
@@ -332,13 +333,13 @@ def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
     function."""
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
-        term = published.get(key) or {}
+        term = published.get(key) or TermMetric(None)
 
         def plain(value):
             return None if value is None else float(value) / factor
 
-        raw[symbol] = NoiseTerm(plain(term.get("value")), plain(term.get("lower")), plain(term.get("upper")), "deg/s",
-                                term.get("method") or "published", term.get("reason"))
+        raw[symbol] = NoiseTerm(plain(term.value), plain(term.lower), plain(term.upper), "deg/s",
+                                term.method or "published", term.reason)
     return NoiseTerms(units="gyro_deg_s", rate_unit="deg/s", channel=None, method="published", **raw)
 
 
