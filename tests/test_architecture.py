@@ -8,7 +8,7 @@ from pathlib import Path
 from conftest import ROOT
 
 PACKAGE = ROOT / "imuchar_helpers"
-FOUNDATION = {"errors", "units", "metrics", "progress"}
+FOUNDATION = {"errors", "units", "metrics", "progress", "terms"}
 #: layer -> the layers its modules may import (besides their own, the standard library and third-party packages).
 ALLOWED = {
     "foundation": set(),

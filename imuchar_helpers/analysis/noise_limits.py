@@ -27,6 +27,7 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult, chi2_bounds
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
+from imuchar_helpers.terms import plain
 
 #: The model's ADEV may lie this far (relative) outside the measured 68 % band and still be published as a model.
 BAND_TOLERANCE = 0.25
@@ -75,20 +76,13 @@ class Trust:
     def to_dict(self) -> dict:
         return {
             "level": self.level,
-            "band_misfit": _plain(self.band_misfit),
-            "band_misfit_tau_s": _plain(self.band_misfit_tau_s),
+            "band_misfit": plain(self.band_misfit),
+            "band_misfit_tau_s": plain(self.band_misfit_tau_s),
             "band_tolerance": BAND_TOLERANCE,
-            "discrepancy": _plain(self.discrepancy),
-            "limits": {k: _plain(v) for k, v in self.limits.items()},
+            "discrepancy": plain(self.discrepancy),
+            "limits": {k: plain(v) for k, v in self.limits.items()},
             "clipped": list(self.clipped),
         }
-
-
-def _plain(x):
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def _bonferroni_upper(one: AllanResult) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Closed forms of the noise model: the Gauss-Markov Allan variance (continuous and sampled AR(1)) and the Whittle bound.
 
-Split from :mod:`~imuchar_helpers.analysis.noise_model`, which re-exports :func:`gauss_markov_avar` and
-:func:`precision_limit`; see its docstring for how they are used.
+Beneath :mod:`~imuchar_helpers.analysis.noise_model`, which exports :func:`gauss_markov_avar` and
+:func:`precision_limit`; ``docs/methods/noise-model.md`` says how they are used.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def gauss_markov_avar(tau_s, sigma: float, tau_c_s: float, tau0_s: float | None 
     numpy.ndarray
         σ²_A(τ), rate unit squared.
     """
-    return float(sigma) ** 2 * _gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s), tau0_s)
+    return float(sigma) ** 2 * gm_shape(np.asarray(tau_s, dtype=float), float(tau_c_s), tau0_s)
 
 
 def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: float = 0.0, K: float = 0.0,
@@ -55,7 +55,7 @@ def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: flo
     Davis 1991, sec. 10.8). Its inverse bounds the variance of any unbiased
     estimator. The two-sided rate spectra are N², B²/(2π f), (K/2π)²/f²,
     (2π f)²·Q²/fs, R²/(2π f)³ and 2σ²τc/(1 + (2π f τc)²), which give the
-    Allan variances of :data:`_SHAPES` and :func:`gauss_markov_avar`.
+    Allan variances of :data:`~imuchar_helpers.analysis.noise_terms.SHAPES` and :func:`gauss_markov_avar`.
 
     Returns
     -------
@@ -107,7 +107,7 @@ def precision_limit(n: int, fs: float, *, Q: float = 0.0, N: float = 0.0, B: flo
             for i, name in enumerate(names)}
 
 
-def _gm_shape(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
+def gm_shape(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
     """σ²_A/σ² of a first-order Gauss-Markov process: continuous-time form, or the sampled AR(1)'s with ``tau0``.
 
     With a sample interval ``tau0`` the process is the AR(1) sequence x_k = φ x_{k−1} + e_k, φ = exp(−τ0/τc),
@@ -150,7 +150,7 @@ def ar1_white_level(tau_c: float, tau0: float) -> float:
     return tau0 * (2.0 - d) / d
 
 
-def _gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
+def gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.ndarray:
     """∂ shape/∂ ln τc, by a central difference on the log scale."""
     h = 1e-4
-    return (_gm_shape(tau, tau_c * math.exp(h), tau0) - _gm_shape(tau, tau_c * math.exp(-h), tau0)) / (2 * h)
+    return (gm_shape(tau, tau_c * math.exp(h), tau0) - gm_shape(tau, tau_c * math.exp(-h), tau0)) / (2 * h)

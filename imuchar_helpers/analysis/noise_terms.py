@@ -103,7 +103,7 @@ TERM_NAMES = ("Q", "N", "B", "K", "R")
 _LINES = {"Q": (-1.0, math.sqrt(3.0)), "N": (-0.5, 1.0), "K": (0.5, 3.0), "R": (1.0, math.sqrt(2.0))}
 
 #: Per-term σ(τ) shapes of the model: term σ² = coefficient² × shape(τ).
-_SHAPES = {
+SHAPES = {
     "Q": lambda tau: 3.0 / tau**2,
     "N": lambda tau: 1.0 / tau,
     "B": lambda tau: np.full_like(tau, 2.0 * math.log(2.0) / math.pi),
@@ -114,7 +114,7 @@ _SHAPES = {
 _RAD_TO_DEG = 180.0 / math.pi
 
 # units key -> (kind, rate unit, factor to degrees (gyro) or 1 (accel), raw units of Q, N, B, K, R)
-_UNIT_SYSTEMS = {
+UNIT_SYSTEMS = {
     "gyro_deg_s": ("gyro", "deg/s", 1.0, ("deg", "deg/√s", "deg/s", "deg/s/√s", "deg/s²")),
     "gyro_rad_s": ("gyro", "rad/s", _RAD_TO_DEG, ("rad", "rad/√s", "rad/s", "rad/s/√s", "rad/s²")),
     "accel_m_s2": ("accel", "m/s²", 1.0, ("m/s", "m/s/√s", "m/s²", "m/s²/√s", "m/s³")),
@@ -230,7 +230,7 @@ class NoiseTerms:
     @property
     def kind(self) -> str:
         """"gyro" or "accel"."""
-        return _UNIT_SYSTEMS[self.units][0]
+        return UNIT_SYSTEMS[self.units][0]
 
     def raw(self, symbol: str) -> NoiseTerm:
         """Raw coefficient by IEEE symbol ("Q", "N", "B", "K", "R")."""
@@ -240,13 +240,13 @@ class NoiseTerms:
 
     def report(self) -> dict[str, NoiseTerm]:
         """Report-unit terms keyed by unit-carrying names (see the class docstring)."""
-        kind, _, to_deg, _ = _UNIT_SYSTEMS[self.units]
+        kind, _, to_deg, _ = UNIT_SYSTEMS[self.units]
         table = _GYRO_REPORT if kind == "gyro" else _ACCEL_REPORT
         return {name: self.raw(symbol).scaled(scale * to_deg, unit) for name, (symbol, scale, unit) in table.items()}
 
     def report_for(self, symbol: str) -> tuple[str, NoiseTerm]:
         """The first report-unit entry of an IEEE symbol, e.g. ("arw_deg_rt_hr", term) for "N"."""
-        kind = _UNIT_SYSTEMS[self.units][0]
+        kind = UNIT_SYSTEMS[self.units][0]
         table = _GYRO_REPORT if kind == "gyro" else _ACCEL_REPORT
         name = next(name for name, (sym, _, _) in table.items() if sym == symbol)
         return name, self.report()[name]
@@ -286,12 +286,12 @@ class FitTerms(NoiseTerms):
 
 
 def _check_units(units: str) -> tuple:
-    if units not in _UNIT_SYSTEMS:
-        raise ImucharError(f"units={units!r} is not known; use one of {sorted(_UNIT_SYSTEMS)}")
-    return _UNIT_SYSTEMS[units]
+    if units not in UNIT_SYSTEMS:
+        raise ImucharError(f"units={units!r} is not known; use one of {sorted(UNIT_SYSTEMS)}")
+    return UNIT_SYSTEMS[units]
 
 
-def _one_channel(result: AllanResult, channel) -> tuple[AllanResult, int | None]:
+def one_channel(result: AllanResult, channel) -> tuple[AllanResult, int | None]:
     if not isinstance(result, AllanResult):
         raise ImucharError(f"expected an AllanResult from allan_deviation, got {type(result).__name__}")
     if result.adev.ndim == 1:
@@ -336,7 +336,7 @@ def local_slopes(result: AllanResult, *, channel=None) -> tuple[np.ndarray, np.n
     (slope, slope_se) : tuple of numpy.ndarray
         Dimensionless, one per τ.
     """
-    one, _ = _one_channel(result, channel)
+    one, _ = one_channel(result, channel)
     return _local_slopes(one.tau_s, one.adev, one.edf)
 
 
@@ -388,7 +388,7 @@ def _term_label(symbol: str) -> str:
 # --------------------------------------------------------------------------- slope method
 
 
-def _subset(one: AllanResult, keep: np.ndarray) -> AllanResult:
+def subset(one: AllanResult, keep: np.ndarray) -> AllanResult:
     return AllanResult(
         tau_s=one.tau_s[keep], adev=one.adev[keep], lower=one.lower[keep], upper=one.upper[keep],
         n_terms=one.n_terms[keep], edf=one.edf[keep], fs_hz=one.fs_hz, confidence=one.confidence,
@@ -460,7 +460,7 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
         The 1-D result restricted to the analysed τ, and a note (None if
         nothing was dropped).
     """
-    one, _ = _one_channel(result, channel)
+    one, _ = one_channel(result, channel)
     tau = one.tau_s
     if tau_range_s is None:
         return one, None
@@ -481,7 +481,7 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
                     f"low-pass filter and decimation (correlated samples), which no IEEE 952 term produces; from there the "
                     f"−½ slope holds to within {OUTPUT_CHAIN_SLOPE_TOLERANCE:g} for a quarter decade"
                 )
-                return _subset(one, keep), note
+                return subset(one, keep), note
         falls_at_once = slope[0] <= -0.5 + SLOPE_TOLERANCE
         peak = int(np.argmax(one.adev[:n_reliable])) if n_reliable else 0
         # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points).
@@ -507,7 +507,7 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
         raise ImucharError(
             f"only {int(keep.sum())} τ points left in the analysed range ({note}); widen tau_range_s or use a denser grid"
         )
-    return _subset(one, keep), note
+    return subset(one, keep), note
 
 
 def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="auto") -> SlopeTerms:
@@ -564,7 +564,7 @@ def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="
     "Inertial Sensor Noise Analysis Using Allan Variance" (Navigation Toolbox example).
     """
     _, rate_unit, _, raw_units = _check_units(units)
-    full, index = _one_channel(result, channel)
+    full, index = one_channel(result, channel)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     tau, adev, lower, upper = one.tau_s, one.adev, one.lower, one.upper
     slope, slope_se = _local_slopes(tau, adev, one.edf)
@@ -649,7 +649,7 @@ def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="
 
 def _line_value(term: NoiseTerm, symbol: str, tau_s: float) -> float:
     """σ of a resolved term's own line at ``tau_s`` (rate unit)."""
-    return float(term.value) * math.sqrt(float(_SHAPES[symbol](np.array([tau_s]))[0]))
+    return float(term.value) * math.sqrt(float(SHAPES[symbol](np.array([tau_s]))[0]))
 
 
 def _widen_for_overlap(terms: dict, tau, adev, lower) -> dict:
@@ -693,7 +693,7 @@ def model_adev(terms: NoiseTerms, tau_s, *, symbols=TERM_NAMES) -> np.ndarray:
     total = np.zeros_like(tau_s)
     for symbol in symbols:
         coefficient = _coefficient(terms, symbol)
-        total += coefficient**2 * _SHAPES[symbol](tau_s)
+        total += coefficient**2 * SHAPES[symbol](tau_s)
     return np.sqrt(total)
 
 
@@ -775,13 +775,13 @@ def fit_noise_model(
     (github.com/nmayorov/allan-variance), ``params_from_avar``.
     """
     _, rate_unit, _, raw_units = _check_units(units)
-    full, index = _one_channel(result, channel)
+    full, index = one_channel(result, channel)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     chosen = tuple(dict.fromkeys(terms))
     if not chosen or any(symbol not in TERM_NAMES for symbol in chosen):
         raise ImucharError(f"terms={terms!r}: pick one or more of {TERM_NAMES}")
     tau, avar, edf = one.tau_s, one.avar, one.edf
-    design = np.column_stack([_SHAPES[symbol](tau) for symbol in chosen])
+    design = np.column_stack([SHAPES[symbol](tau) for symbol in chosen])
     rel_sd = np.sqrt(2.0 / np.maximum(edf, 1e-12))
 
     weights_avar = avar

@@ -12,13 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from imuchar_helpers.errors import ImucharError
-
-
-def _plain(x):
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
+from imuchar_helpers.terms import plain
 
 
 @dataclass(frozen=True)
@@ -33,10 +27,10 @@ class Resolution:
 
     def to_dict(self) -> dict:
         return {
-            "lsb": _plain(self.lsb),
+            "lsb": plain(self.lsb),
             "unit": self.unit,
             "levels": int(self.levels),
-            "noise_to_lsb": _plain(self.noise_to_lsb),
+            "noise_to_lsb": plain(self.noise_to_lsb),
             "warning": self.warning,
         }
 

@@ -119,9 +119,9 @@ def test_a_ramp_that_dominates_the_long_end_is_found_under_the_stricter_test(see
 
 def test_default_candidates_have_a_ramp_only_over_a_random_walk():
     """Marginality: R (τ² in σ²) never without K (τ) beneath it; 12 power-law sets × 0..2 GM = 36 models."""
-    from imuchar_helpers.analysis.noise_model import _parse_candidates
+    from imuchar_helpers.analysis.noise_model.selection import parse_candidates
 
-    specs = _parse_candidates(None, 2)
+    specs = parse_candidates(None, 2)
     assert len(specs) == 36 and len(set(specs)) == 36
     assert all("K" in terms for terms, _ in specs if "R" in terms)
     assert all("N" in terms for terms, _ in specs)
@@ -129,12 +129,13 @@ def test_default_candidates_have_a_ramp_only_over_a_random_walk():
 
 def test_points_under_two_degrees_of_freedom_are_not_fitted_but_get_residuals():
     """The last τ (EDF ≈ 1, near half the record) stays out of the fit; it still has a residual."""
-    from imuchar_helpers.analysis.noise_model import MIN_FIT_EDF, _thin
-    from imuchar_helpers.analysis.noise_terms import _one_channel, analysis_range
+    from imuchar_helpers.analysis.noise_model import MIN_FIT_EDF
+    from imuchar_helpers.analysis.noise_model.problem import thin_indices
+    from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel
 
     result, model = _fit(_rate(0.5, K=50.0 / 216000, seed=7))
-    one, _ = analysis_range(_one_channel(result, None)[0], tau_range_s="auto")
-    thin = _thin(one.tau_s)
+    one, _ = analysis_range(one_channel(result, None)[0], tau_range_s="auto")
+    thin = thin_indices(one.tau_s)
     fitted = int(np.sum(one.edf[thin] >= MIN_FIT_EDF))
     assert fitted < thin.size  # the grid reaches points with EDF < 2
     n_par = len(model.terms) + 2 * len(model.gauss_markov)
@@ -313,10 +314,10 @@ def test_an_unconstrained_interval_is_unbounded_not_an_overflow():
     """A Gauss-Markov τc the curve does not constrain has a log-scale spread beyond a float's range: its bound is inf (null in JSON)."""
     import math
 
-    from imuchar_helpers.analysis import noise_model
+    from imuchar_helpers.analysis.noise_model.intervals import exp_or_inf
 
-    assert noise_model._exp(1.0) == math.e
-    assert noise_model._exp(800.0) == math.inf and 5.0 * noise_model._exp(-800.0) == 0.0
+    assert exp_or_inf(1.0) == math.e
+    assert exp_or_inf(800.0) == math.inf and 5.0 * exp_or_inf(-800.0) == 0.0
 
 
 def test_precision_limit_bounds_the_estimators_spread_and_grows_with_the_floor():

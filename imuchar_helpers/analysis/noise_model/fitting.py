@@ -1,0 +1,112 @@
+"""Fit and select one channel's noise model: pilot, score every candidate, refit the best, bound it to the curve.
+
+``docs/methods/noise-model.md`` describes each step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from imuchar_helpers.analysis.allan import AllanResult
+from imuchar_helpers.analysis.noise_model.intervals import final_fit, gauss_markov_terms, power_law_terms, white_level
+from imuchar_helpers.analysis.noise_model.limits import clip_to_curve, fitted_range, white_level_shape, with_trust
+from imuchar_helpers.analysis.noise_model.problem import fit_problems
+from imuchar_helpers.analysis.noise_model.quality import quality_on_range
+from imuchar_helpers.analysis.noise_model.results import CandidateFit, NoiseModel, term_units
+from imuchar_helpers.analysis.noise_model.selection import (candidate_name, common_covariance, parse_candidates,
+                                                            score_candidates)
+from imuchar_helpers.analysis.noise_model.views import selection_sentence
+from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel
+from imuchar_helpers.errors import ImucharError, positive_number
+
+
+def fit_selected_model(
+    result: AllanResult,
+    *,
+    fs: float,
+    candidates=None,
+    max_gauss_markov: int = 2,
+    rate_unit: str = "deg/s",
+    tau_range_s="auto",
+) -> NoiseModel:
+    """Fit and select the noise model of one channel's Allan curve (see the module docstring).
+
+    Parameters
+    ----------
+    result : AllanResult
+        One channel's Allan deviation (``allan_deviation`` of a 1-D rate, or
+        ``result.channel(i)``), overlapping estimator; any τ grid ("dense" is
+        what the chapter uses).
+    fs : float
+        Sampling rate of the rate data, Hz.
+    candidates : sequence of str or of term tuples, optional
+        Models to try, e.g. ``["N+B+K", "N+K+GM", "N+K+GM+GM"]``. Default:
+        N plus every subset of {Q, B, K, R} that has K wherever it has R,
+        each with 0..``max_gauss_markov`` Gauss-Markov processes (36 models
+        for 2).
+    max_gauss_markov : int, default 2
+        Most Gauss-Markov processes in a candidate (0 to 3). Three are allowed on request: by default two, since
+        a sum of three slow processes can mimic a flicker floor (one 5 h validation record in ten took
+        N+K+GM1+GM2+GM3 for N+B+K), and on the real ADIS16405 units no axis selected more than two.
+    rate_unit : str, default "deg/s"
+        Unit of the rate the ADEV was computed from ("deg/s", "rad/s",
+        "m/s²"); only names the term units (Q in U·s, N in U·√s, ...).
+    tau_range_s : "auto", None or (low, high)
+        τ range fitted (:func:`imuchar_helpers.analysis.noise_terms.analysis_range`;
+        "auto" leaves out a leading filter hump, which no term models).
+
+    Returns
+    -------
+    NoiseModel
+
+    Raises
+    ------
+    ImucharError
+        Not an AllanResult, several channels, fewer than 3 τ points, a bad
+        candidate or ``max_gauss_markov`` outside 0..3.
+    """
+    fs = positive_number(fs, "fit_selected_model: fs [Hz]")
+    if isinstance(result, AllanResult) and result.adev.ndim != 1:
+        raise ImucharError(
+            f"fit_selected_model: the Allan result has {result.n_channels} channels; pass result.channel(i)"
+        )
+    if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 3):
+        raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1, 2 or 3, got {max_gauss_markov!r}")
+    full, _ = one_channel(result, None)
+    one, range_note = analysis_range(full, tau_range_s=tau_range_s)
+    specs = parse_candidates(candidates, int(max_gauss_markov))
+    problem, every = fit_problems(one, fs)
+    units = term_units(rate_unit)
+    common = common_covariance(problem, int(max_gauss_markov))
+    scored = score_candidates(problem, specs, common)
+    best_index = int(np.argmin([s[0] for s in scored]))
+    _, fit, terms, n_gm, k = scored[best_index]
+    final = final_fit(problem, fit, terms, n_gm, one.confidence)
+    tau0 = 1.0 / fs
+    model_terms = power_law_terms(final, terms, units)
+    gm_terms, filter_terms, short = gauss_markov_terms(final, len(terms), n_gm, units, tau0, float(one.tau_s[0]))
+    white_fitted = None
+    if short:
+        white_fitted, model_terms["N"] = white_level(final, terms, n_gm, short, units, tau0)
+    quality = quality_on_range(full, one, every, final.fit, final.chi2, final.dof)
+    candidate_fits = tuple(
+        CandidateFit(candidate_name(t, g), t, g, kk, float(f.chi2), float(crit), i == best_index)
+        for i, (crit, f, t, g, kk) in enumerate(scored)
+    )
+    dropped = len(model_terms) < len(terms) or len(gm_terms) + len(filter_terms) < n_gm
+    selected_by = selection_sentence(candidate_fits, problem.tau.size, dropped=dropped, range_note=range_note)
+    fitted_one = fitted_range(one)
+    shape = white_level_shape(fitted_one, model_terms, filter_terms, white_fitted, tau0)
+    model_terms, gm_terms, clipped = clip_to_curve(fitted_one, model_terms, gm_terms, shape)
+    draft = NoiseModel(
+        terms=model_terms,
+        gauss_markov=tuple(sorted(gm_terms, key=lambda g: g.tau_c_s)),
+        output_filter=tuple(sorted(filter_terms, key=lambda g: g.tau_c_s)),
+        white_fitted=white_fitted,
+        fit_quality=quality,
+        candidates=candidate_fits,
+        selected_by=selected_by,
+        tau_range_s=(float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1])),
+        rate_unit=rate_unit,
+    )
+    return with_trust(draft, fitted_one, quality, problem.discrepancy, clipped, shape)
