@@ -14,7 +14,7 @@ Layout of the document (optional parts in brackets)::
     [timing] [sample_rate_hz] [input_warnings] [spikes]
     [devices.<device>.<sensor: gyro|accel>.<axis: x|y|z>]   one to three axes
         bias_deg_s | bias_m_s2, std_deg_s | std_m_s2, spikes,
-        <term key>: TermMetric ...            (the published noise terms)
+        <term key>: Term ...                  (the published noise terms, imuchar_helpers.terms)
         [fit.<term key>] [slope.<term key>]   (the other estimators' terms)
         [noise_model] [resolution] [overbound] (the selected noise model, issue 10)
         [disagreements]                       (where the estimators disagree, in words)
@@ -27,11 +27,11 @@ needs it, a field here; ``tests/test_metrics.py`` validates every built
 
 Examples
 --------
->>> term = TermMetric.from_json({"value": 0.157, "lower": 0.156, "upper": 0.158,
-...                              "unit": "deg/√h", "method": "slope", "reason": None})
+>>> term = Term.from_json({"value": 0.157, "lower": 0.156, "upper": 0.158,
+...                        "unit": "deg/√h", "method": "slope", "reason": None})
 >>> term.resolved, term.to_json()["unit"]
 (True, 'deg/√h')
->>> TermMetric.from_json({"value": None, "upper": 17.4, "reason": "no +½ region"}).resolved
+>>> Term.from_json({"value": None, "upper": 17.4, "reason": "no +½ region"}).resolved
 False
 """
 
@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.terms import Term, TermSet
 
 #: The version of the metrics format, written into every metrics file. Raise it when a
 #: key changes meaning or shape (adding an optional key does not need a new version).
@@ -56,7 +57,7 @@ SCHEMA_PATH = Path(__file__).resolve().parent / "data" / "metrics.schema.json"
 #: The per-axis bias and std keys of each sensor (the readers' units: deg/s and m/s²).
 BIAS_KEYS = {"gyro": "bias_deg_s", "accel": "bias_m_s2"}
 STD_KEYS = {"gyro": "std_deg_s", "accel": "std_m_s2"}
-#: Per-axis keys that are not noise terms; every other object on an axis is a :class:`TermMetric`.
+#: Per-axis keys that are not noise terms; every other object on an axis is a :class:`~imuchar_helpers.terms.Term`.
 _AXIS_FIELDS = ("spikes", "disagreements", "fit", "slope", "noise_model", "resolution", "overbound")
 _FIX = "rebuild the run (make report); a new key is described in imuchar_helpers/data/metrics.schema.json"
 
@@ -164,47 +165,8 @@ def _dropping_none(obj: Mapping) -> dict:
     return {k: v for k, v in obj.items() if v is not None}
 
 
-@dataclass(frozen=True)
-class TermMetric:
-    """One noise term as published: the estimate with its confidence bounds, or the reason there is none.
-
-    Attributes
-    ----------
-    value : float or None
-        The estimate in ``unit``; None when the data do not resolve the term.
-    lower, upper : float or None
-        Confidence bounds (an unresolved term may still carry an ``upper`` bound).
-    unit : str or None
-        The unit, also carried by the metrics key (``arw_deg_rt_hr`` is deg/√h).
-    method : str or None
-        How the term was estimated (slope line, weighted fit, selected model).
-    reason : str or None
-        Why ``value`` is None (or a caveat on it).
-    """
-
-    value: float | None
-    lower: float | None = None
-    upper: float | None = None
-    unit: str | None = None
-    method: str | None = None
-    reason: str | None = None
-    #: The keys the JSON object had (so :meth:`to_json` writes back what it read); all of them by default.
-    keys: tuple = field(default=("value", "lower", "upper", "unit", "method", "reason"), repr=False, compare=False)
-
-    @property
-    def resolved(self) -> bool:
-        return self.value is not None
-
-    @classmethod
-    def from_json(cls, obj: Mapping) -> TermMetric:
-        return cls(**_known(cls, obj), keys=tuple(obj))
-
-    def to_json(self) -> dict:
-        return {key: getattr(self, key) for key in self.keys}
-
-
-def _terms(obj: Mapping | None) -> dict[str, TermMetric]:
-    return {key: TermMetric.from_json(value) for key, value in (obj or {}).items()}
+def _terms(obj: Mapping | None) -> TermSet:
+    return TermSet.from_json(obj)
 
 
 @dataclass(frozen=True)
@@ -215,7 +177,7 @@ class NoiseModelMetric:
     ``fit_quality`` and ``candidates`` are kept as written (see the schema).
     """
 
-    terms: Mapping[str, TermMetric]
+    terms: Mapping[str, Term]
     gauss_markov: tuple = ()
     fit_quality: Mapping | None = None
     candidates: tuple = ()
@@ -273,16 +235,16 @@ class AxisMetrics:
     sensor: str
     bias: float | None = None
     std: float | None = None
-    terms: Mapping[str, TermMetric] = field(default_factory=dict)
-    fit: Mapping[str, TermMetric] = field(default_factory=dict)
-    slope: Mapping[str, TermMetric] = field(default_factory=dict)
+    terms: Mapping[str, Term] = field(default_factory=dict)
+    fit: Mapping[str, Term] = field(default_factory=dict)
+    slope: Mapping[str, Term] = field(default_factory=dict)
     spikes: int | None = None
     disagreements: tuple[str, ...] | None = None
     noise_model: NoiseModelMetric | None = None
     resolution: Mapping | None = None
     overbound: Mapping | None = None
 
-    def term(self, key: str) -> TermMetric | None:
+    def term(self, key: str) -> Term | None:
         """The published term ``key`` (e.g. ``"arw_deg_rt_hr"``), or None when no chapter wrote it."""
         return self.terms.get(key)
 

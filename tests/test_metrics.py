@@ -33,7 +33,8 @@ from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
 from imuchar_helpers.io.reading import read_run
-from imuchar_helpers.metrics import FORMAT_VERSION, RunMetrics, TermMetric, read_metrics, schema, validate
+from imuchar_helpers.metrics import FORMAT_VERSION, RunMetrics, read_metrics, schema, validate
+from imuchar_helpers.terms import Term
 
 
 def test_the_schema_is_valid_json_schema_and_pins_the_version():
@@ -126,7 +127,7 @@ def test_the_issue_10_structures_are_allowed():
     metrics = RunMetrics.from_json(document, partial=True)
     x = metrics.axis("imu", "gyro", "x")
     assert x.noise_model.adequate is True and x.noise_model.terms["K"].resolved is False and x.noise_model.distrust == ("K",)
-    assert x.resolution["levels"] == 18 and x.slope["arw_deg_rt_hr"] == TermMetric.from_json(TERM)
+    assert x.resolution["levels"] == 18 and x.slope["arw_deg_rt_hr"] == Term.from_json(TERM)
     assert x.disagreements[0].startswith("the slope method's") and x.overbound["inflation"]["N"] == 1.12
     assert metrics.to_json() == document
     bad = copy.deepcopy(document)

@@ -17,7 +17,8 @@ from imuchar_helpers.units import AXES
 from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.io.manifest import Run
 from imuchar_helpers.io.published import published, replica_white_arw_deg_rt_hr
-from imuchar_helpers.metrics import AxisMetrics, RunMetrics, TermMetric, read_metrics
+from imuchar_helpers.metrics import AxisMetrics, RunMetrics, read_metrics
+from imuchar_helpers.terms import Term
 
 DASH = NO_VALUE
 #: Joins lines within one table cell; the HTML writer turns it into <br>.
@@ -81,7 +82,7 @@ def withdrawn_note(metrics: RunMetrics) -> str:
     return "; ".join(notes)
 
 
-def _term_text(term: TermMetric | None) -> str:
+def _term_text(term: Term | None) -> str:
     if term is None:
         return DASH
     if term.value is None:

@@ -17,8 +17,9 @@ import scipy.signal
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.analysis.noise_limits import BAND_TOLERANCE, curve_limits
-from imuchar_helpers.analysis.noise_model import ModelTerm, NoiseModel, fit_selected_model, overbound
+from imuchar_helpers.analysis.noise_model import NoiseModel, fit_selected_model, overbound
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
+from imuchar_helpers.terms import Term, TermSet
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 DEG_H = 1.0 / 3600.0
@@ -73,7 +74,7 @@ def test_overbound_is_well_scaled_when_one_term_is_1e9_of_another():
     result = _one(rate)
     model = fit_selected_model(result, fs=100.0, candidates=["N"])
     n = model.terms["N"].value
-    tiny = NoiseModel({"N": model.terms["N"], "K": ModelTerm(1e-9 * n, 1e-9 * n, 1e-9 * n, "deg/s/√s")}, (),
+    tiny = NoiseModel(TermSet({"N": model.terms["N"], "K": Term(1e-9 * n, 1e-9 * n, 1e-9 * n, "deg/s/√s")}), (),
                       model.fit_quality, model.candidates, model.selected_by, model.tau_range_s)
     bound = overbound(result, tiny)
     assert 1.0 <= bound.inflation["N"] < 3.0

@@ -22,8 +22,7 @@ from imuchar_helpers.analysis.noise_model.methods import REAL_PARTS_PATH, VALIDA
 from imuchar_helpers.analysis.noise_model.problem import (DISCREPANCY_CHI2_RATIO, FIT_POINTS_PER_DECADE,
                                                           GM_TAU_C_MAX_SHARE, GM_TAU_C_MIN_SHARE, MIN_FIT_EDF)
 from imuchar_helpers.analysis.noise_model.quality import ADEQUATE_P_VALUE, MISFIT_Z, residuals_on
-from imuchar_helpers.analysis.noise_model.results import (CandidateFit, FitQuality, GaussMarkovTerm, ModelTerm,
-                                                          NoiseModel, Overbound)
+from imuchar_helpers.analysis.noise_model.results import CandidateFit, FitQuality, NoiseModel, Overbound
 from imuchar_helpers.analysis.noise_model.selection import RAMP_PENALTY, TAU_C_PENALTY, VARIANCE_PENALTY
 from imuchar_helpers.analysis.noise_shapes import ar1_white_level, gauss_markov_avar, precision_limit
 from imuchar_helpers.analysis.resolution import NOISE_LSB_WARNING, Resolution, detect_resolution
@@ -32,7 +31,7 @@ __all__ = [
     "ADEQUATE_P_VALUE", "DISCREPANCY_CHI2_RATIO", "EXACT_LAW_MAX_RATIO", "FIT_POINTS_PER_DECADE", "GM_TAU_C_MAX_SHARE",
     "GM_TAU_C_MIN_SHARE", "MEAN_CORRECTION_MAX_SD", "MIN_FIT_EDF", "MISFIT_Z", "NOISE_LSB_WARNING", "N_RATIO_POWER",
     "RAMP_PENALTY", "REAL_PARTS_PATH", "TAU_C_PENALTY", "VALIDATION_PATH", "VARIANCE_PENALTY",
-    "CandidateFit", "FitQuality", "GaussMarkovTerm", "ModelTerm", "NoiseModel", "Overbound", "Resolution",
+    "CandidateFit", "FitQuality", "NoiseModel", "Overbound", "Resolution",
     "ar1_white_level", "detect_resolution", "fit_selected_model", "gauss_markov_avar", "methods_note", "overbound",
     "precision_limit", "residuals_on",
 ]

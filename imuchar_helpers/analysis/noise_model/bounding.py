@@ -8,10 +8,11 @@ import numpy as np
 import scipy.optimize
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_model.results import GaussMarkovTerm, ModelTerm, NoiseModel, Overbound, term_units
+from imuchar_helpers.analysis.noise_model.results import NoiseModel, Overbound, term_units
 from imuchar_helpers.analysis.noise_shapes import gm_shape
 from imuchar_helpers.analysis.noise_terms import SHAPES, one_channel
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.terms import Term, TermSet
 
 
 def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
@@ -47,7 +48,7 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
             model.terms["K"].value ** 2 if "K" in model.terms else 0.0]
     shapes = [SHAPES["N"](tau), SHAPES["K"](tau)]
     for gm in model.gauss_markov:
-        base.append(gm.sigma**2)
+        base.append(gm.value**2)
         shapes.append(gm_shape(tau, gm.tau_c_s))
     a = np.column_stack(shapes) / target[:, None]  # relative to the bound: a @ v ≥ 1
     # Each column rescaled by its own size (the variance at which it alone reaches the bound somewhere), so that
@@ -71,15 +72,17 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
     for name, value, b in zip(names[:2], v[:2], base[:2]):
         if value <= 0:
             continue
-        terms[name] = ModelTerm(math.sqrt(value), math.sqrt(value), math.sqrt(value), units[name])
+        terms[name] = Term(math.sqrt(value), math.sqrt(value), math.sqrt(value), units[name])
         inflation[name] = math.sqrt(value / b) if b > 0 else math.inf
     gms = []
     for k, gm in enumerate(model.gauss_markov):
         value = v[2 + k]
         sigma = math.sqrt(value)
-        gms.append(GaussMarkovTerm(sigma, sigma, sigma, gm.tau_c_s, gm.tau_c_s, gm.tau_c_s, gm.unit))
-        inflation[f"GM{k + 1}"] = sigma / gm.sigma
+        gms.append(Term(sigma, sigma, sigma, gm.unit, tau_c_s=gm.tau_c_s, tau_c_lower_s=gm.tau_c_s,
+                        tau_c_upper_s=gm.tau_c_s))
+        inflation[f"GM{k + 1}"] = sigma / gm.value
     ob_adev = np.sqrt(np.maximum(a @ v, 0.0) * target)
     tightness = float(np.max(ob_adev / np.sqrt(target)))
-    return Overbound(terms, tuple(gms), inflation, (float(tau[0]), float(tau[-1])), full.confidence, model.rate_unit,
-                     tightness)
+    tau_range_s = (float(tau[0]), float(tau[-1]))
+    return Overbound(TermSet(terms, "overbound", model.rate_unit, tau_range_s), tuple(gms), inflation, tau_range_s,
+                     full.confidence, model.rate_unit, tightness)

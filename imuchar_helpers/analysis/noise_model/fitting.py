@@ -18,6 +18,7 @@ from imuchar_helpers.analysis.noise_model.selection import (candidate_name, comm
 from imuchar_helpers.analysis.noise_model.views import selection_sentence
 from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel
 from imuchar_helpers.errors import ImucharError, positive_number
+from imuchar_helpers.terms import TermSet
 
 
 def fit_selected_model(
@@ -98,15 +99,16 @@ def fit_selected_model(
     fitted_one = fitted_range(one)
     shape = white_level_shape(fitted_one, model_terms, filter_terms, white_fitted, tau0)
     model_terms, gm_terms, clipped = clip_to_curve(fitted_one, model_terms, gm_terms, shape)
+    tau_range_s = (float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1]))
     draft = NoiseModel(
-        terms=model_terms,
+        terms=TermSet(model_terms, "selected model", rate_unit, tau_range_s, candidate_name(terms, n_gm)),
         gauss_markov=tuple(sorted(gm_terms, key=lambda g: g.tau_c_s)),
         output_filter=tuple(sorted(filter_terms, key=lambda g: g.tau_c_s)),
         white_fitted=white_fitted,
         fit_quality=quality,
         candidates=candidate_fits,
         selected_by=selected_by,
-        tau_range_s=(float(fitted_one.tau_s[0]), float(fitted_one.tau_s[-1])),
+        tau_range_s=tau_range_s,
         rate_unit=rate_unit,
     )
     return with_trust(draft, fitted_one, quality, problem.discrepancy, clipped, shape)

@@ -14,8 +14,8 @@ import scipy.stats
 
 from imuchar_helpers.analysis.noise_model.covariance import Covariance, whitener
 from imuchar_helpers.analysis.noise_model.problem import Fit, Problem, nonzero_fit
-from imuchar_helpers.analysis.noise_model.results import GaussMarkovTerm, ModelTerm
 from imuchar_helpers.analysis.noise_shapes import ar1_white_level
+from imuchar_helpers.terms import Term
 
 #: IRLS rounds: covariance from the model, refit.
 _ROUNDS = 3
@@ -77,7 +77,7 @@ def final_fit(problem: Problem, fit: Fit, terms: tuple, n_gm: int, confidence: f
     return FinalFit(fit, cov, chi2, dof, param_cov, sd, z)
 
 
-def power_law_terms(final: FinalFit, terms: tuple, units: dict) -> dict[str, ModelTerm]:
+def power_law_terms(final: FinalFit, terms: tuple, units: dict) -> dict[str, Term]:
     """The selected IEEE 952 coefficients (those not at their floor) with their intervals, by symbol."""
     fit, sd, z = final.fit, final.sd, final.z
     model_terms = {}
@@ -86,8 +86,8 @@ def power_law_terms(final: FinalFit, terms: tuple, units: dict) -> dict[str, Mod
             continue
         median = math.sqrt(fit.coefficients[name])
         half = 0.5 * z * sd[j]
-        model_terms[name] = ModelTerm(median * mean_factor(0.5 * sd[j]), median * exp_or_inf(-half),
-                                      median * exp_or_inf(half), units[name])
+        model_terms[name] = Term(median * mean_factor(0.5 * sd[j]), median * exp_or_inf(-half),
+                                 median * exp_or_inf(half), units[name])
     return model_terms
 
 
@@ -108,9 +108,9 @@ def gauss_markov_terms(final: FinalFit, n_t: int, n_gm: int, units: dict, tau0: 
         is_filter = tau_c <= first_tau * (1 + 1e-9)
         factor_s, factor_t = ((1.0, 1.0) if is_filter
                               else (mean_factor(0.5 * sd[n_t + g]), mean_factor(sd[n_t + n_gm + g])))
-        term = GaussMarkovTerm(sigma * factor_s, sigma * exp_or_inf(-half), sigma * exp_or_inf(half),
-                               tau_c * factor_t, tau_c * exp_or_inf(-spread), tau_c * exp_or_inf(spread), units["B"],
-                               tau0)
+        term = Term(sigma * factor_s, sigma * exp_or_inf(-half), sigma * exp_or_inf(half), units["B"],
+                    tau_c_s=tau_c * factor_t, tau_c_lower_s=tau_c * exp_or_inf(-spread),
+                    tau_c_upper_s=tau_c * exp_or_inf(spread), tau0_s=tau0)
         (filter_terms if is_filter else gm_terms).append(term)
         if is_filter:
             short.append(g)
@@ -118,7 +118,7 @@ def gauss_markov_terms(final: FinalFit, n_t: int, n_gm: int, units: dict, tau0: 
 
 
 def white_level(final: FinalFit, terms: tuple, n_gm: int, short: list, units: dict,
-                tau0: float) -> tuple[float, ModelTerm]:
+                tau0: float) -> tuple[float, Term]:
     """``(white_fitted, N)``: the plain white N and the white level where the −½ slope holds, with its interval.
 
     The level is the plain white N² plus each band-limited white's s²·τ0(1+φ)/(1−φ); its interval by the delta
@@ -146,5 +146,5 @@ def white_level(final: FinalFit, terms: tuple, n_gm: int, short: list, units: di
     grad /= level
     sd_level = math.sqrt(max(float(grad @ param_cov @ grad), 0.0))
     median, half = math.sqrt(level), 0.5 * z * sd_level
-    return white_fitted, ModelTerm(median * mean_factor(0.5 * sd_level), median * exp_or_inf(-half),
-                                   median * exp_or_inf(half), units["N"])
+    return white_fitted, Term(median * mean_factor(0.5 * sd_level), median * exp_or_inf(-half),
+                              median * exp_or_inf(half), units["N"])

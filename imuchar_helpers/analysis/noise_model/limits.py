@@ -15,9 +15,10 @@ from imuchar_helpers.analysis import noise_limits
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_model.problem import MIN_FIT_EDF
 from imuchar_helpers.analysis.noise_model.quality import ADEQUATE_P_VALUE
-from imuchar_helpers.analysis.noise_model.results import FitQuality, ModelTerm, NoiseModel
+from imuchar_helpers.analysis.noise_model.results import FitQuality, NoiseModel, gm_avar
 from imuchar_helpers.analysis.noise_shapes import ar1_white_level, gm_shape
 from imuchar_helpers.analysis.noise_terms import subset
+from imuchar_helpers.terms import Term
 
 
 def fitted_range(one: AllanResult) -> AllanResult:
@@ -32,9 +33,9 @@ def white_level_shape(fitted_one: AllanResult, model_terms: dict, filter_terms: 
     """σ²/N² of the white level with the output filter's band-limited white on ``fitted_one``'s τ (None without)."""
     if filter_terms and model_terms.get("N") is not None and model_terms["N"].value > 0:
         level = math.sqrt(sum(
-            [(white_fitted or 0.0) ** 2] + [gm.sigma**2 * ar1_white_level(gm.tau_c_s, tau0) for gm in filter_terms]))
+            [(white_fitted or 0.0) ** 2] + [gm.value**2 * ar1_white_level(gm.tau_c_s, tau0) for gm in filter_terms]))
         return ((white_fitted or 0.0) ** 2 / fitted_one.tau_s
-                       + sum(gm.avar(fitted_one.tau_s) for gm in filter_terms)) / level**2
+                       + sum(gm_avar(gm, fitted_one.tau_s) for gm in filter_terms)) / level**2
     return None
 
 
@@ -45,14 +46,14 @@ def clip_to_curve(fitted: AllanResult, model_terms: dict, gm_terms: list,
     clipped, out = [], {}
     for name, term in model_terms.items():
         value, lower, upper, hit = noise_limits.clip_term(term.value, term.lower, term.upper, limits[name])
-        out[name] = ModelTerm(value, lower, upper, term.unit)
+        out[name] = Term(value, lower, upper, term.unit)
         if hit:
             clipped.append(name)
     gms = []
     for k, gm in enumerate(gm_terms, start=1):
         limit = noise_limits.gm_sigma_limit(fitted, gm_shape(fitted.tau_s, gm.tau_c_s, gm.tau0_s))
-        value, lower, upper, hit = noise_limits.clip_term(gm.sigma, gm.sigma_lower, gm.sigma_upper, limit)
-        gms.append(dataclasses.replace(gm, sigma=value, sigma_lower=lower, sigma_upper=upper))
+        value, lower, upper, hit = noise_limits.clip_term(gm.value, gm.lower, gm.upper, limit)
+        gms.append(dataclasses.replace(gm, value=value, lower=lower, upper=upper))
         if hit:
             clipped.append(f"GM{k}")
     return out, gms, clipped

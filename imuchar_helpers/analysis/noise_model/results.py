@@ -13,47 +13,12 @@ import numpy as np
 
 from imuchar_helpers.analysis.noise_shapes import gm_shape
 from imuchar_helpers.analysis.noise_terms import SHAPES, TERM_NAMES, UNIT_SYSTEMS
-from imuchar_helpers.terms import plain
+from imuchar_helpers.terms import Term, TermSet, plain
 
 
-@dataclass(frozen=True)
-class ModelTerm:
-    """One IEEE 952 coefficient of the selected model with its 68 % interval (``unit``)."""
-
-    value: float
-    lower: float
-    upper: float
-    unit: str
-
-    def to_dict(self) -> dict:
-        return {"value": plain(self.value), "lower": plain(self.lower), "upper": plain(self.upper), "unit": self.unit}
-
-
-@dataclass(frozen=True)
-class GaussMarkovTerm:
-    """A first-order Gauss-Markov process: stationary σ (``unit``) and correlation time τc (s), with intervals."""
-
-    sigma: float
-    sigma_lower: float
-    sigma_upper: float
-    tau_c_s: float
-    tau_c_lower_s: float
-    tau_c_upper_s: float
-    unit: str
-    tau0_s: float | None = None  # the sample interval of the sampled (AR(1)) form; None: continuous time
-
-    def avar(self, tau_s) -> np.ndarray:
-        """Its Allan variance at ``tau_s`` (the sampled AR(1) form where ``tau0_s`` is set)."""
-        return float(self.sigma) ** 2 * gm_shape(np.asarray(tau_s, dtype=float), float(self.tau_c_s), self.tau0_s)
-
-    def to_dict(self) -> dict:
-        return {
-            "sigma": plain(self.sigma),
-            "tau_c_s": plain(self.tau_c_s),
-            "unit": self.unit,
-            "lower": {"sigma": plain(self.sigma_lower), "tau_c_s": plain(self.tau_c_lower_s)},
-            "upper": {"sigma": plain(self.sigma_upper), "tau_c_s": plain(self.tau_c_upper_s)},
-        }
+def gm_avar(term: Term, tau_s) -> np.ndarray:
+    """A Gauss-Markov term's Allan variance at ``tau_s`` (the sampled AR(1) form where ``tau0_s`` is set)."""
+    return float(term.value) ** 2 * gm_shape(np.asarray(tau_s, dtype=float), float(term.tau_c_s), term.tau0_s)
 
 
 @dataclass(frozen=True)
@@ -111,12 +76,13 @@ class NoiseModel:
 
     Attributes
     ----------
-    terms : Mapping[str, ModelTerm]
-        The selected model's IEEE 952 coefficients, keyed "Q", "N", "B", "K",
+    terms : TermSet
+        The selected model's IEEE 952 coefficients (:class:`~imuchar_helpers.terms.Term`, by symbol; the set's
+        ``name`` is the selected candidate's), keyed "Q", "N", "B", "K",
         "R" (only those in it), in the ADEV's unit system (Q in U·s, N in U·√s,
         B in U, K in U/√s, R in U/s for a rate unit U).
-    gauss_markov : tuple of GaussMarkovTerm
-        Its Gauss-Markov processes, by increasing τc.
+    gauss_markov : tuple of Term
+        Its Gauss-Markov processes (terms with a correlation time ``tau_c_s``), by increasing τc.
     fit_quality : FitQuality
     candidates : tuple of CandidateFit
         Every model tried, with its χ² and selection criterion.
@@ -126,7 +92,7 @@ class NoiseModel:
         τ range fitted, s.
     """
 
-    terms: Mapping[str, ModelTerm]
+    terms: TermSet
     gauss_markov: tuple
     fit_quality: FitQuality
     candidates: tuple
@@ -149,9 +115,9 @@ class NoiseModel:
         if getattr(self, "output_filter", ()) and "N" in out:
             out["N"] = np.sqrt((self.white_fitted or 0.0) ** 2 * SHAPES["N"](tau))
         for k, gm in enumerate(self.gauss_markov, start=1):
-            out[f"GM{k}"] = np.sqrt(gm.avar(tau))
+            out[f"GM{k}"] = np.sqrt(gm_avar(gm, tau))
         for k, gm in enumerate(getattr(self, "output_filter", ()), start=1):
-            out[f"LP{k}"] = np.sqrt(gm.avar(tau))
+            out[f"LP{k}"] = np.sqrt(gm_avar(gm, tau))
         return out
 
     def adev(self, tau) -> np.ndarray:
@@ -162,13 +128,13 @@ class NoiseModel:
     def to_metrics(self) -> dict:
         """The ``noise_model`` object of metrics.json (plain JSON types)."""
         return {
-            "terms": {name: term.to_dict() for name, term in self.terms.items()},
-            "gauss_markov": [gm.to_dict() for gm in self.gauss_markov],
+            "terms": self.terms.to_json(),
+            "gauss_markov": [gm.to_json() for gm in self.gauss_markov],
             "fit_quality": self.fit_quality.to_dict(),
             "candidates": [c.to_dict() for c in self.candidates],
             "selected_by": self.selected_by,
             "tau_range_s": [plain(self.tau_range_s[0]), plain(self.tau_range_s[1])],
-            "output_filter": [gm.to_dict() for gm in self.output_filter],
+            "output_filter": [gm.to_json() for gm in self.output_filter],
             **({"trust": self.trust.to_dict()} if self.trust is not None else {}),
         }
 
@@ -179,9 +145,9 @@ class Overbound:
 
     Attributes
     ----------
-    terms : Mapping[str, ModelTerm]
+    terms : TermSet
         "N" and "K" of the overbound (``value`` = ``lower`` = ``upper``).
-    gauss_markov : tuple of GaussMarkovTerm
+    gauss_markov : tuple of Term
         The selected GM processes with inflated σ (same τc).
     inflation : Mapping[str, float]
         Overbound / best-fit coefficient per term ("N", "K", "GM1", ...): ≥ 1;
@@ -192,7 +158,7 @@ class Overbound:
         Level of the upper bound it lies above (the ADEV result's).
     """
 
-    terms: Mapping[str, ModelTerm]
+    terms: TermSet
     gauss_markov: tuple
     inflation: Mapping[str, float]
     tau_range_s: tuple
@@ -211,8 +177,8 @@ class Overbound:
     def to_metrics(self) -> dict:
         """``{"terms", "gauss_markov", "inflation", "tau_range_s", "confidence"}`` (plain JSON types)."""
         return {
-            "terms": {name: term.to_dict() for name, term in self.terms.items()},
-            "gauss_markov": [gm.to_dict() for gm in self.gauss_markov],
+            "terms": self.terms.to_json(),
+            "gauss_markov": [gm.to_json() for gm in self.gauss_markov],
             "inflation": {name: plain(v) if math.isfinite(v) else None for name, v in self.inflation.items()},
             "tau_range_s": [plain(self.tau_range_s[0]), plain(self.tau_range_s[1])],
             "confidence": float(self.confidence),

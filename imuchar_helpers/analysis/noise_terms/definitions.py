@@ -12,6 +12,7 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult, chi2_bounds
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.terms import plain
 from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2
 
 #: What a table shows where there is no value at all.
@@ -102,14 +103,11 @@ class NoiseTerm:
         def scale(x):
             return None if x is None else float(x) * factor
 
-        return NoiseTerm(scale(self.value), scale(self.lower), scale(self.upper), unit, self.method, self.reason, self.tau_s)
+        return NoiseTerm(scale(self.value), scale(self.lower), scale(self.upper), unit, self.method, self.reason,
+                         self.tau_s)
 
     def to_dict(self) -> dict:
-        """The metrics.json object (:class:`imuchar_helpers.metrics.TermMetric`): value, bounds, unit, method, reason."""
-
-        def plain(x):
-            return None if x is None or not math.isfinite(float(x)) else float(x)
-
+        """The metrics.json object (:class:`imuchar_helpers.terms.Term`): value, bounds, unit, method, reason."""
         return {
             "value": plain(self.value),
             "lower": plain(self.lower),

@@ -88,7 +88,8 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
                     f"τ < {tau[edge]:.4g} s left out: there σ lies below the white-noise line through "
                     f"τ = {tau[edge]:.4g} s ({100 * below:.0f} % at τ = {tau[0]:.3g} s) and falls slower than τ^−½, "
                     f"the mark of the sensor's own low-pass filter and decimation (correlated samples), which no "
-                    f"IEEE 952 term produces; from there the −½ slope holds to within {OUTPUT_CHAIN_SLOPE_TOLERANCE:g} for a quarter decade"
+                    f"IEEE 952 term produces; from there the −½ slope holds to within "
+                    f"{OUTPUT_CHAIN_SLOPE_TOLERANCE:g} for a quarter decade"
                 )
                 return subset(one, keep), note
         falls_at_once = slope[0] <= -0.5 + SLOPE_TOLERANCE
