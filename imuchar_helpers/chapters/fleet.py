@@ -22,7 +22,8 @@ from imuchar_helpers.fleet_metrics import FLEET_FORMAT_VERSION, check_fleet_writ
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.io.manifest import Run, load_manifest, lot_slug, lots
 from imuchar_helpers.io.outputs import ChapterOutputs
-from imuchar_helpers.metrics import BIAS_KEYS, STD_KEYS, RunMetrics, TermMetric, read_metrics
+from imuchar_helpers.metrics import BIAS_KEYS, STD_KEYS, RunMetrics, read_metrics
+from imuchar_helpers.terms import Term
 from imuchar_helpers.units import AXES
 
 
@@ -113,7 +114,7 @@ def load_lot(manifest: str | Path, lot: str, report_dir: str | Path) -> Lot:
     return Lot(name, lot_slug(name), tuple(members), metrics, sheets)
 
 
-def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str) -> float | TermMetric | None:
+def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str) -> float | Term | None:
     """A unit's term: a float (bias, std), a noise term (value, lower, upper, ...), or None."""
     measured = lot.metrics[unit].axis(device, sensor, axis)
     if measured is None:
@@ -126,7 +127,7 @@ def _entry(lot: Lot, unit: str, device: str, sensor: str, axis: str, key: str) -
 
 
 def _value(entry) -> float | None:
-    if isinstance(entry, TermMetric):
+    if isinstance(entry, Term):
         entry = entry.value
     return None if entry is None or not math.isfinite(float(entry)) else float(entry)
 
@@ -176,7 +177,7 @@ def _cell(entry) -> str:
     """A unit's term for a table: value [lower, upper], or "not resolved (< upper)"."""
     if entry is None:
         return NO_VALUE
-    if not isinstance(entry, TermMetric):
+    if not isinstance(entry, Term):
         return f"{float(entry):.5g}"
     if entry.value is None:
         upper = entry.upper
@@ -201,7 +202,7 @@ def unit_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
         for unit in lot.units:
             entry = _entry(lot, unit, device, sensor, axis, key)
             sheet = _datasheet_value(lot, unit, device, term)
-            noise = entry if isinstance(entry, TermMetric) else None
+            noise = entry if isinstance(entry, Term) else None
             rows.append({"unit": unit, "device": device, "sensor": sensor, "axis": axis, "term": key,
                          "value": _value(entry), "lower": noise.lower if noise else None,
                          "upper": noise.upper if noise else None,
@@ -451,7 +452,7 @@ def term_figure(lot: Lot, analysis: dict, device: str, sensor: str, key: str):
     bounds = {}
     for axis in stats:
         entries = [_entry(lot, u, device, sensor, axis, key) for u in lot.units]
-        bounds[axis] = [(e.lower, e.upper) if isinstance(e, TermMetric) else None for e in entries]
+        bounds[axis] = [(e.lower, e.upper) if isinstance(e, Term) else None for e in entries]
     sheets = {_datasheet_value(lot, u, device, term) for u in lot.units} - {None}
     return plot_lot_term(stats, bounds, label=term.label, datasheet=sheets.pop() if len(sheets) == 1 else None,
                          title=f"{device} {sensor} {term.label.split(' [')[0]} across lot {lot.name}")

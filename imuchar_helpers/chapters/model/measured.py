@@ -24,7 +24,8 @@ from imuchar_helpers.chapters.model.settings import (ALLAN_METRICS, CONFIDENCE, 
                                                      ChapterSettings, adev_of)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
-from imuchar_helpers.metrics import RunMetrics, TermMetric, read_metrics
+from imuchar_helpers.metrics import RunMetrics, read_metrics
+from imuchar_helpers.terms import Term
 from imuchar_helpers.units import AXES
 
 
@@ -171,7 +172,7 @@ class DeviceModel:
         an axis the run lacks repeats the first present axis's measured terms
         and is left out of every table, curve and metric.
     published : dict
-        ``{axis: {metrics key: TermMetric}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote
+        ``{axis: {metrics key: Term}}`` for every key of :data:`MODEL_TERMS` the Allan chapter wrote
         (empty when the terms were measured here).
     fit_tau_s : dict
         ``{axis: (lo, hi)}``: the τ range the Allan chapter fitted its model over (empty when measured here).
@@ -333,7 +334,7 @@ def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
     function."""
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
-        term = published.get(key) or TermMetric(None)
+        term = published.get(key) or Term(None)
 
         def plain(value):
             return None if value is None else float(value) / factor
