@@ -245,7 +245,7 @@ def _device_flags(sensors: dict, w: int, n: int, n_samples: int, th: StillThresh
             deviation = np.abs(_mean_magnitude(sensors["accel"], w, n, n_samples) - th.gravity_m_s2)
             flags["gravity"] = deviation > th.accel_deviation_m_s2
             largest_dev = float(deviation.max())
-        quiet &= ~flags["accel spread"] & ~flags["accel vibration"] & ~flags.get("gravity", False)
+        quiet &= ~flags["accel spread"] & ~flags["accel vibration"] & ~flags.get("gravity", np.zeros(n, dtype=bool))
     if gyro:
         means = np.column_stack([m for m, _, _ in gyro])
         bias = np.median(means[quiet] if quiet.any() else means, axis=0)

@@ -50,6 +50,18 @@ def test_a_translation_with_vibration_is_found_from_the_accelerometer_alone():
     assert not detect_stillness(t, {"imu": {"gyro": gyro}}, FS).moves
 
 
+def test_a_part_with_one_or_two_accelerometer_axes_is_judged_without_gravity():
+    """With fewer than three accelerometer axes there is no |f| to compare with g; the other tests still run."""
+    t, gyro, accel = _still_record(120.0)
+    push = (t >= 30.0) & (t < 45.0)
+    for axes in (accel[:1], accel[:2]):
+        moved = [axes[0] + push * 2.0 * np.sin(2 * np.pi * 23.0 * t)] + list(axes[1:])
+        still = detect_stillness(t, {"imu": {"gyro": gyro, "accel": moved}}, FS)
+        assert _spans_near(still.spans_s, [(0.0, 30.0), (45.0, 120.0)])
+        assert "gravity" not in still.reasons and still.reasons and still.largest_accel_deviation_m_s2 == 0.0
+        assert not detect_stillness(t, {"imu": {"gyro": gyro, "accel": list(axes)}}, FS).moves
+
+
 def test_a_record_that_moves_throughout_has_no_still_span_and_warns():
     t, gyro, accel = _still_record(90.0, seed=2)
     gyro[2] = gyro[2] + 10.0 * np.sin(2 * np.pi * 0.4 * t)  # swinging all the time
