@@ -27,7 +27,8 @@ from imuchar_helpers.analysis.noise import white_noise
 from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
 from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
-from imuchar_helpers.pipeline.report import merge_metrics, write_status
+from imuchar_helpers.pipeline.records import write_status
+from imuchar_helpers.pipeline.report import merge_metrics
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import load_manifest

@@ -9,7 +9,7 @@ the plain build; anything else is refused with one line). By hand::
 
     python -m imuchar_helpers.pipeline.distributed --runs RUNS --out OUT [--scheduler ADDRESS | --local]
 
-Each task calls :func:`imuchar_helpers.pipeline.build.run_chapter`, the same
+Each task calls :func:`imuchar_helpers.pipeline.execute.run_chapter`, the same
 function a single-machine ``make report`` runs for one chapter, with its
 failure handling (a failed chapter is recorded for the index and reported
 in one line, never raised) and its atomic writes, so the outputs are the
@@ -36,20 +36,25 @@ machines".
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import re
 import signal
-import sys
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from imuchar_helpers.pipeline.build import (CHAPTER_NEEDS, done_stamp, front_page, inputs_stamp, merge, plan, run_chapter,
-                                         summary)
-from imuchar_helpers.pipeline.report import display_path
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.cache_store import process_alive
 from imuchar_helpers.io.manifest import LOTS_FOLDER, load_manifest, lot_slug, lots
+from imuchar_helpers.pipeline.execute import CHAPTER_NEEDS, run_chapter
+from imuchar_helpers.pipeline.fleet import FLEET_CHAPTER, run_fleet
+from imuchar_helpers.pipeline.freshness import front_page, merge
+from imuchar_helpers.pipeline.messages import say
+from imuchar_helpers.pipeline.paths import display_path, done_stamp, inputs_stamp
+from imuchar_helpers.pipeline.plan import plan
+from imuchar_helpers.pipeline.summary import summary
 
 SCHEDULER_ENV = "IMUCHAR_SCHEDULER"
 DASK_ENV = "IMUCHAR_DASK"
@@ -117,8 +122,6 @@ def _chapter_task(runs_path: str, out_root: str, run_id: str, chapter: str, *nee
 
 
 def _fleet_task(runs_path: str, out_root: str, slug: str) -> tuple[str, str, bool, float]:
-    from imuchar_helpers.pipeline.fleet import FLEET_CHAPTER, run_fleet
-
     started = time.perf_counter()
     ok = run_fleet(Path(runs_path), Path(out_root), slug)
     return f"{LOTS_FOLDER}/{slug}", FLEET_CHAPTER, ok, time.perf_counter() - started
@@ -144,15 +147,32 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
     Stop
         When ``stop`` is set: the tasks are cancelled and nothing more (no merge, no index) is written.
     """
-    from dask.distributed import wait
-
-    from imuchar_helpers.pipeline.fleet import FLEET_CHAPTER
-
     stop = stop or threading.Event()
     runs_path, out_root = Path(runs_path).resolve(), Path(out_root).resolve()
     runs = load_manifest(runs_path)
     out_root.mkdir(parents=True, exist_ok=True)
     plan(runs_path, out_root)  # the input stamps, as before a make build (and stamps the outputs no longer back removed)
+    futures, left, merge_due, owner = _submit_chapters(client, runs, runs_path, out_root)
+    say(f"dask   {len(futures)} chapter(s) out of date" + ("" if futures else "; nothing to build"))
+
+    def merged(run_id: str) -> None:
+        if merge_due[run_id]:
+            merge(runs_path, out_root, run_id)
+
+    for run_id, count in left.items():
+        if count == 0:
+            merged(run_id)
+    _wait_for_chapters(client, futures, left, owner, merged, stop)
+    _build_lots(client, runs, runs_path, out_root, merge_due, stop)
+    if stop.is_set():
+        raise Stop()
+    say(f"index  {display_path(front_page(runs, out_root))}")
+    return summary(runs_path, out_root)
+
+
+def _submit_chapters(client, runs, runs_path: Path, out_root: Path) -> tuple[list, dict, dict, dict]:
+    """Submit every out-of-date chapter (after the chapters it needs); (futures, chapters left per run, whether
+    each run's merge is due, the run of each future's key)."""
     futures, left, merge_due, owner = [], {}, {}, {}
     for run in runs:
         submitted, rebuilt = {}, set()
@@ -169,17 +189,14 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
             owner[future.key] = run.id
         left[run.id] = len(submitted)
         merge_due[run.id] = bool(submitted) or not done_stamp(out_root, run.id, "metrics").is_file()
-    total = len(futures)
-    _say(f"dask   {total} chapter(s) out of date" + ("" if total else "; nothing to build"))
-    done = 0
+    return futures, left, merge_due, owner
 
-    def merged(run_id: str) -> None:
-        if merge_due[run_id]:
-            merge(runs_path, out_root, run_id)
 
-    for run_id, count in left.items():
-        if count == 0:
-            merged(run_id)
+def _wait_for_chapters(client, futures: list, left: dict, owner: dict, merged, stop: threading.Event) -> None:
+    """Report each chapter as it finishes and merge a run when its last chapter has; Stop when ``stop`` is set."""
+    from dask.distributed import wait
+
+    total, done = len(futures), 0
     waiting = set(futures)
     while waiting:
         if stop.is_set():
@@ -196,13 +213,17 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
             try:
                 _, chapter, ok, seconds = future.result()
                 done += 1
-                _say(f"[{done}/{total}] {run_id}/{chapter} {'ok' if ok else 'failed'} in {seconds:.0f} s")
+                say(f"[{done}/{total}] {run_id}/{chapter} {'ok' if ok else 'failed'} in {seconds:.0f} s")
             except Exception as exc:  # a worker lost mid-chapter: the chapter stays unbuilt and summary says so
-                _say(f"FAILED {future.key}: the worker died ({type(exc).__name__}: {exc})")
+                say(f"FAILED {future.key}: the worker died ({type(exc).__name__}: {exc})")
             left[run_id] -= 1
             if left[run_id] == 0:
                 merged(run_id)
-    for name, members in lots(runs).items():  # each lot's fleet chapter after its units' merges, as the plan orders it
+
+
+def _build_lots(client, runs, runs_path: Path, out_root: Path, merge_due: dict, stop: threading.Event) -> None:
+    """Each lot's fleet chapter after its units' merges, as the plan orders it (when it is out of date)."""
+    for name, members in lots(runs).items():
         slug = lot_slug(name)
         if stop.is_set():
             raise Stop()
@@ -210,16 +231,7 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
             continue
         key, chapter, ok, seconds = client.submit(_fleet_task, str(runs_path), str(out_root), slug,
                                                   key=f"imuchar-lot-{slug}-{time.time_ns()}", pure=False).result()
-        _say(f"lot    {key} {'ok' if ok else 'failed'} in {seconds:.0f} s")
-    if stop.is_set():
-        raise Stop()
-    _say(f"index  {display_path(front_page(runs, out_root))}")
-    return summary(runs_path, out_root)
-
-
-def _say(message: str) -> None:
-    sys.stderr.write(message + "\n")
-    sys.stderr.flush()
+        say(f"lot    {key} {'ok' if ok else 'failed'} in {seconds:.0f} s")
 
 
 def _descendants(pid: int) -> list[int]:
@@ -249,8 +261,6 @@ def stop_descendants() -> None:
     left to end with this process (killing it only makes it relaunch, noisily). Kernel folders the workers
     leave are removed by the next build (they are named after their dead worker's pid).
     """
-    import logging
-
     logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the cluster's shutdown chatter is not news
     for pid in _descendants(os.getpid()):
         try:
@@ -264,12 +274,10 @@ def stop_descendants() -> None:
 
 def _watch(stop: threading.Event, parent: int) -> None:
     """Set ``stop`` when the make that started this build is gone (or this process was re-parented)."""
-    from imuchar_helpers.io.cache_store import process_alive
-
     start_ppid = os.getppid()
     while not stop.wait(0.3):
         if os.getppid() != start_ppid or (parent and not process_alive(parent)):
-            _say("stopping: the make that started this build is gone")
+            say("stopping: the make that started this build is gone")
             stop.set()
 
 
@@ -282,7 +290,7 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        _say("error: the Dask build needs dask and distributed (pinned in requirements.lock): make setup")
+        say("error: the Dask build needs dask and distributed (pinned in requirements.lock): make setup")
         return 2
     scheduler = None if local else scheduler
     workers = workers or 2
@@ -294,10 +302,10 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         if scheduler:
-            _say(f"dask   the cluster at {scheduler}")
+            say(f"dask   the cluster at {scheduler}")
             with Client(scheduler, timeout=f"{START_TIMEOUT_S}s") as client:
                 return build_on_cluster(runs_path, out_root, client, stop)
-        _say(f"dask   a local cluster of {workers} worker process(es) (DASK_WORKERS)")
+        say(f"dask   a local cluster of {workers} worker process(es) (DASK_WORKERS)")
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                           timeout=f"{START_TIMEOUT_S}s") as cluster, Client(cluster, timeout=f"{START_TIMEOUT_S}s") as client:
             try:
@@ -305,25 +313,23 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
             except Stop:
                 # The workers are killed already; closing the cluster would wait on them for its timeouts.
                 stop_descendants()
-                _say("report: stopped before it finished; run make report again")
+                say("report: stopped before it finished; run make report again")
                 os._exit(130)
             finally:
-                import logging
-
                 logging.getLogger("distributed").setLevel(logging.ERROR)  # the cluster's shutdown chatter is not news
     except Stop:
         stop_descendants()
-        _say("report: stopped before it finished; run make report again")
+        say("report: stopped before it finished; run make report again")
         return 130
     except ImucharError as exc:
-        _say(f"error: {exc}")
+        say(f"error: {exc}")
         return 2
     except (OSError, TimeoutError) as exc:
         where = f"the Dask scheduler {scheduler}" if scheduler else f"a local Dask cluster of {workers} worker(s)"
-        _say(f"error: cannot start or reach {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
-             "start it with `dask scheduler`, or use DASK=local" if scheduler else
-             f"error: cannot start {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
-             "try DASK_WORKERS=1, or the plain build (leave DASK out)")
+        say(f"error: cannot start or reach {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
+            "start it with `dask scheduler`, or use DASK=local" if scheduler else
+            f"error: cannot start {where} within {START_TIMEOUT_S} s ({type(exc).__name__}: {exc}); "
+            "try DASK_WORKERS=1, or the plain build (leave DASK out)")
         return 2
     finally:
         stop.set()

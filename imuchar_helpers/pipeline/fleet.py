@@ -20,7 +20,9 @@ from pathlib import Path
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.manifest import LOTS_FOLDER, Run, load_manifest, lot_slug, lots
 from imuchar_helpers.io.outputs import canonical_json
-from imuchar_helpers.pipeline.report import display_path, read_status
+from imuchar_helpers.pipeline.execute import execute_notebook, run_recorded
+from imuchar_helpers.pipeline.paths import NOTEBOOKS, display_path, inputs_stamp, write_text_if_changed
+from imuchar_helpers.pipeline.records import read_status
 
 FLEET_CHAPTER = "06_fleet"
 FLEET_TITLE = "6. Fleet"
@@ -33,15 +35,13 @@ def lot_dir(out_root: Path, name: str) -> Path:
 
 def lot_rules(runs: list[Run], out_root: Path, digests, helpers: str) -> tuple[list[str], list[str]]:
     """Plan lines and targets (relative to OUT/.build) for every lot: its fleet chapter after its runs' merges."""
-    from imuchar_helpers.pipeline.build import NOTEBOOKS, _write_if_changed, inputs_stamp
-
     lines, targets = [], []
     for name, members in lots(runs).items():
         key = f"{LOTS_FOLDER}/{lot_slug(name)}"
         parts = {"lot": name, "runs": [run.id for run in members], "helpers": helpers,
                  "notebook": digests.of(NOTEBOOKS / f"{FLEET_CHAPTER}.ipynb"),
                  "datasheets": sorted({digests.of(p) for run in members for p in run.datasheets.values()})}
-        _write_if_changed(inputs_stamp(out_root, key, FLEET_CHAPTER), hashlib.sha256(canonical_json(parts).encode()).hexdigest() + "\n")
+        write_text_if_changed(inputs_stamp(out_root, key, FLEET_CHAPTER), hashlib.sha256(canonical_json(parts).encode()).hexdigest() + "\n")
         target = f"done/{key}/{FLEET_CHAPTER}.ok"
         lines += [f"{target}: inputs/{key}/{FLEET_CHAPTER}.sha256 {' '.join(f'done/{run.id}/metrics.ok' for run in members)}",
                   f"\t@$(PYTHON) -m imuchar_helpers.pipeline fleet --context context.json --lot {lot_slug(name)}"]
@@ -51,8 +51,6 @@ def lot_rules(runs: list[Run], out_root: Path, digests, helpers: str) -> tuple[l
 
 def run_fleet(runs_path: Path, out_root: Path, slug: str) -> bool:
     """Execute and render the fleet chapter of the lot whose folder is ``slug``; True on success (failures recorded)."""
-    from imuchar_helpers.pipeline.build import execute_notebook, run_recorded
-
     def work() -> None:
         names = [name for name in lots(load_manifest(runs_path)) if lot_slug(name) == slug]
         if not names:

@@ -1,10 +1,6 @@
-"""What of a report is current: chapters' outputs withdrawn when they fail, runs built from one input, no leftovers.
+"""What of a report is current: runs built from one input, the stamps the plan trusts, the front page's no-op, no
+leftovers (a failed chapter's withdrawn outputs are :mod:`imuchar_helpers.pipeline.records`').
 
-* **Outputs of a chapter.** When a chapter succeeds, the files it placed in its run's folder are listed in
-  ``OUT/<run>/status/<chapter>.outputs.json``; a file the previous build of the chapter wrote and this one did
-  not (an export of a device no longer in the run) is removed. When a chapter fails, every file of its last
-  good build (its page, notebook, metrics, tables, exports) is moved to ``OUT/<run>/stale/<chapter>/``: the
-  front page strikes its link through as stale and no number of it reaches ``metrics.json``.
 * **One input per run.** The merge keeps only the chapters built from the run's input as it is now (the
   sha256 of the file, or of every file in a ROS 2 bag's folder); a chapter built from other bytes is left
   out of ``metrics.json``, its done stamp removed, and the run marked inconsistent, so the build runs the
@@ -19,90 +15,25 @@
 
 from __future__ import annotations
 
-import json
+import hashlib
 import os
-import re
 import shutil
 import sys
 import tempfile
+from importlib import metadata
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.io.cache_store import process_alive
+from imuchar_helpers.io.cache_store import Limits, clean, process_alive
+from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json
-
-#: The folder inside a run's report that holds the withdrawn outputs of its failed chapters.
-STALE = "stale"
-#: The kernel socket folders of a build: ``imuchar-kernel-<pid of the chapter process>-<random>`` in TMPDIR.
-KERNEL_PREFIX = "imuchar-kernel-"
-_KERNEL_DIR = re.compile(rf"^{KERNEL_PREFIX}(\d+)-")
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# A chapter's outputs
-
-
-def outputs_record(run_dir: Path, chapter: str) -> Path:
-    return Path(run_dir) / "status" / f"{chapter}.outputs.json"
-
-
-def _own_files(run_dir: Path, chapter: str) -> list[str]:
-    """The files of a chapter's last good build: its record, else (built before records) the files named after it."""
-    try:
-        listed = json.loads(outputs_record(run_dir, chapter).read_text())
-        if isinstance(listed, list) and all(isinstance(p, str) for p in listed):
-            return [p for p in listed if _inside(p)]
-    except (OSError, ValueError):
-        pass
-    run_dir = Path(run_dir)
-    named = [f"{chapter}.html", f"{chapter}.ipynb", f"metrics/{chapter}.json"]
-    named += [p.relative_to(run_dir).as_posix() for p in sorted((run_dir / "tables").glob(f"{chapter}_*"))]
-    return named
-
-
-def _inside(relative: str) -> bool:
-    parts = Path(relative).parts
-    return bool(parts) and not Path(relative).is_absolute() and ".." not in parts and parts[0] not in (STALE, "status")
-
-
-def record_outputs(run_dir: Path, chapter: str, placed: list[str]) -> None:
-    """After a success: remove what the chapter's previous build wrote and this one did not, then list ``placed``."""
-    run_dir = Path(run_dir)
-    previous = set(_own_files(run_dir, chapter)) if outputs_record(run_dir, chapter).is_file() else set()
-    for relative in sorted(previous - set(placed)):
-        (run_dir / relative).unlink(missing_ok=True)
-    shutil.rmtree(run_dir / STALE / chapter, ignore_errors=True)
-    _remove_if_empty(run_dir / STALE)
-    atomic_write_text(outputs_record(run_dir, chapter), canonical_json(sorted(placed)))
-
-
-def withdraw(run_dir: Path, chapter: str) -> list[str]:
-    """After a failure: move the chapter's last good outputs to ``stale/<chapter>/``; returns what was moved."""
-    run_dir = Path(run_dir)
-    moved = []
-    for relative in _own_files(run_dir, chapter):
-        source = run_dir / relative
-        if not source.is_file():
-            continue
-        target = run_dir / STALE / chapter / relative
-        target.parent.mkdir(parents=True, exist_ok=True)
-        source.replace(target)
-        moved.append(relative)
-    outputs_record(run_dir, chapter).unlink(missing_ok=True)
-    return moved
-
-
-def stale_page(run_dir: Path, chapter: str) -> Path | None:
-    """The withdrawn page of a failed chapter, if its last good build left one."""
-    page = Path(run_dir) / STALE / chapter / f"{chapter}.html"
-    return page if page.is_file() else None
-
-
-def _remove_if_empty(folder: Path) -> None:
-    try:
-        folder.rmdir()
-    except OSError:
-        pass
+from imuchar_helpers.metrics import read_metrics
+from imuchar_helpers.pipeline.digests import Digests, helper_listing
+from imuchar_helpers.pipeline.kernels import kernel_owner
+from imuchar_helpers.pipeline.messages import describe_failure, log_traceback, say
+from imuchar_helpers.pipeline.paths import build_dir, display_path, done_stamp, log_path
+from imuchar_helpers.pipeline.records import read_status, withdraw, write_status
+from imuchar_helpers.pipeline.report import PROVENANCE_PACKAGES, git_commit, merge_metrics, write_index
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -111,8 +42,6 @@ def _remove_if_empty(folder: Path) -> None:
 
 def metrics_problem(path: Path, run_id: str) -> str | None:
     """Why a run's ``metrics.json`` cannot be shown (unreadable, against the contract, another run's), or None."""
-    from imuchar_helpers.metrics import read_metrics
-
     try:
         metrics = read_metrics(path)
     except ImucharError as exc:
@@ -123,10 +52,8 @@ def metrics_problem(path: Path, run_id: str) -> str | None:
     return None
 
 
-def untrusted_stamps(out_root: Path, run, chapters, *, done_stamp) -> list[Path]:
+def untrusted_stamps(out_root: Path, run, chapters) -> list[Path]:
     """Remove the done stamps of ``run`` that its report folder no longer backs; returns the ones removed."""
-    from imuchar_helpers.pipeline.report import read_status
-
     run_dir = Path(out_root) / run.id
     removed = []
     for chapter in chapters:
@@ -164,8 +91,6 @@ def index_signature(out_root: Path, runs, extra: str) -> str:
     The same signature as at the last write, with ``index.html`` unchanged since, means the page would come
     out the same bytes: the build neither computes nor rewrites it (a no-op ``make report`` stays fast).
     """
-    import hashlib
-
     out_root = Path(out_root)
     lines = [extra, canonical_json([run.__dict__ for run in runs])]
     for base, dirs, files in os.walk(out_root):
@@ -191,11 +116,6 @@ def index_signature(out_root: Path, runs, extra: str) -> str:
 # Leftovers
 
 
-def kernel_folder() -> str:
-    """A new private folder for a kernel's sockets and connection file, named after this process."""
-    return tempfile.mkdtemp(prefix=f"{KERNEL_PREFIX}{os.getpid()}-")
-
-
 def clean_leftovers(out_root: Path, runs) -> list[Path]:
     """Remove the staging folders in ``OUT/<run>/.staging`` (the caller holds OUT's lock, so no chapter of OUT
     runs) and the kernel folders in TMPDIR whose chapter process is gone; returns what was removed."""
@@ -216,8 +136,8 @@ def clean_leftovers(out_root: Path, runs) -> list[Path]:
     except OSError:
         names = []
     for name in names:
-        match = _KERNEL_DIR.match(name)
-        if match and not process_alive(int(match.group(1))):
+        owner = kernel_owner(name)
+        if owner is not None and not process_alive(owner):
             shutil.rmtree(tmp / name, ignore_errors=True)
             removed.append(tmp / name)
     return removed
@@ -235,11 +155,6 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
     not written, and the plan goes on with the other runs. A chapter built from other bytes than the input's
     current ones is left out, its done stamp removed and the run marked for one more pass of the plan.
     """
-    from imuchar_helpers.pipeline.build import (Digests, _log_traceback, _say, build_dir, describe_failure, done_stamp,
-                                             log_path)
-    from imuchar_helpers.pipeline.report import display_path, merge_metrics, write_status
-    from imuchar_helpers.io.manifest import find_run, load_manifest
-
     run_dir = out_root / run_id
     stamp = done_stamp(out_root, run_id, "metrics")
     stamp.unlink(missing_ok=True)
@@ -257,8 +172,8 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
         marker = build_dir(out_root) / "inconsistent" / run_id
         if stale:
             atomic_write_text(marker, "\n".join(stale) + "\n")
-            _say(f"stale  {run_id}: {', '.join(stale)} built from other bytes than {display_path(run.csv)} holds now; "
-                 "left out of metrics.json and built again")
+            say(f"stale  {run_id}: {', '.join(stale)} built from other bytes than {display_path(run.csv)} holds now; "
+                "left out of metrics.json and built again")
             write_status(run_dir, "metrics", "stale", f"{', '.join(stale)} built from another version of the input; "
                          "rebuilt by the next pass (run make report again if it stays)")
             return False
@@ -267,7 +182,7 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
         atomic_write_text(stamp, file_signature(run_dir / "metrics.json"))  # the plan re-merges when the file changes
         return True
     except Exception as exc:  # one run's fault stays in that run
-        log = _log_traceback(log_path(out_root, run_id, "metrics"), exc)
+        log = log_traceback(log_path(out_root, run_id, "metrics"), exc)
         reason = describe_failure(exc, None if isinstance(exc, ImucharError) else log)
         try:
             old = run_dir / "metrics.json"
@@ -278,19 +193,14 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
             write_status(run_dir, "metrics", "failed", reason)
         except OSError:
             pass
-        _say(f"FAILED {run_id}/metrics.json: {reason}")
+        say(f"FAILED {run_id}/metrics.json: {reason}")
         return False
 
 
 def front_page(runs: list[Run], out_root: Path) -> Path:
     """``OUT/index.html``, written only when something it is made of changed since it was last written."""
-    from importlib import metadata
-
-    from imuchar_helpers.pipeline.build import PACKAGE, Digests, build_dir, helper_sources
-    from imuchar_helpers.pipeline.report import PROVENANCE_PACKAGES, git_commit, write_index
-
     digests = Digests(build_dir(out_root) / "digests.json")
-    helpers = "".join(f"{p.relative_to(PACKAGE)}:{digests.of(p)}\n" for p in helper_sources())
+    helpers = helper_listing(digests)
     versions = []
     for name in PROVENANCE_PACKAGES:
         try:
@@ -315,11 +225,6 @@ def front_page(runs: list[Run], out_root: Path) -> Path:
 
 def tidy(runs_path: Path, out_root: Path) -> None:
     """At the start of a build (OUT locked): leftovers of killed builds, and the read-once cache's bounds."""
-    from imuchar_helpers.pipeline.build import _say
-    from imuchar_helpers.pipeline.report import display_path
-    from imuchar_helpers.io.manifest import load_manifest
-    from imuchar_helpers.io.cache_store import Limits, clean
-
     try:
         runs = load_manifest(runs_path)
     except ImucharError:
@@ -327,12 +232,10 @@ def tidy(runs_path: Path, out_root: Path) -> None:
     clean_leftovers(out_root, runs)
     evicted = [p for p in clean(out_root / ".cache", Limits.from_environment()) if not p.name.startswith(".")]
     if evicted:
-        _say(f"cache  {len(evicted)} old entr{'y' if len(evicted) == 1 else 'ies'} removed from "
-             f"{display_path(out_root / '.cache')} (CACHE_MAX_GB, CACHE_MAX_DAYS)")
+        say(f"cache  {len(evicted)} old entr{'y' if len(evicted) == 1 else 'ies'} removed from "
+            f"{display_path(out_root / '.cache')} (CACHE_MAX_GB, CACHE_MAX_DAYS)")
 
 
 def inconsistent_runs(out_root: Path) -> list[str]:
-    from imuchar_helpers.pipeline.build import build_dir
-
     folder = build_dir(out_root) / "inconsistent"
     return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []

@@ -1,15 +1,12 @@
-"""How the build runs: one build per OUT at a time (the lock), how many chapters at once (JOBS, make -jN), and the
-plan's make tied to the life of the build that started it."""
+"""How the plan's make runs: how many chapters at once (JOBS, make -jN, a parent make's jobserver), and tied to the
+life of the build that started it. One build per OUT at a time is :mod:`imuchar_helpers.pipeline.lock`'s."""
 
 from __future__ import annotations
 
 import os
 import re
 import signal
-import sys
-import time
 from dataclasses import dataclass
-from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
 
@@ -17,44 +14,7 @@ from imuchar_helpers.errors import ImucharError
 JOBS_ENV = "IMUCHAR_JOBS"
 
 
-class OutLock:
-    """An exclusive lock on OUT (``OUT/.build/lock``, flock'd, holding the holder's pid).
-
-    The kernel drops the lock when its holder exits, however it exits, so a killed build
-    never leaves a stale lock. A second build waits, saying so.
-    """
-
-    def __init__(self, out_root: Path):
-        self.path = Path(out_root) / ".build" / "lock"  # inside build.build_dir(out_root)
-        self.handle = None
-
-    def __enter__(self):
-        import fcntl
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
-        try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self.handle.seek(0)
-            holder = self.handle.read().strip() or "another process"
-            from imuchar_helpers.pipeline.report import display_path
-
-            sys.stderr.write(f"waiting: another build ({holder}) is writing {display_path(self.path.parents[1])}; "
-                             "this one starts when it ends\n")
-            sys.stderr.flush()
-            fcntl.flock(self.handle, fcntl.LOCK_EX)
-        self.handle.seek(0)
-        self.handle.truncate()
-        self.handle.write(f"pid {os.getpid()}, started {time.strftime('%H:%M:%S')}\n")
-        self.handle.flush()
-        return self
-
-    def __exit__(self, *exc):
-        self.handle.close()  # closing drops the flock
-
-
-def _jobserver_fds() -> tuple[int, ...]:
+def jobserver_fds() -> tuple[int, ...]:
     """The jobserver pipe a parent make handed down (``+`` recipe), so the plan's make shares its -j slots."""
     match = re.search(r"--jobserver-(?:auth|fds)=(\d+),(\d+)", os.environ.get("MAKEFLAGS", ""))
     if not match:
@@ -146,7 +106,7 @@ def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobs
     return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 or make -j1 for a serial build")
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the plan's make (between fork and exec): receive SIGTERM when this build's process dies, however it dies."""
     try:
         import ctypes

@@ -16,16 +16,24 @@ from __future__ import annotations
 
 import html
 import json
+import platform
+import re
+import shutil
 import subprocess
+import tempfile
 from importlib import metadata
 from pathlib import Path
 
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.outputs import sha256_file
 from imuchar_helpers.io.manifest import Run
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge
-from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.metrics import FORMAT_VERSION, read_metrics
+from imuchar_helpers.pipeline.dashboard import LINE_BREAK, checked_metrics
+from imuchar_helpers.pipeline.fleet import lot_pages, lots_section
+from imuchar_helpers.pipeline.paths import PROJECT_ROOT, display_path
+from imuchar_helpers.pipeline.records import read_status, stale_page
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 PROVENANCE_PACKAGES = ("numpy", "scipy", "pandas", "matplotlib", "AllanTools", "papermill", "nbconvert", "pyarrow")
 CHAPTER_TITLES = {
     "01_static_bias": "1. Static bias and standard deviation",
@@ -34,17 +42,6 @@ CHAPTER_TITLES = {
     "04_random_vibration": "4. Random vibration",
     "05_gyro_model": "5. Gyro model",
 }
-
-
-def display_path(path: Path) -> str:
-    """A path relative to the working folder when inside it (so reports do not depend on where a clone lives)."""
-    import os
-
-    path = Path(os.path.abspath(path))  # not resolve(): a symbolic link (or a loop of them) is shown as named
-    try:
-        return path.relative_to(os.path.abspath(Path.cwd())).as_posix()
-    except ValueError:
-        return path.as_posix()
 
 
 def git_commit(root: Path = PROJECT_ROOT) -> str:
@@ -65,22 +62,7 @@ def provenance() -> dict:
             versions[name.lower()] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name.lower()] = None
-    import platform
-
     return {"git_commit": git_commit(), "python": platform.python_version(), "packages": versions}
-
-
-def read_status(run_dir: Path, chapter: str) -> dict:
-    path = run_dir / "status" / f"{chapter}.json"
-    try:
-        status = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {"status": "not built", "message": ""}
-    return status if isinstance(status, dict) and "status" in status else {"status": "not built", "message": ""}
-
-
-def write_status(run_dir: Path, chapter: str, status: str, message: str = "") -> None:
-    atomic_write_text(run_dir / "status" / f"{chapter}.json", canonical_json({"status": status, "message": message}))
 
 
 def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None) -> dict:
@@ -91,10 +73,6 @@ def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None)
     is left out too and listed as ``"stale"`` under ``chapters``: a run's numbers come from one input.
     A chapter file that is not valid JSON or breaks the metrics contract is left out the same way.
     """
-    import re
-
-    from imuchar_helpers.metrics import read_metrics
-
     current = current_sha256 if current_sha256 and re.fullmatch(r"[0-9a-f]{64}", current_sha256) else None
     merged: dict = {
         "format_version": FORMAT_VERSION,
@@ -157,56 +135,10 @@ h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 
 def write_index(runs: list[Run], out_root: Path) -> Path:
     """Write ``index.html``: every chapter of every run with its status, linked; failed runs with their reason."""
-    from imuchar_helpers.pipeline.dashboard import checked_metrics
-    from imuchar_helpers.pipeline.freshness import stale_page
-
-    rows = []
-    for run in runs:
-        run_dir = out_root / run.id
-        tag = '<span class="tag synthetic">SYNTHETIC</span>' if run.synthetic else '<span class="tag real">real data</span>'
-        metrics, problem = checked_metrics(out_root, run)
-        cells = []
-        for chapter in run.chapters:
-            status = read_status(run_dir, chapter)
-            title = html.escape(CHAPTER_TITLES.get(chapter, chapter))
-            if status["status"] == "ok" and metrics.chapters.get(chapter) == "stale":
-                cells.append(f'<s><a href="{html.escape(run.id)}/{chapter}.html">{title}</a></s> <span class="failed">stale</span>'
-                             '<div class="reason">built from another version of the input; left out of metrics.json '
-                             'and built again by the next make report</div>')
-            elif status["status"] == "ok":
-                cells.append(f'<a href="{html.escape(run.id)}/{chapter}.html">{title}</a> <span class="ok">✔</span>')
-            elif status["status"] == "stale":
-                old = stale_page(run_dir, chapter)
-                withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last page</a></s>'
-                             if old else "")
-                cells.append(f'{title} <span class="failed">stale</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>')
-            elif status["status"] == "failed":
-                link = f'<a href="{html.escape(run.id)}/{chapter}.failed.ipynb">{title}</a>' if (run_dir / f"{chapter}.failed.ipynb").is_file() else title
-                old = stale_page(run_dir, chapter)
-                withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last good page</a></s> '
-                             '(stale: withdrawn, its numbers are not on this page)') if old else ""
-                cells.append(f'{link} <span class="failed">✘ failed</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>')
-            else:
-                cells.append(f'{title} <span class="notbuilt">(not built)</span>')
-        merge_status = read_status(run_dir, "metrics")
-        if problem is not None:
-            metrics_link = (f'<span class="failed">✘ metrics.json not shown</span><div class="reason">{html.escape(problem)}</div>')
-        elif merge_status["status"] in ("failed", "stale"):
-            metrics_link = (f'<span class="failed">✘ metrics.json {"not merged" if merge_status["status"] == "failed" else "inconsistent"}'
-                            f'</span><div class="reason">{html.escape(merge_status["message"])}</div>')
-        else:
-            metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
-            if metrics_link and (run_dir / "exports").is_dir():  # the filters' files: Kalibr, VINS, ORB-SLAM3, PX4, ...
-                metrics_link += f'<br><a href="{html.escape(run.id)}/exports/">exports/</a>'
-        rows.append(
-            f"<tr><td><b>{html.escape(run.id)}</b>{tag}<br>{html.escape(run.title)}</td><td>{html.escape(run.kind)}</td>"
-            f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td><td>{metrics_link}</td></tr>"
-        )
+    rows = [_run_row(run, out_root) for run in runs]
     prov = provenance()
     packages = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
     from imuchar_helpers.pipeline.dashboard import THESIS_ERRATA, dashboard, device_comparison, model_fit_summary, thesis_comparison
-
-    from imuchar_helpers.pipeline.fleet import lots_section
 
     board = _guarded(lambda: _frame_html(dashboard(runs, out_root), "No static run has been built yet."), "dashboard")
     fit_lines = _guarded(lambda: model_fit_summary(runs, out_root), "", [])
@@ -253,6 +185,60 @@ interval with the datasheet value.</p>
     return write_if_changed(out_root / "index.html", page)
 
 
+def _run_row(run: Run, out_root: Path) -> str:
+    """One run's row of the chapters table: the run, its kind and data, each chapter's cell, its metrics.json."""
+    run_dir = out_root / run.id
+    tag = '<span class="tag synthetic">SYNTHETIC</span>' if run.synthetic else '<span class="tag real">real data</span>'
+    metrics, problem = checked_metrics(out_root, run)
+    cells = [_chapter_cell(run, run_dir, chapter, metrics) for chapter in run.chapters]
+    metrics_link = _metrics_cell(run, run_dir, problem)
+    return (
+        f"<tr><td><b>{html.escape(run.id)}</b>{tag}<br>{html.escape(run.title)}</td><td>{html.escape(run.kind)}</td>"
+        f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td><td>{metrics_link}</td></tr>"
+    )
+
+
+def _chapter_cell(run: Run, run_dir: Path, chapter: str, metrics) -> str:
+    """A chapter's link and status (ok, stale, failed with its reason and withdrawn page, not built)."""
+    status = read_status(run_dir, chapter)
+    title = html.escape(CHAPTER_TITLES.get(chapter, chapter))
+    if status["status"] == "ok" and metrics.chapters.get(chapter) == "stale":
+        return (f'<s><a href="{html.escape(run.id)}/{chapter}.html">{title}</a></s> <span class="failed">stale</span>'
+                '<div class="reason">built from another version of the input; left out of metrics.json '
+                'and built again by the next make report</div>')
+    if status["status"] == "ok":
+        return f'<a href="{html.escape(run.id)}/{chapter}.html">{title}</a> <span class="ok">✔</span>'
+    if status["status"] == "stale":
+        old = stale_page(run_dir, chapter)
+        withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last page</a></s>'
+                     if old else "")
+        return f'{title} <span class="failed">stale</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>'
+    if status["status"] == "failed":
+        failed = (run_dir / f"{chapter}.failed.ipynb").is_file()
+        link = f'<a href="{html.escape(run.id)}/{chapter}.failed.ipynb">{title}</a>' if failed else title
+        old = stale_page(run_dir, chapter)
+        withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last good page</a></s> '
+                     '(stale: withdrawn, its numbers are not on this page)') if old else ""
+        return (f'{link} <span class="failed">✘ failed</span>{withdrawn}'
+                f'<div class="reason">{html.escape(status["message"])}</div>')
+    return f'{title} <span class="notbuilt">(not built)</span>'
+
+
+def _metrics_cell(run: Run, run_dir: Path, problem: str | None) -> str:
+    """The run's metrics.json link (and exports/), or why it is not shown, not merged or inconsistent."""
+    merge_status = read_status(run_dir, "metrics")
+    if problem is not None:
+        return f'<span class="failed">✘ metrics.json not shown</span><div class="reason">{html.escape(problem)}</div>'
+    if merge_status["status"] in ("failed", "stale"):
+        state = "not merged" if merge_status["status"] == "failed" else "inconsistent"
+        return (f'<span class="failed">✘ metrics.json {state}'
+                f'</span><div class="reason">{html.escape(merge_status["message"])}</div>')
+    metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
+    if metrics_link and (run_dir / "exports").is_dir():  # the filters' files: Kalibr, VINS, ORB-SLAM3, PX4, ...
+        metrics_link += f'<br><a href="{html.escape(run.id)}/exports/">exports/</a>'
+    return metrics_link
+
+
 def write_if_changed(path: Path, text: str) -> Path:
     """Write ``text`` atomically unless ``path`` already holds exactly these bytes (a no-op build rewrites nothing)."""
     data = text.encode("utf-8")
@@ -277,8 +263,6 @@ def _guarded(make, what: str, fallback=None):
 def _frame_html(frame, empty: str) -> str:
     if frame is None or frame.empty:
         return f"<p><i>{html.escape(empty)}</i></p>"
-    from imuchar_helpers.pipeline.dashboard import LINE_BREAK
-
     body = frame.to_html(index=False, na_rep="—", float_format=lambda v: f"{v:.5g}", border=0, classes="data")
     return body.replace(LINE_BREAK, "<br>")
 
@@ -297,8 +281,6 @@ details.imuchar-code, .jp-CodeCell .jp-Cell-inputWrapper, .jp-InputPrompt { disp
 
 def _chapter_body(page: str) -> tuple[str, str]:
     """(the chapter's <style> blocks, the content of its <main>) from an nbconvert page."""
-    import re
-
     styles = "".join(re.findall(r"<style[^>]*>.*?</style>", page, flags=re.S))
     match = re.search(r"<main>(.*)</main>", page, flags=re.S)
     return styles, match.group(1) if match else page
@@ -318,8 +300,6 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
             styles = styles or chapter_styles  # every chapter carries the same JupyterLab stylesheet
             sections.append(f'<section class="chapter"><p class="runline">Run <b>{html.escape(run.id)}</b>: '
                             f'{html.escape(run.title)}</p>{body}</section>')
-    from imuchar_helpers.pipeline.fleet import lot_pages
-
     for name, path in lot_pages(runs, out_root):
         chapter_styles, body = _chapter_body(path.read_text())
         styles = styles or chapter_styles
@@ -331,17 +311,11 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
 
 
 def chromium_binary() -> str | None:
-    import shutil
-
     return next((found for name in ("chromium", "chromium-browser", "google-chrome") if (found := shutil.which(name))), None)
 
 
 def print_pdf(html_path: Path, pdf_path: Path) -> Path:
     """Print ``html_path`` to ``pdf_path`` with headless Chromium (no network, no header or footer)."""
-    import tempfile
-
-    from imuchar_helpers.errors import ImucharError
-
     browser = chromium_binary()
     if browser is None:
         raise ImucharError("make pdf needs a headless browser: install Debian's chromium (apt-get install chromium) and run it again")

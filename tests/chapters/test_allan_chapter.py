@@ -13,7 +13,7 @@ import yaml
 
 from conftest import ROOT, imu_layout
 from imuchar_helpers.chapters import allan as ar
-from imuchar_helpers.pipeline.build import run_chapter
+from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.io.reading import RunData
 

@@ -58,7 +58,7 @@ def test_the_phrase_check_finds_the_thesis_in_the_thesis_notes():
 
 @pytest.mark.notebook
 def test_the_static_chapter_of_a_real_phone_record_has_no_thesis_text(tmp_path):
-    from imuchar_helpers.pipeline.build import run_chapter
+    from imuchar_helpers.pipeline.execute import run_chapter
 
     out = tmp_path / "reports"
     assert run_chapter(ROOT / "data" / "runs.toml", out, "samsung-s5-static", "01_static_bias")
@@ -134,8 +134,8 @@ def test_a_one_axis_gyro_and_an_accelerometer_only_device_through_their_layout(t
     """Chapters 1 and 5 on a layout that maps one gyro axis of one device and only the accelerometer of another."""
     import numpy as np
 
-    from imuchar_helpers.pipeline.build import run_chapter
-    from imuchar_helpers.pipeline.report import write_status
+    from imuchar_helpers.pipeline.execute import run_chapter
+    from imuchar_helpers.pipeline.records import write_status
 
     fs, n = 20.0, 13_200  # 11 min
     rng = np.random.default_rng(7)

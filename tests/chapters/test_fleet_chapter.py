@@ -175,7 +175,7 @@ def test_lot_slug_is_file_safe(name, slug):
 
 
 def test_plan_has_a_lot_target_and_keeps_the_name_out_of_the_makefile(lot_reports):
-    from imuchar_helpers.pipeline.build import plan
+    from imuchar_helpers.pipeline.plan import plan
 
     manifest, reports, units = lot_reports
     text = plan(manifest, reports).read_text()
@@ -227,9 +227,9 @@ def test_a_lot_with_nothing_built_still_gives_its_tables(lot_reports):
 
 
 def test_front_page_shows_a_failed_lot_with_its_reason_escaped(lot_reports):
-    from imuchar_helpers.pipeline.build import summary
     from imuchar_helpers.pipeline.fleet import lot_dir, lot_summary, lots_section
-    from imuchar_helpers.pipeline.report import write_status
+    from imuchar_helpers.pipeline.records import write_status
+    from imuchar_helpers.pipeline.summary import summary
 
     manifest, reports, _ = lot_reports
     runs = load_manifest(manifest)

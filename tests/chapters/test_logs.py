@@ -325,7 +325,7 @@ def test_allan_figures_fit_their_titles_and_legends_at_one_two_or_three_axes(n_a
 
 @pytest.mark.notebook
 def test_chapter_two_builds_on_a_sixty_second_log_and_says_so(tmp_path):
-    from imuchar_helpers.pipeline.build import run_chapter
+    from imuchar_helpers.pipeline.execute import run_chapter
 
     csv = _write(tmp_path, 60.0, 200.0, seed=5)
     manifest = _manifest(tmp_path, csv, 'still = "auto"\nchapters = ["02_allan_variance"]')

@@ -8,7 +8,7 @@ import textwrap
 import pytest
 
 from conftest import write_simple_csv
-from imuchar_helpers.pipeline.build import run_chapter
+from imuchar_helpers.pipeline.execute import run_chapter
 
 
 @pytest.mark.notebook

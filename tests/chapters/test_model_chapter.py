@@ -23,8 +23,8 @@ from test_device_neutral import thesis_phrases
 from imuchar_helpers.chapters import model as mr
 from imuchar_helpers.chapters import model_demos as md
 from imuchar_helpers.chapters import model_views as mv
-from imuchar_helpers.pipeline.build import run_chapter
-from imuchar_helpers.pipeline.report import write_status
+from imuchar_helpers.pipeline.execute import run_chapter
+from imuchar_helpers.pipeline.records import write_status
 from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.metrics import FORMAT_VERSION

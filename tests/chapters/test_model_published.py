@@ -135,7 +135,7 @@ def test_the_notebooks_carry_one_model_on_the_real_phone_record(tmp_path):
 
     import pandas as pd
 
-    from imuchar_helpers.pipeline.build import run_chapter
+    from imuchar_helpers.pipeline.execute import run_chapter
 
     out = tmp_path / "reports"
     for chapter in ("02_allan_variance", "05_gyro_model"):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, write_simple_csv
-from imuchar_helpers.pipeline.build import run_chapter
+from imuchar_helpers.pipeline.execute import run_chapter
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 

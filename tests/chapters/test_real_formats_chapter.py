@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
-from imuchar_helpers.pipeline.build import run_chapter
+from imuchar_helpers.pipeline.execute import run_chapter
 
 BAG_LAYOUT = ROSBAG_IMU_LAYOUT.format(device="phidgets", extra='topic = "/imu/data_raw"')
 ULOG_LAYOUT = ULOG_COMBINED_LAYOUT.format(device="px4", extra='topic = "sensor_combined"')

@@ -670,7 +670,7 @@ def test_random_chapter_executes_on_one_device_without_levels_and_with_an_overri
 
 
 def run_chapter_ok(manifest, out, chapter) -> bool:
-    from imuchar_helpers.pipeline.build import run_chapter
+    from imuchar_helpers.pipeline.execute import run_chapter
 
     ok = run_chapter(manifest, out, "vib", chapter)
     if not ok:

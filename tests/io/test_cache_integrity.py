@@ -182,7 +182,7 @@ def test_the_limits_come_from_the_make_variables_and_are_checked(monkeypatch):
 
 
 def test_a_bag_folder_is_digested_by_its_files_and_a_fifo_inside_never_blocks(tmp_path):
-    from imuchar_helpers.pipeline.build import Digests
+    from imuchar_helpers.pipeline.digests import Digests
 
     bag = tmp_path / "bag"
     bag.mkdir()

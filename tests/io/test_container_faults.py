@@ -245,7 +245,7 @@ def test_a_device_is_refused_by_the_new_readers(tmp_path):
 
 
 def test_zero_dask_workers_fail_at_once_with_one_line(monkeypatch, capsys, tmp_path):
-    from imuchar_helpers.pipeline import build, distributed
+    from imuchar_helpers.pipeline import cli, distributed
 
     monkeypatch.delenv("IMUCHAR_DASK_WORKERS", raising=False)
     for value in ("0", "-1", "two"):
@@ -256,7 +256,7 @@ def test_zero_dask_workers_fail_at_once_with_one_line(monkeypatch, capsys, tmp_p
     monkeypatch.setenv("DASK_WORKERS", "0")
     (tmp_path / "runs.toml").write_text("")
     args = ["report", "--runs", str(tmp_path / "runs.toml"), "--out", str(tmp_path / "out")]
-    code = _within(10, lambda: (_ for _ in ()).throw(SystemExit(build.main(args))))
+    code = _within(10, lambda: (_ for _ in ()).throw(SystemExit(cli.main(args))))
     assert isinstance(code, SystemExit) and code.code == 2
     captured = capsys.readouterr()
     lines = [line for line in (captured.out + captured.err).splitlines() if line.strip()]

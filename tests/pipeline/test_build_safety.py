@@ -19,9 +19,12 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.pipeline import build
-from imuchar_helpers.pipeline.report import read_status
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.out_folder import check_out
+from imuchar_helpers.pipeline import execute
+from imuchar_helpers.pipeline.messages import ChapterFailure, describe_failure
+from imuchar_helpers.pipeline.plan import plan
+from imuchar_helpers.pipeline.records import read_status
 
 HOSTILE = "dir with spaces $(shell touch pwned-make) `touch pwned-tick` ; #x"
 
@@ -63,9 +66,9 @@ def test_the_plan_names_no_user_text_and_passes_paths_through_a_file(tmp_path, m
     manifest = _project(folder, _run_entry("r.1_a-b"))
     out = folder / "out $(x) `y`"
     monkeypatch.chdir(ROOT)
-    plan = build.plan(manifest, out).read_text()
+    text = plan(manifest, out).read_text()
     for fragment in ("spaces", "$(shell", "`", ";", "#x", str(tmp_path)):
-        assert fragment not in plan.split("\n", 2)[2], fragment
+        assert fragment not in text.split("\n", 2)[2], fragment
     context = json.loads((out / ".build" / "context.json").read_text())
     assert context["runs"] == str(manifest) and context["out"] == str(out)
     assert (out / ".build" / "inputs" / "r.1_a-b" / "01_static_bias.sha256").is_file()
@@ -75,17 +78,17 @@ def test_a_same_mtime_replacement_changes_the_chapters_input_stamp(tmp_path, mon
     manifest = _project(tmp_path, _run_entry("r"))
     out = tmp_path / "out"
     monkeypatch.chdir(ROOT)
-    build.plan(manifest, out)
+    plan(manifest, out)
     stamp = out / ".build" / "inputs" / "r" / "01_static_bias.sha256"
     first, first_mtime = stamp.read_text(), stamp.stat().st_mtime_ns
-    build.plan(manifest, out)
+    plan(manifest, out)
     assert stamp.stat().st_mtime_ns == first_mtime, "an unchanged input leaves the stamp alone (nothing to rebuild)"
     csv = tmp_path / "run.csv"
     st = csv.stat()
     write_simple_csv(csv, n=400, seed=7)  # the same size class, other bytes
     os.utime(csv, ns=(st.st_atime_ns, st.st_mtime_ns))
     time.sleep(0.01)
-    build.plan(manifest, out)
+    plan(manifest, out)
     assert stamp.read_text() != first and stamp.stat().st_mtime_ns > first_mtime
 
 
@@ -96,8 +99,8 @@ def test_any_exception_in_a_chapter_is_one_line_with_a_log_and_the_status_failed
     def boom(*args, **kwargs):
         raise TypeError("unsupported operand type(s) for *: 'NoneType' and 'float'")
 
-    monkeypatch.setattr(build, "_execute", boom)
-    assert build.run_chapter(manifest, out, "r", "01_static_bias") is False
+    monkeypatch.setattr(execute, "_execute", boom)
+    assert execute.run_chapter(manifest, out, "r", "01_static_bias") is False
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("FAILED r/01_static_bias: TypeError: unsupported operand") and "the full traceback is in" in line
     log = out / ".build" / "logs" / "r" / "01_static_bias.log"
@@ -108,8 +111,8 @@ def test_any_exception_in_a_chapter_is_one_line_with_a_log_and_the_status_failed
 
 def test_an_input_fault_is_caught_before_a_kernel_starts(tmp_path, monkeypatch, capsys):
     manifest = _project(tmp_path, _run_entry("r", csv="nowhere.csv"))
-    monkeypatch.setattr(build, "_execute", lambda *a, **k: pytest.fail("no kernel for a missing file"))
-    assert not build.run_chapter(manifest, tmp_path / "out", "r", "01_static_bias")
+    monkeypatch.setattr(execute, "_execute", lambda *a, **k: pytest.fail("no kernel for a missing file"))
+    assert not execute.run_chapter(manifest, tmp_path / "out", "r", "01_static_bias")
     (line,) = capsys.readouterr().err.splitlines()
     assert "nowhere.csv: file not found" in line and "Traceback" not in line and "log" not in line
 
@@ -118,13 +121,13 @@ def test_an_input_fault_is_caught_before_a_kernel_starts(tmp_path, monkeypatch, 
     (OSError(errno.ENOSPC, "No space left on device"), "the disk is full"),
     (OSError(errno.EROFS, "Read-only file system"), "read-only disk: choose a writable OUT="),
     (OSError(errno.ELOOP, "Too many levels of symbolic links"), "symbolic link loop"),
-    (build.ChapterFailure("OSError", "[Errno 28] No space left on device: 'x'", "cell 3 of 01_static_bias"), "the disk is full"),
-    (build.ChapterFailure("UnicodeDecodeError", "'utf-8' codec can't decode byte 0xe9", "cell 2"), "save it as UTF-8"),
-    (build.ChapterFailure("DeadKernelError", "Kernel died", "running 01_static_bias"), "kernel died"),
-    (build.ChapterFailure("ZeroDivisionError", "division by zero", "cell 9"), "report it with the log"),
+    (ChapterFailure("OSError", "[Errno 28] No space left on device: 'x'", "cell 3 of 01_static_bias"), "the disk is full"),
+    (ChapterFailure("UnicodeDecodeError", "'utf-8' codec can't decode byte 0xe9", "cell 2"), "save it as UTF-8"),
+    (ChapterFailure("DeadKernelError", "Kernel died", "running 01_static_bias"), "kernel died"),
+    (ChapterFailure("ZeroDivisionError", "division by zero", "cell 9"), "report it with the log"),
 ])
 def test_failures_that_are_not_the_projects_own_get_a_fix(error, fix):
-    message = build.describe_failure(error, Path("reports/.build/logs/r/01.log"))
+    message = describe_failure(error, Path("reports/.build/logs/r/01.log"))
     assert fix in message and "\n" not in message and "reports/.build/logs/r/01.log" in message
 
 
@@ -132,7 +135,7 @@ def test_failures_that_are_not_the_projects_own_get_a_fix(error, fix):
 def test_an_empty_or_dangerous_out_is_refused(out, monkeypatch):
     monkeypatch.chdir(ROOT)
     with pytest.raises(ImucharError, match=r"OUT"):
-        build.check_out(out)
+        check_out(out)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -265,7 +268,7 @@ def test_a_script_title_is_text_in_the_chapter_page(tmp_path, monkeypatch):
     csv = tmp_path / "run.csv"
     csv.write_text(csv.read_text() + "123.0,0.1")  # a truncated last line: a warning with the file's path
     monkeypatch.chdir(ROOT)
-    assert build.run_chapter(manifest, tmp_path / "out", "r", "01_static_bias")
+    assert execute.run_chapter(manifest, tmp_path / "out", "r", "01_static_bias")
     page = (tmp_path / "out" / "r" / "01_static_bias.html").read_text()
     assert "<script>alert(0)" not in page and "&lt;script&gt;alert(0)&lt;/script&gt;" in page
     assert "<img src=x" not in page and "&lt;img src=x onerror=alert(1)&gt; *bold* [link](javascript:alert(2))" in page
@@ -285,7 +288,7 @@ def test_a_report_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypatc
         return real_mkdir(self, *args, **kwargs)
 
     monkeypatch.setattr(Path, "mkdir", read_only)
-    assert not build.run_chapter(manifest, out, "r", "01_static_bias")
+    assert not execute.run_chapter(manifest, out, "r", "01_static_bias")
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("FAILED r/01_static_bias: OSError: [Errno 30] Read-only file system")
     assert "choose a writable OUT=" in line and "the full traceback is in" in line

@@ -21,8 +21,9 @@ def _outputs(out: Path) -> dict[str, bytes]:
 def test_a_two_worker_cluster_builds_the_same_bytes_as_one_machine(tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    from imuchar_helpers.pipeline.build import plan, run_chapter
     from imuchar_helpers.pipeline.distributed import build_on_cluster
+    from imuchar_helpers.pipeline.execute import run_chapter
+    from imuchar_helpers.pipeline.plan import plan
     from imuchar_helpers.pipeline.report import merge_metrics
     from imuchar_helpers.io.manifest import load_manifest
 

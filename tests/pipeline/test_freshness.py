@@ -16,11 +16,15 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.pipeline import build, freshness
-from imuchar_helpers.pipeline.report import merge_metrics, read_status, write_index, write_status
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, sha256_file
 from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.pipeline import freshness, kernels, records
+from imuchar_helpers.pipeline.paths import done_stamp, inputs_stamp
+from imuchar_helpers.pipeline.plan import plan
+from imuchar_helpers.pipeline.records import read_status, write_status
+from imuchar_helpers.pipeline.report import merge_metrics, write_index
+from imuchar_helpers.pipeline.summary import summary
 
 CHAPTERS = ("01_static_bias", "02_allan_variance")
 
@@ -37,7 +41,7 @@ def three(tmp_path):
     manifest = tmp_path / "runs.toml"
     manifest.write_text(text)
     out = tmp_path / "out"
-    build.plan(manifest, out)
+    plan(manifest, out)
     return manifest, out
 
 
@@ -50,9 +54,9 @@ def _built(out: Path, run: str, chapter: str, *, sha256: str, bias: float = 0.5,
     key = "bias_deg_s" if chapter == CHAPTERS[0] else "std_deg_s"
     atomic_write_text(run_dir / "metrics" / f"{chapter}.json", canonical_json(
         {"format_version": FORMAT_VERSION, "source": {"sha256": sha256}, "devices": {"imu": {"gyro": {"x": {key: bias}}}}}))
-    freshness.record_outputs(run_dir, chapter, placed)
+    records.record_outputs(run_dir, chapter, placed)
     write_status(run_dir, chapter, "ok")
-    atomic_write_text(build.done_stamp(out, run, chapter), build.inputs_stamp(out, run, chapter).read_text())
+    atomic_write_text(done_stamp(out, run, chapter), inputs_stamp(out, run, chapter).read_text())
 
 
 def _sha(manifest: Path, run: str) -> str:
@@ -62,10 +66,10 @@ def _sha(manifest: Path, run: str) -> str:
 def test_a_failed_chapter_withdraws_its_page_numbers_and_exports(three):
     manifest, out = three
     _built(out, "a", CHAPTERS[0], sha256=_sha(manifest, "a"))
-    assert freshness.withdraw(out / "a", CHAPTERS[0])
+    assert records.withdraw(out / "a", CHAPTERS[0])
     assert not (out / "a" / f"{CHAPTERS[0]}.html").exists() and not (out / "a" / "exports" / "imu_imu.yaml").exists()
     assert (out / "a" / "stale" / CHAPTERS[0] / "exports" / "imu_imu.yaml").is_file()
-    assert freshness.stale_page(out / "a", CHAPTERS[0]) is not None
+    assert records.stale_page(out / "a", CHAPTERS[0]) is not None
     write_status(out / "a", CHAPTERS[0], "failed", "a.csv line 5: not a number")
     merged = merge_metrics(load_manifest(manifest)[0], out / "a")
     assert "devices" not in merged, "a failed chapter's numbers never reach metrics.json"
@@ -83,18 +87,18 @@ def test_the_merge_keeps_only_chapters_of_the_current_input_and_marks_the_run_fo
     current = _sha(manifest, "a")
     _built(out, "a", CHAPTERS[0], sha256="0" * 64, bias=16.55)  # chapter 1 read the recording's old bytes
     _built(out, "a", CHAPTERS[1], sha256=current)
-    assert not build.merge(manifest, out, "a")
+    assert not freshness.merge(manifest, out, "a")
     metrics = json.loads((out / "a" / "metrics.json").read_text())
     assert metrics["chapters"][CHAPTERS[0]] == "stale" and metrics["source"]["sha256"] == current
     assert "bias_deg_s" not in metrics["devices"]["imu"]["gyro"]["x"], "the old bytes' bias is not beside the new std"
-    assert not build.done_stamp(out, "a", CHAPTERS[0]).exists(), "the stale chapter is built again"
+    assert not done_stamp(out, "a", CHAPTERS[0]).exists(), "the stale chapter is built again"
     assert not (out / "a" / f"{CHAPTERS[0]}.html").exists() and (out / "a" / "stale" / CHAPTERS[0] / f"{CHAPTERS[0]}.html").is_file()
     assert read_status(out / "a", CHAPTERS[0])["status"] == "stale"
-    assert build.inconsistent_runs(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
+    assert freshness.inconsistent_runs(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
     page = write_index(load_manifest(manifest), out).read_text()
     assert "stale" in page and "inconsistent" in page
     _built(out, "a", CHAPTERS[0], sha256=current, bias=-0.115)
-    assert build.merge(manifest, out, "a") and build.inconsistent_runs(out) == []
+    assert freshness.merge(manifest, out, "a") and freshness.inconsistent_runs(out) == []
     assert json.loads((out / "a" / "metrics.json").read_text())["devices"]["imu"]["gyro"]["x"]["bias_deg_s"] == -0.115
 
 
@@ -102,7 +106,7 @@ def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, caps
     manifest, out = three
     (manifest.parent / "b.toml").write_text((manifest.parent / "simple.toml").read_text())
     manifest.write_text(manifest.read_text().replace('csv = "b.csv"\nlayout = "simple.toml"', 'csv = "b.csv"\nlayout = "b.toml"'))
-    build.plan(manifest, out)
+    plan(manifest, out)
     for run in "abc":
         for chapter in CHAPTERS:
             _built(out, run, chapter, sha256=_sha(manifest, run))
@@ -116,15 +120,15 @@ def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, caps
         return real(path, *args, **kwargs)
 
     monkeypatch.setattr(report, "sha256_file", unreadable)
-    results = {run: build.merge(manifest, out, run) for run in "abc"}
+    results = {run: freshness.merge(manifest, out, run) for run in "abc"}
     assert results == {"a": True, "b": False, "c": True}
     line = [l for l in capsys.readouterr().err.splitlines() if l.startswith("FAILED b/metrics.json")]
     assert len(line) == 1 and "Permission denied" in line[0] and "make the file readable" in line[0]
-    assert not build.done_stamp(out, "b", "metrics").exists(), "the merge is tried again by the next build"
-    assert build.done_stamp(out, "a", "metrics").exists() and build.done_stamp(out, "c", "metrics").exists()
+    assert not done_stamp(out, "b", "metrics").exists(), "the merge is tried again by the next build"
+    assert done_stamp(out, "a", "metrics").exists() and done_stamp(out, "c", "metrics").exists()
     page = write_index(load_manifest(manifest), out).read_text()
     assert "metrics.json not merged" in page and page.count('metrics.json</a>') == 2
-    assert build.summary(manifest, out) == 1
+    assert summary(manifest, out) == 1
 
 
 def test_the_plan_rebuilds_a_deleted_run_folder_and_remerges_an_edited_metrics_file(three):
@@ -132,15 +136,15 @@ def test_the_plan_rebuilds_a_deleted_run_folder_and_remerges_an_edited_metrics_f
     for run in "ab":
         for chapter in CHAPTERS:
             _built(out, run, chapter, sha256=_sha(manifest, run))
-        assert build.merge(manifest, out, run)
+        assert freshness.merge(manifest, out, run)
     import shutil
 
     shutil.rmtree(out / "a")
     (out / "b" / "metrics.json").write_text((out / "b" / "metrics.json").read_text().replace("0.5", "NaN"))
-    build.plan(manifest, out)
-    assert not any(build.done_stamp(out, "a", c).exists() for c in (*CHAPTERS, "metrics")), "a deleted run is rebuilt"
-    assert all(build.done_stamp(out, "b", c).exists() for c in CHAPTERS), "b's chapters are still good"
-    assert not build.done_stamp(out, "b", "metrics").exists(), "b's edited metrics.json is merged again"
+    plan(manifest, out)
+    assert not any(done_stamp(out, "a", c).exists() for c in (*CHAPTERS, "metrics")), "a deleted run is rebuilt"
+    assert all(done_stamp(out, "b", c).exists() for c in CHAPTERS), "b's chapters are still good"
+    assert not done_stamp(out, "b", "metrics").exists(), "b's edited metrics.json is merged again"
 
 
 @pytest.mark.parametrize("damage, expected", [
@@ -154,19 +158,19 @@ def test_one_bad_metrics_file_is_an_error_row_and_the_index_is_always_rewritten(
     for run in "abc":
         for chapter in CHAPTERS:
             _built(out, run, chapter, sha256=_sha(manifest, run))
-        assert build.merge(manifest, out, run)
+        assert freshness.merge(manifest, out, run)
     runs = load_manifest(manifest)
-    build.front_page(runs, out)
+    freshness.front_page(runs, out)
     path = out / "b" / "metrics.json"
     path.write_text(damage(path.read_text()))
-    page = build.front_page(runs, out).read_text()
+    page = freshness.front_page(runs, out).read_text()
     assert "metrics.json not shown" in page and html.escape(expected) in page
     assert page.count('href="a/metrics.json"') == 1 and page.count('href="c/metrics.json"') == 1
     assert "rebuild the run (make report)" in page or "run make report again" in page
-    build.plan(manifest, out)  # and that advice works: the plan merges b again
-    assert not build.done_stamp(out, "b", "metrics").exists()
-    assert build.merge(manifest, out, "b")
-    assert "metrics.json not shown" not in build.front_page(runs, out).read_text()
+    plan(manifest, out)  # and that advice works: the plan merges b again
+    assert not done_stamp(out, "b", "metrics").exists()
+    assert freshness.merge(manifest, out, "b")
+    assert "metrics.json not shown" not in freshness.front_page(runs, out).read_text()
 
 
 def test_a_damaged_chapter_file_is_left_out_and_built_again(three):
@@ -174,24 +178,24 @@ def test_a_damaged_chapter_file_is_left_out_and_built_again(three):
     for chapter in CHAPTERS:
         _built(out, "a", chapter, sha256=_sha(manifest, "a"))
     (out / "a" / "metrics" / f"{CHAPTERS[1]}.json").write_text('{"format_version": 99}')
-    assert not build.merge(manifest, out, "a")
+    assert not freshness.merge(manifest, out, "a")
     assert json.loads((out / "a" / "metrics.json").read_text())["chapters"][CHAPTERS[1]] == "stale"
-    assert not build.done_stamp(out, "a", CHAPTERS[1]).exists()
+    assert not done_stamp(out, "a", CHAPTERS[1]).exists()
 
 
 def test_a_no_op_front_page_rewrites_nothing_and_a_change_rewrites_it(three):
     manifest, out = three
     for chapter in CHAPTERS:
         _built(out, "a", chapter, sha256=_sha(manifest, "a"))
-    assert build.merge(manifest, out, "a")
+    assert freshness.merge(manifest, out, "a")
     runs = load_manifest(manifest)
-    index = build.front_page(runs, out)
+    index = freshness.front_page(runs, out)
     before = index.stat()
-    build.front_page(runs, out)
+    freshness.front_page(runs, out)
     after = index.stat()
     assert (before.st_mtime_ns, before.st_ino) == (after.st_mtime_ns, after.st_ino), "same bytes: not rewritten"
     write_status(out / "c", CHAPTERS[0], "failed", "c.csv line 3: a reason")
-    assert "c.csv line 3: a reason" in build.front_page(runs, out).read_text()
+    assert "c.csv line 3: a reason" in freshness.front_page(runs, out).read_text()
     assert index.stat().st_ino != after.st_ino
 
 
@@ -206,15 +210,15 @@ def test_leftovers_of_killed_chapters_are_removed_at_the_start_of_a_build(three,
 
     monkeypatch.setattr(tempfile, "tempdir", None)
     dead = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True).stdout)
-    gone = tmp_path / "tmp" / f"{freshness.KERNEL_PREFIX}{dead}-abc"
-    mine = Path(freshness.kernel_folder())
+    gone = tmp_path / "tmp" / f"{kernels.KERNEL_PREFIX}{dead}-abc"
+    mine = Path(kernels.kernel_folder())
     gone.mkdir()
     (gone / "kernel.json").write_text("{}")
     (out / "a" / ".staging" / CHAPTERS[0]).mkdir(parents=True)
     removed = freshness.clean_leftovers(out, load_manifest(manifest))
     assert gone in removed and not gone.exists() and mine.is_dir(), "a live process's kernel folder is kept"
     assert not (out / "a" / ".staging").exists()
-    assert mine.parent == tmp_path / "tmp" and mine.name.startswith(f"{freshness.KERNEL_PREFIX}{os.getpid()}-")
+    assert mine.parent == tmp_path / "tmp" and mine.name.startswith(f"{kernels.KERNEL_PREFIX}{os.getpid()}-")
 
 
 def test_replacing_the_mcap_inside_a_ros2_bag_folder_changes_its_chapters_stamps(tmp_path):
@@ -226,11 +230,11 @@ def test_replacing_the_mcap_inside_a_ros2_bag_folder_changes_its_chapters_stamps
     manifest.write_text(f'[[runs]]\nid = "bag"\ncsv = "bag"\nlayout = "{ROOT / "data/layouts/ros_imu.toml"}"\n'
                         'kind = "static"\nchapters = ["01_static_bias"]\n')
     out = tmp_path / "out"
-    build.plan(manifest, out)
-    stamp = build.inputs_stamp(out, "bag", "01_static_bias")
+    plan(manifest, out)
+    stamp = inputs_stamp(out, "bag", "01_static_bias")
     first = stamp.read_text()
-    build.plan(manifest, out)
+    plan(manifest, out)
     assert stamp.read_text() == first, "an unchanged folder keeps its digest"
     (bag / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n" + b"other recording")
-    build.plan(manifest, out)
+    plan(manifest, out)
     assert stamp.read_text() != first, "a changed .mcap inside the folder rebuilds the chapter"

@@ -1,6 +1,6 @@
 """How many chapters `make report` runs at once: JOBS, the caller's -j, else the machine's cores.
 
-The fast tests call the launcher's choice (:func:`build.make_jobs`); those marked ``slow`` run
+The fast tests call the launcher's choice (:func:`~imuchar_helpers.pipeline.jobs.make_jobs`); those marked ``slow`` run
 ``make report`` with a stand-in for the plan's make that records how it was called.
 """
 
@@ -15,44 +15,44 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from imuchar_helpers.pipeline import build
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.pipeline.jobs import default_jobs, make_jobs
 
 
 def test_no_j_and_no_jobs_runs_one_chapter_per_core():
-    jobs = build.make_jobs("", None, cpus=3)
+    jobs = make_jobs("", None, cpus=3)
     assert jobs.arguments == ("-j3",) and jobs.jobs == 3 and not jobs.jobserver and jobs.makeflags == ""
     assert "3 cores" in jobs.why and "JOBS=1" in jobs.why
-    assert build.make_jobs("s", "", cpus=2).arguments == ("-j2",)  # an empty JOBS is no JOBS
-    assert build.make_jobs("", None).jobs == build.default_jobs() >= 1
+    assert make_jobs("s", "", cpus=2).arguments == ("-j2",)  # an empty JOBS is no JOBS
+    assert make_jobs("", None).jobs == default_jobs() >= 1
 
 
 @pytest.mark.parametrize("value, n", [("1", 1), ("4", 4), (" 2 ", 2)])
 def test_jobs_sets_the_number_over_the_callers_j(value, n):
-    jobs = build.make_jobs("ks -j8 --jobserver-auth=3,4 -- RUNS=x", value, cpus=2)
+    jobs = make_jobs("ks -j8 --jobserver-auth=3,4 -- RUNS=x", value, cpus=2)
     assert jobs.arguments == (f"-j{n}",) and jobs.jobs == n
     assert not jobs.jobserver and jobs.makeflags == "ks"  # the caller's slots are not shared, its -j8 not passed on
 
 
 def test_the_callers_j_is_respected():
-    serial = build.make_jobs(" -j1", None, cpus=2)
+    serial = make_jobs(" -j1", None, cpus=2)
     assert serial.arguments == () and serial.makeflags == "-j1" and serial.jobs == 1  # make -j1 report: serial
-    shared = build.make_jobs("s -j4 --jobserver-auth=3,4", None, cpus=2)
+    shared = make_jobs("s -j4 --jobserver-auth=3,4", None, cpus=2)
     assert shared.arguments == () and shared.jobserver and shared.jobs == 4
     assert shared.makeflags == "s -j4 --jobserver-auth=3,4"
-    unlimited = build.make_jobs(" -j", None, cpus=2)
+    unlimited = make_jobs(" -j", None, cpus=2)
     assert unlimited.arguments == () and unlimited.jobs is None
-    closed = build.make_jobs(" -j4 --jobserver-auth=3,4", None, cpus=2, jobserver_open=False)
+    closed = make_jobs(" -j4 --jobserver-auth=3,4", None, cpus=2, jobserver_open=False)
     assert closed.arguments == ("-j4",) and not closed.jobserver and closed.makeflags == ""
-    fifo = build.make_jobs(" -j4 --jobserver-auth=fifo:/tmp/GMfifo1", None, cpus=2, jobserver_open=False)  # GNU make 4.4
+    fifo = make_jobs(" -j4 --jobserver-auth=fifo:/tmp/GMfifo1", None, cpus=2, jobserver_open=False)  # GNU make 4.4
     assert fifo.arguments == () and fifo.jobserver and fifo.makeflags == "-j4 --jobserver-auth=fifo:/tmp/GMfifo1"
-    assert build.make_jobs("s -- RUNS=-j1", None, cpus=2).arguments == ("-j2",)  # a variable's text is not a flag
+    assert make_jobs("s -- RUNS=-j1", None, cpus=2).arguments == ("-j2",)  # a variable's text is not a flag
 
 
 @pytest.mark.parametrize("value", ["0", "-2", "abc", "2.5", "1e3", "٣", "$(shell touch pwned)", "2 3"])
 def test_an_invalid_jobs_is_one_clear_line(value):
     with pytest.raises(ImucharError) as caught:
-        build.make_jobs("", value, cpus=2)
+        make_jobs("", value, cpus=2)
     message = str(caught.value)
     assert "\n" not in message and message.startswith(f"JOBS={value!r} is not a positive whole number")
     assert "JOBS=1 for a serial build" in message
@@ -95,7 +95,7 @@ def _report(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, li
 @pytest.mark.slow
 def test_make_report_chooses_its_jobs(tmp_path):
     result, called = _report(tmp_path)
-    cores = build.default_jobs()
+    cores = default_jobs()
     assert f"-j{cores}" in called[1:], (result.stderr, called)
     assert f"jobs   {cores} chapter(s) at a time (the machine's {cores} cores" in result.stderr
     result, called = _report(tmp_path, "JOBS=1")
@@ -112,7 +112,7 @@ def test_make_report_with_an_invalid_jobs_fails_in_one_line(tmp_path):
     assert result.returncode != 0 and called == []
     errors = [line for line in (result.stdout + result.stderr).splitlines() if line.startswith("error:")]
     assert errors == ["error: JOBS='two' is not a positive whole number of chapters to run at once; give e.g. JOBS=2, "
-                      f"JOBS=1 for a serial build, or leave JOBS out to use the machine's {build.default_jobs()} cores"]
+                      f"JOBS=1 for a serial build, or leave JOBS out to use the machine's {default_jobs()} cores"]
     assert "Traceback" not in result.stdout + result.stderr
     hostile = "$(shell touch pwned-jobs) `touch pwned-tick`"
     result, called = _report(tmp_path, f"JOBS={hostile}")

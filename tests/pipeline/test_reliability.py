@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, SIMPLE_LAYOUT
 from imuchar_helpers.io import outputs
-from imuchar_helpers.pipeline.build import run_chapter
+from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.lvm import read_lvm
