@@ -71,7 +71,8 @@ def _sha256(path: Path) -> str:
 
 
 def _run_spec(run: Run) -> dict:
-    spec = {k: v for k, v in run.__dict__.items() if k not in ("manifest", "lot")}  # the lot is the fleet chapter's input
+    # the lot is the fleet chapter's input
+    spec = {k: v for k, v in run.__dict__.items() if k not in ("manifest", "lot")}
     return json.loads(canonical_json(spec))
 
 

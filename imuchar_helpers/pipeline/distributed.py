@@ -140,7 +140,8 @@ class Stop(Exception):
 
 
 def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Event | None = None) -> int:
-    """Build every out-of-date chapter of ``runs_path`` into ``out_root`` through ``client``; returns summary's exit code.
+    """Build every out-of-date chapter of ``runs_path`` into ``out_root`` through ``client``; returns summary's exit
+    code.
 
     Raises
     ------
@@ -151,7 +152,8 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
     runs_path, out_root = Path(runs_path).resolve(), Path(out_root).resolve()
     runs = load_manifest(runs_path)
     out_root.mkdir(parents=True, exist_ok=True)
-    plan(runs_path, out_root)  # the input stamps, as before a make build (and stamps the outputs no longer back removed)
+    # the input stamps, as before a make build (and stamps the outputs no longer back removed)
+    plan(runs_path, out_root)
     futures, left, merge_due, owner = _submit_chapters(client, runs, runs_path, out_root)
     say(f"dask   {len(futures)} chapter(s) out of date" + ("" if futures else "; nothing to build"))
 

@@ -95,7 +95,8 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
         reason = describe_failure(exc, None if isinstance(exc, ImucharError) or logged is None else logged)
         try:
             if withdraw(run_dir, chapter):  # the last good build's page, numbers and exports are no longer current
-                reason += f"; its last good page and numbers are withdrawn to {display_path(Path(run_dir) / 'stale' / chapter)}"
+                reason += ("; its last good page and numbers are withdrawn to "
+                           f"{display_path(Path(run_dir) / 'stale' / chapter)}")
             write_status(run_dir, chapter, "failed", reason)
         except OSError as write_error:
             if not isinstance(exc, OSError):
@@ -109,23 +110,27 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
 
 
 def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run:
-    """The cheap checks before a kernel starts: the manifest entry, its layout, the CSV's path, the chapters it needs."""
+    """The cheap checks before a kernel starts: the manifest entry, its layout, the CSV's path, the chapters it
+    needs."""
     run = find_run(load_manifest(runs_path), run_id, source=runs_path)
     if chapter not in run.chapters:
-        raise ImucharError(f"{runs_path}: run '{run_id}' has no chapter '{chapter}'; its chapters are {', '.join(run.chapters)}")
+        raise ImucharError(f"{runs_path}: run '{run_id}' has no chapter '{chapter}'; "
+                           f"its chapters are {', '.join(run.chapters)}")
     layout = load_layout(run.layout)
     if not (layout.format == "rosbag" and run.csv.is_dir()):  # a ROS 2 bag's folder: its reader checks what is inside
         check_source(run.csv, content=False)  # what the file holds is for the reader its layout names
     for need in CHAPTER_NEEDS.get(chapter, ()):
         if need in run.chapters and read_status(out_root / run_id, need)["status"] != "ok":
-            raise ImucharError(f"{chapter} needs {need} of run '{run_id}', which did not build; fix that chapter first (see its reason)")
+            raise ImucharError(f"{chapter} needs {need} of run '{run_id}', which did not build; "
+                               "fix that chapter first (see its reason)")
     return run
 
 
 def _execute(run: Run, runs_path: Path, out_root: Path, chapter: str) -> None:
     run_dir = out_root / run.id
     parameters = {"manifest": display_path(runs_path), "run_id": run.id, "report_dir": display_path(run_dir),
-                  **chapter_parameters(run.options, chapter)}  # the manifest's [runs.allan], [runs.vibration], [runs.model]
+                  # the manifest's [runs.allan], [runs.vibration], [runs.model]
+                  **chapter_parameters(run.options, chapter)}
     execute_notebook(chapter, run_dir, parameters, label=f"{run.id}/{chapter}")
 
 
@@ -176,7 +181,8 @@ def _notebook_failure(exc: Exception, chapter: str, failed: Path) -> Exception:
     from papermill.exceptions import PapermillExecutionError
 
     if not isinstance(exc, PapermillExecutionError):
-        return ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}", "".join(traceback.format_exception(exc)))
+        return ChapterFailure(type(exc).__name__, str(exc), f"running {chapter}",
+                              "".join(traceback.format_exception(exc)))
     tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(exc.traceback or []))
     if exc.ename in ("ImucharError", "imuchar_helpers.errors.ImucharError"):
         error = ImucharError(exc.evalue)

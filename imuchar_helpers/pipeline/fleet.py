@@ -41,7 +41,8 @@ def lot_rules(runs: list[Run], out_root: Path, digests, helpers: str) -> tuple[l
         parts = {"lot": name, "runs": [run.id for run in members], "helpers": helpers,
                  "notebook": digests.of(NOTEBOOKS / f"{FLEET_CHAPTER}.ipynb"),
                  "datasheets": sorted({digests.of(p) for run in members for p in run.datasheets.values()})}
-        write_text_if_changed(inputs_stamp(out_root, key, FLEET_CHAPTER), hashlib.sha256(canonical_json(parts).encode()).hexdigest() + "\n")
+        write_text_if_changed(inputs_stamp(out_root, key, FLEET_CHAPTER),
+                              hashlib.sha256(canonical_json(parts).encode()).hexdigest() + "\n")
         target = f"done/{key}/{FLEET_CHAPTER}.ok"
         lines += [f"{target}: inputs/{key}/{FLEET_CHAPTER}.sha256 {' '.join(f'done/{run.id}/metrics.ok' for run in members)}",
                   f"\t@$(PYTHON) -m imuchar_helpers.pipeline fleet --context context.json --lot {lot_slug(name)}"]

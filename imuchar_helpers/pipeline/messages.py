@@ -64,17 +64,20 @@ def fix_for(ename: str, evalue: str, err: int | None = None) -> str:
         err = int(match.group(1)) if err is None and match else err
     if err in _ERRNO_FIXES:
         return _ERRNO_FIXES[err]
-    return _TYPE_FIXES.get(ename.rsplit(".", 1)[-1], "if the inputs are valid this is a bug in imuchar: report it with the log")
+    return _TYPE_FIXES.get(ename.rsplit(".", 1)[-1],
+                           "if the inputs are valid this is a bug in imuchar: report it with the log")
 
 
 def describe_failure(exc: BaseException, log: Path | None) -> str:
-    """One line for a chapter's failure: the project's own message, or the exception's type and message, where, and the fix."""
+    """One line for a chapter's failure: the project's own message, or the exception's type and message, where, and
+    the fix."""
     if isinstance(exc, ImucharError):
         return str(exc)
     if isinstance(exc, ChapterFailure):
         text = f"{exc.ename}: {exc.evalue} ({exc.where}); {fix_for(exc.ename, exc.evalue)}"
     else:
-        place = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in str(exc) else ""
+        named = isinstance(exc, OSError) and exc.filename and str(exc.filename) not in str(exc)
+        place = f" ({exc.filename})" if named else ""
         err = exc.errno if isinstance(exc, OSError) else None
         text = f"{type(exc).__name__}: {exc}{place}; {fix_for(type(exc).__name__, str(exc), err)}"
     if log is not None:

@@ -60,7 +60,8 @@ def plan(runs_path: Path, out_root: Path) -> Path:
             target = f"done/{run.id}/{chapter}.ok"
             needs = " ".join(f"done/{run.id}/{dep}.ok" for dep in CHAPTER_NEEDS.get(chapter, ()) if dep in run.chapters)
             lines += [f"{target}: inputs/{run.id}/{chapter}.sha256 {needs}".rstrip(),
-                      f"\t@$(PYTHON) -m imuchar_helpers.pipeline chapter --context context.json --run {run.id} --chapter {chapter}"]
+                      "\t@$(PYTHON) -m imuchar_helpers.pipeline chapter --context context.json "
+                      f"--run {run.id} --chapter {chapter}"]
             chapter_targets.append(target)
         merge = f"done/{run.id}/metrics.ok"
         lines += [f"{merge}: {' '.join(chapter_targets)}",

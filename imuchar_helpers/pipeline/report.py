@@ -25,9 +25,8 @@ from importlib import metadata
 from pathlib import Path
 
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.io.outputs import sha256_file
 from imuchar_helpers.io.manifest import Run
-from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge
+from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, deep_merge, sha256_file
 from imuchar_helpers.metrics import FORMAT_VERSION, read_metrics
 from imuchar_helpers.pipeline.dashboard import LINE_BREAK, checked_metrics
 from imuchar_helpers.pipeline.fleet import lot_pages, lots_section
@@ -194,7 +193,8 @@ def _run_row(run: Run, out_root: Path) -> str:
     metrics_link = _metrics_cell(run, run_dir, problem)
     return (
         f"<tr><td><b>{html.escape(run.id)}</b>{tag}<br>{html.escape(run.title)}</td><td>{html.escape(run.kind)}</td>"
-        f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td><td>{metrics_link}</td></tr>"
+        f"<td><code>{html.escape(display_path(run.csv))}</code></td><td>{'<br>'.join(cells)}</td>"
+        f"<td>{metrics_link}</td></tr>"
     )
 
 
@@ -212,7 +212,8 @@ def _chapter_cell(run: Run, run_dir: Path, chapter: str, metrics) -> str:
         old = stale_page(run_dir, chapter)
         withdrawn = (f' · <s><a href="{html.escape(run.id)}/stale/{chapter}/{chapter}.html">last page</a></s>'
                      if old else "")
-        return f'{title} <span class="failed">stale</span>{withdrawn}<div class="reason">{html.escape(status["message"])}</div>'
+        return (f'{title} <span class="failed">stale</span>{withdrawn}'
+                f'<div class="reason">{html.escape(status["message"])}</div>')
     if status["status"] == "failed":
         failed = (run_dir / f"{chapter}.failed.ipynb").is_file()
         link = f'<a href="{html.escape(run.id)}/{chapter}.failed.ipynb">{title}</a>' if failed else title
@@ -233,7 +234,8 @@ def _metrics_cell(run: Run, run_dir: Path, problem: str | None) -> str:
         state = "not merged" if merge_status["status"] == "failed" else "inconsistent"
         return (f'<span class="failed">✘ metrics.json {state}'
                 f'</span><div class="reason">{html.escape(merge_status["message"])}</div>')
-    metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if (run_dir / "metrics.json").is_file() else ""
+    merged = (run_dir / "metrics.json").is_file()
+    metrics_link = f'<a href="{html.escape(run.id)}/metrics.json">metrics.json</a>' if merged else ""
     if metrics_link and (run_dir / "exports").is_dir():  # the filters' files: Kalibr, VINS, ORB-SLAM3, PX4, ...
         metrics_link += f'<br><a href="{html.escape(run.id)}/exports/">exports/</a>'
     return metrics_link

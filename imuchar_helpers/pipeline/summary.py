@@ -28,6 +28,7 @@ def summary(runs_path: Path, out_root: Path) -> int:
         else:
             skipped += 1
     lots_line, lots_failed = lot_summary(runs, out_root)
-    print(f"report: {built} run(s) built, {failed} failed, {skipped} not built{lots_line}; open {display_path(out_root / 'index.html')}")
+    print(f"report: {built} run(s) built, {failed} failed, {skipped} not built{lots_line}; "
+          f"open {display_path(out_root / 'index.html')}")
     sys.stdout.flush()
     return 1 if failed or lots_failed else 0
