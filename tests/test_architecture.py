@@ -205,8 +205,8 @@ def test_no_import_cycle_between_modules():
     """Module-level and function-level imports both count: a deferred import hides a cycle, it does not remove it."""
     graph = _import_graph()
     cycles = [f"{', '.join(component)}; e.g. {_one_cycle(graph, component)}" for component in _cycles(graph)]
-    assert not cycles, (f"{len(cycles)} import cycle(s) (each module with the line of its import of the next); move the "
-                        "shared code down so the imports form a DAG:\n  " + "\n  ".join(cycles))
+    assert not cycles, (f"{len(cycles)} import cycle(s) (each module with the line of its import of the next); "
+                        "move the shared code down so the imports form a DAG:\n  " + "\n  ".join(cycles))
 
 
 @pytest.mark.xfail(strict=False, reason="until the house's splits merge")
@@ -224,7 +224,8 @@ def test_the_cycle_and_private_checks_see_deferred_relative_and_submodule_import
     (package / "layer" / "__init__.py").write_text("from imuchar_helpers.layer.a import f\n")
     (package / "layer" / "a.py").write_text("from .b import g\n\ndef f():\n    return g()\n")
     (package / "layer" / "b.py").write_text("def g():\n    from imuchar_helpers.layer import c\n    return c\n")
-    (package / "layer" / "c.py").write_text("import imuchar_helpers.layer.a\nfrom imuchar_helpers.layer.a import _hidden\n")
+    (package / "layer" / "c.py").write_text("import imuchar_helpers.layer.a\n"
+                                            "from imuchar_helpers.layer.a import _hidden\n")
     (package / "layer" / "d.py").write_text("from . import _tools\nfrom .a import __doc__\n")
     (package / "layer" / "_tools.py").write_text("_own = 1\n")
     graph = _import_graph(tmp_path)
@@ -233,5 +234,7 @@ def test_the_cycle_and_private_checks_see_deferred_relative_and_submodule_import
     assert cycles == [["imuchar_helpers.layer.a", "imuchar_helpers.layer.b", "imuchar_helpers.layer.c"]]
     assert _one_cycle(graph, cycles[0]) == ("imuchar_helpers.layer.a (line 1) -> imuchar_helpers.layer.b (line 2) -> "
                                             "imuchar_helpers.layer.c (line 1) -> imuchar_helpers.layer.a")
-    assert _private_imports(tmp_path) == ["imuchar_helpers/layer/c.py:2 imports _hidden from imuchar_helpers.layer.a",
-                                          "imuchar_helpers/layer/d.py:1 imports _tools from imuchar_helpers.layer._tools"]
+    assert _private_imports(tmp_path) == [
+        "imuchar_helpers/layer/c.py:2 imports _hidden from imuchar_helpers.layer.a",
+        "imuchar_helpers/layer/d.py:1 imports _tools from imuchar_helpers.layer._tools",
+    ]
