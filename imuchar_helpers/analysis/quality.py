@@ -1,6 +1,6 @@
 """Data-quality checks on a run: dead or saturated channels, implausible units, spikes.
 
-Decisions (documented in the README's "when something goes wrong"):
+Decisions (documented in docs/errors.md, "When something goes wrong"):
 
 * a **constant** channel is an error: it is a wrong column or a sensor that was off,
   and every later statistic of it would be meaningless;

@@ -2,7 +2,7 @@
 
 Every running mean, envelope and block statistic of the chapters goes through
 these helpers, so that a 24 h record at 1 kHz (86 million samples per channel,
-often a read-only memory map of the run's cache, see ``io/cache.py``) costs a
+often a read-only memory map of the run's cache, see ``io/cache/``) costs a
 few passes over the data and never a full-length temporary per step:
 
 * :func:`window_means` gives the mean of ``x[s : s + width]`` for any set of

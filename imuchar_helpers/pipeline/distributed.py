@@ -29,7 +29,7 @@ on a worker finishes there; nothing more is submitted.
 
 Workers need the same project checkout and environment, and the same paths
 to the data and to OUT (shared storage: NFS, SMB or a cluster file system
-mounted at the same place everywhere); see the README's "Many runs on many
+mounted at the same place everywhere); see docs/scaling.md, "Many runs on many
 machines".
 """
 

@@ -1,7 +1,7 @@
 """A corpus of bad inputs through `make report`: each stops its run with one actionable line, make exits non-zero,
 no traceback wall, the good run is still built, and no input file is modified.
 
-Decisions (also in the README): errors stop the run; warnings repair or flag and the run goes on.
+Decisions (also in docs/errors.md): errors stop the run; warnings repair or flag and the run goes on.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Dask the way the README writes it: DASK and SCHEDULER on the make command line, documented values only.
+"""Dask the way docs/scaling.md writes it: DASK and SCHEDULER on the make command line, documented values only.
 
 The fast tests check :func:`distributed.settings`; those marked ``slow`` run ``make report`` (with a stand-in
 for the plan's make where no chapter should run); the one also marked ``notebook`` builds a run on a local
