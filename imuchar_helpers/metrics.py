@@ -148,15 +148,17 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
     Examples
     --------
     >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1}}}}}, partial=True)
-    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"w": {}}}}}, partial=True)
+    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"w": {}}}}},
+    ...          partial=True)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    imuchar_helpers.errors.ImucharError: metrics.json: at ['devices']['imu']['gyro']: 'w' does not match '^[xyz]$'; rebuild the run (make report); a new key is described in imuchar_helpers/data/metrics.schema.json
+    imuchar_helpers.errors.ImucharError: metrics.json: at ['devices']['imu']['gyro']: 'w' does not match ...; rebuild...
     """
     version = document.get("format_version") if isinstance(document, Mapping) else None
     if version != FORMAT_VERSION:
         found = "no format_version" if version is None else f"format_version {version!r}"
-        raise ImucharError(f"{where}: {found}, but this imuchar reads format {FORMAT_VERSION}; rebuild the run (make report)")
+        raise ImucharError(f"{where}: {found}, but this imuchar reads format {FORMAT_VERSION}; rebuild the run (make "
+                           "report)")
     check_against(document, _validator(partial), where=where, fix=fix)
 
 
@@ -188,7 +190,8 @@ def _non_finite(value, path=()):
 
 def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
     """A report file's parsed JSON (NaN refused); one ImucharError line naming the file when it cannot be read or
-    parsed (``fix`` says what to do about a file that is not JSON)."""
+    parsed (``fix`` says what to do about a file that is not JSON).
+    """
     path = Path(path)
 
     def no_nan(constant):
@@ -204,7 +207,8 @@ def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
 
 def read_metrics(path: str | Path, *, partial: bool = False) -> RunMetrics:
     """Read, check and type a metrics file (``metrics.json``, or with ``partial`` a chapter's
-    ``metrics/<chapter>.json``)."""
+    ``metrics/<chapter>.json``).
+    """
     return RunMetrics.from_json(load_json(path), where=str(Path(path)), partial=partial)
 
 
@@ -385,10 +389,12 @@ class RunMetrics:
                  if k not in ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")}
         devices = {device: {sensor: {axis: AxisMetrics.from_json(sensor, entry) for axis, entry in axes.items()}
                             for sensor, axes in sensors.items()} for device, sensors in document.get("devices", {}).items()}
-        vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis, stat in axes.items()}
+        vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis,
+                                               stat in axes.items()}
                                       for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
                      for level, by_device in document.get("vibration", {}).items()}
-        sensitivity = {device: {axis: Sensitivity(**_tuples(_known(Sensitivity, entry))) for axis, entry in axes.items()}
+        sensitivity = {device: {axis: Sensitivity(**_tuples(_known(Sensitivity, entry))) for axis,
+                                entry in axes.items()}
                        for device, axes in document.get("sensitivity", {}).items()}
         allan = document.get("allan")
         return cls(**plain, devices=devices, vibration=vibration, sensitivity=sensitivity,
@@ -411,13 +417,15 @@ class RunMetrics:
     def to_json(self) -> dict:
         """The plain JSON document (what :meth:`from_json` read, for every key the schema describes)."""
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "present"}
-        out["devices"] = {device: {sensor: {axis: a.to_json() for axis, a in axes.items()} for sensor, axes in sensors.items()}
+        out["devices"] = {device: {sensor: {axis: a.to_json() for axis, a in axes.items()} for sensor,
+                                   axes in sensors.items()}
                           for device, sensors in self.devices.items()}
         out["segments"] = [_record_json(s) for s in self.segments]
         out["vibration"] = {level: {device: {sensor: {axis: _record_json(s) for axis, s in axes.items()}
                                              for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
                             for level, by_device in self.vibration.items()}
-        out["sensitivity"] = {device: {axis: _record_json(s) for axis, s in axes.items()} for device, axes in self.sensitivity.items()}
+        out["sensitivity"] = {device: {axis: _record_json(s) for axis, s in axes.items()} for device,
+                              axes in self.sensitivity.items()}
         out["input_warnings"] = list(self.input_warnings)
         out["allan"] = None if self.allan is None else self.allan.to_json()
         return {k: v for k, v in out.items() if k in self.present or (v is not None and v != [] and v != {})}

@@ -87,7 +87,8 @@ def runs_of(runs: Iterable, name: str) -> list:
 
 def chapter_note(run, name: str, chapter: str, key: str) -> str | None:
     """Plug-in ``name``'s text ``key`` of ``chapter`` for ``run`` ("" when it has none); None when the run does not turn
-    the plug-in on (nothing of it is shown or computed then)."""
+    the plug-in on (nothing of it is shown or computed then).
+    """
     plugin = load(name)  # an unknown name is an error on every run
     return plugin.chapter_note(chapter, key) if name in enabled(run) else None
 

@@ -82,7 +82,8 @@ def gyro_unit_evidence(values, sample_rate_hz: float) -> dict:
 
     x = np.asarray(values, dtype=float)
     x = x.reshape(x.shape[0], -1)
-    return gyro_unit_plausibility(float(np.median(white_noise_std(x))), float(np.max(np.abs(x.mean(axis=0)))), sample_rate_hz)
+    return gyro_unit_plausibility(float(np.median(white_noise_std(x))), float(np.max(np.abs(x.mean(axis=0)))),
+                                  sample_rate_hz)
 
 #: The still detector's thresholds, in physical units (:mod:`imuchar_helpers.analysis.stillness`); a layout's
 #: ``[stillness]`` table or a run's ``stillness = {...}`` in the manifest overrides any of them.
@@ -92,7 +93,8 @@ STILLNESS_DEFAULTS = {
     "gyro_spread_deg_s": 0.5,     # a window's gyro spread beyond its white noise (any axis) above this moves
     "accel_deviation_m_s2": 0.5,  # a window's mean |specific force| further than this from local gravity moves
     "accel_spread_m_s2": 0.05,    # a window's accelerometer spread beyond its white noise (any axis) above this moves
-    "accel_vibration_m_s2": 1.0,  # a window's accelerometer standard deviation (any axis, any frequency) above this moves
+    # a window's accelerometer standard deviation (any axis, any frequency) above this moves
+    "accel_vibration_m_s2": 1.0,
     "gravity_m_s2": STANDARD_GRAVITY_M_S2,  # local gravity
     "min_still_s": 0.5,           # a still span shorter than this is not used
 }

@@ -47,8 +47,8 @@ import scipy.optimize
 from imuchar_helpers.analysis.noise_model import gauss_markov_avar
 from imuchar_helpers.errors import ImucharError
 
-__all__ = ["SensorNoise", "Field", "GaussMarkovForm", "FLOOR_FACTOR", "GM_PEAK_X", "GM_PEAK_ADEV", "PROGRAMS", "SOURCES",
-           "floor_tau", "gauss_markov_form", "program_fields", "px4_rate", "ardupilot_rate"]
+__all__ = ["SensorNoise", "Field", "GaussMarkovForm", "FLOOR_FACTOR", "GM_PEAK_X", "GM_PEAK_ADEV", "PROGRAMS",
+           "SOURCES", "floor_tau", "gauss_markov_form", "program_fields", "px4_rate", "ardupilot_rate"]
 
 #: The Allan floor of bias instability B is FLOOR_FACTOR·B (IEEE 952 Annex C: √(2 ln 2/π)).
 FLOOR_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
@@ -61,8 +61,8 @@ ARDUPILOT_TARGET_DT_S = 0.012  # AP_NavEKF3_core.h EKF_TARGET_DT
 
 def _gm_peak() -> tuple[float, float]:
     """(x, a) of a first-order Gauss-Markov process's Allan peak: τ = x·τc, ADEV = a·σ."""
-    res = scipy.optimize.minimize_scalar(lambda lx: -float(gauss_markov_avar(math.exp(lx), 1.0, 1.0)), bounds=(-2.0, 3.0),
-                                         method="bounded", options={"xatol": 1e-10})
+    res = scipy.optimize.minimize_scalar(lambda lx: -float(gauss_markov_avar(math.exp(lx), 1.0, 1.0)),
+                                         bounds=(-2.0, 3.0), method="bounded", options={"xatol": 1e-10})
     return math.exp(res.x), math.sqrt(-res.fun)
 
 
@@ -70,35 +70,39 @@ GM_PEAK_X, GM_PEAK_ADEV = _gm_peak()  # ≈ 1.89 and ≈ 0.618
 
 #: Where each program's convention was read (its own documentation and source).
 SOURCES = {
-    "kalibr": "Kalibr wiki 'IMU Noise Model' (ethz-asl/kalibr): continuous-time densities; discrete sigma_gd = sigma_g/sqrt(dt), "
-              "sigma_bgd = sigma_bg*sqrt(dt)",
-    "openvins": "OpenVINS (rpng/open_vins) reads kalibr_imu_chain.yaml; ov_msckf Propagator: Qc = sigma_w^2/dt (white), "
-                "sigma_wb^2*dt (bias walk): continuous densities",
-    "vins": "VINS-Mono/VINS-Fusion config/*.yaml: 'measurement noise standard deviation', 'bias random work noise standard "
-            "deviation'; vins_estimator/src/factor/integration_base.h: noise = GYR_N^2 per end sample, V = 0.5*dt on each of "
-            "the two samples of a midpoint step, V = dt on the bias noise",
-    "orbslam3": "ORB-SLAM3 (UZ-SLAMLab) src/Tracking.cc: sf = sqrt(IMU.Frequency); IMU::Calib(Tbc, Ng*sf, Na*sf, Ngw/sf, Naw/sf); "
-                "Examples/*.yaml give Kalibr's densities",
-    "okvis": "OKVIS (ethz-asl/okvis) config yaml: sigma_g_c 'gyro noise density [rad/s/sqrt(Hz)]', sigma_gw_c 'gyro drift noise "
-             "density', a_max/g_max saturation; okvis_ceres ImuError.cpp: sigma2_dalpha = dt*sigma_g_c^2",
+    "kalibr": "Kalibr wiki 'IMU Noise Model' (ethz-asl/kalibr): continuous-time densities; discrete sigma_gd = "
+              "sigma_g/sqrt(dt), sigma_bgd = sigma_bg*sqrt(dt)",
+    "openvins": "OpenVINS (rpng/open_vins) reads kalibr_imu_chain.yaml; ov_msckf Propagator: Qc = sigma_w^2/dt "
+                "(white), sigma_wb^2*dt (bias walk): continuous densities",
+    "vins": "VINS-Mono/VINS-Fusion config/*.yaml: 'measurement noise standard deviation', 'bias random work noise "
+            "standard deviation'; vins_estimator/src/factor/integration_base.h: noise = GYR_N^2 per end sample, V = "
+            "0.5*dt on each of the two samples of a midpoint step, V = dt on the bias noise",
+    "orbslam3": "ORB-SLAM3 (UZ-SLAMLab) src/Tracking.cc: sf = sqrt(IMU.Frequency); IMU::Calib(Tbc, Ng*sf, Na*sf, "
+                "Ngw/sf, Naw/sf); Examples/*.yaml give Kalibr's densities",
+    "okvis": "OKVIS (ethz-asl/okvis) config yaml: sigma_g_c 'gyro noise density [rad/s/sqrt(Hz)]', sigma_gw_c 'gyro "
+             "drift noise density', a_max/g_max saturation; okvis_ceres ImuError.cpp: sigma2_dalpha = dt*sigma_g_c^2",
     "gtsam": "GTSAM (borglab/gtsam) PreintegrationParams.h: continuous-time 'Covariance' of the measurements; "
              "PreintegrationCombinedParams.h: continuous-time bias random-walk covariances; preintegration uses "
              "gyroscopeCovariance/dt, CombinedImuFactor.cpp dt*biasOmegaCovariance",
     "px4": "PX4 EKF2 parameter reference: EKF2_GYR_NOISE [rad/s], EKF2_ACC_NOISE [m/s^2], EKF2_GYR_B_NOISE [rad/s^2], "
            "EKF2_ACC_B_NOISE [m/s^3]; src/modules/ekf2/EKF/covariance.cpp: angle variance gyro_var*dt^2 per step, "
            "gyro_bias_sig = dt*gyro_bias_p_noise; steps of EKF2_PREDICT_US (default 10 ms)",
-    "ardupilot": "ArduPilot AP_NavEKF3 parameters: EK3_GYRO_P_NSE [rad/s], EK3_ACC_P_NSE [m/s^2], EK3_GBIAS_P_NSE [rad/s/s], "
-                 "EK3_ABIAS_P_NSE [m/s^3]; AP_NavEKF3_core.cpp CovariancePrediction: daxVar = sq(dt*_gyrNoise), "
-                 "dAngBiasSigma = sq(dt)*_gyroBiasProcessNoise on the delta-angle bias; EKF_TARGET_DT 12 ms",
-    "ros": "sensor_msgs/Imu.msg: angular_velocity_covariance, linear_acceleration_covariance row-major about x, y, z, the "
-           "variance of each measurement; robot_localization fuses each message with its covariance and has no IMU bias state",
-    "matlab_factor": "MathWorks factorIMUParameters (Navigation Toolbox, R2023a): GyroscopeNoise 'measurement noise covariance "
-                     "(rad/s)^2', GyroscopeBiasNoise 'bias process noise covariance (rad/s)^2', SampleRate >= 100 Hz",
-    "matlab_ins": "MathWorks insfilterErrorState / insfilterMARG: GyroscopeNoise, GyroscopeBiasNoise, AccelerometerNoise, "
-                  "AccelerometerBiasNoise 'process noise variance' in (rad/s)^2 and (m/s^2)^2 with IMUSampleRate",
-    "kfgins": "KF-GINS (i2Nav-WHU) config/kf-gins.yaml imunoise: arw [deg/sqrt(hr)], vrw [m/s/sqrt(hr)], gbstd [deg/hr], "
-              "abstd [mGal], corrtime [hr]; src/kf-gins/gi_engine.cpp: Qc = arw^2 and 2/corrtime*gbstd^2, F = -1/corrtime, "
-              "Qd = G*Qc*G'*dt",
+    "ardupilot": "ArduPilot AP_NavEKF3 parameters: EK3_GYRO_P_NSE [rad/s], EK3_ACC_P_NSE [m/s^2], EK3_GBIAS_P_NSE "
+                 "[rad/s/s], EK3_ABIAS_P_NSE [m/s^3]; AP_NavEKF3_core.cpp CovariancePrediction: daxVar = "
+                 "sq(dt*_gyrNoise), dAngBiasSigma = sq(dt)*_gyroBiasProcessNoise on the delta-angle bias; "
+                 "EKF_TARGET_DT 12 ms",
+    "ros": "sensor_msgs/Imu.msg: angular_velocity_covariance, linear_acceleration_covariance row-major about x, y, z, "
+           "the variance of each measurement; robot_localization fuses each message with its covariance and has no IMU "
+           "bias state",
+    "matlab_factor": "MathWorks factorIMUParameters (Navigation Toolbox, R2023a): GyroscopeNoise 'measurement noise "
+                     "covariance (rad/s)^2', GyroscopeBiasNoise 'bias process noise covariance (rad/s)^2', SampleRate "
+                     ">= 100 Hz",
+    "matlab_ins": "MathWorks insfilterErrorState / insfilterMARG: GyroscopeNoise, GyroscopeBiasNoise, "
+                  "AccelerometerNoise, AccelerometerBiasNoise 'process noise variance' in (rad/s)^2 and (m/s^2)^2 with "
+                  "IMUSampleRate",
+    "kfgins": "KF-GINS (i2Nav-WHU) config/kf-gins.yaml imunoise: arw [deg/sqrt(hr)], vrw [m/s/sqrt(hr)], gbstd "
+              "[deg/hr], abstd [mGal], corrtime [hr]; src/kf-gins/gi_engine.cpp: Qc = arw^2 and 2/corrtime*gbstd^2, F "
+              "= -1/corrtime, Qd = G*Qc*G'*dt",
 }
 
 #: Program key -> display name.
@@ -265,7 +269,8 @@ def ardupilot_rate(sensor_rate_hz: float) -> float:
 
 # --------------------------------------------------------------------------- the programs
 
-_WORD = {"gyro": ("gyroscope", "Gyroscope", "gyr", "GYR", "g"), "accel": ("accelerometer", "Accelerometer", "acc", "ACC", "a")}
+_WORD = {"gyro": ("gyroscope", "Gyroscope", "gyr", "GYR", "g"), "accel": ("accelerometer", "Accelerometer", "acc",
+                                                                          "ACC", "a")}
 _CONT = "continuous-time density (the program discretises it at its rate)"
 
 
@@ -276,15 +281,16 @@ def _walk_note(noise: SensorNoise) -> str:
     elif noise.walk_is_bound:
         parts.append("K is not resolved: its conservative UPPER BOUND is used")
     if noise.flicker:
-        parts.append(f"the flicker floor B = {noise.flicker:.3e} {noise.unit} is not a random walk and is not in this field "
-                     f"(no random walk makes a flat floor; the overbound variant covers it by inflation)")
+        parts.append(f"the flicker floor B = {noise.flicker:.3e} {noise.unit} is not a random walk and is not in this "
+                     f"field (no random walk makes a flat floor; the overbound variant covers it by inflation)")
     return "; ".join(parts)
 
 
 def _pair(program, name, noise, value_fn, unit, convention, formula, rate, role):
     if noise is None:
         sensor = "gyro" if ("rad" in unit or "deg" in unit) else "accel"
-        return Field(program, name, sensor, None, unit, convention, formula, rate, role, f"missing: no {sensor} terms for this device")
+        return Field(program, name, sensor, None, unit, convention, formula, rate, role, f"missing: no {sensor} terms "
+                                                                                         "for this device")
     value = value_fn(noise)
     note = _walk_note(noise) if role == "walk" else ""
     if role == "walk" and value is None:
@@ -298,10 +304,14 @@ def _k(fn):
 
 def _kalibr(gyro, accel, f):
     return [
-        _pair("kalibr", "accelerometer_noise_density", accel, lambda n: n.white, "m/s^2/sqrt(Hz)", _CONT, "N", None, "white"),
-        _pair("kalibr", "accelerometer_random_walk", accel, _k(lambda n: n.walk), "m/s^3/sqrt(Hz)", _CONT, "K", None, "walk"),
-        _pair("kalibr", "gyroscope_noise_density", gyro, lambda n: n.white, "rad/s/sqrt(Hz)", _CONT, "N", None, "white"),
-        _pair("kalibr", "gyroscope_random_walk", gyro, _k(lambda n: n.walk), "rad/s^2/sqrt(Hz)", _CONT, "K", None, "walk"),
+        _pair("kalibr", "accelerometer_noise_density", accel, lambda n: n.white, "m/s^2/sqrt(Hz)", _CONT, "N", None,
+              "white"),
+        _pair("kalibr", "accelerometer_random_walk", accel, _k(lambda n: n.walk), "m/s^3/sqrt(Hz)", _CONT, "K", None,
+              "walk"),
+        _pair("kalibr", "gyroscope_noise_density", gyro, lambda n: n.white, "rad/s/sqrt(Hz)", _CONT, "N", None,
+              "white"),
+        _pair("kalibr", "gyroscope_random_walk", gyro, _k(lambda n: n.walk), "rad/s^2/sqrt(Hz)", _CONT, "K", None,
+              "walk"),
         Field("kalibr", "update_rate", "", f, "Hz", "the IMU rate the densities are discretised at", "f", f),
     ]
 
@@ -319,10 +329,14 @@ def _vins(gyro, accel, f):
 
 def _orbslam3(gyro, accel, f):
     return [
-        _pair("orbslam3", "IMU.NoiseGyro", gyro, lambda n: n.white, "rad/s/sqrt(Hz)", _CONT + ": Ng*sqrt(f)", "N", None, "white"),
-        _pair("orbslam3", "IMU.NoiseAcc", accel, lambda n: n.white, "m/s^2/sqrt(Hz)", _CONT + ": Na*sqrt(f)", "N", None, "white"),
-        _pair("orbslam3", "IMU.GyroWalk", gyro, _k(lambda n: n.walk), "rad/s^2/sqrt(Hz)", _CONT + ": Ngw/sqrt(f)", "K", None, "walk"),
-        _pair("orbslam3", "IMU.AccWalk", accel, _k(lambda n: n.walk), "m/s^3/sqrt(Hz)", _CONT + ": Naw/sqrt(f)", "K", None, "walk"),
+        _pair("orbslam3", "IMU.NoiseGyro", gyro, lambda n: n.white, "rad/s/sqrt(Hz)", _CONT + ": Ng*sqrt(f)", "N", None,
+              "white"),
+        _pair("orbslam3", "IMU.NoiseAcc", accel, lambda n: n.white, "m/s^2/sqrt(Hz)", _CONT + ": Na*sqrt(f)", "N", None,
+              "white"),
+        _pair("orbslam3", "IMU.GyroWalk", gyro, _k(lambda n: n.walk), "rad/s^2/sqrt(Hz)", _CONT + ": Ngw/sqrt(f)", "K",
+              None, "walk"),
+        _pair("orbslam3", "IMU.AccWalk", accel, _k(lambda n: n.walk), "m/s^3/sqrt(Hz)", _CONT + ": Naw/sqrt(f)", "K",
+              None, "walk"),
         Field("orbslam3", "IMU.Frequency", "", f, "Hz", "the IMU rate f ORB-SLAM3 discretises with", "f", f),
     ]
 
@@ -336,8 +350,8 @@ def _okvis(gyro, accel, f, g_max=None, a_max=None):
         Field("okvis", "imu_rate", "", f, "Hz", "the IMU rate", "f", f),
     ]
     for name, sensor, value, unit in (("g_max", "gyro", g_max, "rad/s"), ("a_max", "accel", a_max, "m/s^2")):
-        out.append(Field("okvis", name, sensor, value, unit, "saturation limit (datasheet range)", "datasheet", None, "",
-                         "" if value is not None else "not given: no datasheet range for this device"))
+        out.append(Field("okvis", name, sensor, value, unit, "saturation limit (datasheet range)", "datasheet", None,
+                         "", "" if value is not None else "not given: no datasheet range for this device"))
     return out
 
 
@@ -345,8 +359,10 @@ def _gtsam(gyro, accel, f):
     conv = "continuous-time covariance (diagonal, per axis); GTSAM divides by dt for the measurement, multiplies by dt for the bias"
     return [
         _pair("gtsam", "gyroscopeCovariance", gyro, lambda n: n.white**2, "(rad/s)^2/Hz", conv, "N^2", None, "white"),
-        _pair("gtsam", "accelerometerCovariance", accel, lambda n: n.white**2, "(m/s^2)^2/Hz", conv, "N^2", None, "white"),
-        _pair("gtsam", "biasOmegaCovariance", gyro, _k(lambda n: n.walk**2), "(rad/s^2)^2/Hz", conv, "K^2", None, "walk"),
+        _pair("gtsam", "accelerometerCovariance", accel, lambda n: n.white**2, "(m/s^2)^2/Hz", conv, "N^2", None,
+              "white"),
+        _pair("gtsam", "biasOmegaCovariance", gyro, _k(lambda n: n.walk**2), "(rad/s^2)^2/Hz", conv, "K^2", None,
+              "walk"),
         _pair("gtsam", "biasAccCovariance", accel, _k(lambda n: n.walk**2), "(m/s^3)^2/Hz", conv, "K^2", None, "walk"),
     ]
 
@@ -366,8 +382,10 @@ def _autopilot(program, names, gyro, accel, f):
 def _ros(gyro, accel, f):
     conv = f"per-message variance at the topic rate {f:.6g} Hz (white part only; robot_localization has no bias state)"
     return [
-        _pair("ros", "angular_velocity_covariance", gyro, lambda n: n.white**2 * f, "(rad/s)^2", conv, "N^2*f", f, "white"),
-        _pair("ros", "linear_acceleration_covariance", accel, lambda n: n.white**2 * f, "(m/s^2)^2", conv, "N^2*f", f, "white"),
+        _pair("ros", "angular_velocity_covariance", gyro, lambda n: n.white**2 * f, "(rad/s)^2", conv, "N^2*f", f,
+              "white"),
+        _pair("ros", "linear_acceleration_covariance", accel, lambda n: n.white**2 * f, "(m/s^2)^2", conv, "N^2*f", f,
+              "white"),
     ]
 
 
@@ -378,7 +396,8 @@ def _matlab(program, gyro, accel, f):
         _pair(program, "GyroscopeNoise", gyro, lambda n: n.white**2 * f, "(rad/s)^2", white, "N^2*f", f, "white"),
         _pair(program, "AccelerometerNoise", accel, lambda n: n.white**2 * f, "(m/s^2)^2", white, "N^2*f", f, "white"),
         _pair(program, "GyroscopeBiasNoise", gyro, _k(lambda n: n.walk**2 / f), "(rad/s)^2", walk, "K^2/f", f, "walk"),
-        _pair(program, "AccelerometerBiasNoise", accel, _k(lambda n: n.walk**2 / f), "(m/s^2)^2", walk, "K^2/f", f, "walk"),
+        _pair(program, "AccelerometerBiasNoise", accel, _k(lambda n: n.walk**2 / f), "(m/s^2)^2", walk, "K^2/f", f,
+              "walk"),
     ]
 
 
@@ -386,7 +405,8 @@ def _kfgins(gyro, accel, f):
     gm_g = gauss_markov_form(gyro) if gyro is not None else None
     gm_a = gauss_markov_form(accel) if accel is not None else None
     own_a = gm_a
-    if gm_g is not None and gm_a is not None:  # KF-GINS has one corrtime: the gyro's, the accelerometer's sigma refitted to it
+    # KF-GINS has one corrtime: the gyro's, the accelerometer's sigma refitted to it
+    if gm_g is not None and gm_a is not None:
         gm_a = gauss_markov_form(accel, tau_c_s=gm_g.tau_c_s)
     conv_w = "continuous-time density (angle/velocity random walk), KF-GINS squares it into Qc"
     conv_b = "stationary standard deviation of the first-order Gauss-Markov bias (Qc = 2*std^2/corrtime)"
@@ -394,11 +414,14 @@ def _kfgins(gyro, accel, f):
     def gm_field(name, noise, gm, scale, unit):
         if noise is None:
             sensor = "gyro" if "deg" in unit else "accel"
-            return Field("kfgins", name, sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma", f"missing: no {sensor} terms for this device")
+            return Field("kfgins", name, sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma", "missing: no "
+                                                                                                   f"{sensor} terms "
+                                                                                                   "for this device")
         if gm is None:
             return Field("kfgins", name, noise.sensor, None, unit, conv_b, "sigma_GM", None, "gm_sigma",
                          "the model has no bias term to map (no Gauss-Markov, B or K)")
-        return Field("kfgins", name, noise.sensor, gm.sigma * scale, unit, conv_b, "sigma_GM", None, "gm_sigma", gm.rule)
+        return Field("kfgins", name, noise.sensor, gm.sigma * scale, unit, conv_b, "sigma_GM", None, "gm_sigma",
+                     gm.rule)
 
     shared = gm_g or gm_a
     note = ""
@@ -406,12 +429,13 @@ def _kfgins(gyro, accel, f):
         note = (f"KF-GINS shares one corrtime: the gyro's is written; the accelerometer's own would be "
                 f"{own_a.tau_c_s / 3600:.4g} hr, and its abstd is refitted to the gyro's")
     return [
-        _pair("kfgins", "arw", gyro, lambda n: n.white * RAD_TO_DEG * 60.0, "deg/sqrt(hr)", conv_w, "60*N (deg)", None, "white"),
+        _pair("kfgins", "arw", gyro, lambda n: n.white * RAD_TO_DEG * 60.0, "deg/sqrt(hr)", conv_w, "60*N (deg)", None,
+              "white"),
         _pair("kfgins", "vrw", accel, lambda n: n.white * 60.0, "m/s/sqrt(hr)", conv_w, "60*N", None, "white"),
         gm_field("gbstd", gyro, gm_g, RAD_TO_DEG * 3600.0, "deg/hr"),
         gm_field("abstd", accel, gm_a, 1.0 / MGAL, "mGal"),
-        Field("kfgins", "corrtime", "gyro" if gm_g else "accel", None if shared is None else shared.tau_c_s / 3600.0, "hr",
-              "correlation time of the Gauss-Markov biases (one for all)", "tau_c", None, "gm_tau", note),
+        Field("kfgins", "corrtime", "gyro" if gm_g else "accel", None if shared is None else shared.tau_c_s / 3600.0,
+              "hr", "correlation time of the Gauss-Markov biases (one for all)", "tau_c", None, "gm_tau", note),
     ]
 
 
@@ -434,7 +458,8 @@ def program_fields(program: str, gyro: SensorNoise | None, accel: SensorNoise | 
     if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
         raise ImucharError(f"program_fields({program!r}): the rate must be a positive number of Hz, got {rate_hz!r}")
     if gyro is not None and gyro.sensor != "gyro" or accel is not None and accel.sensor != "accel":
-        raise ImucharError(f"program_fields({program!r}): pass the gyro's terms as gyro and the accelerometer's as accel")
+        raise ImucharError(f"program_fields({program!r}): pass the gyro's terms as gyro and the accelerometer's as "
+                           "accel")
     f = float(rate_hz)
     if program == "kalibr":
         return _kalibr(gyro, accel, f)
@@ -447,9 +472,11 @@ def program_fields(program: str, gyro: SensorNoise | None, accel: SensorNoise | 
     if program == "gtsam":
         return _gtsam(gyro, accel, f)
     if program == "px4":
-        return _autopilot("px4", ("EKF2_GYR_NOISE", "EKF2_ACC_NOISE", "EKF2_GYR_B_NOISE", "EKF2_ACC_B_NOISE"), gyro, accel, f)
+        return _autopilot("px4", ("EKF2_GYR_NOISE", "EKF2_ACC_NOISE", "EKF2_GYR_B_NOISE", "EKF2_ACC_B_NOISE"), gyro,
+                          accel, f)
     if program == "ardupilot":
-        return _autopilot("ardupilot", ("EK3_GYRO_P_NSE", "EK3_ACC_P_NSE", "EK3_GBIAS_P_NSE", "EK3_ABIAS_P_NSE"), gyro, accel, f)
+        return _autopilot("ardupilot", ("EK3_GYRO_P_NSE", "EK3_ACC_P_NSE", "EK3_GBIAS_P_NSE", "EK3_ABIAS_P_NSE"), gyro,
+                          accel, f)
     if program == "ros":
         return _ros(gyro, accel, f)
     if program in ("matlab_factor", "matlab_ins"):

@@ -112,11 +112,12 @@ def simulate_fields(program: str, fields: list[Field], sensor: str, rate_hz: flo
         return simulate_noise(n, f, rng, white_std=math.sqrt(white))
     if program in ("matlab_factor", "matlab_ins"):  # per-sample variances
         return simulate_noise(n, f, rng, white_std=math.sqrt(white), walk_step_std=math.sqrt(walk))
-    if program == "kfgins":  # arw deg/√hr, vrw m/s/√hr; GM std deg/hr or mGal, corrtime hr; KF-GINS's first-order recursion
+    # arw deg/√hr, vrw m/s/√hr; GM std deg/hr or mGal, corrtime hr; KF-GINS's first-order recursion
+    if program == "kfgins":
         density = white / 60.0 / (RAD_TO_DEG if sensor == "gyro" else 1.0)
         sigma = v.get("gm_sigma", 0.0) / (RAD_TO_DEG * 3600.0) if sensor == "gyro" else v.get("gm_sigma", 0.0) * MGAL
-        return simulate_noise(n, f, rng, white_std=density * math.sqrt(f), gm_sigma=sigma, gm_tau_s=v.get("gm_tau", 0.0) * 3600.0,
-                              gm_exact=False)
+        return simulate_noise(n, f, rng, white_std=density * math.sqrt(f), gm_sigma=sigma,
+                              gm_tau_s=v.get("gm_tau", 0.0) * 3600.0, gm_exact=False)
     raise ImucharError(f"simulate_fields: unknown program {program!r}")
 
 

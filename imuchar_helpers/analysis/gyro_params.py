@@ -22,8 +22,8 @@ RRW_PER_K = DEG_S_RT_S_TO_DEG_H_RT_H  # deg/h/√h per deg/s/√s
 SIMULINK_NATURAL_FREQUENCY_HZ = 190.0 / (2.0 * math.pi)  # block default ωn = 190 rad/s
 SIMULINK_DAMPING = 0.707  # block default ζ
 
-_OFF_TERMS = ("white", "flicker", "rrw", "angle_quantization", "gauss_markov", "ramp", "bias", "dynamics", "quantization",
-              "saturation")
+_OFF_TERMS = ("white", "flicker", "rrw", "angle_quantization", "gauss_markov", "ramp", "bias", "dynamics",
+              "quantization", "saturation")
 
 
 def _vec3(value, name: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -45,8 +45,8 @@ def _gauss_markov(value) -> tuple:
         return ((), (), ())
     axes = list(value)
     if len(axes) != 3:
-        raise ImucharError(f"GyroParams.gauss_markov must hold one tuple of (sigma_deg_s, tau_c_s) pairs per axis x, y, z, "
-                           f"got {len(axes)} entries")
+        raise ImucharError("GyroParams.gauss_markov must hold one tuple of (sigma_deg_s, tau_c_s) pairs per axis x, "
+                           f"y, z, got {len(axes)} entries")
     out = []
     for axis, pairs in zip("xyz", axes):
         row = []
@@ -54,7 +54,8 @@ def _gauss_markov(value) -> tuple:
             try:
                 sigma, tau_c = (float(v) for v in pair)
             except (TypeError, ValueError):
-                raise ImucharError(f"GyroParams.gauss_markov {axis}: each process is a (sigma_deg_s, tau_c_s) pair, got {pair!r}") from None
+                raise ImucharError(f"GyroParams.gauss_markov {axis}: each process is a (sigma_deg_s, tau_c_s) pair, "
+                                   f"got {pair!r}") from None
             if not (math.isfinite(sigma) and sigma >= 0 and math.isfinite(tau_c) and tau_c > 0):
                 raise ImucharError(f"GyroParams.gauss_markov {axis}: sigma must be ≥ 0 and tau_c > 0 (both finite), "
                                    f"got ({sigma!r}, {tau_c!r})")
@@ -166,7 +167,8 @@ class GyroParams:
         else:
             lsb = float(self.resolution_deg_s)
             if not math.isfinite(lsb) or lsb < 0:
-                raise ImucharError(f"GyroParams.resolution_deg_s must be zero or positive, got {self.resolution_deg_s!r}")
+                raise ImucharError("GyroParams.resolution_deg_s must be zero or positive, got "
+                                   f"{self.resolution_deg_s!r}")
         set_(self, "resolution_deg_s", lsb)
         ref = float(self.reference_temperature_c)
         if not math.isfinite(ref):
@@ -265,7 +267,8 @@ class GyroParams:
         cross coupling are not datasheet values here and stay zero / identity.
         """
         rrw = datasheet.gyro_rrw_deg_hr_rt_hr
-        notes = [f"from datasheet '{datasheet.name}' ({datasheet.path or 'in memory'}): scalar values applied to x, y and z"]
+        notes = [f"from datasheet '{datasheet.name}' ({datasheet.path or 'in memory'}): scalar values applied to x, y "
+                 "and z"]
         if rrw is None:
             notes.append("rrw off: the datasheet gives no rate random walk")
         if datasheet.gyro_natural_frequency_hz is None:

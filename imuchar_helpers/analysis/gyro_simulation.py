@@ -79,7 +79,8 @@ def sample_count(duration_s: float, fs: float) -> int:
 
 def _output_stage(params, analog: np.ndarray) -> np.ndarray:
     """The digital output of an analog rate block: quantized to the LSB, then clipped to the range."""
-    return saturate(quantize(analog, params.resolution_deg_s), params.range_deg_s, resolution_deg_s=params.resolution_deg_s)
+    return saturate(quantize(analog, params.resolution_deg_s), params.range_deg_s,
+                    resolution_deg_s=params.resolution_deg_s)
 
 
 def _scratch_array(shape, scratch_dir) -> np.ndarray:
@@ -224,7 +225,8 @@ class GyroModel:
         if not isinstance(self.params, GyroParams):
             raise ImucharError(f"GyroModel needs a GyroParams, got {type(self.params).__name__}")
         if self.discretization not in DISCRETIZATIONS:
-            raise ImucharError(f"unknown discretization {self.discretization!r}; use one of {', '.join(DISCRETIZATIONS)}")
+            raise ImucharError(f"unknown discretization {self.discretization!r}; use one of "
+                               f"{', '.join(DISCRETIZATIONS)}")
         if self.initial_state not in ("steady", "rest"):
             raise ImucharError(f"unknown initial_state {self.initial_state!r}; use 'steady' or 'rest'")
 
@@ -344,7 +346,8 @@ class GyroModel:
             an axis comes out the same whichever others are asked for.
         stream_above : int
             Without components, a record of more samples than this is simulated block by block into a
-            memory-mapped scratch file (see :mod:`~imuchar_helpers.analysis.gyro_model`, "Long records"); tests pass a small value.
+            memory-mapped scratch file (see :mod:`~imuchar_helpers.analysis.gyro_model`, "Long records"); tests pass a
+            small value.
         block_rows : int
             Rows per block of the streamed path (the record does not depend on it).
         scratch_dir : str or os.PathLike, optional
@@ -366,7 +369,8 @@ class GyroModel:
         if columns == [0, 1, 2]:
             return sim
         return replace(sim, rate_deg_s=_frozen(sim.rate_deg_s[:, columns]), axes=tuple(AXES[c] for c in columns),
-                       components_deg_s=MappingProxyType({k: _frozen(v[:, columns]) for k, v in sim.components_deg_s.items()}))
+                       components_deg_s=MappingProxyType({k: _frozen(v[:, columns]) for k,
+                                                          v in sim.components_deg_s.items()}))
 
     def _simulate_static_streamed(self, n: int, fs: float, seed: int, accel, temperature_c, columns: list,
                                   block_rows: int, scratch_dir) -> SimulatedGyro:
@@ -378,7 +382,8 @@ class GyroModel:
             raise ImucharError(f"accel must be a 3-vector or an n×3 array with n = {n}, got shape {accel.shape}")
         temp = None if temperature_c is None else np.asarray(temperature_c, dtype=float)
         if temp is not None and temp.ndim and temp.shape != (n,):
-            raise ImucharError(f"temperature_c must be a finite scalar or {n} values (one per sample), got shape {temp.shape}")
+            raise ImucharError(f"temperature_c must be a finite scalar or {n} values (one per sample), got shape "
+                               f"{temp.shape}")
         streams = StaticStreams(p, n, fs, seed, columns)
         output = _scratch_array((n, len(columns)), scratch_dir)
         time_s = _scratch_array((n,), scratch_dir)
@@ -388,7 +393,8 @@ class GyroModel:
             rows = slice(start, start + m)
             time_s[rows] = np.arange(start, start + m) / fs
             analog = np.zeros((m, len(columns)))
-            bias = self._bias(m, None if accel is None else accel[rows], None if temp is None else (temp if not temp.ndim else temp[rows]))
+            bias = self._bias(m, None if accel is None else accel[rows],
+                              None if temp is None else (temp if not temp.ndim else temp[rows]))
             if bias is not None:
                 analog += bias[:, columns]
             del bias

@@ -235,7 +235,8 @@ class _BlockFilter:
     def apply(self, x: np.ndarray) -> np.ndarray:
         full = np.concatenate([self.history, x])
         if self.fft:
-            y = scipy.fft.irfft(scipy.fft.rfft(full, self.nfft) * self.spectrum, self.nfft)[self.taps.size - 1:full.size]
+            y = scipy.fft.irfft(scipy.fft.rfft(full, self.nfft) * self.spectrum,
+                                self.nfft)[self.taps.size - 1:full.size]
         else:
             y = np.convolve(full, self.taps, mode="valid")
         if self.history.size:
@@ -330,7 +331,8 @@ class FlickerStream:
             step = ratio**q
             mine = level == q
             cj, aj = c[mine], a[mine]
-            length = max(ratio + 1, min(int(math.ceil(_FIR_DECAYS * cj.max() / step)) if cj.size else 0, n_samples // step + 2))
+            length = max(ratio + 1, min(int(math.ceil(_FIR_DECAYS * cj.max() / step)) if cj.size else 0,
+                                        n_samples // step + 2))
             gain = -np.expm1(-step / cj) / (step * -np.expm1(-1.0 / cj))  # mean of e^(−s/c) over s = 0..D−1
             filters.append(np.exp(-np.arange(length, dtype=float)[:, None] * step / cj[None, :]) @ (aj * gain))
         # A grid's response to a sample inside its step ramps in over that step (linear interpolation from the

@@ -37,7 +37,8 @@ BAND_TOLERANCE = 0.25
 BAND_MIN_EDF = 10.0
 
 #: Where each IEEE 952 term's line is read: σ_term(τ) = coefficient × τ^slope × factor.
-_LINE = {"Q": (-1.0, math.sqrt(3.0)), "N": (-0.5, 1.0), "K": (0.5, 1.0 / math.sqrt(3.0)), "R": (1.0, 1.0 / math.sqrt(2.0))}
+_LINE = {"Q": (-1.0, math.sqrt(3.0)), "N": (-0.5, 1.0), "K": (0.5, 1.0 / math.sqrt(3.0)),
+         "R": (1.0, 1.0 / math.sqrt(2.0))}
 
 
 @dataclass(frozen=True)

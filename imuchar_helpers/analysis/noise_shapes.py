@@ -126,7 +126,8 @@ def gm_shape(tau: np.ndarray, tau_c: float, tau0: float | None = None) -> np.nda
         return bracket / x**2
 
 
-#: Below τc = this × τ0 the sampled AR(1) form is used (its cancellation costs under 1e-9 there); above, the continuous one.
+#: Below τc = this × τ0 the sampled AR(1) form is used (its cancellation costs under 1e-9 there); above, the continuous
+#: one.
 _DISCRETE_TC_LIMIT = 1e6
 
 

@@ -21,11 +21,18 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
 import imuchar_helpers.progress as progress
+from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.units import (GYRO_UNITS_TO_DEG_S, PLAUSIBLE_ARW_DEG_RT_HR, PLAUSIBLE_GYRO_BIAS_DEG_S, SI_UNITS,
-                                   STANDARD_GRAVITY_M_S2, gyro_unit_plausibility, white_noise_std)
+from imuchar_helpers.units import (
+    GYRO_UNITS_TO_DEG_S,
+    PLAUSIBLE_ARW_DEG_RT_HR,
+    PLAUSIBLE_GYRO_BIAS_DEG_S,
+    SI_UNITS,
+    STANDARD_GRAVITY_M_S2,
+    gyro_unit_plausibility,
+    white_noise_std,
+)
 
 #: A channel with at least this fraction of its samples at its own extreme value counts as saturated.
 SATURATION_FRACTION = 0.01
@@ -79,13 +86,14 @@ def saturation_warnings(channels: pd.DataFrame, *, source: str) -> list[str]:
             if fraction >= SATURATION_FRACTION and x.size >= 100:
                 device, sensor, axis = column
                 messages.append(
-                    f"{source}: {device} {sensor} {axis} sits at its {name} {extreme:.6g} in {100 * fraction:.1f} % of samples "
-                    "(saturated or clipped); its statistics are biased"
+                    f"{source}: {device} {sensor} {axis} sits at its {name} {extreme:.6g} in {100 * fraction:.1f} % of "
+                    "samples (saturated or clipped); its statistics are biased"
                 )
     return messages
 
 
-def unit_warnings(channels: pd.DataFrame, sample_rate_hz: float, *, source: str, static: bool, declared: dict) -> list[str]:
+def unit_warnings(channels: pd.DataFrame, sample_rate_hz: float, *, source: str, static: bool,
+                  declared: dict) -> list[str]:
     """Warnings, with the evidence, where a declared unit looks wrong.
 
     On a static run an accelerometer's mean vector should have the magnitude of
@@ -226,7 +234,8 @@ def spike_table(channels: pd.DataFrame, *, threshold: float = SPIKE_THRESHOLD) -
     return pd.DataFrame(rows).set_index(["device", "sensor", "axis"])
 
 
-# --------------------------------------------------------------------------- outliers (the Allan chapter's robust option)
+# --------------------------------------------------------------------------- outliers (the Allan chapter's robust
+# option)
 
 #: Robust z-score beyond which a sample is an outlier. Gaussian noise exceeds 10 σ with probability 1.5e-23 per
 #: sample, so a day at 1 kHz (8.6e7 samples) holds none by chance: every sample beyond it is not that noise.
@@ -250,7 +259,8 @@ class OutlierReport:
     """Samples of one channel beyond ``threshold`` robust σ of its running median.
 
     ``indices`` are the isolated ones (runs of at most ``max_run`` samples between two ordinary neighbours), the
-    samples the robust option replaces; ``beyond`` counts every sample beyond the threshold, so ``beyond − count`` lie in longer
+    samples the robust option replaces; ``beyond`` counts every sample beyond the threshold, so ``beyond − count`` lie
+    in longer
     excursions and are left in. ``scale`` is the robust σ (channel unit): 1.4826 × the median absolute
     residual about the running centre, or the residuals' standard deviation where that median is 0 (a channel
     quantized more coarsely than its noise), as ``scale_method`` says.
@@ -299,7 +309,8 @@ def detect_outliers(x, *, threshold: float = OUTLIER_THRESHOLD, centre_block: in
     residual (the standard deviation for Gaussian noise, moved by no outlier). A sample is beyond when its
     residual exceeds ``threshold`` σ; beyond samples in a run of at most ``max_run`` consecutive samples whose
     neighbours on both sides lie within :data:`NEIGHBOUR_SHARE` of the threshold are isolated (an ``excursion``
-    otherwise: a bump, or the lag of the running median at a step of level). Unlike :func:`detect_spikes`, which compares the jump from both neighbours with the spread of
+    otherwise: a bump, or the lag of the running median at a step of level). Unlike :func:`detect_spikes`, which
+    compares the jump from both neighbours with the spread of
     the sample-to-sample change (√2 σ for white noise, so a heavy-tailed sample 10 σ from the level jumps by
     only about 7 of those), this looks at the value itself.
 
@@ -349,7 +360,8 @@ def detect_outliers(x, *, threshold: float = OUTLIER_THRESHOLD, centre_block: in
         found.append(np.flatnonzero(np.abs(residual) > limit) + s)
     beyond = np.concatenate(found) if found else empty
     if beyond.size == 0:
-        return OutlierReport(channel, empty, 0, float(threshold), float(scale), method, int(centre_block), int(max_run), 0)
+        return OutlierReport(channel, empty, 0, float(threshold), float(scale), method, int(centre_block), int(max_run),
+                             0)
     breaks = np.flatnonzero(np.diff(beyond) > 1) + 1
     run_start = np.concatenate([[0], breaks])
     run_length = np.diff(np.concatenate([run_start, [beyond.size]]))
@@ -362,8 +374,8 @@ def detect_outliers(x, *, threshold: float = OUTLIER_THRESHOLD, centre_block: in
         quiet[inside] &= residual <= NEIGHBOUR_SHARE * limit
     keep = (run_length <= max_run) & quiet
     isolated = np.repeat(keep, run_length)
-    return OutlierReport(channel, beyond[isolated].astype(np.int64), int(beyond.size), float(threshold), float(scale), method,
-                         int(centre_block), int(max_run), int(np.count_nonzero(~keep)))
+    return OutlierReport(channel, beyond[isolated].astype(np.int64), int(beyond.size), float(threshold), float(scale),
+                         method, int(centre_block), int(max_run), int(np.count_nonzero(~keep)))
 
 
 def replace_outliers(x, indices) -> np.ndarray:

@@ -62,7 +62,8 @@ def side_by_side(table: pd.DataFrame, *, digits: int = 5) -> pd.DataFrame:
     """Table 1 layout: rows sensor/axis, columns device × (bias, std), formatted as ``mean ± std``."""
     cells = {}
     for (device, sensor, axis), row in table.iterrows():
-        cells.setdefault(device, {})[(sensor, axis, row["unit"])] = f"{row['bias']:.{digits}f} ± {row['std']:.{digits}f}"
+        cells.setdefault(device, {})[(sensor, axis,
+                                      row["unit"])] = f"{row['bias']:.{digits}f} ± {row['std']:.{digits}f}"
     frame = pd.DataFrame(cells)
     frame.index = pd.MultiIndex.from_tuples(frame.index, names=["sensor", "axis", "unit"])
     return frame

@@ -11,7 +11,8 @@ A record is cut into short windows (``window_s``, 0.5 s by default, at least 16 
 * the accelerometer's standard deviation exceeds ``accel_vibration_m_s2`` (any axis): vibration at any frequency.
 
 "Spread beyond white noise" is √max(var(x) − (1 + 5/√w)·var(Δx)/2, 0) in a window of w samples: the white part
-of a sensor's noise has var(Δx) = 2 var(x) and cancels (the 5/√w takes off five standard errors of that difference), so the test holds for a noisy part at a high rate as for a quiet one,
+of a sensor's noise has var(Δx) = 2 var(x) and cancels (the 5/√w takes off five standard errors of that difference), so
+the test holds for a noisy part at a high rate as for a quiet one,
 while motion (slow next to the sample rate) has var(Δx) ≪ var(x) and stays. The still bias is the median
 window mean over the windows that pass the spread and gravity tests (of all windows when none does). The
 thresholds are absolute, so a record that moves all the time is not measured against itself; their
@@ -36,7 +37,8 @@ MIN_WINDOW_SAMPLES = 16
 #: A static run warns when at least this share of its windows moves (and at least two of them do).
 MOTION_SHARE = 0.01
 #: The spread beyond white noise is taken net of this many of its own standard errors: for white noise of
-#: variance σ², var(x) − var(Δx)/2 over w samples scatters by σ²/√w (measured), so a noisy part does not pass for motion.
+#: variance σ², var(x) − var(Δx)/2 over w samples scatters by σ²/√w (measured), so a noisy part does not pass for
+#: motion.
 EXCESS_Z = 5.0
 #: Windows processed at once (bounds the temporaries on a long record).
 _CHUNK_WINDOWS = 1 << 12
@@ -307,8 +309,8 @@ def motion_message(still: Stillness, *, source: str, hint: str = "") -> str | No
         evidence.append(f"largest accelerometer spread {still.largest_accel_spread_m_s2:.3g} m/s^2")
     hint = hint or 'set still = "auto" in the run to analyse only the still spans, or still = [[start_s, end_s], ...]'
     return (f"{source}: the record moves in {still.moving_s:.1f} of {still.duration_s:.1f} s "
-            f"({still.moving_s / max(still.duration_s, 1e-12):.0%}; the first from {moving[0][0]:.1f} s) of this static run: "
-            f"{', '.join(evidence)} (windows of {still.window_s:.2g} s flagged by {why}; thresholds "
+            f"({still.moving_s / max(still.duration_s, 1e-12):.0%}; the first from {moving[0][0]:.1f} s) of this "
+            f"static run: {', '.join(evidence)} (windows of {still.window_s:.2g} s flagged by {why}; thresholds "
             f"{th.gyro_rate_deg_s:g} deg/s rate, {th.gyro_spread_deg_s:g} deg/s gyro spread, "
             f"{th.accel_deviation_m_s2:g} m/s^2 from gravity, {th.accel_spread_m_s2:g} m/s^2 accelerometer spread, "
             f"{th.accel_vibration_m_s2:g} m/s^2 vibration); still spans: {spans_text(still.spans_s)}; {hint}")

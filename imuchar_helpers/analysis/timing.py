@@ -116,8 +116,10 @@ def timing_table(diagnostics: TimingDiagnostics):
         ("duration", f"{d.duration_s:,.1f} s ({d.duration_s / 3600:.3f} h)"),
         ("mean rate", f"{d.mean_rate_hz:.4f} Hz"),
         ("step mean ± std", f"{d.step_mean_s * 1e3:.3f} ± {d.step_std_s * 1e3:.3f} ms"),
-        ("step median (min, max)", f"{d.step_median_s * 1e3:.3f} ms ({d.step_min_s * 1e3:.3f}, {d.step_max_s * 1e3:.3f})"),
-        (f"gaps (> {GAP_FACTOR:g} × median = {d.gap_threshold_s * 1e3:.1f} ms)", f"{d.n_gaps} (largest {d.largest_gap_s:.3f} s)"),
+        ("step median (min, max)", f"{d.step_median_s * 1e3:.3f} ms ({d.step_min_s * 1e3:.3f}, "
+                                   f"{d.step_max_s * 1e3:.3f})"),
+        (f"gaps (> {GAP_FACTOR:g} × median = {d.gap_threshold_s * 1e3:.1f} ms)", f"{d.n_gaps} (largest "
+                                                                                 f"{d.largest_gap_s:.3f} s)"),
         ("repeated timestamps", f"{d.n_repeated}"),
         ("backwards steps", f"{d.n_backwards}"),
     ]
@@ -169,10 +171,12 @@ class ClockComparison:
     step_std_other_s: float
 
     def to_dict(self) -> dict:
-        return {k: (v if isinstance(v, str) else float(v) if isinstance(v, float) else int(v)) for k, v in asdict(self).items()}
+        return {k: (v if isinstance(v, str) else float(v) if isinstance(v, float) else int(v)) for k,
+                v in asdict(self).items()}
 
 
-def clock_comparison(time_s: np.ndarray, other_s: np.ndarray, *, clock: str = "header stamp", other: str = "receive time") -> ClockComparison:
+def clock_comparison(time_s: np.ndarray, other_s: np.ndarray, *, clock: str = "header stamp",
+                     other: str = "receive time") -> ClockComparison:
     """Compare two clocks of the same samples, both in s and in the run's sample order.
 
     Parameters
@@ -195,7 +199,8 @@ def clock_comparison(time_s: np.ndarray, other_s: np.ndarray, *, clock: str = "h
     """
     time_s, other_s = np.asarray(time_s, dtype=float), np.asarray(other_s, dtype=float)
     if time_s.shape != other_s.shape or time_s.size < 2:
-        raise ImucharError(f"clock comparison needs two clocks of the same samples (got {time_s.size} and {other_s.size}); check the reader")
+        raise ImucharError(f"clock comparison needs two clocks of the same samples (got {time_s.size} and "
+                           f"{other_s.size}); check the reader")
     offset = other_s - time_s
     own, theirs = timing_diagnostics(time_s), timing_diagnostics(np.sort(other_s))
     other_steps = np.diff(other_s)

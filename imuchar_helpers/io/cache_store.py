@@ -107,7 +107,7 @@ def verify(folder: Path, meta: dict) -> None:
 
 
 def durable_files(folder: Path) -> dict:
-    """fsync every array file in ``folder`` and return their checks for ``meta.json``."""
+    """Fsync every array file in ``folder`` and return their checks for ``meta.json``."""
     checks = {}
     for path in sorted(folder.glob("*.npy")):
         fd = os.open(path, os.O_RDONLY)

@@ -150,7 +150,8 @@ TABLES: dict[str, tuple[tuple[str, ...], dict[str, Option]]] = {
 OPTION_TABLES = tuple(TABLES)
 
 
-def chapter_options(entry: Mapping[str, Any], chapters: tuple[str, ...], *, source: str | Path, where: str) -> dict[str, dict[str, Any]]:
+def chapter_options(entry: Mapping[str, Any], chapters: tuple[str, ...], *, source: str | Path,
+                    where: str) -> dict[str, dict[str, Any]]:
     """Validate a run's option tables; returns ``{table: {key: value}}`` with only the keys the manifest sets.
 
     Parameters
@@ -168,7 +169,8 @@ def chapter_options(entry: Mapping[str, Any], chapters: tuple[str, ...], *, sour
             continue
         values = entry[table]
         if not isinstance(values, Mapping):
-            raise ImucharError(f"{source}: '{table}' in {where} must be a table ([runs.{table}] under the run's [[runs]])")
+            raise ImucharError(f"{source}: '{table}' in {where} must be a table ([runs.{table}] under the run's "
+                               "[[runs]])")
         if not any(chapter in chapters for chapter in feeds):
             raise ImucharError(
                 f"{source}: {where} has a [runs.{table}] table, but its kind builds {', '.join(chapters)}, not "
@@ -180,11 +182,12 @@ def chapter_options(entry: Mapping[str, Any], chapters: tuple[str, ...], *, sour
             try:
                 checked[key] = options[key].check(value)
             except ValueError:
-                raise ImucharError(f"{source}: [runs.{table}] {key} = {value!r} in {where}; it takes {options[key].takes}") from None
+                raise ImucharError(f"{source}: [runs.{table}] {key} = {value!r} in {where}; it takes "
+                                   f"{options[key].takes}") from None
         low, high = checked.get("excitation_low_hz"), checked.get("excitation_high_hz")
         if low is not None and high is not None and low >= high:
-            raise ImucharError(f"{source}: [runs.{table}] of {where} has excitation_low_hz {low:g} ≥ excitation_high_hz {high:g}; "
-                               "the low edge of the band comes first")
+            raise ImucharError(f"{source}: [runs.{table}] of {where} has excitation_low_hz {low:g} ≥ "
+                               f"excitation_high_hz {high:g}; the low edge of the band comes first")
         out[table] = checked
     return out
 

@@ -49,7 +49,8 @@ def check_keys(table: Mapping[str, Any], allowed: Iterable[str], *, source: str 
             raise ImucharError(f"{source}: unknown key '{key}' in {where}; {hint}")
 
 
-def require(table: Mapping[str, Any], key: str, kind: type | tuple[type, ...], *, source: str | Path, where: str) -> Any:
+def require(table: Mapping[str, Any], key: str, kind: type | tuple[type, ...], *, source: str | Path,
+            where: str) -> Any:
     """Return ``table[key]``, raising a clear line when it is missing or of the wrong type."""
     if key not in table:
         raise ImucharError(f"{source}: {where} needs the key '{key}'; add it")

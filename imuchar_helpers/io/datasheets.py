@@ -96,22 +96,27 @@ CONVENTIONS: dict[str, dict[str, dict[str, tuple[float, str]]]] = {
         "bias": {
             "bias_instability_deg_hr": (1.0, "bias instability B (IEEE 952), deg/h"),
             "bias_instability_deg_s": (3600.0, "bias instability B (IEEE 952), deg/s"),
-            "in_run_bias_stability_deg_hr": (1.0 / FLOOR_PER_B, "in-run bias stability, deg/h: the Allan floor (ADI/ST/Bosch), B = floor / 0.6643"),
-            "in_run_bias_stability_deg_s": (3600.0 / FLOOR_PER_B, "in-run bias stability, deg/s: the Allan floor (ADI/ST/Bosch), B = floor / 0.6643"),
+            "in_run_bias_stability_deg_hr": (1.0 / FLOOR_PER_B, "in-run bias stability, deg/h: the Allan floor "
+                                                                "(ADI/ST/Bosch), B = floor / 0.6643"),
+            "in_run_bias_stability_deg_s": (3600.0 / FLOOR_PER_B, "in-run bias stability, deg/s: the Allan floor "
+                                                                  "(ADI/ST/Bosch), B = floor / 0.6643"),
         },
     },
     "accel": {
         "white": {
             "vrw_m_s_rt_hr": (1.0, "velocity random walk, m/s/√h"),
             "noise_density_m_s2_rt_hz": (60.0, "acceleration noise density, m/s²/√Hz (VRW = 60·density)"),
-            "noise_density_ug_rt_hz": (60.0 * 1e-6 * STANDARD_GRAVITY_M_S2, "acceleration noise density, µg/√Hz (VRW = 60·density·9.80665e-6)"),
+            "noise_density_ug_rt_hz": (60.0 * 1e-6 * STANDARD_GRAVITY_M_S2, "acceleration noise density, µg/√Hz (VRW = "
+                                                                            "60·density·9.80665e-6)"),
         },
         "bias": {
             "bias_instability_mg": (1.0, "bias instability B (IEEE 952), mg"),
             "bias_instability_ug": (1e-3, "bias instability B (IEEE 952), µg"),
             "bias_instability_m_s2": (1.0 / _MG, "bias instability B (IEEE 952), m/s²"),
-            "in_run_bias_stability_mg": (1.0 / FLOOR_PER_B, "in-run bias stability, mg: the Allan floor (ADI/ST/Bosch), B = floor / 0.6643"),
-            "in_run_bias_stability_ug": (1e-3 / FLOOR_PER_B, "in-run bias stability, µg: the Allan floor (ADI/ST/Bosch), B = floor / 0.6643"),
+            "in_run_bias_stability_mg": (1.0 / FLOOR_PER_B, "in-run bias stability, mg: the Allan floor "
+                                                            "(ADI/ST/Bosch), B = floor / 0.6643"),
+            "in_run_bias_stability_ug": (1e-3 / FLOOR_PER_B, "in-run bias stability, µg: the Allan floor "
+                                                             "(ADI/ST/Bosch), B = floor / 0.6643"),
         },
     },
 }
@@ -131,7 +136,8 @@ _REQUIRED_TABLES = ("device", "gyro")
 _REQUIRED_QUANTITIES = {"gyro": ("white", "bias")}
 _STRING_KEYS = {"name", "model", "source"}
 _POSITIVE_KEYS = {"range_deg_s", "resolution_deg_s", "natural_frequency_hz", "damping", "range_g", "resolution_mg"}
-_QUANTITY_NAMES = {"white": "white noise (ARW/VRW or noise density)", "bias": "bias (instability B or in-run stability)"}
+_QUANTITY_NAMES = {"white": "white noise (ARW/VRW or noise density)",
+                   "bias": "bias (instability B or in-run stability)"}
 
 
 @dataclass(frozen=True)
@@ -237,7 +243,8 @@ def _convert(path: Path, sensor: str, values: dict) -> tuple[dict, list]:
                                f"{_QUANTITY_NAMES[quantity]}; keep the one the datasheet uses")
         if not given:
             if quantity in _REQUIRED_QUANTITIES.get(sensor, ()):
-                raise ImucharError(f"{path}: [{sensor}] needs its {_QUANTITY_NAMES[quantity]}: add one of {', '.join(keys)}")
+                raise ImucharError(f"{path}: [{sensor}] needs its {_QUANTITY_NAMES[quantity]}: add one of "
+                                   f"{', '.join(keys)}")
             continue
         key = given[0]
         factor, text = keys[key]
@@ -246,6 +253,24 @@ def _convert(path: Path, sensor: str, values: dict) -> tuple[dict, list]:
         out[name] = raw * factor
         written.append((name, f"{key} = {raw:g} ({text}) → {out[name]:.4g} {_INTERNAL_UNIT[name]}"))
     return out, written
+
+
+def _table_values(path: Path, table: str, content: dict) -> dict[str, object]:
+    """``{"table.key": value}`` of one table: strings stripped, numbers checked for their sign."""
+    values: dict[str, object] = {}
+    for key, value in content.items():
+        where = f"{path}: [{table}] {key}"
+        if key in _STRING_KEYS:
+            if not isinstance(value, str) or not value.strip():
+                raise ImucharError(f"{where} must be a non-empty string, got {value!r}")
+            values[f"{table}.{key}"] = value.strip()
+            continue
+        number = _number(value, where)
+        if number < 0 or (key in _POSITIVE_KEYS and number == 0):
+            sign = "positive" if key in _POSITIVE_KEYS else "zero or positive"
+            raise ImucharError(f"{where} must be {sign}, got {number!r}")
+        values[f"{table}.{key}"] = number
+    return values
 
 
 def load_datasheet(path) -> Datasheet:
@@ -286,24 +311,14 @@ def load_datasheet(path) -> Datasheet:
         if not isinstance(content, dict):
             raise ImucharError(f"{path}: '{table}' must be a table written [{table}], not a value")
         check_keys(content, keys, source=path, where=f"[{table}]")
-        for key, value in content.items():
-            where = f"{path}: [{table}] {key}"
-            if key in _STRING_KEYS:
-                if not isinstance(value, str) or not value.strip():
-                    raise ImucharError(f"{where} must be a non-empty string, got {value!r}")
-                values[f"{table}.{key}"] = value.strip()
-                continue
-            number = _number(value, where)
-            if number < 0 or (key in _POSITIVE_KEYS and number == 0):
-                sign = "positive" if key in _POSITIVE_KEYS else "zero or positive"
-                raise ImucharError(f"{where} must be {sign}, got {number!r}")
-            values[f"{table}.{key}"] = number
+        values |= _table_values(path, table, content)
         for key, required in keys.items():
             if required and f"{table}.{key}" not in values:
                 raise ImucharError(f"{path}: missing key '{key}' in [{table}]; it is required")
 
     if "gyro.damping" in values and "gyro.natural_frequency_hz" not in values:
-        raise ImucharError(f"{path}: [gyro] damping given without natural_frequency_hz; add the frequency or drop the damping")
+        raise ImucharError(f"{path}: [gyro] damping given without natural_frequency_hz; add the frequency or drop the "
+                           "damping")
 
     assumptions = doc.get("assumptions", {})
     if not isinstance(assumptions, dict):

@@ -54,14 +54,15 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
 from imuchar_helpers.units import AXES, SENSOR_UNITS, SENSORS, TIME_UNITS_TO_S
 
-_UNIT_ALIASES = {"m/s2": "m/s^2", "m/s²": "m/s^2", "mps2": "m/s^2", "dps": "deg/s", "rad/sec": "rad/s", "deg/sec": "deg/s", "µs": "us"}
+_UNIT_ALIASES = {"m/s2": "m/s^2", "m/s²": "m/s^2", "mps2": "m/s^2", "dps": "deg/s", "rad/sec": "rad/s",
+                 "deg/sec": "deg/s", "µs": "us"}
 
-_LAYOUT_KEYS = ("name", "description", "format", "topic", "instance", "header", "comment", "delimiter", "sample_rate_hz",
-                "reconstructed", "ros_topic")
+_LAYOUT_KEYS = ("name", "description", "format", "topic", "instance", "header", "comment", "delimiter",
+                "sample_rate_hz", "reconstructed", "ros_topic")
 _TOP_KEYS = ("layout", "time", "devices", "columns", "stillness")
 _TIME_KEYS = ("column", "unit", "source")
 #: The recording formats a layout can name.
@@ -150,9 +151,11 @@ def _delimiter(meta: dict, *, source: Path) -> str:
         raise ImucharError(f"{source}: delimiter = '{value}' in [layout] is not a tab but {len(value)} characters; "
                            'write delimiter = "\\t" (in double quotes, which TOML reads as a tab)')
     if not isinstance(value, str) or len(value) != 1:
-        raise ImucharError(f"{source}: delimiter in [layout] must be one character such as \",\", \";\" or \"\\t\", not {value!r}")
+        raise ImucharError(f"{source}: delimiter in [layout] must be one character such as \",\", \";\" or \"\\t\", "
+                           f"not {value!r}")
     if value in "\"\r\n" or value.isalnum() or value in ".-+":
-        raise ImucharError(f"{source}: delimiter {value!r} in [layout] cannot separate numbers; use \",\", \";\", \"|\", \" \" or \"\\t\"")
+        raise ImucharError(f"{source}: delimiter {value!r} in [layout] cannot separate numbers; use \",\", \";\", "
+                           "\"|\", \" \" or \"\\t\"")
     return value
 
 
@@ -174,14 +177,17 @@ def _check_unique(time_column, devices: dict, *, source: Path, device_topics: di
 def _axes(spec: dict, columns: list, *, source, where) -> tuple[str, ...]:
     """The axis name of each column: the layout's ``axes``, or x, y, z by count."""
     if not 1 <= len(columns) <= len(AXES):
-        raise ImucharError(f"{source}: {where} columns must list one to three columns (one per axis), not {len(columns)}")
+        raise ImucharError(f"{source}: {where} columns must list one to three columns (one per axis), not "
+                           f"{len(columns)}")
     if "axes" not in spec:
         return AXES[: len(columns)]
     axes = spec["axes"]
     if not isinstance(axes, list) or not all(isinstance(a, str) for a in axes):
-        raise ImucharError(f"{source}: {where} axes must be a list of axis names such as [\"x\", \"y\", \"z\"], not {axes!r}")
+        raise ImucharError(f"{source}: {where} axes must be a list of axis names such as [\"x\", \"y\", \"z\"], not "
+                           f"{axes!r}")
     if len(axes) != len(columns):
-        raise ImucharError(f"{source}: {where} lists {len(columns)} column(s) but {len(axes)} axes; give one axis name per column")
+        raise ImucharError(f"{source}: {where} lists {len(columns)} column(s) but {len(axes)} axes; give one axis name "
+                           "per column")
     for axis in axes:
         if axis not in AXES:
             raise ImucharError(f"{source}: {where} axis {axis!r} is not an axis name; use x, y or z")
@@ -258,7 +264,8 @@ def _layout_table(meta: dict, *, source: Path) -> tuple[bool, float | None, str,
     delimiter = _delimiter(meta, source=path)
     comment = meta.get("comment")
     if comment is not None and (not isinstance(comment, str) or not comment.strip() or comment == delimiter):
-        raise ImucharError(f"{path}: 'comment' in [layout] must be the characters that start a comment line, such as \"#\", not {comment!r}")
+        raise ImucharError(f"{path}: 'comment' in [layout] must be the characters that start a comment line, such as "
+                           f"\"#\", not {comment!r}")
     return header, rate, delimiter, comment
 
 
@@ -271,27 +278,32 @@ def _time_table(doc: dict, fmt: str, rate, *, source: Path) -> tuple[Column | No
         check_keys(time, _TIME_KEYS, source=path, where="[time]")
     if fmt in ("csv", "parquet"):
         if "source" in time:
-            raise ImucharError(f"{path}: [time] source is for rosbag layouts; a {fmt} layout names its time column and unit")
+            raise ImucharError(f"{path}: [time] source is for rosbag layouts; a {fmt} layout names its time column and "
+                               "unit")
         if "time" in doc:
-            time_column = _column(require(time, "column", (str, int), source=path, where="[time]"), source=path, where="[time] column")
+            time_column = _column(require(time, "column", (str, int), source=path, where="[time]"), source=path,
+                                  where="[time] column")
             time_unit = _time_unit(require(time, "unit", str, source=path, where="[time]"), source=path)
         elif rate is None:
-            raise ImucharError(f"{path}: the layout has neither a [time] column nor [layout] sample_rate_hz; add one of them")
+            raise ImucharError(f"{path}: the layout has neither a [time] column nor [layout] sample_rate_hz; add one "
+                               "of them")
     elif fmt == "rosbag":
         extra = [key for key in ("column", "unit") if key in time]
         if extra:
-            raise ImucharError(f"{path}: [time] {extra[0]} is not used by a rosbag layout: its time is the header stamp, "
-                               f"or the receive time with [time] source = \"receive\"; remove '{extra[0]}'")
+            raise ImucharError(f"{path}: [time] {extra[0]} is not used by a rosbag layout: its time is the header "
+                               f"stamp, or the receive time with [time] source = \"receive\"; remove '{extra[0]}'")
         time_source = time.get("source", "header")
         if time_source not in TIME_SOURCES:
             hint = suggest(str(time_source), TIME_SOURCES, otherwise="use \"header\" or \"receive\"")
             raise ImucharError(f"{path}: [time] source {time_source!r} is not a bag clock; {hint}")
     elif fmt == "ulog":
         if "source" in time:
-            raise ImucharError(f"{path}: [time] source is for rosbag layouts; a ulog layout's time is a field ([time] column = \"timestamp\")")
+            raise ImucharError(f"{path}: [time] source is for rosbag layouts; a ulog layout's time is a field ([time] "
+                               "column = \"timestamp\")")
         time_column = time.get("column", "timestamp")
         if not isinstance(time_column, str):
-            raise ImucharError(f"{path}: [time] column of a ulog layout is a field name such as \"timestamp\", not {time_column!r}")
+            raise ImucharError(f"{path}: [time] column of a ulog layout is a field name such as \"timestamp\", not "
+                               f"{time_column!r}")
         time_unit = _time_unit(time.get("unit", "us"), source=path)
     elif time:  # lvm
         raise ImucharError(f"{path}: an lvm layout takes its time from the file (its time column or header Delta_X); "
@@ -303,23 +315,25 @@ def _devices(devices_doc, fmt: str, *, source: Path) -> tuple[dict[str, dict[str
     """[devices.*]: each device's sensors, and the topics of the devices that name one (rosbag layouts)."""
     path = source
     if not isinstance(devices_doc, dict) or not devices_doc:
-        raise ImucharError(f"{path}: the layout lists no devices; add a [devices.<name>.gyro] table with columns and unit")
+        raise ImucharError(f"{path}: the layout lists no devices; add a [devices.<name>.gyro] table with columns and "
+                           "unit")
     devices: dict[str, dict[str, SensorColumns]] = {}
     device_topics: dict[str, str] = {}
     for device, sensors in devices_doc.items():
         if not _DEVICE.fullmatch(device):
-            raise ImucharError(f"{path}: device name {device!r} is not allowed; use letters, digits, space and . _ + - ( ), "
-                               "starting with a letter or digit, at most 40 characters")
+            raise ImucharError(f"{path}: device name {device!r} is not allowed; use letters, digits, space and . _ + - "
+                               "( ), starting with a letter or digit, at most 40 characters")
         if not isinstance(sensors, dict) or not set(sensors) - {"topic"}:
             raise ImucharError(f"{path}: [devices.{device}] must hold a gyro and/or accel table with columns and unit")
         check_keys(sensors, (*SENSORS, "topic"), source=path, where=f"[devices.{device}]")
         if "topic" in sensors:
             topic = sensors["topic"]
             if fmt != "rosbag":
-                raise ImucharError(f"{path}: topic in [devices.{device}] is for rosbag layouts (a bag with several IMU topics), "
-                                   f"not format = \"{fmt}\"; remove it")
+                raise ImucharError(f"{path}: topic in [devices.{device}] is for rosbag layouts (a bag with several IMU "
+                                   f"topics), not format = \"{fmt}\"; remove it")
             if not isinstance(topic, str) or not topic:
-                raise ImucharError(f"{path}: topic in [devices.{device}] must be a topic name such as \"/imu/data\", not {topic!r}")
+                raise ImucharError(f"{path}: topic in [devices.{device}] must be a topic name such as \"/imu/data\", "
+                                   f"not {topic!r}")
             device_topics[device] = topic
         devices[device] = {sensor: _sensor(spec, sensor, fmt, source=path, where=f"[devices.{device}.{sensor}]")
                            for sensor, spec in sensors.items() if sensor != "topic"}
@@ -361,7 +375,8 @@ def _time_unit(unit, *, source) -> str:
         raise ImucharError(f"{source}: 'unit' in [time] must be a str such as \"s\", not {unit!r}")
     unit = _normalise_unit(unit)
     if unit not in TIME_UNITS_TO_S:
-        raise ImucharError(f"{source}: time unit '{unit}' in [time] is not known; use one of {', '.join(TIME_UNITS_TO_S)}")
+        raise ImucharError(f"{source}: time unit '{unit}' in [time] is not known; use one of "
+                           f"{', '.join(TIME_UNITS_TO_S)}")
     return unit
 
 
@@ -374,13 +389,16 @@ def _format_keys(meta: dict, *, source) -> tuple[str, str | None, int | None]:
     topic = meta.get("topic")
     if topic is not None:
         if fmt not in ("rosbag", "ulog"):
-            raise ImucharError(f"{source}: [layout] topic is for rosbag and ulog layouts, not format = \"{fmt}\"; remove it")
+            raise ImucharError(f"{source}: [layout] topic is for rosbag and ulog layouts, not format = \"{fmt}\"; "
+                               "remove it")
         if not isinstance(topic, str) or not topic:
             raise ImucharError(f"{source}: [layout] topic must be a topic name such as \"/imu/data\", not {topic!r}")
     instance = meta.get("instance")
     if instance is not None:
         if fmt != "ulog":
-            raise ImucharError(f"{source}: [layout] instance is for ulog layouts (multi-instance topics), not format = \"{fmt}\"; remove it")
+            raise ImucharError(f"{source}: [layout] instance is for ulog layouts (multi-instance topics), not format = "
+                               f"\"{fmt}\"; remove it")
         if isinstance(instance, bool) or not isinstance(instance, int) or instance < 0:
-            raise ImucharError(f"{source}: [layout] instance must be a topic instance number (0, 1, ...), not {instance!r}")
+            raise ImucharError(f"{source}: [layout] instance must be a topic instance number (0, 1, ...), not "
+                               f"{instance!r}")
     return fmt, topic, instance

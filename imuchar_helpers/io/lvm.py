@@ -113,8 +113,8 @@ def _read_lines(path: Path) -> list[str]:
         text = raw.decode("latin-1")  # LabVIEW on Windows writes the ANSI code page
     lines = text.splitlines()
     if raw and not raw.endswith((b"\n", b"\r")) and lines:
-        warnings.warn(f"{path.name} line {len(lines)}: the file ends mid-line (no line end: cut off while it was written or "
-                      "copied); that last line is dropped, copy the file again if you can", ImucharWarning, stacklevel=3)
+        warnings.warn(f"{path.name} line {len(lines)}: the file ends mid-line (no line end: cut off while it was "
+                      "written or copied); that last line is dropped, copy the file again if you can", ImucharWarning, stacklevel=3)
         lines = lines[:-1]
     return lines
 
@@ -207,8 +207,8 @@ def _header_markers(path: Path, lines: list[str]) -> list[int]:
     """The indices of the two ``***End_of_Header***`` lines, after checking the file says it is an LVM file."""
     if not lines or not lines[0].startswith("LabVIEW Measurement"):
         # What it starts with is not quoted: a file that is not an LVM file may hold anything.
-        raise ImucharError(f"{path} line 1: not a LabVIEW measurement file (it does not start with 'LabVIEW Measurement'); "
-                           "point the run at the .lvm file, or fix the layout's format")
+        raise ImucharError(f"{path} line 1: not a LabVIEW measurement file (it does not start with 'LabVIEW "
+                           "Measurement'); point the run at the .lvm file, or fix the layout's format")
     markers = [i for i, line in enumerate(lines) if line.split(",")[0].split("\t")[0].strip() == END_OF_HEADER]
     if len(markers) < 2:
         raise ImucharError(f"{path} line {len(lines)}: expected two '{END_OF_HEADER}' lines, found {len(markers)}")
@@ -314,14 +314,15 @@ def _data_table(path: Path, lines: list[str], names_line: int, separator: str, d
 
 def _time_column_step(path: Path, column: np.ndarray, name: str, line_numbers: list[int]) -> float:
     """The time column's step, s: the mean step when the steps are regular to 5 % (robust to the 1 µs rounding
-    of the written times), else the median step."""
+    of the written times), else the median step.
+    """
     steps = np.diff(column)
     if steps.size == 0:
         raise ImucharError(f"{path} line {line_numbers[0]}: a single complete row; a rate cannot be estimated")
     if np.any(steps < 0):  # the same message as every reader's (io/validation.py); repeated times are counted there
         i = 1 + int(np.argmax(steps < 0))
-        raise ImucharError(f"{path} line {line_numbers[i]}: time goes backwards ({column[i - 1]:.6g} s then {column[i]:.6g} s); "
-                           "sort the rows by time or split the file into runs")
+        raise ImucharError(f"{path} line {line_numbers[i]}: time goes backwards ({column[i - 1]:.6g} s then "
+                           f"{column[i]:.6g} s); sort the rows by time or split the file into runs")
     if not np.any(steps > 0):
         raise ImucharError(f"{path} line {line_numbers[0]}: the {name!r} column never increases; check the file")
     median_step = float(np.median(steps[steps > 0]))

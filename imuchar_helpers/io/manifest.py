@@ -17,7 +17,8 @@ A manifest is a TOML file (the default is ``data/runs.toml``)::
     vibration_axis = "x"                              # vibration runs: the shaken axis
     segments = [{ label = "1/8 g_rms", start_s = 180.0, end_s = 588.0 }]  # optional boundary overrides
     chapters = ["01_static_bias", "02_allan_variance"]  # optional: a subset of the kind's chapters
-    lot = "BMI088 batch 3"                            # optional (static runs): the lot this unit belongs to (see lots())
+    lot = "BMI088 batch 3"                            # optional (static runs): the lot this unit belongs to (see
+    lots())
     still = "auto"                                    # optional (static runs): "all" (default), "auto" (the still spans
                                                       #   found from gyro and accelerometer) or [[start_s, end_s], ...]
     stillness = { gyro_spread_deg_s = 1.0 }           # optional (static runs): the still detector's thresholds
@@ -34,9 +35,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.chapter_options import OPTION_TABLES, chapter_options
 from imuchar_helpers.io.config import check_keys, load_toml, require, stillness_table, suggest
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES
 
 KINDS = ("static", "sine", "random")
@@ -165,7 +166,8 @@ def _segments(entry: dict, *, source: Path, where: str) -> tuple[dict[str, Any],
         if "label" in seg and not isinstance(seg["label"], str):
             raise ImucharError(f"{source}: 'label' in {at} must be a string, not {seg['label']!r}")
         if "start_s" in seg and "end_s" in seg and not seg["start_s"] < seg["end_s"]:
-            raise ImucharError(f"{source}: {at} starts at {seg['start_s']} s but ends at {seg['end_s']} s; start_s must be before end_s")
+            raise ImucharError(f"{source}: {at} starts at {seg['start_s']} s but ends at {seg['end_s']} s; start_s "
+                               "must be before end_s")
     return tuple(segments)
 
 
@@ -181,7 +183,8 @@ def _still(entry: dict, *, source: Path, where: str) -> str | tuple[tuple[float,
     spans = []
     for number, span in enumerate(value, start=1):
         if not (isinstance(span, list) and len(span) == 2 and all(_finite(v) for v in span)):
-            raise ImucharError(f"{source}: span {number} of 'still' in {where} must be [start_s, end_s] in seconds, not {span!r}")
+            raise ImucharError(f"{source}: span {number} of 'still' in {where} must be [start_s, end_s] in seconds, "
+                               f"not {span!r}")
         start, end = float(span[0]), float(span[1])
         if not 0 <= start < end:
             raise ImucharError(f"{source}: span {number} of 'still' in {where} is [{span[0]}, {span[1]}]; "
@@ -262,7 +265,8 @@ def load_manifest(path: str | Path) -> list[Run]:
         if run.id.lower() in seen:
             other = seen[run.id.lower()]
             same = "" if runs[other - 1].id == run.id else f" (as '{runs[other - 1].id}': ids that differ only in case share a folder on some disks)"
-            raise ImucharError(f"{path}: run id '{run.id}' is used by runs {other} and {number}{same}; give each run its own id")
+            raise ImucharError(f"{path}: run id '{run.id}' is used by runs {other} and {number}{same}; give each run "
+                               "its own id")
         seen[run.id.lower()] = number
         runs.append(run)
     _check_lots(runs, path)
@@ -288,12 +292,14 @@ def _run(entry: dict, number: int, path: Path) -> Run:
     devices = _devices(entry, source=path, where=where)
     datasheets = entry.get("datasheets", {})
     if not isinstance(datasheets, dict) or not all(isinstance(v, str) and v.strip() for v in datasheets.values()):
-        raise ImucharError(f"{path}: 'datasheets' in {where} must be a table like {{ imu = \"datasheets/imu.toml\" }}, not {datasheets!r}")
+        raise ImucharError(f"{path}: 'datasheets' in {where} must be a table like {{ imu = \"datasheets/imu.toml\" }}, "
+                           f"not {datasheets!r}")
     levels, levels_grms, axis = _vibration_keys(entry, source=path, where=where)
     only = _chapters(entry, kind, source=path, where=where)
     lot = _check_lot(entry["lot"], path=path, where=where) if "lot" in entry else None
     if lot is not None and kind != "static":
-        raise ImucharError(f"{path}: {where} is a {kind} run but names lot '{lot}'; a lot groups the static runs of its units")
+        raise ImucharError(f"{path}: {where} is a {kind} run but names lot '{lot}'; a lot groups the static runs of "
+                           "its units")
     return Run(
         id=run_id,
         title=_text(entry, "title", run_id, source=path, where=where),

@@ -47,7 +47,8 @@ def is_marked(folder: Path) -> bool:
 def _refuse_protected(text: str) -> Path:
     """``text`` resolved, or one line when it is the project, HOME or a parent of either."""
     if text.strip().startswith("~"):
-        raise ImucharError(f"OUT={text} starts with ~, which the build does not expand; give the folder's own path, e.g. OUT=reports")
+        raise ImucharError(f"OUT={text} starts with ~, which the build does not expand; give the folder's own path, "
+                           "e.g. OUT=reports")
     resolved = Path(text).resolve()
     if resolved in _protected():
         raise ImucharError(f"OUT={text} is {resolved}, the project, HOME or a parent of them; "

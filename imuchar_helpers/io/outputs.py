@@ -139,7 +139,8 @@ class ChapterOutputs:
 
     def checked_json(self, relative: str, document: Any, *, check: Callable[..., None]) -> Path:
         """Write a document of its own contract (``fleet.json``, ...) at ``<out_dir>/<relative>``, checked by
-        ``check`` (see :func:`write_json`)."""
+        ``check`` (see :func:`write_json`).
+        """
         return write_json(self.out_dir / relative, document, check=check)
 
     def table(self, name: str, frame: pd.DataFrame) -> Path:

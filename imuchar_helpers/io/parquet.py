@@ -33,12 +33,14 @@ _ARROW_UNIT_TO_S = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 def _name(column: Column, names: list[str], *, path: Path, layout: Layout, what: str) -> str:
     if isinstance(column, int):
         if column > len(names):
-            raise ImucharError(f"{path}: the layout {layout.path.name} puts {what} in column {column}, but the table has "
-                               f"{len(names)} columns; fix the layout's column numbers")
+            raise ImucharError(f"{path}: the layout {layout.path.name} puts {what} in column {column}, but the table "
+                               f"has {len(names)} columns; fix the layout's column numbers")
         return names[column - 1]
     if column not in names:
-        hint = suggest(column, names, cutoff=0.6, otherwise=f"the table has {', '.join(names[:12])}{' ...' if len(names) > 12 else ''}")
-        raise ImucharError(f"{path}: column '{column}' ({what}) is not in the table; {hint}; fix the layout {layout.path.name}")
+        hint = suggest(column, names, cutoff=0.6, otherwise="the table has "
+                                                            f"{', '.join(names[:12])}{' ...' if len(names) > 12 else ''}")
+        raise ImucharError(f"{path}: column '{column}' ({what}) is not in the table; {hint}; fix the layout "
+                           f"{layout.path.name}")
     return column
 
 
@@ -46,13 +48,14 @@ def _numbers(table: pa.Table, name: str, *, path: Path, what: str) -> np.ndarray
     array = table.column(name)
     if array.null_count:
         first = int(np.argmax(np.asarray(array.is_null())))
-        raise ImucharError(f"{path}: column '{name}' ({what}) has {array.null_count} empty value(s), the first in row {first + 1}; "
-                           "fill or drop those rows before analysis")
+        raise ImucharError(f"{path}: column '{name}' ({what}) has {array.null_count} empty value(s), the first in row "
+                           f"{first + 1}; fill or drop those rows before analysis")
     kind = array.type
     if pa.types.is_timestamp(kind) or pa.types.is_duration(kind):
         return array.cast(pa.int64()).to_numpy().astype(np.float64) * _ARROW_UNIT_TO_S[kind.unit]
     if not (pa.types.is_integer(kind) or pa.types.is_floating(kind)):
-        raise ImucharError(f"{path}: column '{name}' ({what}) holds {kind}, not numbers; map a numeric column in the layout")
+        raise ImucharError(f"{path}: column '{name}' ({what}) holds {kind}, not numbers; map a numeric column in the "
+                           "layout")
     return array.to_numpy().astype(np.float64)
 
 
@@ -70,11 +73,13 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     try:
         handle = pq.ParquetFile(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); check that the file is complete or the layout's format") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); check that the file is complete "
+                           "or the layout's format") from None
     names = list(handle.schema_arrow.names)
     mapped = {(device, sensor, axis): _name(column, names, path=path, layout=layout, what=f"{device} {sensor} {axis}")
               for device, sensor, axis, column, _ in wanted}
-    time_name = None if layout.time_column is None else _name(layout.time_column, names, path=path, layout=layout, what="time")
+    time_name = None if layout.time_column is None else _name(layout.time_column, names, path=path, layout=layout,
+                                                              what="time")
     try:
         table = handle.read(columns=sorted(set(mapped.values()) | ({time_name} if time_name else set())))
     except (pa.ArrowException, OSError) as exc:
@@ -92,8 +97,8 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
             time_s = time_s * layout.time_unit_to_s
         else:
             unit = kind.unit
-            unit_fixed = (f"the column's type ({kind}) gives its unit, so the program that wrote the table stored the times "
-                          "in the wrong unit: write them again, or remove [time] and set [layout] sample_rate_hz")
+            unit_fixed = (f"the column's type ({kind}) gives its unit, so the program that wrote the table stored the "
+                          "times in the wrong unit: write them again, or remove [time] and set [layout] sample_rate_hz")
         time_source = "time column"
     else:
         time_s = np.arange(n) / layout.sample_rate_hz

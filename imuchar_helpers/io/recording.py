@@ -78,21 +78,24 @@ def read_lvm_run(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
         warnings.simplefilter("always", ImucharWarning)
         record = read_lvm(path, fs_hz=layout.sample_rate_hz)
     repairs = [f"{path}: {w.message}".replace(f"{path}: {path.name}: ", f"{path}: ").replace(
-                   "pass fs_hz to choose otherwise", f"set [layout] sample_rate_hz in {layout.path.name} to choose otherwise")
+                   "pass fs_hz to choose otherwise", f"set [layout] sample_rate_hz in {layout.path.name} to choose "
+                                                     "otherwise")
                for w in caught if issubclass(w.category, ImucharWarning)]
     channels = list(record.data.columns)
     columns, names = {}, {}
     for device, sensor, axis, column, to_si in wanted:
         if isinstance(column, int):
             if column > len(channels):
-                raise ImucharError(f"{path}: the layout {layout.path.name} puts {device} {sensor} {axis} in channel {column}, "
-                                   f"but the file has {len(channels)} data channels ({', '.join(channels)}); use a channel name")
+                raise ImucharError(f"{path}: the layout {layout.path.name} puts {device} {sensor} {axis} in channel "
+                                   f"{column}, but the file has {len(channels)} data channels ({', '.join(channels)}); "
+                                   "use a channel name")
             name = channels[column - 1]
         elif column in channels:
             name = column
         else:
             hint = suggest(column, channels, cutoff=0.6, otherwise=f"its channels are {', '.join(channels)}")
-            raise ImucharError(f"{path}: channel '{column}' ({device} {sensor} {axis}) is not in the file; {hint}; fix the layout {layout.path.name}")
+            raise ImucharError(f"{path}: channel '{column}' ({device} {sensor} {axis}) is not in the file; {hint}; fix "
+                               f"the layout {layout.path.name}")
         columns[(device, sensor, axis)] = record.data[name].to_numpy(dtype=float) * to_si
         names[(device, sensor, axis)] = f"channel '{name}'"
     stamp_rate = 1.0 / record.time_column_step_s if layout.sample_rate_hz is not None and record.time_column_step_s else None

@@ -36,7 +36,8 @@ def chosen_devices(path: Path, layout: Layout, devices: Sequence[str] | None) ->
     chosen = tuple(devices) if devices is not None else tuple(layout.devices)
     for device in chosen:
         if device not in layout.devices:
-            raise ImucharError(f"{path}: device '{device}' is not in the layout {layout.path.name}; its devices are {', '.join(layout.devices)}")
+            raise ImucharError(f"{path}: device '{device}' is not in the layout {layout.path.name}; its devices are "
+                               f"{', '.join(layout.devices)}")
     return chosen
 
 
@@ -88,7 +89,8 @@ def put_in_time_order(time_s: np.ndarray, *, source: Path, what: str) -> tuple[n
         first = int(np.argmax(steps < 0)) + 1
         order = np.argsort(time_s, kind="stable")
         messages.append(f"{source}: {backwards} {what}(s) out of time order (the first is sample {first}, "
-                        f"{time_s[first]:.9g} s after {time_s[first - 1]:.9g} s); sorted by time, and counted in the timing diagnostics")
+                        f"{time_s[first]:.9g} s after {time_s[first - 1]:.9g} s); sorted by time, and counted in the "
+                        "timing diagnostics")
     else:
         order = np.arange(time_s.size)
     return order, messages  # repeated times are counted by validation.check_time
@@ -126,13 +128,15 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
     n = time_s.size
     bad = ~np.isfinite(time_s)
     if bad.any():
-        raise ImucharError(f"{source}: the time ({time_source}) is NaN or inf at sample {int(np.argmax(bad)) + 1}; repair the recording")
+        raise ImucharError(f"{source}: the time ({time_source}) is NaN or inf at sample {int(np.argmax(bad)) + 1}; "
+                           "repair the recording")
     for key, values in columns.items():
         bad = ~np.isfinite(values)
         if bad.any():
             raise ImucharError(
                 f"{source}: {names[key]} ({' '.join(key)}) has {int(bad.sum())} NaN/inf value(s), the first at sample "
-                f"{int(np.argmax(bad)) + 1}; remove those samples before analysis or map another field in {layout.path.name}")
+                f"{int(np.argmax(bad)) + 1}; remove those samples before analysis or map another field in "
+                f"{layout.path.name}")
     repairs = list(repairs)
     if order_by_time:
         order, messages = put_in_time_order(time_s, source=source, what=what)
@@ -147,7 +151,8 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
     frame = pd.DataFrame({key: np.asarray(values, dtype=float)[order] for key, values in columns.items()})
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["device", "sensor", "axis"])
     time_s = np.ascontiguousarray(time_s[order])
-    rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=source, step_name=step_name)
+    rate, rate_source = sample_rate(layout, n, *time_s[[0, -1]] if n else (0.0, 0.0), source=source,
+                                    step_name=step_name)
     locate = lambda i: f"{what} {i + 1}"  # noqa: E731
     check_values(source, {key: frame[key].to_numpy() for key in columns}, names, locate=locate)
     repairs += check_time(source, layout, time_s, rate_hz=rate, rate_source=rate_source, stamped=stamped, unit=unit,
@@ -156,4 +161,5 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
         warnings.warn(message, ImucharWarning, stacklevel=3)
     return RunData(source=source, time_s=time_s, channels=frame, sample_rate_hz=float(rate), rate_source=rate_source,
                    warnings=tuple(repairs), time_source=time_source,
-                   clocks={name: np.ascontiguousarray(np.asarray(clock, dtype=float)[order]) for name, clock in (clocks or {}).items()})
+                   clocks={name: np.ascontiguousarray(np.asarray(clock, dtype=float)[order]) for name,
+                           clock in (clocks or {}).items()})

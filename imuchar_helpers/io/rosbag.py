@@ -70,8 +70,8 @@ BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 #: Header stamps going back in more than this share of the messages (as received) are two publishers interleaved.
 MAX_INTERLEAVED = 0.05
 #: A bag's stamps are nanoseconds: the fix when their rate is implausible.
-_STAMP_FIX = ("a bag's header stamps are nanoseconds, so the publisher stamped them wrong: set [time] source = \"receive\" "
-              "in the layout to use the bag's receive time")
+_STAMP_FIX = ("a bag's header stamps are nanoseconds, so the publisher stamped them wrong: set [time] source = "
+              "\"receive\" in the layout to use the bag's receive time")
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,8 @@ def bag_location(path: str | Path) -> Path:
     regular_file(path, "a ROS bag", folder_ok=True)
     if path.is_dir():
         if not (path / "metadata.yaml").exists():
-            raise ImucharError(f"{path}: a folder but not a ROS 2 bag (no metadata.yaml in it); point the run at the bag's folder or its .bag file")
+            raise ImucharError(f"{path}: a folder but not a ROS 2 bag (no metadata.yaml in it); point the run at the "
+                               "bag's folder or its .bag file")
         _regular_inside(path)
         return path
     if path.suffix == ".bag":
@@ -119,9 +120,11 @@ def bag_location(path: str | Path) -> Path:
             _regular_inside(path.parent)
         if not (path.parent / "metadata.yaml").is_file():
             raise ImucharError(f"{path}: a ROS 2 {path.suffix} file needs its bag's metadata.yaml beside it; "
-                               "keep the bag folder whole (or re-record with ros2 bag record) and point the run at the folder")
+                               "keep the bag folder whole (or re-record with ros2 bag record) and point the run at the "
+                               "folder")
         return path.parent
-    raise ImucharError(f"{path}: not a ROS bag (a .bag file, or a ROS 2 bag folder, .db3 or .mcap); check the path or the layout's format")
+    raise ImucharError(f"{path}: not a ROS bag (a .bag file, or a ROS 2 bag folder, .db3 or .mcap); check the path or "
+                       "the layout's format")
 
 
 def _regular_inside(folder: Path) -> None:
@@ -134,7 +137,8 @@ def _regular_inside(folder: Path) -> None:
 @contextmanager
 def _opened(path: Path):
     """The open ``AnyReader`` of the bag at ``path``, closed after; whatever ``rosbags`` raises on a damaged bag
-    becomes one line naming the file (an ImucharError passes through)."""
+    becomes one line naming the file (an ImucharError passes through).
+    """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -147,7 +151,8 @@ def _opened(path: Path):
     except ImucharError:
         raise
     except Exception as exc:  # rosbags raises many types on damaged input; the user needs one line
-        raise ImucharError(f"{path}: cannot be read as a ROS bag ({type(exc).__name__}: {quoted(exc, 120)}); check that the recording is complete") from None
+        raise ImucharError(f"{path}: cannot be read as a ROS bag ({type(exc).__name__}: {quoted(exc, 120)}); check "
+                           "that the recording is complete") from None
     finally:
         if reader is not None and reader.stack is not None:
             reader.close()
@@ -188,11 +193,11 @@ def choose_topic(path: Path, topics: Sequence[TopicInfo], topic: str | None, *, 
         return imu[0]
     if not imu:
         listed = "; ".join(info.describe() for info in topics) or "no topics"
-        raise ImucharError(f"{path}: the bag has no sensor_msgs/Imu topic ({listed}); set topic = \"...\" in [layout] ({where}) "
-                           "to the topic that carries the IMU and map its fields")
+        raise ImucharError(f"{path}: the bag has no sensor_msgs/Imu topic ({listed}); set topic = \"...\" in [layout] "
+                           f"({where}) to the topic that carries the IMU and map its fields")
     listed = "; ".join(info.describe() for info in imu)
-    raise ImucharError(f"{path}: the bag has {len(imu)} sensor_msgs/Imu topics: {listed}; set topic = \"{imu[0].topic}\" "
-                       f"(or another of them) in [layout] ({where})")
+    raise ImucharError(f"{path}: the bag has {len(imu)} sensor_msgs/Imu topics: {listed}; set topic = "
+                       f"\"{imu[0].topic}\" (or another of them) in [layout] ({where})")
 
 
 def run_topic(path: Path, layout: Layout, devices: Sequence[str]) -> str | None:
@@ -200,8 +205,9 @@ def run_topic(path: Path, layout: Layout, devices: Sequence[str]) -> str | None:
     topics = {layout.device_topics.get(device, layout.topic) for device in devices}
     if len(topics) > 1:
         listed = ", ".join(f"{d} on {layout.device_topics.get(d, layout.topic)}" for d in devices)
-        raise ImucharError(f"{path}: the devices of one run are on different topics ({listed}), each with its own clock; "
-                           "give each its own run (devices = [\"...\"] in the manifest), as make quick writes them")
+        raise ImucharError(f"{path}: the devices of one run are on different topics ({listed}), each with its own "
+                           "clock; give each its own run (devices = [\"...\"] in the manifest), as make quick writes "
+                           "them")
     return topics.pop() if topics else layout.topic
 
 
@@ -265,7 +271,8 @@ class _Messages:
 
 def _read_messages(reader, on_topic, paths: dict, *, path: Path, topic: str, where: str) -> _Messages:
     """Every message of ``on_topic``: its receive time, header stamp and frame_id (until one has no header), and the
-    value of each field path in ``paths``."""
+    value of each field path in ``paths``.
+    """
     found = _Messages(values={column: [] for column in paths})
     for connection, timestamp, raw in reader.messages(connections=on_topic):
         message = reader.deserialize(raw, connection.msgtype)
@@ -293,28 +300,33 @@ def _read_messages(reader, on_topic, paths: dict, *, path: Path, topic: str, whe
 
 def _check_messages(path: Path, topic: str, on_topic, messages: _Messages) -> list[str]:
     """At least two messages, from one sensor (one frame_id); returns the warning when the index counts other
-    messages."""
+    messages.
+    """
     receive, frames = messages.receive, messages.frames
     if len(receive) < 2:
         raise ImucharError(f"{path}: topic {topic} holds {len(receive)} message(s); a run needs at least two samples")
     indexed = sum(int(getattr(c, "msgcount", 0) or 0) for c in on_topic)
     index_note = ([f"{path}: the bag's index counts {indexed} messages on {topic} but {len(receive)} were read (a "
                    "damaged "
-                   "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag reindex)"]
+                   "or re-indexed bag); the messages read are used: check the recording (rosbag reindex, ros2 bag "
+                   "reindex)"]
                   if indexed and indexed != len(receive) else [])
     if len(frames) > 1:
-        listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(), key=lambda kv: -kv[1])[:4])
+        listed = ", ".join(f"{quoted(frame, 40)} ({count})" for frame, count in sorted(frames.items(),
+                                                                                       key=lambda kv: -kv[1])[:4])
         raise ImucharError(f"{path}: topic {topic} carries {len(frames)} sensors (header.frame_id "
                            f"{listed}{' ...' if len(frames) > 4 else ''}); "
-                           "several publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag "
-                           "by frame_id (rosbag filter / ros2 bag filter) and read each part as its own run")
+                           "several publishers on one topic cannot be one run: record each sensor on its own topic, or "
+                           "split the bag by frame_id (rosbag filter / ros2 bag filter) and read each part as its own "
+                           "run")
     return index_note
 
 
 def _time_base(path: Path, layout: Layout, topic: str, messages: _Messages, repairs: list[str], *,
                where: str) -> tuple[np.ndarray, str, str, dict[str, np.ndarray]]:
     """(times in s, their clock, the rate's source, the other clock) from the layout's [time] source; a repair
-    (no header stamps: the receive time) is added to ``repairs``."""
+    (no header stamps: the receive time) is added to ``repairs``.
+    """
     receive = messages.receive
     receive_s = np.asarray(receive, dtype=np.int64) / 1e9
     clocks: dict[str, np.ndarray] = {}
@@ -355,21 +367,26 @@ def _one_node(path: Path, topic: str, connections) -> None:
             nodes[caller] = nodes.get(caller, 0) + int(getattr(connection, "msgcount", 0) or 0)
     if len(nodes) > 1:
         listed = ", ".join(f"{quoted(node, 40)} ({count} messages)" for node, count in sorted(nodes.items())[:4])
-        raise ImucharError(f"{path}: topic {topic} has {len(nodes)} publishers ({listed}); several publishers on one topic cannot be "
-                           "one run: record each on its own topic, or split the bag by publisher (rosbag filter) and read each part as its own run")
+        raise ImucharError(f"{path}: topic {topic} has {len(nodes)} publishers ({listed}); several publishers on one "
+                           "topic cannot be one run: record each on its own topic, or split the bag by publisher "
+                           "(rosbag filter) and read each part as its own run")
 
 
 def _one_sequence(path: Path, topic: str, stamps_ns: np.ndarray) -> None:
     """Two regular stamp sequences merged in order (steps alternating a, P − a while every second stamp is P apart):
-    several publishers on one topic, refused. One stream's jitter leaves the two-step spread at least half the one-step's."""
+    several publishers on one topic, refused. One stream's jitter leaves the two-step spread at least half the
+    one-step's.
+    """
     if stamps_ns.size < 50:
         return
     seconds = (stamps_ns - stamps_ns[0]) / 1e9
     one, two = np.diff(seconds), seconds[2:] - seconds[:-2]
     spread_one, spread_two = float(np.std(one) / np.mean(one)), float(np.std(two) / np.mean(two))
     short, long = np.percentile(one, [25, 75])
-    if spread_one > 0.2 and spread_two < spread_one / 4 and short > 0.05 * float(np.mean(one)):  # repeated stamps are not two sequences
-        raise ImucharError(f"{path}: the header stamps on {topic} are two interleaved sequences (steps alternate between "
-                           f"{1e3 * short:.3g} ms and {1e3 * long:.3g} ms while every second stamp is {1e3 * float(np.median(two)):.3g} ms "
-                           "on): several publishers on one topic cannot be one run; record each on its own topic, or split the bag "
-                           "by publisher and read each part as its own run")
+    # repeated stamps are not two sequences
+    if spread_one > 0.2 and spread_two < spread_one / 4 and short > 0.05 * float(np.mean(one)):
+        raise ImucharError(f"{path}: the header stamps on {topic} are two interleaved sequences (steps alternate "
+                           f"between {1e3 * short:.3g} ms and {1e3 * long:.3g} ms while every second stamp is "
+                           f"{1e3 * float(np.median(two)):.3g} ms on): several publishers on one topic cannot be one "
+                           "run; record each on its own topic, or split the bag by publisher and read each part as its "
+                           "own run")

@@ -46,8 +46,8 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.config import suggest
 from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.reading import RunData
-from imuchar_helpers.io.validation import quoted, regular_file
 from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
+from imuchar_helpers.io.validation import quoted, regular_file
 
 #: Topics that carry IMU samples in PX4 logs, in the order a guess prefers them.
 IMU_TOPICS = ("sensor_combined", "vehicle_imu", "sensor_gyro", "sensor_accel")
@@ -103,7 +103,8 @@ def _load(path: Path, topics: Sequence[str] | None = None):
 def _topic(data) -> UlogTopic:
     stamps = np.asarray(data.data["timestamp"], dtype=np.float64)
     span = (stamps[-1] - stamps[0]) * 1e-6 if stamps.size > 1 else 0.0
-    return UlogTopic(data.name, int(data.multi_id), int(stamps.size), (stamps.size - 1) / span if span > 0 else float("nan"),
+    return UlogTopic(data.name, int(data.multi_id), int(stamps.size),
+                     (stamps.size - 1) / span if span > 0 else float("nan"),
                      tuple(data.data))
 
 
@@ -144,13 +145,15 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
         match = [data for data in instances if data.multi_id == layout.instance]
         if not match:
             listed = "; ".join(_topic(data).describe() for data in instances)
-            raise ImucharError(f"{path}: {topic} has no instance {layout.instance} ({where}); it has {listed}; fix instance in [layout]")
+            raise ImucharError(f"{path}: {topic} has no instance {layout.instance} ({where}); it has {listed}; fix "
+                               "instance in [layout]")
         data = match[0]
     fields = data.data
     time_field = layout.time_column or "timestamp"
     for column in [time_field] + [column for *_, column, _ in wanted]:
         if column not in fields:
-            hint = suggest(column, list(fields), otherwise=f"its fields are {', '.join(list(fields)[:16])}{' ...' if len(fields) > 16 else ''}")
+            hint = suggest(column, list(fields), otherwise="its fields are "
+                                                           f"{', '.join(list(fields)[:16])}{' ...' if len(fields) > 16 else ''}")
             what = "[time] column" if column == time_field else "column"
             raise ImucharError(f"{path}: {what} {column!r} ({where}) is not a field of {topic}; {hint}")
     time_s = np.asarray(fields[time_field], dtype=np.float64) * layout.time_unit_to_s
@@ -158,17 +161,20 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
         raise ImucharError(f"{path}: {topic} holds {time_s.size} sample(s); a run needs at least two samples")
     repairs = []
     if log.file_corruption:
-        repairs.append(f"{path}: the log is corrupt (pyulog found damaged messages and skipped them); samples around them are "
-                       "missing and show as gaps in the timing diagnostics: copy the log again from the logger's card if you can")
+        repairs.append(f"{path}: the log is corrupt (pyulog found damaged messages and skipped them); samples around "
+                       "them are missing and show as gaps in the timing diagnostics: copy the log again from the "
+                       "logger's card if you can")
     if getattr(log, "imuchar_cut", False):
-        repairs.append(f"{path}: the log is cut short (its last message is incomplete: an interrupted copy or a power cut); "
-                       "the samples before it are used: copy the log again from the logger's card if you can")
+        repairs.append(f"{path}: the log is cut short (its last message is incomplete: an interrupted copy or a power "
+                       "cut); the samples before it are used: copy the log again from the logger's card if you can")
     start, stop = time_s.min() / layout.time_unit_to_s, time_s.max() / layout.time_unit_to_s
     dropouts = [d.duration for d in log.dropouts if d.duration > 0 and start <= d.timestamp <= stop] if time_field == "timestamp" else []
     if dropouts:
-        repairs.append(f"{path}: the logger recorded {len(dropouts)} dropout(s) while {topic} was logged, {sum(dropouts)} ms in all "
-                       f"(largest {max(dropouts)} ms); their samples are missing and show as gaps in the timing diagnostics")
-    columns = {(device, sensor, axis): np.asarray(fields[column], dtype=np.float64) * to_si for device, sensor, axis, column, to_si in wanted}
+        repairs.append(f"{path}: the logger recorded {len(dropouts)} dropout(s) while {topic} was logged, "
+                       f"{sum(dropouts)} ms in all (largest {max(dropouts)} ms); their samples are missing and show as "
+                       "gaps in the timing diagnostics")
+    columns = {(device, sensor, axis): np.asarray(fields[column], dtype=np.float64) * to_si for device, sensor, axis,
+               column, to_si in wanted}
     names = {(device, sensor, axis): f"field {column!r} of {topic}" for device, sensor, axis, column, _ in wanted}
     return assemble(path, layout, time_s, columns, names=names, time_source=f"{topic} {time_field}",
                     step_name=f"mean {time_field} step", repairs=repairs, unit=layout.time_unit,

@@ -41,14 +41,16 @@ import numpy as np
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import SI_UNITS, TIME_UNITS_TO_S
 
-#: Beyond these magnitudes (after unit scaling) a value is no sensor's reading: a wrong unit or column, or a corrupt file.
+#: Beyond these magnitudes (after unit scaling) a value is no sensor's reading: a wrong unit or column, or a corrupt
+#: file.
 #: 30 000 deg/s is 1.5 times the widest gyro range on sale (±20 000 deg/s); 10⁶ m/s² is about 100 000 g (shock sensors).
 PLAUSIBLE_LIMIT = {"gyro": 3e4, "accel": 1e6}  # deg/s, m/s²
 #: Rates an IMU log can have, Hz, limits included (a median step of 1 s to 10 µs).
 PLAUSIBLE_RATE_HZ = (1.0, 1e5)
 #: The longest record, s, that a time column can span (14 days); longer is a time unit declared too coarse.
 MAX_RECORD_S = 14 * 86400.0
-#: Rate override against the time stamps, and the rate from the span against the median step's: warning, error (relative).
+#: Rate override against the time stamps, and the rate from the span against the median step's: warning, error
+#: (relative).
 RATE_WARNING, RATE_ERROR = 0.01, 0.10
 #: A step larger than this many median steps is a gap; over 1 s too, a jump in time (see :func:`_jumps`).
 JUMP_STEPS = 10.0
@@ -82,8 +84,8 @@ def sample_at(index: int) -> str:
 
 def mapped_twice(layout_path: Path, column: str, first: str, second: str) -> ImucharError:
     """The one error of a column mapped to two quantities."""
-    return ImucharError(f"{layout_path}: {column} is mapped twice, as {first} and as {second}; each column holds one quantity: "
-                        "fix the layout's column map")
+    return ImucharError(f"{layout_path}: {column} is mapped twice, as {first} and as {second}; each column holds one "
+                        "quantity: fix the layout's column map")
 
 
 def check_mapping(layout_path: Path, names: Mapping[tuple[str, str, str], str], time_name: str | None = None) -> None:
@@ -122,7 +124,8 @@ def limit_message(sensor: str, value_si: float, raw: str | None = None) -> str:
             "column map, and if they are right the recording is corrupt there: copy it again from the logger")
 
 
-def check_values(source: Path, columns: Mapping[tuple[str, str, str], np.ndarray], names: Mapping[tuple[str, str, str], str],
+def check_values(source: Path, columns: Mapping[tuple[str, str, str], np.ndarray], names: Mapping[tuple[str, str, str],
+                                                                                                  str],
                  *, locate: Locate = sample_at) -> None:
     """Every value finite and within :data:`PLAUSIBLE_LIMIT` of its sensor."""
     for key, values in columns.items():
@@ -177,8 +180,8 @@ def unit_fix(step_s: float, unit: str | None, layout_name: str, fixed: str | Non
     likely = _likely_unit(step_s, unit) if unit in TIME_UNITS_TO_S else None
     if likely is not None and likely != unit:
         raw = step_s / TIME_UNITS_TO_S[unit]
-        return (f"the time column is likely in {likely} ({1.0 / (raw * TIME_UNITS_TO_S[likely]):.4g} Hz): set unit = \"{likely}\" "
-                f"in [time] of {layout_name} (the gyro's unit is not the cause)")
+        return (f"the time column is likely in {likely} ({1.0 / (raw * TIME_UNITS_TO_S[likely]):.4g} Hz): set unit = "
+                f"\"{likely}\" in [time] of {layout_name} (the gyro's unit is not the cause)")
     return f"check the [time] column and unit in {layout_name} (the gyro's unit is not the cause)"
 
 
@@ -209,8 +212,8 @@ def check_time(source: Path, layout, time_s: np.ndarray, *, rate_hz: float, rate
     override = rate_source == "layout override"
     low, high = PLAUSIBLE_RATE_HZ
     if override and not (low <= rate_hz <= high):
-        raise ImucharError(f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] is not an IMU's rate (plausible: {low:g} Hz to "
-                           f"{high:g} Hz); give the rate the recording was made at")
+        raise ImucharError(f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] is not an IMU's rate (plausible: "
+                           f"{low:g} Hz to {high:g} Hz); give the rate the recording was made at")
     n = int(time_s.size)
     if not stamped:
         return warnings_out if stamp_rate_hz is None else _override(layout, rate_hz, stamp_rate_hz, source, what)
@@ -223,37 +226,42 @@ def check_time(source: Path, layout, time_s: np.ndarray, *, rate_hz: float, rate
                            f"{float(time_s[first]):.6g} s); sort the rows by time or split the file into runs")
     steps_total = n - 1
     if summary["zero"] > MAX_REPEATED * steps_total:
-        raise ImucharError(f"{source}: {summary['zero']} of {steps_total} time steps are zero (repeated stamps, the first at "
-                           f"{locate(summary['first_zero'])}): the {what} is too coarse for the rate, or rows were written twice; "
-                           "log a finer clock, or remove the repeated rows")
+        raise ImucharError(f"{source}: {summary['zero']} of {steps_total} time steps are zero (repeated stamps, the "
+                           f"first at {locate(summary['first_zero'])}): the {what} is too coarse for the rate, or rows "
+                           "were written twice; log a finer clock, or remove the repeated rows")
     step = summary["median"]
     span = float(time_s[-1]) - float(time_s[0])
     if step <= 0 or span <= 0:
         return warnings_out
     median_rate = 1.0 / step
     if not (low <= median_rate <= high):
-        raise ImucharError(f"{source}: with {what} unit '{unit or 's'}' the median time step is {step:.6g} s, a {median_rate:.4g} Hz "
-                           f"record, which no IMU log is (plausible: {low:g} Hz to {high:g} Hz); "
+        raise ImucharError(f"{source}: with {what} unit '{unit or 's'}' the median time step is {step:.6g} s, a "
+                           f"{median_rate:.4g} Hz record, which no IMU log is (plausible: {low:g} Hz to {high:g} Hz); "
                            + unit_fix(step, unit, name, unit_fixed))
     if span > MAX_RECORD_S:
         raise ImucharError(f"{source}: with {what} unit '{unit or 's'}' the record spans {span / 86400:.4g} days "
-                           f"({n} samples at {median_rate:.4g} Hz), longer than any IMU record ({MAX_RECORD_S / 86400:g} days); "
+                           f"({n} samples at {median_rate:.4g} Hz), longer than any IMU record "
+                           f"({MAX_RECORD_S / 86400:g} days); "
                            + unit_fix(step, unit, name, unit_fixed))
     jumps = _jumps(source, layout, time_s, step, span, n, locate=locate, what=what)
     warnings_out += jumps
     _rate_change(source, time_s, step, n, locate=locate)
     if summary["zero"]:
-        warnings_out.append(f"{source} {locate(summary['first_zero'])}: {summary['zero']} repeated timestamp(s); kept, and counted "
-                            "in the timing diagnostics")
+        warnings_out.append(f"{source} {locate(summary['first_zero'])}: {summary['zero']} repeated timestamp(s); kept, "
+                            "and counted in the timing diagnostics")
     if override:
         # with jumps in the stamps their rate is the median step's (the span's is the jump's, not the override's, fault)
-        warnings_out += _override(layout, rate_hz, stamp_rate_hz or (median_rate if jumps else (n - 1) / span), source, what)
+        warnings_out += _override(layout, rate_hz, stamp_rate_hz or (median_rate if jumps else (n - 1) / span), source,
+                                  what)
     return warnings_out
 
 
-def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n: int, *, locate: Locate, what: str) -> list[str]:
+def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n: int, *, locate: Locate,
+           what: str) -> list[str]:
     """Gaps (steps over :data:`JUMP_STEPS` median steps): an error when together they move the span's rate more than
-    :data:`RATE_ERROR` from the median step's; else a warning for the jumps over 1 s (shorter gaps are the timing table's)."""
+    :data:`RATE_ERROR` from the median step's; else a warning for the jumps over 1 s (shorter gaps are the timing
+    table's).
+    """
     found = {}  # threshold -> [count, time without samples, largest, first index, first size]
     for name, threshold in (("gap", JUMP_STEPS * step), ("jump", max(JUMP_STEPS * step, 1.0))):
         found[name] = [0, 0.0, 0.0, None, 0.0]
@@ -277,12 +285,13 @@ def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n
                 + (f", {count} {kind}s in all (largest {largest:.6g} s, {lost:.6g} s without samples)" if count > 1 else ""))
 
     if found["gap"][0] and off > RATE_ERROR and layout.sample_rate_hz is None:
-        raise ImucharError(f"{said('gap')}: the rate over the span would be {span_rate:.4g} Hz against {median_rate:.4g} Hz between "
-                           "samples; split the recording at the jump into separate runs (or give the run's segments in the manifest)")
+        raise ImucharError(f"{said('gap')}: the rate over the span would be {span_rate:.4g} Hz against "
+                           f"{median_rate:.4g} Hz between samples; split the recording at the jump into separate runs "
+                           "(or give the run's segments in the manifest)")
     if not found["jump"][0]:
         return []
-    return [f"{said('jump')}; the samples either side are kept (the rate over the span is {100 * off:.2g} % from the median step's), "
-            "and the timing diagnostics count it as a gap"]
+    return [f"{said('jump')}; the samples either side are kept (the rate over the span is {100 * off:.2g} % from the "
+            "median step's), and the timing diagnostics count it as a gap"]
 
 
 def _rate_change(source: Path, time_s: np.ndarray, step: float, n: int, *, locate: Locate) -> None:
@@ -303,21 +312,22 @@ def _rate_change(source: Path, time_s: np.ndarray, step: float, n: int, *, locat
         return
     part = int(np.argmax(changed))
     most = means[int(np.argmax(np.abs(means - reference)))]
-    raise ImucharError(f"{source}: the rate changes inside the record, from {1.0 / reference:.4g} Hz to {1.0 / most:.4g} Hz "
-                       f"by {locate(int(edges[part]))} (part {part + 1} of {RATE_PARTS}); split the recording where the rate "
-                       "changes into separate runs, one rate each")
+    raise ImucharError(f"{source}: the rate changes inside the record, from {1.0 / reference:.4g} Hz to "
+                       f"{1.0 / most:.4g} Hz by {locate(int(edges[part]))} (part {part + 1} of {RATE_PARTS}); split "
+                       "the recording where the rate changes into separate runs, one rate each")
 
 
 def _override(layout, rate_hz: float, derived: float, source: Path, what: str) -> list[str]:
     """The layout's sample_rate_hz against the stamps' rate: a warning above :data:`RATE_WARNING`, an error above :data:`RATE_ERROR`."""
     off = abs(rate_hz - derived) / derived
     if off > RATE_ERROR:
-        raise ImucharError(f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] but the {what} of {Path(source).name} gives "
-                           f"{derived:.6g} Hz ({rate_hz / derived:.3g}× apart); remove the override, or fix the [time] unit")
+        raise ImucharError(f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] but the {what} of "
+                           f"{Path(source).name} gives {derived:.6g} Hz ({rate_hz / derived:.3g}× apart); remove the "
+                           "override, or fix the [time] unit")
     if off > RATE_WARNING:
-        return [f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] is {100 * off:.1f} % from the {what}'s {derived:.6g} Hz; "
-                "the override is the run's rate (the Allan deviation's τ follows it), the time stamps only order and space the "
-                "samples: fix whichever is wrong"]
+        return [f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] is {100 * off:.1f} % from the {what}'s "
+                f"{derived:.6g} Hz; the override is the run's rate (the Allan deviation's τ follows it), the time "
+                "stamps only order and space the samples: fix whichever is wrong"]
     return []
 
 

@@ -74,7 +74,8 @@ def report(runs_path: Path, out_root: Path) -> int:
 
 def _run_plan(planned: Path, jobs: MakeJobs, fds: tuple[int, ...], parent: int) -> int:
     """Run the plan's make (``-k``: one run's failed target never stops the others); its exit status, 130 when
-    stopped."""
+    stopped.
+    """
     command = [os.environ.get("IMUCHAR_MAKE") or "make", "-s", "-k", "--no-print-directory", *jobs.arguments,
                "-C", str(planned.parent), "-f", planned.name, "all"]
     env = dict(os.environ)

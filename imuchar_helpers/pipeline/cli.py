@@ -53,7 +53,8 @@ def _paths(args) -> tuple[Path, Path]:
 
 def _stop_on_sigterm() -> None:
     """SIGTERM and SIGHUP (the build stopping its plan's make) unwind like Ctrl-C, so a chapter removes its
-    staging folder and kills its kernel instead of dying on the spot."""
+    staging folder and kills its kernel instead of dying on the spot.
+    """
     def stop(signum, _frame):
         raise SystemExit(128 + signum)
 

@@ -119,9 +119,11 @@ def model_fit_text(entry: AxisMetrics | None) -> str:
         misfit = model.trust.band_misfit
         within = f"within {100 * misfit:.0f} % of the curve's band" if isinstance(misfit, (int, float)) else "close to the curve"
         return LINE_BREAK.join([f"approximate ({p_text}): {within}", "intervals include the model's error"])
-    ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a, b in quality.misfit_tau_s)
+    ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a,
+                       b in quality.misfit_tau_s)
     distrust = ", ".join(model.distrust) or "any term"
-    return LINE_BREAK.join([f"does NOT fit ({p_text})" + (f" at τ = {ranges}" if ranges else ""), f"do not trust {distrust}"])
+    return LINE_BREAK.join([f"does NOT fit ({p_text})" + (f" at τ = {ranges}" if ranges else ""), "do not trust "
+                                                                                                  f"{distrust}"])
 
 
 def _term_cells(entry: AxisMetrics | None, sheet, terms) -> dict:
@@ -140,7 +142,8 @@ def _term_cells(entry: AxisMetrics | None, sheet, terms) -> dict:
 
 def dashboard(runs: list[Run], out_root: Path) -> pd.DataFrame:
     """One row per static run, device, sensor and axis: bias, std, the published noise terms against the datasheet,
-    whether the selected noise model fits, and (gyros) the vibration sensitivity."""
+    whether the selected noise model fits, and (gyros) the vibration sensitivity.
+    """
     sensitivity: dict[str, dict] = {}
     for run in runs:
         if run.kind in ("sine", "random"):
@@ -158,8 +161,8 @@ def dashboard(runs: list[Run], out_root: Path) -> pd.DataFrame:
                 for axis, entry in metrics.axes_of(device, sensor).items():  # the axes the device carries
                     if entry.bias is None and not any(entry.term(key) for key, _, _ in terms):
                         continue
-                    row = {"run": run.id + (LINE_BREAK + note if note else ""), "device": device, "sensor": sensor, "axis": axis,
-                           "bias": f"{entry.bias:+.5f} {unit}" if entry.bias is not None else DASH,
+                    row = {"run": run.id + (LINE_BREAK + note if note else ""), "device": device, "sensor": sensor,
+                           "axis": axis, "bias": f"{entry.bias:+.5f} {unit}" if entry.bias is not None else DASH,
                            "std": f"{entry.std:.5f} {unit}" if entry.std is not None else DASH}
                     row |= _term_cells(entry, sheet, terms)
                     row["noise model"] = model_fit_text(entry)
@@ -189,11 +192,13 @@ def model_fit_summary(runs: list[Run], out_root: Path) -> list[str]:
                         continue
                     total += 1
                     if not entry.noise_model.adequate:
-                        bad.append(f"{sensor} {axis} (do not trust {', '.join(entry.noise_model.distrust) or 'any term'})")
+                        bad.append(f"{sensor} {axis} (do not trust "
+                                   f"{', '.join(entry.noise_model.distrust) or 'any term'})")
             if not total:
                 continue
             if bad:
-                lines.append(f"{run.id}, {device}: the noise model does not fit on {len(bad)} of {total} axes: {'; '.join(bad)}.")
+                lines.append(f"{run.id}, {device}: the noise model does not fit on {len(bad)} of {total} axes: "
+                             f"{'; '.join(bad)}.")
             else:
                 lines.append(f"{run.id}, {device}: the noise model fits on all {total} axes.")
     return lines

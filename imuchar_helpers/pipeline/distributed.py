@@ -70,7 +70,8 @@ _ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss|inproc)://[^\s'\"`$;|&<>]+$")
 @dataclass(frozen=True)
 class DaskSettings:
     """What the make command line asked of Dask: ``wanted`` (a Dask build at all), ``local`` (DASK=local),
-    ``scheduler`` (SCHEDULER=, a running cluster's address) and ``workers`` (DASK_WORKERS=, local processes)."""
+    ``scheduler`` (SCHEDULER=, a running cluster's address) and ``workers`` (DASK_WORKERS=, local processes).
+    """
 
     wanted: bool
     local: bool
@@ -91,14 +92,17 @@ def settings() -> DaskSettings:
     workers_text = _env(LOCAL_WORKERS_ENV, "DASK_WORKERS").strip()
     if dask.lower() not in DASK_LOCAL + DASK_OFF:
         raise ImucharError(f"DASK={dask!r} is not a value DASK takes: give DASK=local for a local Dask cluster, "
-                           "SCHEDULER=tcp://host:8786 for a running one, or DASK=0 (or leave it out) for the plain build")
+                           "SCHEDULER=tcp://host:8786 for a running one, or DASK=0 (or leave it out) for the plain "
+                           "build")
     local = dask.lower() in DASK_LOCAL
     if scheduler and not _ADDRESS.match(scheduler):
-        raise ImucharError(f"SCHEDULER={scheduler!r} is not a Dask scheduler address; give e.g. SCHEDULER=tcp://head:8786")
+        raise ImucharError(f"SCHEDULER={scheduler!r} is not a Dask scheduler address; give e.g. "
+                           "SCHEDULER=tcp://head:8786")
     if scheduler and local:
         raise ImucharError(f"DASK=local and SCHEDULER={scheduler} ask for two clusters; give one of them")
     if scheduler and dask and not local:
-        raise ImucharError(f"DASK={dask} (the plain build) and SCHEDULER={scheduler} (a Dask cluster) disagree; give one of them")
+        raise ImucharError(f"DASK={dask} (the plain build) and SCHEDULER={scheduler} (a Dask cluster) disagree; give "
+                           "one of them")
     workers = 2
     if workers_text:
         if not (workers_text.isascii() and workers_text.isdigit()) or not 1 <= int(workers_text) <= 256:
@@ -174,7 +178,8 @@ def build_on_cluster(runs_path: Path, out_root: Path, client, stop: threading.Ev
 
 def _submit_chapters(client, runs, runs_path: Path, out_root: Path) -> tuple[list, dict, dict, dict]:
     """Submit every out-of-date chapter (after the chapters it needs); (futures, chapters left per run, whether
-    each run's merge is due, the run of each future's key)."""
+    each run's merge is due, the run of each future's key).
+    """
     futures, left, merge_due, owner = [], {}, {}, {}
     for run in runs:
         submitted, rebuilt = {}, set()
@@ -301,7 +306,8 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
     watcher.start()
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM,
+                                                                               signal.SIGHUP)}
     try:
         if scheduler:
             say(f"dask   the cluster at {scheduler}")
@@ -340,7 +346,8 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.distributed", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.distributed",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))
     parser.add_argument("--out", type=Path, default=Path("reports"))
     where = parser.add_mutually_exclusive_group()
@@ -350,7 +357,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be at least 1")
-    return build_with_dask(args.runs, args.out, args.scheduler, local=args.local or not args.scheduler, workers=args.workers)
+    return build_with_dask(args.runs, args.out, args.scheduler, local=args.local or not args.scheduler,
+                           workers=args.workers)
 
 
 if __name__ == "__main__":

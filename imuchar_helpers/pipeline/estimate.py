@@ -103,7 +103,8 @@ def _duration(seconds: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.estimate", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.estimate",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))
     parser.add_argument("--out", type=Path, default=Path("reports"))
     args = parser.parse_args(argv)

@@ -111,7 +111,8 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
 
 def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run:
     """The cheap checks before a kernel starts: the manifest entry, its layout, the CSV's path, the chapters it
-    needs."""
+    needs.
+    """
     run = find_run(load_manifest(runs_path), run_id, source=runs_path)
     if chapter not in run.chapters:
         raise ImucharError(f"{runs_path}: run '{run_id}' has no chapter '{chapter}'; "
@@ -177,7 +178,8 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
 
 def _notebook_failure(exc: Exception, chapter: str, failed: Path) -> Exception:
     """What a notebook's failure raises: its ImucharError's one line, or a ChapterFailure naming its cell (any other
-    exception of the notebook, with its traceback) or the step (a kernel that died, a notebook that cannot be read)."""
+    exception of the notebook, with its traceback) or the step (a kernel that died, a notebook that cannot be read).
+    """
     from papermill.exceptions import PapermillExecutionError
 
     if not isinstance(exc, PapermillExecutionError):

@@ -44,7 +44,8 @@ def lot_rules(runs: list[Run], out_root: Path, digests, helpers: str) -> tuple[l
         write_text_if_changed(inputs_stamp(out_root, key, FLEET_CHAPTER),
                               hashlib.sha256(canonical_json(parts).encode()).hexdigest() + "\n")
         target = f"done/{key}/{FLEET_CHAPTER}.ok"
-        lines += [f"{target}: inputs/{key}/{FLEET_CHAPTER}.sha256 {' '.join(f'done/{run.id}/metrics.ok' for run in members)}",
+        lines += [f"{target}: inputs/{key}/{FLEET_CHAPTER}.sha256 "
+                  f"{' '.join(f'done/{run.id}/metrics.ok' for run in members)}",
                   f"\t@$(PYTHON) -m imuchar_helpers.pipeline fleet --context context.json --lot {lot_slug(name)}"]
         targets.append(target)
     return lines, targets
@@ -55,7 +56,8 @@ def run_fleet(runs_path: Path, out_root: Path, slug: str) -> bool:
     def work() -> None:
         names = [name for name in lots(load_manifest(runs_path)) if lot_slug(name) == slug]
         if not names:
-            raise ImucharError(f"{runs_path}: no lot has the folder {LOTS_FOLDER}/{slug} any more; run make report again")
+            raise ImucharError(f"{runs_path}: no lot has the folder {LOTS_FOLDER}/{slug} any more; run make report "
+                               "again")
         name = names[0]
         execute_notebook(FLEET_CHAPTER, lot_dir(out_root, name), {"manifest": display_path(runs_path), "lot": name,
                                                                    "report_dir": display_path(out_root)}, label=f"lot {slug}")
@@ -85,9 +87,10 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
         code, sentence = verdict
         rows.append(f"<tr><td><b>{html.escape(name)}</b></td><td>{len(members)}</td><td>{chapter}</td>"
                     f"<td><b>{html.escape(code)}</b><br>{html.escape(sentence)}</td></tr>")
-    return ("<h2 id=\"lots\">Lots</h2>\n<p>Runs that name the same <code>lot</code> are the units of one lot; its fleet "
-            "chapter compares them (every unit's terms, the lot's median and spread, a normal tolerance interval, "
-            "outliers, datasheet verdicts).</p>\n<table><tr><th>lot</th><th>units</th><th>chapter</th><th>verdict</th></tr>"
+    return ("<h2 id=\"lots\">Lots</h2>\n<p>Runs that name the same <code>lot</code> are the units of one lot; its "
+            "fleet chapter compares them (every unit's terms, the lot's median and spread, a normal tolerance "
+            "interval, outliers, datasheet "
+            "verdicts).</p>\n<table><tr><th>lot</th><th>units</th><th>chapter</th><th>verdict</th></tr>"
             + "".join(rows) + "</table>")
 
 

@@ -35,7 +35,6 @@ from imuchar_helpers.pipeline.paths import build_dir, display_path, done_stamp, 
 from imuchar_helpers.pipeline.records import read_status, withdraw, write_status
 from imuchar_helpers.pipeline.report import PROVENANCE_PACKAGES, git_commit, merge_metrics, write_index
 
-
 # ---------------------------------------------------------------------------------------------------------------
 # What the plan may trust
 
@@ -118,7 +117,8 @@ def index_signature(out_root: Path, runs, extra: str) -> str:
 
 def clean_leftovers(out_root: Path, runs) -> list[Path]:
     """Remove the staging folders in ``OUT/<run>/.staging`` (the caller holds OUT's lock, so no chapter of OUT
-    runs) and the kernel folders in TMPDIR whose chapter process is gone; returns what was removed."""
+    runs) and the kernel folders in TMPDIR whose chapter process is gone; returns what was removed.
+    """
     removed = []
     for run in runs:
         staging = Path(out_root) / run.id / ".staging"
@@ -167,7 +167,8 @@ def merge(runs_path: Path, out_root: Path, run_id: str) -> bool:
         for chapter in stale:  # its page and exports are of other bytes: withdrawn until it is built again
             done_stamp(out_root, run_id, chapter).unlink(missing_ok=True)
             withdraw(run_dir, chapter)
-            write_status(run_dir, chapter, "stale", f"built from another version of {display_path(run.csv)} than it holds "
+            write_status(run_dir, chapter, "stale", f"built from another version of {display_path(run.csv)} than it "
+                                                    "holds "
                          "now; withdrawn, and built again by the next pass (run make report again if it stays)")
         marker = build_dir(out_root) / "inconsistent" / run_id
         if stale:

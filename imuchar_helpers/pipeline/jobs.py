@@ -1,5 +1,6 @@
 """How the plan's make runs: how many chapters at once (JOBS, make -jN, a parent make's jobserver), and tied to the
-life of the build that started it. One build per OUT at a time is :mod:`imuchar_helpers.pipeline.lock`'s."""
+life of the build that started it. One build per OUT at a time is :mod:`imuchar_helpers.pipeline.lock`'s.
+"""
 
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ def check_jobs(value: str) -> int:
     text = str(value).strip()
     if not text.isascii() or not text.isdigit() or int(text) < 1:
         raise ImucharError(f"JOBS={value!r} is not a positive whole number of chapters to run at once; "
-                           f"give e.g. JOBS=2, JOBS=1 for a serial build, or leave JOBS out to use the machine's {default_jobs()} cores")
+                           "give e.g. JOBS=2, JOBS=1 for a serial build, or leave JOBS out to use the machine's "
+                           f"{default_jobs()} cores")
     return int(text)
 
 
@@ -103,7 +105,8 @@ def make_jobs(makeflags: str, jobs: str | None, *, cpus: int | None = None, jobs
             return MakeJobs(flags, (f"-j{n}",) if n else ("-j",), False, n, f"make -j{n or ''}")
         return MakeJobs(flags.strip(), (), shared, n, f"make -j{n or ''}")
     n = cpus or default_jobs()
-    return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 or make -j1 for a serial build")
+    return MakeJobs(_JOBSERVER_FLAG.sub("", flags).strip(), (f"-j{n}",), False, n, f"the machine's {n} cores; JOBS=1 "
+                                                                                   "or make -j1 for a serial build")
 
 
 def die_with_parent() -> None:

@@ -36,7 +36,8 @@ _LIVE_KERNELS: dict[str, int | None] = {}
 
 def stop_kernels() -> None:
     """Kill the kernels this process started and remove their folders (a chapter stopped by SIGTERM or Ctrl-C:
-    papermill's own shutdown never runs when its event loop is interrupted)."""
+    papermill's own shutdown never runs when its event loop is interrupted).
+    """
     for folder, pid in list(_LIVE_KERNELS.items()):
         if pid:
             try:

@@ -70,7 +70,8 @@ def fix_for(ename: str, evalue: str, err: int | None = None) -> str:
 
 def describe_failure(exc: BaseException, log: Path | None) -> str:
     """One line for a chapter's failure: the project's own message, or the exception's type and message, where, and
-    the fix."""
+    the fix.
+    """
     if isinstance(exc, ImucharError):
         return str(exc)
     if isinstance(exc, ChapterFailure):

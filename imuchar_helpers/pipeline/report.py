@@ -28,8 +28,14 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.manifest import Run
 from imuchar_helpers.io.outputs import atomic_write_text, deep_merge, sha256_file, write_json
 from imuchar_helpers.metrics import FORMAT_VERSION, check_written, read_metrics
-from imuchar_helpers.pipeline.dashboard import (LINE_BREAK, checked_metrics, dashboard, device_comparison, load_metrics,
-                                                model_fit_summary)
+from imuchar_helpers.pipeline.dashboard import (
+    LINE_BREAK,
+    checked_metrics,
+    dashboard,
+    device_comparison,
+    load_metrics,
+    model_fit_summary,
+)
 from imuchar_helpers.pipeline.fleet import lot_pages, lots_section
 from imuchar_helpers.pipeline.paths import PROJECT_ROOT, display_path
 from imuchar_helpers.pipeline.records import read_status, stale_page
@@ -48,8 +54,10 @@ CHAPTER_TITLES = {
 def git_commit(root: Path = PROJECT_ROOT) -> str:
     """The project's commit, with "+dirty" when tracked files differ from it; "unknown" outside git."""
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                                check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
+                               text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return commit + ("+dirty" if dirty else "")
@@ -142,13 +150,16 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
     board = _guarded(lambda: _frame_html(dashboard(runs, out_root), "No static run has been built yet."), "dashboard")
     fit_lines = _guarded(lambda: model_fit_summary(runs, out_root), "", [])
     board += f"<ul>{''.join(f'<li>{html.escape(line)}</li>' for line in fit_lines)}</ul>" if fit_lines else ""
-    devices = _guarded(lambda: _frame_html(device_comparison(runs, out_root), "No run has been built yet."), "device table")
+    devices = _guarded(lambda: _frame_html(device_comparison(runs, out_root), "No run has been built yet."),
+                       "device table")
     # A plug-in's section (a published reference some run of the manifest turns on), through the one hook.
     sections = _guarded(lambda: front_page_sections(runs, lambda run: load_metrics(out_root, run)), "", [])
     plugin_html = "".join(section.before + _frame_html(section.table, "") + section.after for section in sections)
-    # A reference is named only where a run of the manifest is compared with it; a user's own report speaks of its devices.
+    # A reference is named only where a run of the manifest is compared with it; a user's own report speaks of its
+    # devices.
     intro = front_page_intro(runs) or (
-        f"The characterization of {len(runs)} recorded run(s): {html.escape(', '.join(sorted({run.id for run in runs})))}.")
+        f"The characterization of {len(runs)} recorded run(s): "
+        f"{html.escape(', '.join(sorted({run.id for run in runs})))}.")
     synthetic_note = (" Runs marked SYNTHETIC are the project's seeded replica recordings, not measurements."
                       if any(run.synthetic for run in runs) else "")
     page = f"""<!DOCTYPE html>
@@ -297,7 +308,8 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
     for name, path in lot_pages(runs, out_root):
         chapter_styles, body = _chapter_body(path.read_text())
         styles = styles or chapter_styles
-        sections.append(f'<section class="chapter"><p class="runline">Lot <b>{html.escape(name)}</b></p>{body}</section>')
+        sections.append('<section class="chapter"><p class="runline">Lot '
+                        f'<b>{html.escape(name)}</b></p>{body}</section>')
     page = (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>imuchar companion</title>{styles}'
             f"<style>{_INDEX_CSS}{_PRINT_CSS}</style></head><body class=\"jp-Notebook\">"
             f"<section class=\"front\">{front_body}</section>{''.join(sections)}</body></html>")
@@ -305,14 +317,16 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
 
 
 def chromium_binary() -> str | None:
-    return next((found for name in ("chromium", "chromium-browser", "google-chrome") if (found := shutil.which(name))), None)
+    return next((found for name in ("chromium", "chromium-browser", "google-chrome") if (found := shutil.which(name))),
+                None)
 
 
 def print_pdf(html_path: Path, pdf_path: Path) -> Path:
     """Print ``html_path`` to ``pdf_path`` with headless Chromium (no network, no header or footer)."""
     browser = chromium_binary()
     if browser is None:
-        raise ImucharError("make pdf needs a headless browser: install Debian's chromium (apt-get install chromium) and run it again")
+        raise ImucharError("make pdf needs a headless browser: install Debian's chromium (apt-get install chromium) "
+                           "and run it again")
     tmp = pdf_path.with_name(pdf_path.name + ".tmp")
     with tempfile.TemporaryDirectory() as profile:
         command = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

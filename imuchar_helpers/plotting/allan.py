@@ -36,7 +36,7 @@ _ACCEL_NAMES = {"Q": "quantization", "N": "VRW", "B": "bias instability", "K": "
 
 
 def _data_ylim(results) -> tuple[float, float]:
-    """y range of the measured curves and bands (lines beyond it are clipped, not allowed to squash the data)."""
+    """Y range of the measured curves and bands (lines beyond it are clipped, not allowed to squash the data)."""
     low = min(float(np.min(r.lower[r.lower > 0])) for r in results)
     high = max(float(np.max(r.upper)) for r in results)
     return low / 2.0, high * 1.6
@@ -298,7 +298,8 @@ def _residual_taus(one: AllanResult, model) -> np.ndarray:
         return inside
     if one.tau_s.size == residuals.size:
         return one.tau_s
-    raise ImucharError(f"plot_noise_model: {residuals.size} residuals for {inside.size} fitted τ points; pass the model fitted to this curve")
+    raise ImucharError(f"plot_noise_model: {residuals.size} residuals for {inside.size} fitted τ points; pass the "
+                       "model fitted to this curve")
 
 
 def plot_noise_model(

@@ -19,7 +19,6 @@ import numpy as np  # noqa: E402
 import imuchar_helpers.progress as progress
 from imuchar_helpers.analysis.windowed import minmax_envelope
 from imuchar_helpers.plugins import device_colors
-from imuchar_helpers.units import AXES
 
 DEVICE_COLORS = {
     **device_colors(),  # the plug-ins' devices (imuchar_helpers/plugins.py)

@@ -58,7 +58,8 @@ def plot_lot_term(stats: Mapping[str, LotTerm], bounds: Mapping[str, list], *, l
         term = stats[axis]
         ti = term.interval
         if ti is not None:
-            panel.axvspan(ti.lower, ti.upper, color="0.85", zorder=0, label=f"tolerance interval (k = {ti.k_factor:.2f})")
+            panel.axvspan(ti.lower, ti.upper, color="0.85", zorder=0, label="tolerance interval (k = "
+                                                                            f"{ti.k_factor:.2f})")
         if term.median is not None:
             panel.axvline(term.median, color="0.3", ls="--", lw=1, label="median")
         if datasheet is not None:

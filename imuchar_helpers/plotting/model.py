@@ -15,7 +15,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from imuchar_helpers.plotting.common import AXES, device_color, envelope, use_report_style
+from imuchar_helpers.plotting.common import device_color, envelope, use_report_style
+from imuchar_helpers.units import AXES
 
 __all__ = ["plot_simulated_series", "plot_step_and_sine", "plot_term_by_term", "plot_round_trip"]
 
@@ -92,7 +93,9 @@ def plot_simulated_series(
             ax.plot(t, values, color=color, linewidth=0.7, label=label)
         ax.axhline(0.0, color="0.4", linewidth=0.6, linestyle=":")
         if reference_deg_s is not None:
-            ax.axhline(reference_deg_s, color="k", linewidth=1.0, linestyle="--", label=f"{reference_label} ({reference_deg_s:+.3g} deg/s)")
+            ax.axhline(reference_deg_s, color="k", linewidth=1.0, linestyle="--", label=f"{reference_label} "
+                                                                                        f"({reference_deg_s:+.3g} "
+                                                                                        "deg/s)")
         ax.set_ylabel(f"gyro {axis} (deg/s)")
         ax.legend(loc="upper right")
     axes[-1].set_xlabel(t_label)
@@ -127,8 +130,10 @@ def plot_step_and_sine(demo, *, title: str | None = None):
 
     ax_step.step(demo.step_time_s * ms, demo.step_input_deg_s, label="true rate (held)", **held)
     gain_text = "" if demo.scale_x == 1 else f"{demo.scale_x:g}·"
-    ax_step.plot(demo.step_continuous_time_s * ms, demo.step_continuous_deg_s, color="k", linewidth=1.0, label=f"continuous {gain_text}H(s) step")
-    ax_step.plot(demo.step_time_s * ms, demo.step_output_deg_s, "o", color=sim_color, markersize=3.5, label=f"model samples ({demo.discretization})")
+    ax_step.plot(demo.step_continuous_time_s * ms, demo.step_continuous_deg_s, color="k", linewidth=1.0,
+                 label=f"continuous {gain_text}H(s) step")
+    ax_step.plot(demo.step_time_s * ms, demo.step_output_deg_s, "o", color=sim_color, markersize=3.5,
+                 label=f"model samples ({demo.discretization})")
     if demo.natural_frequency_hz is not None:
         dyn = f"fn = {demo.natural_frequency_hz:.3g} Hz, ζ = {demo.damping:.3g}"
     else:
@@ -142,7 +147,8 @@ def plot_step_and_sine(demo, *, title: str | None = None):
     scale = 1.0 / lsb if lsb > 0 else 1.0
     unit = "LSB" if lsb > 0 else "deg/s"
     ax_ramp.plot(demo.ramp_time_s, demo.ramp_input_deg_s * scale, color="0.45", linewidth=1.0, label="true rate")
-    ax_ramp.step(demo.ramp_time_s, demo.ramp_output_deg_s * scale, where="post", color=sim_color, linewidth=1.2, label="model output")
+    ax_ramp.step(demo.ramp_time_s, demo.ramp_output_deg_s * scale, where="post", color=sim_color, linewidth=1.2,
+                 label="model output")
     lsb_text = f"LSB = {lsb:.4g} deg/s" if lsb > 0 else "no quantizer"
     ax_ramp.set_title(f"(b) quantization, {lsb_text}")
     ax_ramp.set_xlabel("time (s)")
@@ -150,8 +156,10 @@ def plot_step_and_sine(demo, *, title: str | None = None):
     ax_ramp.legend(loc="upper left")
 
     ax_sine.step(demo.sine_time_s * ms, demo.sine_input_deg_s, label="true rate (held)", **held)
-    ax_sine.plot(demo.sine_continuous_time_s * ms, demo.sine_continuous_deg_s, color="k", linewidth=1.0, label=f"continuous {gain_text}H(s) response")
-    ax_sine.plot(demo.sine_time_s * ms, demo.sine_output_deg_s, "o", color=sim_color, markersize=2.5, label="model samples")
+    ax_sine.plot(demo.sine_continuous_time_s * ms, demo.sine_continuous_deg_s, color="k", linewidth=1.0,
+                 label=f"continuous {gain_text}H(s) response")
+    ax_sine.plot(demo.sine_time_s * ms, demo.sine_output_deg_s, "o", color=sim_color, markersize=2.5,
+                 label="model samples")
     ax_sine.set_title(f"(c) sine {demo.sine_hz:.3g} Hz: |H| = {demo.sine_gain:.3f}, arg H = {demo.sine_phase_deg:.1f}°")
     ax_sine.set_xlabel("time (ms)")
     ax_sine.set_ylabel("rate (deg/s)")
@@ -213,6 +221,40 @@ def plot_term_by_term(demo, *, title: str | None = None):
     return fig
 
 
+_PASS, _FAIL = "#1a7f37", "#b00020"
+
+
+def _term_label(r) -> str:
+    return f"{r.device} {r.source} {r.axis} {r.term}"
+
+
+def _draw_present(ax_in, present) -> None:
+    """The round trip's left panel: each term put in, as its deviation from the expected value, in percent."""
+    green, red = _PASS, _FAIL
+    for i, row in enumerate(present.to_dict("records")):
+        color = green if row["pass"] else red
+        scale = 100.0 / row["expected"]
+        if np.isnan(row["recovered"]):
+            upper = (row["upper"] - row["expected"]) * scale if not np.isnan(row["upper"]) else np.nan
+            ax_in.plot([-100.0, upper], [i, i], color=color, linestyle="--", linewidth=1.2)
+            ax_in.plot([upper], [i], marker="<", color=color, markersize=7)
+        else:
+            value = (row["recovered"] - row["expected"]) * scale
+            err = [[value - (row["lower"] - row["expected"]) * scale],
+                   [(row["upper"] - row["expected"]) * scale - value]]
+            ax_in.errorbar([value], [i], xerr=err, fmt="o", color=color, markersize=5, capsize=3)
+    ax_in.axvline(0.0, color="k", linewidth=0.8)
+    ax_in.set_yticks(range(len(present)))
+    ax_in.set_yticklabels([_term_label(r) for r in present.itertuples()], fontsize=8)
+    ax_in.invert_yaxis()
+    relative = present[["lower", "upper"]].sub(present["expected"], axis=0).div(present["expected"], axis=0)
+    span = relative.abs().max().max()
+    limit = 100.0 * (span if np.isfinite(span) else 0.1) * 1.3
+    ax_in.set_xlim(-limit, limit)
+    ax_in.set_xlabel("recovered − expected (% of expected), with the bounds")
+    ax_in.set_title("terms put in")
+
+
 def plot_round_trip(table, *, title: str | None = None):
     """Recovered noise terms against the values put in, with their bounds.
 
@@ -239,38 +281,17 @@ def plot_round_trip(table, *, title: str | None = None):
     present = table[table["expected"] > 0].reset_index(drop=True)
     absent = table[table["expected"] == 0].reset_index(drop=True)
     height = 1.2 + 0.28 * max(len(present), len(absent), 4)
-    fig, (ax_in, ax_out) = plt.subplots(1, 2, figsize=(12, height), gridspec_kw={"width_ratios": [3, 2]}, layout="constrained")
-    green, red = "#1a7f37", "#b00020"
-
-    def label(r):
-        return f"{r.device} {r.source} {r.axis} {r.term}"
-
-    for i, row in enumerate(present.to_dict("records")):
-        color = green if row["pass"] else red
-        scale = 100.0 / row["expected"]
-        if np.isnan(row["recovered"]):
-            upper = (row["upper"] - row["expected"]) * scale if not np.isnan(row["upper"]) else np.nan
-            ax_in.plot([-100.0, upper], [i, i], color=color, linestyle="--", linewidth=1.2)
-            ax_in.plot([upper], [i], marker="<", color=color, markersize=7)
-        else:
-            value = (row["recovered"] - row["expected"]) * scale
-            err = [[value - (row["lower"] - row["expected"]) * scale], [(row["upper"] - row["expected"]) * scale - value]]
-            ax_in.errorbar([value], [i], xerr=err, fmt="o", color=color, markersize=5, capsize=3)
-    ax_in.axvline(0.0, color="k", linewidth=0.8)
-    ax_in.set_yticks(range(len(present)))
-    ax_in.set_yticklabels([label(r) for r in present.itertuples()], fontsize=8)
-    ax_in.invert_yaxis()
-    span = present[["lower", "upper"]].sub(present["expected"], axis=0).div(present["expected"], axis=0).abs().max().max()
-    limit = 100.0 * (span if np.isfinite(span) else 0.1) * 1.3
-    ax_in.set_xlim(-limit, limit)
-    ax_in.set_xlabel("recovered − expected (% of expected), with the bounds")
-    ax_in.set_title("terms put in")
+    fig, (ax_in, ax_out) = plt.subplots(1, 2, figsize=(12, height), gridspec_kw={"width_ratios": [3, 2]},
+                                        layout="constrained")
+    green, red = _PASS, _FAIL
+    _draw_present(ax_in, present)
 
     for i, row in enumerate(absent.to_dict("records")):
         detected = not np.isnan(row["recovered"])
         color = red if not row["pass"] else green
         if detected:
-            ax_out.errorbar([row["recovered"]], [i], xerr=[[row["recovered"] - row["lower"]], [row["upper"] - row["recovered"]]],
+            ax_out.errorbar([row["recovered"]], [i], xerr=[[row["recovered"] - row["lower"]],
+                                                           [row["upper"] - row["recovered"]]],
                             fmt="o", color=color, markersize=5, capsize=3)
         elif not np.isnan(row["upper"]):
             ax_out.plot([row["upper"]], [i], marker="<", color=color, markersize=7, linestyle="none")
@@ -284,13 +305,14 @@ def plot_round_trip(table, *, title: str | None = None):
         ax_out.set_xlim(min(low, centre / math.sqrt(10.0)), max(high, centre * math.sqrt(10.0)))
     ax_out.xaxis.set_minor_formatter(NullFormatter())
     ax_out.set_yticks(range(len(absent)))
-    ax_out.set_yticklabels([f"{label(r)} ({r.unit})" for r in absent.itertuples()], fontsize=8)
+    ax_out.set_yticklabels([f"{_term_label(r)} ({r.unit})" for r in absent.itertuples()], fontsize=8)
     ax_out.invert_yaxis()
     ax_out.set_xlabel("upper bound of a term left out (its unit)")
     ax_out.set_title("terms left out (0): how large they could be")
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], marker="o", color=green, linestyle="none"), Line2D([], [], marker="o", color=red, linestyle="none"),
+    handles = [Line2D([], [], marker="o", color=green, linestyle="none"),
+               Line2D([], [], marker="o", color=red, linestyle="none"),
                Line2D([], [], marker="<", color="0.3", linestyle="--")]
     fig.legend(handles, ["expected value inside the bounds (pass)", "outside (fail)", "not resolved: upper bound"],
                loc="outside lower center", ncol=3, fontsize=8)

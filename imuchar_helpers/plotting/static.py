@@ -9,7 +9,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from imuchar_helpers.analysis.windowed import window_means
-from imuchar_helpers.plotting.common import AXES, envelope, use_report_style
+from imuchar_helpers.plotting.common import envelope, use_report_style
+from imuchar_helpers.units import AXES
 
 RAW_COLOR = "#1f77b4"
 DEBIASED_COLOR = "#d62728"
@@ -165,7 +166,8 @@ def plot_raw_and_debiased(time_s: np.ndarray, values, *, device: str, sensor: st
             else:
                 ax.fill_between(tc, lo, hi, color=color, alpha=0.35, lw=0, label=f"{label} (min/max envelope)")
             if col == 1 and window > 1 and series.size > window:
-                # The running mean at the drawn points only, from prefix sums: O(N), not the O(N·window) of a convolution.
+                # The running mean at the drawn points only, from prefix sums: O(N), not the O(N·window) of a
+                # convolution.
                 size = series.size - window + 1
                 step = max(1, size // max_points)
                 starts = np.arange(0, size, step)

@@ -29,7 +29,8 @@ def thesis_table2(analyses: dict) -> pd.DataFrame:
                          "thesis ARW [deg/√h]": table2[device]["arw_deg_rt_hr"][k], "ARW [deg/√h]": report["arw_deg_rt_hr"].value,
                          "slope ARW [deg/√h]": slope["arw_deg_rt_hr"].value, "replica's own ARW [deg/√h]": truth.get(device),
                          "thesis BI [deg/h]": table2[device]["bias_instability_deg_hr"][k],
-                         "BI [deg/h]": report["bias_instability_deg_hr"].value, "note": arw_note(device, axis, "chapter")})
+                         "BI [deg/h]": report["bias_instability_deg_hr"].value, "note": arw_note(device, axis,
+                                                                                                 "chapter")})
     return pd.DataFrame(rows)
 
 
@@ -47,12 +48,13 @@ def thesis_arw_sentence(analyses: dict) -> str:
         if not model:
             continue
         within = all(abs(v / truth - 1) < 0.05 for v in model)
-        text = (f"**{device} white noise.** The replica gives the {device} a white rate noise of {truth:g} deg/√h, with white "
-                f"angle noise (an ADEV slope of −1) on top. The published model gives ARW {min(model):.3g}–{max(model):.3g} deg/√h "
-                f"on its {len(model)} axes, " + ("the replica's own value within 5 %" if within else f"against the replica's {truth:g}"))
+        text = (f"**{device} white noise.** The replica gives the {device} a white rate noise of {truth:g} deg/√h, "
+                "with white angle noise (an ADEV slope of −1) on top. The published model gives ARW "
+                f"{min(model):.3g}–{max(model):.3g} deg/√h on its {len(model)} axes, " + ("the replica's own value "
+                                                                                          "within 5 %" if within else f"against the replica's {truth:g}"))
         if slope:
-            text += (f"; the slope method reads {min(slope):.3g}–{max(slope):.3g}, because its −½ line goes through a point "
-                     f"where the −1 term still adds to the curve")
+            text += (f"; the slope method reads {min(slope):.3g}–{max(slope):.3g}, because its −½ line goes through a "
+                     f"point where the −1 term still adds to the curve")
         thesis = published()["table2"].get(device, {}).get("arw_deg_rt_hr")
         if thesis:
             text += f". The thesis's Table 2 gives {min(thesis):.3g}–{max(thesis):.3g} deg/√h for the {device}"

@@ -18,16 +18,26 @@ TABLE4_HEADERS = "thesis column headed 1/8G, 1/4G, 1/2G by mistake"
 
 #: The thesis's method errors, in the project's words, for the front page: (short name, what and why).
 ERRATA = (
-    ("ARW formula A2", "The thesis's ARW = √(τ·60) is garbled. N is the −½-slope line at τ = 1 s; with rates in deg/s, ARW in deg/√h is 60·N."),
-    ("Epson z ARW", "Table 2's 0.8686 deg/√h is about ten times the Epson's x and y while its std matches theirs: almost certainly a reading error."),
-    ("std against ARW", "For white rate noise σ ≈ N·√fs. The Epson's 0.012 deg/s at 20 Hz implies ARW ≈ 0.16 deg/√h, not Table 2's 0.071; the SBG's 0.0486 implies ≈ 0.65, not 0.33. The thesis never checked."),
-    ("constant dt", "The angle drift was integrated with a fixed 0.05 s while the real steps were 51 ± 12 ms; the project integrates over the real timestamps."),
-    ("uniform sampling", "Allan variance assumes a uniform grid; the jittered steps were not treated. The Allan chapter states its treatment and shows the effect."),
-    ("PSD units", "Spectra were raw fft magnitudes, without units. The project uses Welch's one-sided density in (deg/s)²/Hz and g²/Hz."),
-    ("Nyquist", "At ~20 Hz nothing above ~10 Hz is seen: a 2 Hz–2 kHz excitation aliases or is filtered inside the IMU. The thesis's PSD figures of the table are control spectra, not IMU data."),
+    ("ARW formula A2", "The thesis's ARW = √(τ·60) is garbled. N is the −½-slope line at τ = 1 s; with rates in deg/s, "
+                       "ARW in deg/√h is 60·N."),
+    ("Epson z ARW", "Table 2's 0.8686 deg/√h is about ten times the Epson's x and y while its std matches theirs: "
+                    "almost certainly a reading error."),
+    ("std against ARW", "For white rate noise σ ≈ N·√fs. The Epson's 0.012 deg/s at 20 Hz implies ARW ≈ 0.16 deg/√h, "
+                        "not Table 2's 0.071; the SBG's 0.0486 implies ≈ 0.65, not 0.33. The thesis never checked."),
+    ("constant dt", "The angle drift was integrated with a fixed 0.05 s while the real steps were 51 ± 12 ms; the "
+                    "project integrates over the real timestamps."),
+    ("uniform sampling", "Allan variance assumes a uniform grid; the jittered steps were not treated. The Allan "
+                         "chapter states its treatment and shows the effect."),
+    ("PSD units", "Spectra were raw fft magnitudes, without units. The project uses Welch's one-sided density in "
+                  "(deg/s)²/Hz and g²/Hz."),
+    ("Nyquist", "At ~20 Hz nothing above ~10 Hz is seen: a 2 Hz–2 kHz excitation aliases or is filtered inside the "
+                "IMU. The thesis's PSD figures of the table are control spectra, not IMU data."),
     ("row ranges", "Runs were cut by hard-coded row numbers; the project finds them from the accelerometer's energy."),
-    ("Table 4 headers", "Its std columns are headed 1/8G, 1/4G, 1/2G but hold the 0.67, 0.48 and 0.21 g_rms runs; its quiescent column repeats Table 3's."),
-    ("Simulink mean", "A zero-bias model with 0.2 deg/√h white noise cannot give a 5 h mean of −0.045 deg/s: the standard error of that mean is thousands of times smaller. The model chapter computes it and works through the candidates."),
+    ("Table 4 headers", "Its std columns are headed 1/8G, 1/4G, 1/2G but hold the 0.67, 0.48 and 0.21 g_rms runs; its "
+                        "quiescent column repeats Table 3's."),
+    ("Simulink mean", "A zero-bias model with 0.2 deg/√h white noise cannot give a 5 h mean of −0.045 deg/s: the "
+                      "standard error of that mean is thousands of times smaller. The model chapter computes it and "
+                      "works through the candidates."),
 )
 
 

@@ -18,8 +18,8 @@ from imuchar_helpers.thesis.published import DEVICES, published, replica_white_a
 from imuchar_helpers.units import AXES
 
 #: The front page's opening sentence when a run of the manifest is the thesis's.
-FRONT_PAGE_INTRO = ("A reproducible companion to K. H. Young (2015), <i>Characterization Tests of IMUs for Small Satellite "
-                    "Implementation</i>, and the same analysis for any IMU.")
+FRONT_PAGE_INTRO = ("A reproducible companion to K. H. Young (2015), <i>Characterization Tests of IMUs for Small "
+                    "Satellite Implementation</i>, and the same analysis for any IMU.")
 
 
 def _table1_rows(add, pub: dict, static: RunMetrics, device: str) -> None:
@@ -93,7 +93,8 @@ def comparison_table(runs: Sequence, metrics_of: Callable[..., RunMetrics]) -> p
     _vibration_rows(add, pub, by_kind)
     frame = pd.DataFrame(rows)
     if not frame.empty:
-        frame["ratio"] = [o / t if isinstance(o, (int, float)) and t else None for o, t in zip(frame["this project"], frame["thesis"])]
+        frame["ratio"] = [o / t if isinstance(o, (int, float)) and t else None for o, t in zip(frame["this project"],
+                                                                                               frame["thesis"])]
     return frame
 
 

@@ -200,14 +200,16 @@ class _Setting:
 def _random_row(setting: _Setting, name, description, in_model, level, unit, sigma, needed, basis) -> MeanHypothesis:
     z = setting.target / sigma
     p_value = float(2 * stats.norm.sf(z))
-    return MeanHypothesis(name, description, in_model, "random", level, unit, sigma, z, p_value, needed, _random_verdict(z), basis)
+    return MeanHypothesis(name, description, in_model, "random", level, unit, sigma, z, p_value, needed,
+                          _random_verdict(z), basis)
 
 
 def _fixed_row(setting: _Setting, name, description, in_model, level, unit, offset, needed, basis) -> MeanHypothesis:
     same_sign = offset * setting.observed > 0
     ratio = abs(offset) / setting.target
     verdict = "consistent" if same_sign and 0.5 <= ratio <= 2 else "ruled out"
-    return MeanHypothesis(name, description, in_model, "deterministic", level, unit, offset, None, None, needed, verdict, basis)
+    return MeanHypothesis(name, description, in_model, "deterministic", level, unit, offset, None, None, needed,
+                          verdict, basis)
 
 
 def _noise_hypotheses(s: _Setting) -> list[MeanHypothesis]:
@@ -220,7 +222,8 @@ def _noise_hypotheses(s: _Setting) -> list[MeanHypothesis]:
                     "white rate noise at the stated ARW, the only random term the thesis's model names",
                     True, arw, "deg/rt-h", s.sigma_white, ARW_PER_N * target * math.sqrt(s.duration), "analytic"),
         _random_row(s, "gain_on_noise",
-                    "the 0.125 gain applied to the noise instead of the rate (shrinks the noise); level = gain on the noise",
+                    "the 0.125 gain applied to the noise instead of the rate (shrinks the noise); level = gain on the "
+                    "noise",
                     True, gain, "gain on noise", gain * s.sigma_white, target / s.sigma_white, "inference"),
         _random_row(s, "noise_power_entered_as_arw",
                     "the ARW number (0.2) typed as the Band-Limited White Noise power in (deg/s)^2/Hz, then the gain: "
@@ -238,20 +241,22 @@ def _drift_hypotheses(s: _Setting) -> list[MeanHypothesis]:
     integ_sigma = s.gain * s.n_density / math.sqrt(s.fs) * walk
     return [
         _random_row(s, "bias_instability_from_rest",
-                    "flicker bias instability at the datasheet level, generated causally from t = 0 with no mean removed "
-                    "(absent from the thesis's model; this project's generator removes the record mean)",
+                    "flicker bias instability at the datasheet level, generated causally from t = 0 with no mean "
+                    "removed (absent from the thesis's model; this project's generator removes the record mean)",
                     False, s.bias_instability_deg_hr, "deg/h", flicker_factor * b_deg_s, BI_PER_B * target / flicker_factor,
                     "analytic"),
         MeanHypothesis(
             "rate_random_walk",
-            "rate random walk starting at zero (absent from the thesis's model; no datasheet value, so only the level needed is given)",
+            "rate random walk starting at zero (absent from the thesis's model; no datasheet value, so only the level "
+            "needed is given)",
             False, "random", None, "deg/h/rt-h", None, None, None,
             RRW_PER_K * target * math.sqrt(s.fs) / walk, "no level to test", "analytic",
         ),
         _random_row(s, "integrating_dynamics",
-                    "a pole at s = 0 in the 'MEMS Gyro Dynamics' block, so the output is the integrated (angle) random walk "
-                    "times the gain; level = ARW. Its Allan deviation would rise with slope +1/2 at every tau, which the "
-                    "thesis's remark that Fig. 31 has the shape of the real data does not support (the figure cannot be checked)",
+                    "a pole at s = 0 in the 'MEMS Gyro Dynamics' block, so the output is the integrated (angle) random "
+                    "walk times the gain; level = ARW. Its Allan deviation would rise with slope +1/2 at every tau, "
+                    "which the thesis's remark that Fig. 31 has the shape of the real data does not support (the "
+                    "figure cannot be checked)",
                     True, s.arw_deg_rt_hr, "deg/rt-h", integ_sigma, ARW_PER_N * target * math.sqrt(s.fs) / (s.gain * walk),
                     "inference"),
     ]
@@ -264,13 +269,13 @@ def _offset_hypotheses(s: _Setting) -> list[MeanHypothesis]:
     lsb_16 = 2 * range_deg_s / 2**16
     return [
         _fixed_row(s, "start_up_transient",
-                   "the dynamics starting from an initial output y0 (zero slope) instead of rest; level = y0 at the full range "
-                   f"(needs a transient area of {target * duration:.4g} deg)",
+                   "the dynamics starting from an initial output y0 (zero slope) instead of rest; level = y0 at the "
+                   f"full range (needs a transient area of {target * duration:.4g} deg)",
                    True, range_deg_s, "deg/s initial output", -range_deg_s * 2 * SIMULINK_DAMPING / (wn * duration),
                    target * duration * wn / (2 * SIMULINK_DAMPING), "inference"),
         _fixed_row(s, "truncating_quantizer",
-                   "a floor-rounding conversion to 16-bit counts (bias −LSB/2) instead of round-to-nearest; level = LSB "
-                   f"(needed LSB = 16 bits over ±{2 * target * 2**15:.4g} deg/s)",
+                   "a floor-rounding conversion to 16-bit counts (bias −LSB/2) instead of round-to-nearest; level = "
+                   f"LSB (needed LSB = 16 bits over ±{2 * target * 2**15:.4g} deg/s)",
                    False, lsb_16, "deg/s LSB", -lsb_16 / 2, 2 * target, "inference"),
     ]
 

@@ -18,8 +18,7 @@ import pandas as pd
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N, SimulatedGyro
 from imuchar_helpers.analysis.noise_terms import slope_method
-from imuchar_helpers.chapters.model import TERMS, DeviceModel
-from imuchar_helpers.chapters.model import ADEV_NOISE_MODEL, ADEV_TAUS, CONFIDENCE
+from imuchar_helpers.chapters.model import ADEV_NOISE_MODEL, ADEV_TAUS, CONFIDENCE, TERMS, DeviceModel
 from imuchar_helpers.thesis.mean import ThesisMeanExplanation, explain_thesis_mean
 from imuchar_helpers.thesis.published import published
 from imuchar_helpers.thesis.simulink import THESIS_SIMULINK_MEAN_DEG_S, thesis_simulink_epson
@@ -54,7 +53,8 @@ class ThesisReplication:
         return {
             "thesis_mean_deg_s": THESIS_SIMULINK_MEAN_DEG_S,
             "simulated_mean_deg_s": {axis: float(v) for axis, v in zip(AXES, np.mean(self.sim.rate_deg_s, axis=0))},
-            "simulated_std_deg_s": {axis: float(v) for axis, v in zip(AXES, np.std(self.sim.rate_deg_s, axis=0, ddof=1))},
+            "simulated_std_deg_s": {axis: float(v) for axis, v in zip(AXES, np.std(self.sim.rate_deg_s, axis=0,
+                                                                                   ddof=1))},
             "seed": self.sim.seed,
             "duration_s": self.sim.duration_s,
             "fs_hz": self.sim.fs_hz,
@@ -79,7 +79,8 @@ def thesis_replication(*, seed: int, n_seeds: int = 20) -> ThesisReplication:
         Monte Carlo records behind the check of the mean's standard error.
     """
     sim = thesis_simulink_epson(seed=seed)
-    adev = allan_deviation(sim.rate_deg_s, sim.fs_hz, taus=ADEV_TAUS, noise_model=ADEV_NOISE_MODEL, confidence=CONFIDENCE)
+    adev = allan_deviation(sim.rate_deg_s, sim.fs_hz, taus=ADEV_TAUS, noise_model=ADEV_NOISE_MODEL,
+                           confidence=CONFIDENCE)
     terms = tuple(slope_method(adev, channel=i, units="gyro_deg_s") for i in range(3))
     return ThesisReplication(sim, adev, terms, explain_thesis_mean(n_seeds=n_seeds))
 
@@ -114,8 +115,8 @@ def thesis_replication_sentence(rep: ThesisReplication) -> str:
     put_in = rep.sim.params.arw_deg_rt_hr[0]
     return (
         f"The redone record ({rep.sim.duration_s / 3600:.3g} h at {rep.sim.fs_hz:g} Hz, seed {rep.sim.seed}) has means "
-        f"{', '.join(f'{m:+.2e}' for m in mean)} deg/s and standard deviations {', '.join(f'{s:.4g}' for s in std)} deg/s "
-        f"(x, y, z); white noise of ARW {put_in:g} deg/√h at {rep.sim.fs_hz:g} Hz should have a std of "
+        f"{', '.join(f'{m:+.2e}' for m in mean)} deg/s and standard deviations {', '.join(f'{s:.4g}' for s in std)} "
+        f"deg/s (x, y, z); white noise of ARW {put_in:g} deg/√h at {rep.sim.fs_hz:g} Hz should have a std of "
         f"{put_in / ARW_PER_N * math.sqrt(rep.sim.fs_hz):.4g} deg/s. The slope method reads back ARW {arw_text} deg/√h "
         f"({100 * CONFIDENCE:.0f} % bounds). Its Allan curve is a single −½ line: the model as described holds no term "
         f"that could flatten it or turn it up."
@@ -131,7 +132,8 @@ def thesis_comparison_table(models: Sequence[DeviceModel]) -> pd.DataFrame | Non
             continue
         pub = table2[model.device]
         for key, pub_key, sheet_key in (("arw_deg_rt_hr", "arw_deg_rt_hr", "datasheet_arw_deg_rt_hr"),
-                                        ("bias_instability_deg_hr", "bias_instability_deg_hr", "datasheet_bias_instability_deg_hr")):
+                                        ("bias_instability_deg_hr", "bias_instability_deg_hr",
+                                         "datasheet_bias_instability_deg_hr")):
             for i, axis in enumerate(AXES):
                 entry = model.measured_terms[axis][key]
                 rows.append({"device": model.device, "term": f"{TERMS[key][1]} ({TERMS[key][2]})", "axis": axis,
@@ -147,9 +149,10 @@ def thesis_summary_line(rep: ThesisReplication) -> str:
     white = next(h for h in rep.explanation.hypotheses if h.name == "white_noise")
     consistent = [h.name for h in rep.explanation.hypotheses if h.verdict == "consistent"]
     return (
-        f"- The thesis's model as described gives a record mean with a standard error of {white.mean_scale_deg_s:.2g} deg/s "
-        f"over {rep.sim.duration_s / 3600:.3g} h; its reported {THESIS_SIMULINK_MEAN_DEG_S:+.3g} deg/s is {white.z_score:.0f} "
-        "standard errors away, so it did not come from that model. "
-        + (f"Of the mechanisms tested, only {', '.join(consistent)} gives that number at the stated levels (an inference about "
-           f"a diagram the thesis does not publish)." if consistent else "None of the mechanisms tested gives that number.")
+        f"- The thesis's model as described gives a record mean with a standard error of {white.mean_scale_deg_s:.2g} "
+        f"deg/s over {rep.sim.duration_s / 3600:.3g} h; its reported {THESIS_SIMULINK_MEAN_DEG_S:+.3g} deg/s is "
+        f"{white.z_score:.0f} standard errors away, so it did not come from that model. "
+        + (f"Of the mechanisms tested, only {', '.join(consistent)} gives that number at the stated levels (an "
+           f"inference about a diagram the thesis does not publish)." if consistent else "None of the mechanisms "
+                                                                                         "tested gives that number.")
     )

@@ -28,15 +28,16 @@ _ALLAN_COMPARISON = """For the thesis's replica, its published Table 2 stands be
 
 _VIBRATION_COMMON = {
     "timing": "The thesis testbed polled three IMUs in one loop; its steps were not a clean 50 ms.",
-    "truth": "For the SYNTHETIC replica of the thesis's runs the generator's true run boundaries are known, which tests the segmentation itself:",
+    "truth": "For the SYNTHETIC replica of the thesis's runs the generator's true run boundaries are known, which "
+             "tests the segmentation itself:",
     "constant_dt": (
         "### The thesis's constant step\n\n"
-        "The thesis removed each test's mean from the rate, multiplied by a constant 0.05 s and summed. The figure puts "
-        "that constant-0.05 s version (dashed, on its own assumed time axis) beside the real-step one for the shaken axis; "
-        "the table gives, per test and device, the largest gap between the two, the error in the duration the constant "
-        "step assumes, and the final value on the real steps (the other axes are in the chapter's `constant_dt_error` "
-        "table). Removing each test's own mean forces the constant-dt sum to end at zero whatever the data, which is why "
-        "the table above also integrates with the **quiescent** mean removed."
+        "The thesis removed each test's mean from the rate, multiplied by a constant 0.05 s and summed. The figure "
+        "puts that constant-0.05 s version (dashed, on its own assumed time axis) beside the real-step one for the "
+        "shaken axis; the table gives, per test and device, the largest gap between the two, the error in the duration "
+        "the constant step assumes, and the final value on the real steps (the other axes are in the chapter's "
+        "`constant_dt_error` table). Removing each test's own mean forces the constant-dt sum to end at zero whatever "
+        "the data, which is why the table above also integrates with the **quiescent** mean removed."
     ),
 }
 
@@ -71,15 +72,15 @@ NOTES: dict[str, dict[str, str]] = {
         "row_ranges": (
             "### The thesis's row ranges on this file\n\n"
             "The sine row ranges the thesis hard-coded (recorded under `[testbed]` in "
-            "`imuchar_helpers/data/thesis_published.toml`) laid on this file's time axis and compared with the runs the "
-            "data shows."
+            "`imuchar_helpers/data/thesis_published.toml`) laid on this file's time axis and compared with the runs "
+            "the data shows."
         ),
         "spectra": (
-            "The thesis drew its IMU spectra (Figs. 43–45) from raw `fft` magnitudes, which have no unit and change with "
-            "the record length. Its sweep ran from 2 Hz to 2 kHz: all but its lowest octaves lie above the ~10 Hz Nyquist "
-            "frequency of the ~20 Hz logs. The spectra in its Fig. 37 and Appendix B (sine sweep) are the **vibration "
-            "table's own control spectra**, measured by the table's accelerometer at its rate; they are not IMU data, "
-            "and nothing in the IMU logs can reproduce them."
+            "The thesis drew its IMU spectra (Figs. 43–45) from raw `fft` magnitudes, which have no unit and change "
+            "with the record length. Its sweep ran from 2 Hz to 2 kHz: all but its lowest octaves lie above the ~10 Hz "
+            "Nyquist frequency of the ~20 Hz logs. The spectra in its Fig. 37 and Appendix B (sine sweep) are the "
+            "**vibration table's own control spectra**, measured by the table's accelerometer at its rate; they are "
+            "not IMU data, and nothing in the IMU logs can reproduce them."
         ),
         "comparison": (
             "## Compared with the thesis\n\n"
@@ -90,9 +91,10 @@ NOTES: dict[str, dict[str, str]] = {
         "conclusions": (
             "The thesis's conclusions from this test rest on its std table alone: that the SBG is about four times "
             "noisier than the Epson, and that vibration changes little. This run's ratio between the devices is in the "
-            "mean-and-std section; whether vibration changes the bias or the noise is answered, with an uncertainty, in "
-            "the sensitivity section. The thesis's spectra (Figs. 43–45) cannot be compared: they were unscaled `fft` "
-            "magnitudes of ~20 Hz data, and its shaker spectra (Fig. 37 and Appendix B (sine sweep)) are not IMU data."
+            "mean-and-std section; whether vibration changes the bias or the noise is answered, with an uncertainty, "
+            "in the sensitivity section. The thesis's spectra (Figs. 43–45) cannot be compared: they were unscaled "
+            "`fft` magnitudes of ~20 Hz data, and its shaker spectra (Fig. 37 and Appendix B (sine sweep)) are not IMU "
+            "data."
         ),
     },
     "04_random_vibration": {
@@ -100,24 +102,24 @@ NOTES: dict[str, dict[str, str]] = {
         "overview": (
             "This run is the thesis's (Young 2015, chapter 7): the Epson and SBG Ellipse IMUs on a vibration table for "
             "three broadband random runs of 300 s each, at 0.67, 0.48 and 0.21 g_rms along the IMU x axis. The thesis "
-            "cut the runs with row ranges typed into its MATLAB code, integrated on an assumed constant 0.05 s step and "
-            "drew its spectra from unscaled `fft` magnitudes; the sections below compare those choices with the data. "
-            "This chapter's figures correspond to the thesis's Fig. 46–51 and its Appendix C3–C4 and C7–C8; its "
+            "cut the runs with row ranges typed into its MATLAB code, integrated on an assumed constant 0.05 s step "
+            "and drew its spectra from unscaled `fft` magnitudes; the sections below compare those choices with the "
+            "data. This chapter's figures correspond to the thesis's Fig. 46–51 and its Appendix C3–C4 and C7–C8; its "
             "mean-and-std table to Table 4. The thesis does not state the random test's band; the chapter's "
             "parameters assume 20 Hz–2 kHz, the usual range of random vibration specifications."
         ),
         "row_ranges": (
             "### The thesis's row ranges on this file\n\n"
             "The random row ranges the thesis hard-coded (recorded under `[testbed]` in "
-            "`imuchar_helpers/data/thesis_published.toml`) laid on this file's time axis and compared with the runs the "
-            "data shows."
+            "`imuchar_helpers/data/thesis_published.toml`) laid on this file's time axis and compared with the runs "
+            "the data shows."
         ),
         "spectra": (
-            "The thesis drew its IMU spectra (Figs. 49–51) from raw `fft` magnitudes, which have no unit and change with "
-            "the record length. Whatever its random band was, it lies almost entirely above the ~10 Hz Nyquist frequency "
-            "of the ~20 Hz logs. The spectra in its Fig. 38 and Appendix B (random test) are the **vibration table's own "
-            "control spectra**, measured by the table's accelerometer at its rate; they are not IMU data, and nothing in "
-            "the IMU logs can reproduce them."
+            "The thesis drew its IMU spectra (Figs. 49–51) from raw `fft` magnitudes, which have no unit and change "
+            "with the record length. Whatever its random band was, it lies almost entirely above the ~10 Hz Nyquist "
+            "frequency of the ~20 Hz logs. The spectra in its Fig. 38 and Appendix B (random test) are the **vibration "
+            "table's own control spectra**, measured by the table's accelerometer at its rate; they are not IMU data, "
+            "and nothing in the IMU logs can reproduce them."
         ),
         "comparison": (
             "## Compared with the thesis\n\n"
@@ -126,35 +128,36 @@ NOTES: dict[str, dict[str, str]] = {
             "(reading, rad/s to deg/s, segmentation, stitching, statistics), not the IMUs."
         ),
         "errata": (
-            "**Table 4's headers are wrong in the thesis.** Its std table is headed \"1/8G 1/4G 1/2G\", the sine sweep's "
-            "levels, and its mean table \".067G .48G .215G\"; the columns are the 0.67, 0.48 and 0.21 g_rms random runs. "
-            "Its quiescent column also repeats Table 3's exactly, although the random file has its own quiet stretches; "
-            "the check below compares the two published columns. The comparison above reads the published columns in "
-            "their printed order, as the runs they hold."
+            "**Table 4's headers are wrong in the thesis.** Its std table is headed \"1/8G 1/4G 1/2G\", the sine "
+            "sweep's levels, and its mean table \".067G .48G .215G\"; the columns are the 0.67, 0.48 and 0.21 g_rms "
+            "random runs. Its quiescent column also repeats Table 3's exactly, although the random file has its own "
+            "quiet stretches; the check below compares the two published columns. The comparison above reads the "
+            "published columns in their printed order, as the runs they hold."
         ),
         "conclusions": (
             "The thesis's conclusions from this test rest on its std table alone: that the SBG is about four times "
             "noisier than the Epson, and that vibration changes little. This run's ratio between the devices is in the "
-            "mean-and-std section; whether vibration changes the bias or the noise is answered, with an uncertainty, in "
-            "the sensitivity section. The thesis's spectra (Figs. 49–51) cannot be compared: they were unscaled `fft` "
-            "magnitudes of ~20 Hz data, and its shaker spectra (Fig. 38 and Appendix B (random test)) are not IMU data."
+            "mean-and-std section; whether vibration changes the bias or the noise is answered, with an uncertainty, "
+            "in the sensitivity section. The thesis's spectra (Figs. 49–51) cannot be compared: they were unscaled "
+            "`fft` magnitudes of ~20 Hz data, and its shaker spectra (Fig. 38 and Appendix B (random test)) are not "
+            "IMU data."
         ),
     },
     "05_gyro_model": {
         "overview": (
-            "This run is the thesis's (Young 2015). The thesis (section 4.4) built a gyro model in Simulink: white rate "
-            "noise into a sensitivity gain, a dynamics block and a saturation. It ran it still for 5 h with an angle "
-            "random walk of 0.2 deg/√h and a gain of 0.125, reported a mean of −0.045 deg/s and showed the Allan plot "
-            "of the result (Fig. 30 and 31). The first section below redoes that run and tests its mean; the rest of "
-            "the chapter is the same for every run."
+            "This run is the thesis's (Young 2015). The thesis (section 4.4) built a gyro model in Simulink: white "
+            "rate noise into a sensitivity gain, a dynamics block and a saturation. It ran it still for 5 h with an "
+            "angle random walk of 0.2 deg/√h and a gain of 0.125, reported a mean of −0.045 deg/s and showed the Allan "
+            "plot of the result (Fig. 30 and 31). The first section below redoes that run and tests its mean; the rest "
+            "of the chapter is the same for every run."
         ),
         "simulink": (
             "## The thesis's Simulink run, redone (Fig. 30 and 31)\n\n"
-            "The thesis gives the ARW (0.2 deg/√h, the Epson datasheet value), the gain (0.125), a zero bias, a dynamics "
-            "block and a 16-bit saturation, and a 5 h stationary run. It does not give the transfer function, where the "
-            "gain acts, the range behind \"16 bits\" or the sampling rate. The assumptions made to fill those gaps are "
-            "listed under the figure; with the table still, none of them changes the noise. The run below is the model "
-            "as described, at 20 Hz (the rate of the thesis's recordings)."
+            "The thesis gives the ARW (0.2 deg/√h, the Epson datasheet value), the gain (0.125), a zero bias, a "
+            "dynamics block and a 16-bit saturation, and a 5 h stationary run. It does not give the transfer function, "
+            "where the gain acts, the range behind \"16 bits\" or the sampling rate. The assumptions made to fill "
+            "those gaps are listed under the figure; with the table still, none of them changes the noise. The run "
+            "below is the model as described, at 20 Hz (the rate of the thesis's recordings)."
         ),
         "mean": (
             "### Why the thesis's mean cannot come from its model\n\n"
@@ -164,7 +167,8 @@ NOTES: dict[str, dict[str, str]] = {
             "(random mechanisms) or the offset (fixed ones), how far the reported mean lies from zero in those units, "
             "and the level each mechanism would need to produce it. The first row follows from the model as the thesis "
             "describes it and is not in doubt. Every row marked *inference* is a guess at what the unpublished diagram "
-            "might have contained: the arithmetic says which guesses are *able* to give −0.045 deg/s, not which one did."
+            "might have contained: the arithmetic says which guesses are *able* to give −0.045 deg/s, not which one "
+            "did."
         ),
         "table2": (
             "## Compared with the thesis and the datasheets\n\n"

@@ -113,7 +113,7 @@ def _gyro_base(device: str, n: int, fs: float, rng: np.random.Generator) -> tupl
 
 
 def _scaled_sum(correlated: np.ndarray, filler: np.ndarray, mask: np.ndarray, target_std: float) -> np.ndarray:
-    """correlated + s·filler with s ≥ 0 chosen so the std over ``mask`` is ``target_std`` (when it can be)."""
+    """Correlated + s·filler with s ≥ 0 chosen so the std over ``mask`` is ``target_std`` (when it can be)."""
     c, f = correlated[mask] - correlated[mask].mean(), filler[mask] - filler[mask].mean()
     a, b, q = f.var(), 2 * np.mean(c * f), c.var() - target_std**2 * (mask.sum() - 1) / mask.sum()
     disc = b * b - 4 * a * q
@@ -133,8 +133,10 @@ def _filler_columns(table: np.ndarray, time_s: np.ndarray, rng: np.random.Genera
     table[:, 9:12] = np.round(2.5 + 0.002 * rng.standard_normal((n, 3)), 4)  # analog IMU gyro, V
     table[:, 12:15] = np.round(np.array([1.65, 1.65, 1.98]) + 0.003 * rng.standard_normal((n, 3)), 4)  # analog accel, V
     table[:, 15] = np.round(0.75 + 0.001 * rng.standard_normal(n), 4)  # analog temperature, V
-    table[:, 16:19] = np.round(np.array([0.22, 0.05, -0.41]) + 0.002 * rng.standard_normal((n, 3)), 4)  # SBG magnetometer, Gauss
-    table[:, 19:22] = np.round(np.array([0.3, -0.6, 87.0]) + 0.01 * rng.standard_normal((n, 3)), 3)  # SBG Euler angles, deg
+    # SBG magnetometer, Gauss
+    table[:, 16:19] = np.round(np.array([0.22, 0.05, -0.41]) + 0.002 * rng.standard_normal((n, 3)), 4)
+    # SBG Euler angles, deg
+    table[:, 19:22] = np.round(np.array([0.3, -0.6, 87.0]) + 0.01 * rng.standard_normal((n, 3)), 3)
     table[:, 22:26] = np.array([0.7185, 0.0013, -0.0043, 0.6955])  # SBG quaternion
     table[:, COL_SBG_TEMP - 1] = np.round(35.0 + 0.05 * rng.standard_normal(n), 2)
     table[:, 27] = 0x0F  # SBG status word
@@ -186,7 +188,8 @@ def generate_static(path: Path, *, seed: int = 2015) -> None:
 
 def vibration_plan(kind: str) -> list[TrueSegment]:
     """Where the generator puts the runs of the ``"sine"`` or ``"random"`` file (s, file clock)."""
-    levels, run_s, quiet = (SINE_LEVELS, SINE_RUN_S, SINE_QUIET_S) if kind == "sine" else (RANDOM_LEVELS, RANDOM_RUN_S, RANDOM_QUIET_S)
+    levels, run_s, quiet = (SINE_LEVELS, SINE_RUN_S, SINE_QUIET_S) if kind == "sine" else (RANDOM_LEVELS, RANDOM_RUN_S,
+                                                                                           RANDOM_QUIET_S)
     start = TIME_ORIGIN_MS / 1e3 + quiet[0]
     plan = []
     for (label, level), gap in zip(levels, quiet[1:]):

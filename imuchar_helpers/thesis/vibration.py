@@ -104,9 +104,9 @@ def row_range_sentence(rows: pd.DataFrame, time_s, kind: str, synthetic: bool) -
         inside = float(np.nanmin(rows["fraction of range inside the run"]))
         covered = float(np.nanmin(rows["fraction of the run covered"]))
         parts.append(
-            f". Laid on this file, the ranges start up to {worst_start:.0f} s and end up to {worst_end:.0f} s away from "
-            f"the runs the data shows; as little as {100 * inside:.0f} % of a range lies inside its run, and a range covers "
-            f"as little as {100 * covered:.0f} % of its run"
+            f". Laid on this file, the ranges start up to {worst_start:.0f} s and end up to {worst_end:.0f} s away "
+            f"from the runs the data shows; as little as {100 * inside:.0f} % of a range lies inside its run, and a "
+            f"range covers as little as {100 * covered:.0f} % of its run"
         )
     text = "".join(parts) + "."
     if synthetic:
@@ -165,12 +165,14 @@ def comparison_sentence(comparison: pd.DataFrame, synthetic: bool, kind: str) ->
         return "_No published values to compare with for these devices._"
     table = "Table 3" if kind == "sine" else "Table 4"
     text = (f"Across {len(comparison)} device/axis/test cells, the means differ from the thesis's {table} by at most "
-            f"{comparison['Δ mean'].abs().max():.2g} deg/s and the stds by at most {comparison['Δ std'].abs().max():.2g} deg/s "
-            f"(std ratios {comparison['std ratio'].min():.3f}–{comparison['std ratio'].max():.3f}).")
+            f"{comparison['Δ mean'].abs().max():.2g} deg/s and the stds by at most "
+            f"{comparison['Δ std'].abs().max():.2g} deg/s (std ratios "
+            f"{comparison['std ratio'].min():.3f}–{comparison['std ratio'].max():.3f}).")
     if synthetic:
-        text += (f" The replica is SYNTHETIC and was calibrated to {table} over the generator's own run boundaries, so this "
-                 "agreement checks the pipeline (reading, rad/s to deg/s, segmentation, stitching and statistics), not "
-                 "the IMUs; the small differences come from the detected edges and the guard bands the quiescent stitch drops.")
+        text += (f" The replica is SYNTHETIC and was calibrated to {table} over the generator's own run boundaries, so "
+                 "this agreement checks the pipeline (reading, rad/s to deg/s, segmentation, stitching and "
+                 "statistics), not the IMUs; the small differences come from the detected edges and the guard bands "
+                 "the quiescent stitch drops.")
     return text
 
 
@@ -195,7 +197,8 @@ def repeated_quiescent_columns() -> dict[str, bool]:
     """Per device: whether the thesis's Table 4 quiescent column is identical to Table 3's (std and mean)."""
     out = {}
     for device in DEVICES:
-        same = all(np.array_equal(vibration_table("table3", device, q)[:, 3], vibration_table("table4", device, q)[:, 3])
+        same = all(np.array_equal(vibration_table("table3", device, q)[:, 3], vibration_table("table4", device,
+                                                                                              q)[:, 3])
                    for q in ("std", "mean"))
         out[device] = bool(same)
     return out
@@ -208,8 +211,8 @@ def repeated_quiescent_sentence() -> str:
     if not repeated:
         return "The published quiescent columns of Tables 3 and 4 differ."
     return (f"In the published tables, the quiescent std and mean columns of Table 4 are identical to Table 3's for "
-            f"{join_words(repeated)} (all {3 * 2 * len(repeated)} values): the random test's own quiet data does not appear "
-            "in the thesis. This chapter's quiescent values come from the random file's own quiet stretches.")
+            f"{join_words(repeated)} (all {3 * 2 * len(repeated)} values): the random test's own quiet data does not "
+            "appear in the thesis. This chapter's quiescent values come from the random file's own quiet stretches.")
 
 
 def angle_comparison_curves(tests: Mapping[str, VibrationTest], axis: str) -> tuple[dict, list[str]]:
@@ -255,10 +258,11 @@ def constant_dt_sentence(errors: pd.DataFrame, axis: str) -> str:
     duration = mine["duration error (%)"] / 100.0
     return (
         f"With a constant {THESIS_DT_S:g} s step the thesis's time axis misstates the real duration of a test by "
-        f"{span_text(100 * duration.min(), 100 * duration.max(), '+.2g', ' %')}, and the constant-dt angle strays from the real-step one by up to "
-        f"{mine['max |constant-dt − real| (deg)'].max():.3g}° on the {axis} axis, against real excursions of up to "
-        f"{mine['max |real angle| (deg)'].max():.3g}°. Its end value is zero by construction; on the real steps it ends at "
-        f"{mine['final angle, real steps (deg)'].abs().max():.2g}° at most, because jittered steps weight the samples unequally."
+        f"{span_text(100 * duration.min(), 100 * duration.max(), '+.2g', ' %')}, and the constant-dt angle strays from "
+        f"the real-step one by up to {mine['max |constant-dt − real| (deg)'].max():.3g}° on the {axis} axis, against "
+        f"real excursions of up to {mine['max |real angle| (deg)'].max():.3g}°. Its end value is zero by construction; "
+        f"on the real steps it ends at {mine['final angle, real steps (deg)'].abs().max():.2g}° at most, because "
+        "jittered steps weight the samples unequally."
     )
 
 
@@ -268,4 +272,5 @@ def vibration_errata(kind: str) -> list:
 
     if kind != "random":
         return []
-    return [Markdown(note("04_random_vibration", "errata")), published_headers(kind), Markdown(repeated_quiescent_sentence())]
+    return [Markdown(note("04_random_vibration", "errata")), published_headers(kind),
+            Markdown(repeated_quiescent_sentence())]

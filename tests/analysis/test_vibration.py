@@ -344,17 +344,19 @@ def plotting():
     return plots
 
 
-def test_psd_figure_draws_nyquist_and_warns_about_the_band(plotting, tmp_path):
+def test_psd_figure_draws_nyquist_and_warns_about_the_band(tmp_path):
+    from imuchar_helpers.plotting import vibration_spectra as spectra
+
     rng = np.random.default_rng(12)
     psd = welch_psd(0.012 * rng.standard_normal(6000), 19.6, unit="deg/s")
-    fig = plotting.plot_psd_by_test({"epson": {"1/8 g_rms": psd}}, nyquist_hz=9.8, excitation_band_hz=(2, 2000))
+    fig = spectra.plot_psd_by_test({"epson": {"1/8 g_rms": psd}}, nyquist_hz=9.8, excitation_band_hz=(2, 2000))
     ax = fig.axes[0]
     texts = " ".join(t.get_text() for t in ax.texts)
     assert "Nyquist 9.8 Hz" in texts and "No IMU data above 9.8 Hz" in texts
     assert ax.get_ylabel() == "PSD ((deg/s)²/Hz)" and ax.get_xscale() == "log"
     assert any(np.allclose(line.get_xdata(), 9.8) for line in ax.lines)
     fig.savefig(tmp_path / "psd.png")
-    inside = plotting.plot_psd_by_test({"a": {"b": psd}}, nyquist_hz=9.8, excitation_band_hz=(0.5, 5))
+    inside = spectra.plot_psd_by_test({"a": {"b": psd}}, nyquist_hz=9.8, excitation_band_hz=(0.5, 5))
     assert "No IMU data" not in " ".join(t.get_text() for t in inside.axes[0].texts)
     matplotlib.pyplot.close("all")
 

@@ -27,13 +27,8 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
-from imuchar_helpers.plotting.vibration import (
-    plot_psd_by_test,
-    plot_raw_rates,
-    plot_row_ranges,
-    plot_running_std_grid,
-    plot_sensitivity,
-)
+from imuchar_helpers.plotting.vibration import plot_raw_rates, plot_row_ranges, plot_running_std_grid
+from imuchar_helpers.plotting.vibration_spectra import plot_psd_by_test, plot_sensitivity
 from imuchar_helpers.io.reading import RunData, read_run
 from imuchar_helpers.analysis.segmentation import Segment
 from imuchar_helpers.thesis import replica

@@ -19,8 +19,13 @@ from imuchar_helpers.analysis.noise_model.covariance import EXACT_LAW_MAX_RATIO,
 from imuchar_helpers.analysis.noise_model.fitting import fit_selected_model
 from imuchar_helpers.analysis.noise_model.intervals import MEAN_CORRECTION_MAX_SD
 from imuchar_helpers.analysis.noise_model.methods import REAL_PARTS_PATH, VALIDATION_PATH, methods_note
-from imuchar_helpers.analysis.noise_model.problem import (DISCREPANCY_CHI2_RATIO, FIT_POINTS_PER_DECADE,
-                                                          GM_TAU_C_MAX_SHARE, GM_TAU_C_MIN_SHARE, MIN_FIT_EDF)
+from imuchar_helpers.analysis.noise_model.problem import (
+                                                          DISCREPANCY_CHI2_RATIO,
+                                                          FIT_POINTS_PER_DECADE,
+                                                          GM_TAU_C_MAX_SHARE,
+                                                          GM_TAU_C_MIN_SHARE,
+                                                          MIN_FIT_EDF,
+)
 from imuchar_helpers.analysis.noise_model.quality import ADEQUATE_P_VALUE, MISFIT_Z, residuals_on
 from imuchar_helpers.analysis.noise_model.results import CandidateFit, FitQuality, NoiseModel, Overbound
 from imuchar_helpers.analysis.noise_model.selection import RAMP_PENALTY, TAU_C_PENALTY, VARIANCE_PENALTY

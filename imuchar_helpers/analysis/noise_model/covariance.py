@@ -80,7 +80,7 @@ def model_alpha(parts: dict[str, np.ndarray], tau: np.ndarray) -> np.ndarray:
 
 
 def edf_for_alpha(table: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """ln EDF interpolated linearly between the integer α rows of ``table``."""
+    """Ln EDF interpolated linearly between the integer α rows of ``table``."""
     return np.exp(for_alpha(np.log(table), alpha))
 
 

@@ -13,8 +13,12 @@ from imuchar_helpers.analysis.noise_model.limits import clip_to_curve, fitted_ra
 from imuchar_helpers.analysis.noise_model.problem import fit_problems
 from imuchar_helpers.analysis.noise_model.quality import quality_on_range
 from imuchar_helpers.analysis.noise_model.results import CandidateFit, NoiseModel, term_units
-from imuchar_helpers.analysis.noise_model.selection import (candidate_name, common_covariance, parse_candidates,
-                                                            score_candidates)
+from imuchar_helpers.analysis.noise_model.selection import (
+    candidate_name,
+    common_covariance,
+    parse_candidates,
+    score_candidates,
+)
 from imuchar_helpers.analysis.noise_model.views import selection_sentence
 from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel
 from imuchar_helpers.errors import ImucharError, positive_number

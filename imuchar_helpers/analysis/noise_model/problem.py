@@ -16,8 +16,16 @@ import scipy.special
 
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_model.covariance import (
-    Covariance, Spectral, edf_for_alpha, for_alpha, greenhall_edf_table, log_bias_table, model_alpha, record_length,
-    whitener)
+    Covariance,
+    Spectral,
+    edf_for_alpha,
+    for_alpha,
+    greenhall_edf_table,
+    log_bias_table,
+    model_alpha,
+    record_length,
+    whitener,
+)
 from imuchar_helpers.analysis.noise_shapes import gm_dshape_dlog_tc, gm_shape
 from imuchar_helpers.analysis.noise_terms import SHAPES, TERM_NAMES, subset
 
@@ -129,7 +137,7 @@ class Problem:
         return Covariance(chol, chol_log, bias_log, model, edf, log_cov)
 
     def log_residual(self, fit: Fit, cov: "Covariance") -> np.ndarray:
-        """ln σ̂² − E[ln σ̂²] under ``fit`` at the fitted points (unwhitened)."""
+        """Ln σ̂² − E[ln σ̂²] under ``fit`` at the fitted points (unwhitened)."""
         model = np.maximum(sum(self.parts(fit).values()), np.finfo(float).tiny)
         return np.log(self.avar) - cov.bias_log - np.log(model)
 

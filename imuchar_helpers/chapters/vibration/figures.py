@@ -16,8 +16,8 @@ from imuchar_helpers.chapters.vibration.measures import (VibrationTest, angle_cu
 from imuchar_helpers.chapters.vibration.segments import RecordSegmentation
 from imuchar_helpers.chapters.vibration.sensitivity import sensitivity_points
 from imuchar_helpers.plotting.common import show
-from imuchar_helpers.plotting.vibration import (plot_cumulative_angle, plot_psd_by_test, plot_raw_rates,
-                                                plot_running_std_grid, plot_segments, plot_sensitivity)
+from imuchar_helpers.plotting.vibration import plot_cumulative_angle, plot_raw_rates, plot_running_std_grid, plot_segments
+from imuchar_helpers.plotting.vibration_spectra import plot_psd_by_test, plot_sensitivity
 
 
 def show_segments(segmentation: RecordSegmentation, time_s, run_id: str) -> None:

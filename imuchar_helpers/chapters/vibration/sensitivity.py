@@ -45,7 +45,7 @@ def sensitivity_points(stats: pd.DataFrame) -> pd.DataFrame:
     deg/s.
 
     Columns ``device, axis, test, level_grms, d_mean, d_mean_se, d_std, d_std_se,
-    base_mean, base_std`` (for :func:`imuchar_helpers.plotting.vibration.plot_sensitivity`). The
+    base_mean, base_std`` (for :func:`imuchar_helpers.plotting.vibration_spectra.plot_sensitivity`). The
     quiescent point is at level 0 with Δ = 0 and its own standard errors.
     """
     gyro = stats[stats["sensor"] == "gyro"]

@@ -1,5 +1,6 @@
 """A large CSV streamed into a cache entry in chunks (pyarrow's streaming reader, :data:`CHUNK_BYTES` at a time),
-with the checks of :func:`imuchar_helpers.io.reading.read_run`; the whole file never sits in memory."""
+with the checks of :func:`imuchar_helpers.io.reading.read_run`; the whole file never sits in memory.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """Units from a recording's values: a time column's from its steps (or epoch magnitudes), an accelerometer's from
-gravity at rest, a gyro's from its noise and bias sizes."""
+gravity at rest, a gyro's from its noise and bias sizes.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ _TYPICAL_ARW_DEG_RT_HR = math.sqrt(PLAUSIBLE_ARW_DEG_RT_HR[0] * PLAUSIBLE_ARW_DE
 
 def time_unit_from_values(column: np.ndarray, n_rows: float | None = None) -> tuple[str, str]:
     """A time column's unit from its values: epoch magnitudes first, then the rules of
-    :func:`imuchar_helpers.io.validation.guess_time_unit` (a plausible rate, and a plausible span of ``n_rows``)."""
+    :func:`imuchar_helpers.io.validation.guess_time_unit` (a plausible rate, and a plausible span of ``n_rows``).
+    """
     first = float(np.nanmedian(column[: min(column.size, 50)]))
     for unit, epoch in (("s", 1e9), ("ms", 1e12), ("us", 1e15), ("ns", 1e18)):
         if 0.8 * epoch < abs(first) < 4 * epoch:

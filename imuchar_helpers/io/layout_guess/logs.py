@@ -74,7 +74,8 @@ def guess_rosbag(path: Path) -> LayoutGuess:
 
 def _topic_devices(topics: list[str]) -> list[str]:
     """A device name per topic: its first name part ("/imu/data" -> "imu"), the whole topic where two would share
-    one."""
+    one.
+    """
 
     def clean(text: str) -> str:
         name = re.sub(r"[^a-z0-9_]", "_", text.lower()).strip("_")[:40] or "imu"

@@ -1,5 +1,6 @@
 """What a column's name says: sensor, axis, unit and device (``gyro_x``, ``GyroX [rad/s]``, ``imu.accel_mps2[2]``),
-or that it is time."""
+or that it is time.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """The column map of a table (CSV, Parquet, LVM) guessed from its names and values: the time column, then the
-sensors by name, else numeric columns in threes told apart by their magnitudes."""
+sensors by name, else numeric columns in threes told apart by their magnitudes.
+"""
 
 from __future__ import annotations
 
@@ -80,7 +81,8 @@ def _time_column(
     path: Path, fmt: str, names: list[str], values: np.ndarray, *, named: bool, numeric: list[int]
 ) -> tuple[int | None, str | None, str, str]:
     """(index, unit, the unit's evidence, the column's evidence) of the time column: by its name, else the first
-    column that increases on every row; (None, None, "", "") when there is none."""
+    column that increases on every row; (None, None, "", "") when there is none.
+    """
     time_index, time_unit, time_basis, column_basis = None, None, "", ""
     for i, name in enumerate(names):
         unit = is_time_name(name) if named else None

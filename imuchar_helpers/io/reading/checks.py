@@ -1,5 +1,6 @@
 """The checks of a parsed CSV column, naming its line and column: empty cells, NaN or inf written in the file,
-values beyond any sensor after unit scaling, and time that goes backwards (a wrapping counter named)."""
+values beyond any sensor after unit scaling, and time that goes backwards (a wrapping counter named).
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """The slow, exact pass over a CSV that pyarrow refused: the first bad line and column, or the one repair
-(a truncated last line); and where a data row is in the file (:func:`row_lines`)."""
+(a truncated last line); and where a data row is in the file (:func:`row_lines`).
+"""
 
 from __future__ import annotations
 

@@ -69,7 +69,8 @@ class RunData:
 
     def values(self, device: str, sensor: str) -> np.ndarray:
         """An (n, k) array of ``device``'s ``sensor``, one column per axis of :meth:`axes` (x, y, z order), in deg/s
-        or m/s²."""
+        or m/s².
+        """
         return self.channels[device][sensor].to_numpy()
 
     @staticmethod

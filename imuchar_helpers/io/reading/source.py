@@ -1,5 +1,6 @@
 """A CSV file before it is parsed: what it is (:func:`check_source`), its text (:func:`open_text`, :func:`raw_bytes`),
-and what is wrong with its bytes or its gzip data, in one line."""
+and what is wrong with its bytes or its gzip data, in one line.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """Parsing a CSV through its layout: the lines before the data (:func:`preamble`), the columns the layout maps
-(:func:`map_columns`), and the table itself through pyarrow, hashed as it is read (:func:`read_table`)."""
+(:func:`map_columns`), and the table itself through pyarrow, hashed as it is read (:func:`read_table`).
+"""
 
 from __future__ import annotations
 
