@@ -11,7 +11,8 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs, canonical_json, write_json
 from imuchar_helpers.metrics import FORMAT_VERSION, check_written, read_metrics
-from imuchar_helpers.pipeline.report import merge_metrics, write_status
+from imuchar_helpers.pipeline.records import write_status
+from imuchar_helpers.pipeline.report import merge_metrics
 
 GYRO_X = {"devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1, "std_deg_s": 0.01}}}}}
 WRITE_FIX = r"not written: describe the key in imuchar_helpers/data/metrics\.schema\.json"
