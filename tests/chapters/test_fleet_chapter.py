@@ -167,7 +167,7 @@ def test_a_bad_fleet_json_is_not_written_and_names_the_key(lot_reports, tmp_path
 
 def test_an_old_unversioned_fleet_json_shows_as_stale_in_one_line(lot_reports, tmp_path):
     from imuchar_helpers.pipeline.fleet import lot_dir, lots_section
-    from imuchar_helpers.pipeline.report import write_status
+    from imuchar_helpers.pipeline.records import write_status
 
     manifest, reports, _ = lot_reports
     lot, analysis, verdict = _lot_document(lot_reports)
