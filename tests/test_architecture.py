@@ -1,5 +1,6 @@
 """The import rule of ARCHITECTURE.md, checked on every module's imports (top-level and inside functions) with ast;
-and the thesis kept a plug-in: nothing outside imuchar_helpers/thesis imports it or names its devices."""
+the thesis kept a plug-in: nothing outside imuchar_helpers/thesis imports it or names its devices; and the notebooks
+import only the chapters layer (the plug-in only in the cells its hook guards)."""
 
 from __future__ import annotations
 
@@ -163,11 +164,15 @@ def test_the_hook_name_check_tells_the_hook_from_the_reference():
     assert _mentions("thesis_table2(x)")
 
 
+def _code_cells(notebook: Path) -> list[str]:
+    """The source of each code cell of ``notebook``, in order."""
+    cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
+    return ["".join(cell["source"]) for cell in cells if cell["cell_type"] == "code"]
+
+
 def _plugin_cells(notebook: Path) -> list[tuple[bool, str]]:
     """(whether the cell goes through the hook's guard, its source) of each code cell that imports the plug-in."""
-    cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
-    sources = ["".join(cell["source"]) for cell in cells if cell["cell_type"] == "code"]
-    return [('plugin_part("thesis"' in source, source) for source in sources if PLUGIN in source]
+    return [('plugin_part("thesis"' in source, source) for source in _code_cells(notebook) if PLUGIN in source]
 
 
 def test_notebooks_import_the_plugin_only_in_its_guarded_cells():
@@ -178,3 +183,65 @@ def test_notebooks_import_the_plugin_only_in_its_guarded_cells():
                        + "\n  ".join(found))
     missing = [name for name in KNOWN_NOTEBOOK_IMPORTS if not (ROOT / "notebooks" / name).is_file()]
     assert not missing, f"remove from KNOWN_NOTEBOOK_IMPORTS: {missing}"
+
+
+# --------------------------------------------------------------------------- notebooks import only the chapters layer
+
+#: The layer a notebook imports (besides IPython, the standard library and third-party packages); a cell under
+#: ``if ctx.plugin_part("thesis", ...):`` may also import the plug-in and what its part needs.
+NOTEBOOK_LAYER = "imuchar_helpers.chapters"
+
+
+def _is_plugin_guard(test: ast.expr) -> bool:
+    """Whether an ``if``'s test calls ``plugin_part("thesis", ...)`` (alone or within ``and``/``or``)."""
+    for node in ast.walk(test):
+        if isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+            if name == "plugin_part" and node.args[0].value == "thesis":
+                return True
+    return False
+
+
+def _unguarded_imports(source: str) -> list[str]:
+    """Each imuchar_helpers module a cell imports outside the chapters layer and outside the plug-in's guard."""
+    tree = ast.parse(source)
+    guarded = {id(node) for branch in ast.walk(tree) if isinstance(branch, ast.If) and _is_plugin_guard(branch.test)
+               for statement in branch.body for node in ast.walk(statement)}
+    found = []
+    for node in ast.walk(tree):
+        if id(node) in guarded:
+            continue
+        if isinstance(node, ast.Import):
+            found += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module == "imuchar_helpers":
+            found += [f"imuchar_helpers.{alias.name}" for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            found.append(node.module or "")
+    return [name for name in found if (name == "imuchar_helpers" or name.startswith("imuchar_helpers."))
+            and not (name == NOTEBOOK_LAYER or name.startswith(NOTEBOOK_LAYER + "."))]
+
+
+def test_notebooks_import_only_the_chapters_layer():
+    found = [f"{nb.name}, code cell {i + 1}: {module}" for nb in sorted((ROOT / "notebooks").glob("*.ipynb"))
+             for i, source in enumerate(_code_cells(nb)) for module in _unguarded_imports(source)]
+    assert not found, ("a notebook imports only imuchar_helpers.chapters (a figure is a chapter's show_... function); "
+                       "the plug-in and what its part needs only under ctx.plugin_part(\"thesis\", ...):\n  "
+                       + "\n  ".join(found))
+
+
+def test_the_notebook_checker_catches_a_bad_cell():
+    good = ("import json\nfrom IPython.display import display\n\nfrom imuchar_helpers.chapters import allan as ar\n"
+            "from imuchar_helpers.chapters.context import open_chapter\nimport imuchar_helpers.chapters.fleet\n")
+    assert _unguarded_imports(good) == []
+    guarded = ('if gaxis is not None and ctx.plugin_part("thesis", "constant_dt"):\n'
+               "    from imuchar_helpers.plotting.common import show\n    from imuchar_helpers.thesis import vibration\n")
+    assert _unguarded_imports(guarded) == []
+    # the hook called at the top level guards nothing: the imports of that cell are checked
+    bad = ('from imuchar_helpers.chapters import static as st\nfrom imuchar_helpers.plotting.common import show\n'
+           'ctx.plugin_part("thesis", "overview");\n')
+    assert _unguarded_imports(bad) == ["imuchar_helpers.plotting.common"]
+    elsewhere = ('if ctx.plugin_part("thesis", "table2"):\n    pass\nelse:\n    import imuchar_helpers.io.reading\n'
+                 'if ctx.plugin_part("other", "x"):\n    from imuchar_helpers import analysis\n'
+                 "for device in devices:\n    from imuchar_helpers.thesis.allan import thesis_table2\n")
+    assert _unguarded_imports(elsewhere) == ["imuchar_helpers.io.reading", "imuchar_helpers.analysis",
+                                             "imuchar_helpers.thesis.allan"]

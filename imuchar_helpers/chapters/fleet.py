@@ -39,6 +39,8 @@ class FleetTerm:
 
 #: The lot's document, beside its chapter's page (the front page reads it).
 FLEET_FILE = "fleet.json"
+#: The fleet chapter's name (its tables are ``tables/06_fleet_<name>.csv``).
+FLEET_CHAPTER = "06_fleet"
 #: The terms compared across units, per sensor, in table order.
 FLEET_TERMS = {
     "gyro": (FleetTerm("bias_deg_s", "bias [deg/s]", "linear"), FleetTerm("std_deg_s", "std [deg/s]", "log"),
@@ -409,6 +411,11 @@ def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: floa
             "verdict": {"code": verdict_.code, "sentence": verdict_.sentence,
                         "outliers": list(verdict_.outliers), "worse_than_datasheet": list(verdict_.worse)},
             "devices": terms}
+
+
+def fleet_outputs(out_dir: str | Path) -> ChapterOutputs:
+    """The fleet chapter's outputs (its tables and ``fleet.json``) in the lot's folder ``out_dir``."""
+    return ChapterOutputs(out_dir, FLEET_CHAPTER)
 
 
 def write_fleet(out: ChapterOutputs, lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: float,

@@ -15,7 +15,8 @@ three-axis ones do.
 
 The modules, by role: :mod:`~.analysis` (the computation, :class:`SensorAllan`), :mod:`~.terms` (the published
 terms and their metrics.json entries), :mod:`~.checks` (fit, disagreements, distrust), :mod:`~.views` (tables and
-sentences), :mod:`~.exports` (the export files), :mod:`~.names` (units and words they share).
+sentences), :mod:`~.figures` (the figures), :mod:`~.exports` (the export files), :mod:`~.datasheets` (the run's
+datasheets, read once), :mod:`~.names` (units and words they share).
 """
 
 from imuchar_helpers.chapters.allan.analysis import (SensorAllan, analyse_run, analyse_sensor, axes_of, on_stated_rate,
@@ -23,7 +24,9 @@ from imuchar_helpers.chapters.allan.analysis import (SensorAllan, analyse_run, a
                                                      terms_by_device)
 from imuchar_helpers.chapters.allan.checks import (DISAGREE_MIN_RELATIVE, DISAGREE_Z, cell_text, disagreements, distrust,
                                                    fit_words, tau_ranges_text, values_differ)
+from imuchar_helpers.chapters.allan.datasheets import load_datasheets
 from imuchar_helpers.chapters.allan.exports import device_exports, export_header
+from imuchar_helpers.chapters.allan.figures import show_allan, show_noise_models
 from imuchar_helpers.chapters.allan.names import PLOT_UNIT, RATE_UNIT, SENSOR_WORD, TERM_WORD, TERMS, UNITS
 from imuchar_helpers.chapters.allan.terms import (OverboundTerms, SelectedTerms, dominant_symbols, inflation_text,
                                                   model_name, overbound_terms, publish_reason, selected_terms,
@@ -44,4 +47,5 @@ __all__ = [
     "selected_terms", "sensor_metrics", "slope_published", "slope_table", "stated_rate", "std_arw_check",
     "summary_markdown", "tau_ranges_text", "terms_by_device", "terms_table", "unresolved_reasons", "values_differ",
     "warnings_markdown",
+    "load_datasheets", "show_allan", "show_noise_models",
 ]
