@@ -234,7 +234,8 @@ def test_the_notebook_checker_catches_a_bad_cell():
             "from imuchar_helpers.chapters.context import open_chapter\nimport imuchar_helpers.chapters.fleet\n")
     assert _unguarded_imports(good) == []
     guarded = ('if gaxis is not None and ctx.plugin_part("thesis", "constant_dt"):\n'
-               "    from imuchar_helpers.plotting.common import show\n    from imuchar_helpers.thesis import vibration\n")
+               "    from imuchar_helpers.plotting.common import show\n"
+               "    from imuchar_helpers.thesis import vibration\n")
     assert _unguarded_imports(guarded) == []
     # the hook called at the top level guards nothing: the imports of that cell are checked
     bad = ('from imuchar_helpers.chapters import static as st\nfrom imuchar_helpers.plotting.common import show\n'
