@@ -24,7 +24,7 @@ Layout of the document (optional parts in brackets)::
                                               ResolutionMetric, OverboundMetric)
         [disagreements]                       (where the estimators disagree, in words)
     [allan] [segments] [segmentation] [nyquist_hz] [vibration] [sensitivity]
-    [model] [thesis_replication] [clocks] [still]
+    [model] [clocks] [still] [a plug-in's keys]
 
 A new key is added in three places: the writer, the schema and, when a reader
 needs it, a field here; ``tests/test_metrics.py`` validates every built
@@ -66,6 +66,7 @@ from imuchar_helpers.metric_records import (
     VibrationStat,
     records_of,
 )
+from imuchar_helpers.plugins import metrics_schemas
 from imuchar_helpers.terms import Term, TermSet
 
 #: The version of the metrics format, written into every metrics file. Raise it when a
@@ -86,8 +87,10 @@ WRITE_FIX = ("not written: describe the key in imuchar_helpers/data/metrics.sche
 
 @lru_cache(maxsize=1)
 def schema() -> dict:
-    """The metrics JSON Schema (draft 2020-12), parsed once."""
-    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    """The metrics JSON Schema (draft 2020-12), parsed once, with the keys the plug-ins declare (plugins.py)."""
+    document = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    document["properties"].update(metrics_schemas())
+    return document
 
 
 @lru_cache(maxsize=2)
@@ -347,7 +350,7 @@ class RunMetrics:
     Identity and provenance (``run_id``, ``title``, ``kind``, ``synthetic``,
     ``source``, ``chapters``, ``provenance``) are None in a chapter's own file.
     Chapter payloads whose inner shape is the chapter's own business
-    (``segmentation``, ``model``, ``thesis_replication``, ``spikes``) are kept
+    (``segmentation``, ``model``, ``spikes``, and the plug-ins' keys in ``plugin_metrics``) are kept
     as the plain JSON the chapter wrote; the Allan chapter's settings are
     :class:`~imuchar_helpers.metric_records.AllanSettings`.
     """
@@ -372,12 +375,13 @@ class RunMetrics:
     vibration: Mapping[str, Mapping[str, Mapping[str, Mapping[str, VibrationStat]]]] = field(default_factory=dict)
     sensitivity: Mapping[str, Mapping[str, Sensitivity]] = field(default_factory=dict)
     model: Mapping | None = None
-    thesis_replication: Mapping | None = None
     clocks: Mapping | None = None
     #: A static run's still part: its mode, the spans used and the still detector's evidence (chapters/still.py).
     still: Mapping | None = None
     #: Per chapter, the options it ran with and those the manifest set (``{"values": ..., "from_manifest": [...]}``).
     options: Mapping | None = None
+    #: The top-level keys a plug-in declares (:func:`imuchar_helpers.plugins.metrics_schemas`), as written.
+    plugin_metrics: Mapping[str, Any] = field(default_factory=dict)
     #: The top-level keys the document had (so :meth:`to_json` gives back an empty ``sensitivity`` it read).
     present: frozenset = field(default=frozenset(), repr=False, compare=False)
 
@@ -385,8 +389,9 @@ class RunMetrics:
     def from_json(cls, document: Any, *, where: str = "metrics.json", partial: bool = False) -> RunMetrics:
         """Validate ``document`` (see :func:`validate`) and type it."""
         validate(document, where=where, partial=partial)
-        plain = {k: v for k, v in document.items()
-                 if k not in ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")}
+        own = metrics_schemas()
+        typed = ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")
+        plain = {k: v for k, v in document.items() if k not in typed and k not in own}
         devices = {device: {sensor: {axis: AxisMetrics.from_json(sensor, entry) for axis, entry in axes.items()}
                             for sensor, axes in sensors.items()} for device, sensors in document.get("devices", {}).items()}
         vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis,
@@ -400,7 +405,8 @@ class RunMetrics:
         return cls(**plain, devices=devices, vibration=vibration, sensitivity=sensitivity,
                    allan=None if allan is None else AllanSettings.from_json(allan),
                    segments=tuple(Segment(**s) for s in document.get("segments", ())),
-                   input_warnings=tuple(document.get("input_warnings", ())), present=frozenset(document))
+                   input_warnings=tuple(document.get("input_warnings", ())), present=frozenset(document),
+                   plugin_metrics={k: v for k, v in document.items() if k in own})
 
     @classmethod
     def empty(cls) -> RunMetrics:
@@ -416,7 +422,8 @@ class RunMetrics:
 
     def to_json(self) -> dict:
         """The plain JSON document (what :meth:`from_json` read, for every key the schema describes)."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "present"}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("present", "plugin_metrics")}
+        out |= self.plugin_metrics
         out["devices"] = {device: {sensor: {axis: a.to_json() for axis, a in axes.items()} for sensor,
                                    axes in sensors.items()}
                           for device, sensors in self.devices.items()}

@@ -12,6 +12,8 @@ A plug-in module offers the names of :class:`Plugin`:
 * ``SYNTHETIC_NOTE``: the SYNTHETIC label of a chapter's banner for its runs;
 * ``FRONT_PAGE_INTRO``: the front page's opening sentence (HTML) when a run of the manifest turns it on;
 * ``DEVICE_COLORS``: its devices' colours in every figure (device id -> colour);
+* ``METRICS_SCHEMA``: the top-level metrics keys its parts write, each with its JSON Schema (added to the contract of
+  :mod:`imuchar_helpers.metrics`, so device-neutral code never names them);
 * ``front_page_section(runs, metrics_of)``: its section of the front page from its runs' metrics
   (:class:`FrontPageSection`), ``metrics_of(run)`` being the front page's reader of a run's checked metrics.
 """
@@ -54,6 +56,7 @@ class Plugin(Protocol):
     SYNTHETIC_NOTE: str
     FRONT_PAGE_INTRO: str
     DEVICE_COLORS: dict[str, str]
+    METRICS_SCHEMA: dict[str, dict]
 
     def chapter_note(self, chapter: str, key: str) -> str:
         """Chapter ``chapter``'s text ``key`` (Markdown), "" when it has none."""
@@ -101,6 +104,11 @@ def synthetic_note(run) -> str | None:
 def device_colors() -> dict[str, str]:
     """Every registered plug-in's device colours (device id -> colour), so a device has one colour in every figure."""
     return {device: color for name in REGISTRY for device, color in load(name).DEVICE_COLORS.items()}
+
+
+def metrics_schemas() -> dict[str, dict]:
+    """Every registered plug-in's top-level metrics keys, each with its JSON Schema (key -> schema)."""
+    return {key: schema for name in REGISTRY for key, schema in load(name).METRICS_SCHEMA.items()}
 
 
 def front_page_intro(runs: Sequence) -> str | None:

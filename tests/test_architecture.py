@@ -109,12 +109,7 @@ PLUGIN_WORDS = re.compile(r"epson|sbg|thesis", re.IGNORECASE)
 HOOK_NAME = re.compile(r'"thesis"|(?<![\w.])thesis(?=\s*(?::\s*bool\b|=))|(?<=\.)thesis\b|imuchar_helpers\.thesis\b'
                        r"|^REPLICA_PLUGIN := thesis$")
 #: Mentions that remain, each with the change that removes it. Emptied as they go.
-KNOWN_MENTIONS = {
-    # the plug-in's metrics key (chapter 5's thesis part writes it): named by the metrics contract until plug-ins
-    # declare their own metrics keys there
-    ("imuchar_helpers/metrics.py", "thesis_replication"),
-    ("imuchar_helpers/data/metrics.schema.json", "thesis_replication"),
-}
+KNOWN_MENTIONS: set[tuple[str, str]] = set()
 #: Notebooks that import the plug-in outside its guarded cells (none now; emptied as they go).
 KNOWN_NOTEBOOK_IMPORTS: set[str] = set()
 

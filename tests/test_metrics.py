@@ -29,6 +29,7 @@ from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
 from imuchar_helpers.pipeline.records import write_status
 from imuchar_helpers.pipeline.report import merge_metrics
+from imuchar_helpers.plugins import metrics_schemas
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import load_manifest
@@ -65,8 +66,14 @@ def written_run(tmp_path, simple_run):
 
 
 def test_every_top_level_key_of_the_schema_is_a_field_of_run_metrics():
-    fields = set(RunMetrics.__dataclass_fields__) - {"present"}
-    assert set(schema()["properties"]) == fields
+    """The plug-ins' keys (plugins.metrics_schemas) are in the schema too, and read into ``plugin_metrics``."""
+    fields = set(RunMetrics.__dataclass_fields__) - {"present", "plugin_metrics"}
+    plugin_keys = set(metrics_schemas())
+    assert plugin_keys and not plugin_keys & fields
+    assert set(schema()["properties"]) == fields | plugin_keys
+    document = {"format_version": FORMAT_VERSION, **{key: {"n": 1} for key in plugin_keys}}
+    metrics = RunMetrics.from_json(document, partial=True)
+    assert set(metrics.plugin_metrics) == plugin_keys and metrics.to_json() == document
 
 
 def test_the_projects_writers_and_merge_produce_valid_documents_that_round_trip(written_run):

@@ -20,4 +20,10 @@ from imuchar_helpers.thesis.notes import SYNTHETIC_NOTE
 from imuchar_helpers.thesis.notes import note as chapter_note
 from imuchar_helpers.thesis.published import DEVICE_COLORS
 
-__all__ = ["DEVICE_COLORS", "FRONT_PAGE_INTRO", "SYNTHETIC_NOTE", "chapter_note", "front_page_section"]
+__all__ = ["DEVICE_COLORS", "FRONT_PAGE_INTRO", "METRICS_SCHEMA", "SYNTHETIC_NOTE", "chapter_note",
+           "front_page_section"]
+
+#: The top-level metrics keys the plug-in's parts write (chapter 5's replication of its Simulink run), with their
+#: JSON Schema: :mod:`imuchar_helpers.metrics` adds them to the contract.
+METRICS_SCHEMA = {"thesis_replication": {"description": "chapter 5: the replication of the thesis's Simulink run",
+                                         "type": "object"}}
