@@ -62,11 +62,13 @@ class JsonRecord:
 
     @classmethod
     def from_json(cls, obj: Mapping):
+        """The record of a JSON object: its fields parsed, its other keys in ``extra``."""
         names = {f.name for f in fields(cls)} - {"extra", "keys"}
         values = {k: cls._parsers.get(k, frozen_json)(v) for k, v in obj.items() if k in names}
         return cls(**values, extra={k: v for k, v in obj.items() if k not in names}, keys=tuple(obj))
 
     def to_json(self) -> dict:
+        """The JSON object of the record: the keys it was read with, else its fields that are set."""
         names = self.keys or tuple(f.name for f in fields(self) if f.name not in ("extra", "keys")
                                    and getattr(self, f.name) is not None) + tuple(self.extra)
         return {k: self.extra[k] if k in self.extra else plain_json(getattr(self, k)) for k in names}
@@ -113,18 +115,22 @@ class GaussMarkovMetric(JsonRecord):
 
     @property
     def sigma_lower(self) -> float | None:
+        """The lower bound of σ, or None."""
         return self._bound(self.lower, "sigma")
 
     @property
     def sigma_upper(self) -> float | None:
+        """The upper bound of σ, or None."""
         return self._bound(self.upper, "sigma")
 
     @property
     def tau_c_lower_s(self) -> float | None:
+        """The lower bound of τc, s, or None."""
         return self._bound(self.lower, "tau_c_s")
 
     @property
     def tau_c_upper_s(self) -> float | None:
+        """The upper bound of τc, s, or None."""
         return self._bound(self.upper, "tau_c_s")
 
 

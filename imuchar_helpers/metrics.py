@@ -315,6 +315,7 @@ class AxisMetrics:
 
     @classmethod
     def from_json(cls, sensor: str, obj: Mapping) -> AxisMetrics:
+        """The metrics of one axis of ``sensor`` from its JSON object."""
         skip = {BIAS_KEYS[sensor], STD_KEYS[sensor], *_AXIS_FIELDS}
         model, resolution, bound = obj.get("noise_model"), obj.get("resolution"), obj.get("overbound")
         return cls(sensor=sensor, bias=obj.get(BIAS_KEYS[sensor]), std=obj.get(STD_KEYS[sensor]),
@@ -326,6 +327,7 @@ class AxisMetrics:
                    overbound=None if bound is None else OverboundMetric.from_json(bound))
 
     def to_json(self) -> dict:
+        """The JSON object of the axis metrics, unset entries left out."""
         out = {BIAS_KEYS[self.sensor]: self.bias, STD_KEYS[self.sensor]: self.std, "spikes": self.spikes,
                "disagreements": None if self.disagreements is None else list(self.disagreements)}
         for name in ("noise_model", "resolution", "overbound"):

@@ -161,6 +161,7 @@ class SensorNoise:
 
     @property
     def unit(self) -> str:
+        """The unit of the rates: rad/s for a gyro, m/s^2 for an accelerometer."""
         return "rad/s" if self.sensor == "gyro" else "m/s^2"
 
 

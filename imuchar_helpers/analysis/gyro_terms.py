@@ -81,6 +81,7 @@ class PublishedTerms:
 
     @property
     def active(self) -> bool:
+        """True when any term is switched on (quantization, a Gauss-Markov process or a rate ramp)."""
         return self.q > 0 or bool(self.gm) or self.ramp != 0
 
     def take(self, start: int, m: int) -> dict[str, np.ndarray]:

@@ -75,6 +75,7 @@ class Trust:
         return self.level == "misfit"
 
     def to_dict(self) -> dict:
+        """The limits as plain JSON types, with the band tolerance they were judged at."""
         return {
             "level": self.level,
             "band_misfit": plain(self.band_misfit),

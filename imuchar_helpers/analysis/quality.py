@@ -55,9 +55,11 @@ class SpikeReport:
 
     @property
     def count(self) -> int:
+        """The number of spikes."""
         return int(self.indices.size)
 
     def to_dict(self) -> dict:
+        """The report as plain JSON types, with the first ten spike indices."""
         return {"channel": self.channel, "count": self.count, "threshold": self.threshold,
                 "first_indices": [int(i) for i in self.indices[:10]]}
 
@@ -278,13 +280,16 @@ class OutlierReport:
 
     @property
     def count(self) -> int:
+        """The number of isolated spikes."""
         return int(self.indices.size)
 
     @property
     def left_in(self) -> int:
+        """The number of samples beyond the threshold that lie in longer excursions (left in)."""
         return int(self.beyond - self.indices.size)
 
     def to_dict(self) -> dict:
+        """The report as plain JSON types, with the first ten spike indices."""
         return {"channel": self.channel, "beyond": int(self.beyond), "isolated": self.count, "left_in": self.left_in,
                 "excursions": int(self.excursions), "threshold_sigma": float(self.threshold), "robust_sigma": float(self.scale),
                 "scale_method": self.scale_method, "first_indices": [int(i) for i in self.indices[:10]]}

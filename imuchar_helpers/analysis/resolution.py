@@ -26,6 +26,7 @@ class Resolution:
     warning: str | None = None
 
     def to_dict(self) -> dict:
+        """The resolution as plain JSON types."""
         return {
             "lsb": plain(self.lsb),
             "unit": self.unit,

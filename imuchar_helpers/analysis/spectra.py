@@ -302,6 +302,7 @@ class Peak:
     prominence_db: float
 
     def to_dict(self) -> dict:
+        """The peak as plain JSON types."""
         return {
             "freq_hz": float(self.freq_hz),
             "psd": float(self.psd),

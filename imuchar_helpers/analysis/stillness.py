@@ -114,6 +114,7 @@ class Stillness:
 
     @property
     def window_s(self) -> float:
+        """The length of one window, s (0 without windows)."""
         return float(self.window_duration_s[0]) if self.moving.size else 0.0
 
     @property
@@ -134,6 +135,7 @@ class Stillness:
 
     @property
     def longest_span_s(self) -> tuple[float, float] | None:
+        """The longest still span (start, end), s, or None without one."""
         return max(self.spans_s, key=lambda s: s[1] - s[0]) if self.spans_s else None
 
     def moving_spans_s(self) -> list[tuple[float, float]]:
@@ -141,6 +143,7 @@ class Stillness:
         return _runs(self.moving, self.window_start_s, self.window_end_s)
 
     def to_dict(self) -> dict:
+        """The stillness result as plain JSON types."""
         return {"moving_s": self.moving_s, "still_s": self.still_s, "duration_s": self.duration_s,
                 "still_spans_s": [[a, b] for a, b in self.spans_s],
                 "largest_rate_deg_s": self.largest_rate_deg_s,

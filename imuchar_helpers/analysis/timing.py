@@ -47,6 +47,7 @@ class TimingDiagnostics:
         return self.step_std_s / self.step_mean_s if self.step_mean_s > 0 else float("nan")
 
     def to_dict(self) -> dict:
+        """The diagnostics as plain JSON types."""
         return {k: (float(v) if isinstance(v, float) else int(v)) for k, v in asdict(self).items()}
 
 
@@ -171,6 +172,7 @@ class ClockComparison:
     step_std_other_s: float
 
     def to_dict(self) -> dict:
+        """The comparison as plain JSON types."""
         return {k: (v if isinstance(v, str) else float(v) if isinstance(v, float) else int(v)) for k,
                 v in asdict(self).items()}
 

@@ -120,6 +120,7 @@ def durable_files(folder: Path) -> dict:
 
 
 def fsync_folder(folder: Path) -> None:
+    """Flush ``folder``'s entries to disk (a rename inside it is then durable); nothing where it cannot be opened."""
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -143,6 +144,7 @@ def disk_error(exc: OSError, root: Path, needed: int | None = None) -> ImucharEr
 
 
 def touch_used(folder: Path) -> None:
+    """Mark a cache entry as used now (its marker file's mtime); nothing on a read-only cache."""
     try:
         (folder / USED).touch()
     except OSError:

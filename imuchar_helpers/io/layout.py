@@ -125,6 +125,7 @@ class Layout:
 
     @property
     def time_unit_to_s(self) -> float | None:
+        """The factor from the time column's unit to s, or None when the unit is not known."""
         return None if self.time_unit is None else TIME_UNITS_TO_S[self.time_unit]
 
 

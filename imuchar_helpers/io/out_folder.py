@@ -68,7 +68,7 @@ def check_out(out_root: str | Path | None) -> Path:
     if "\n" in text or "\0" in text:
         raise ImucharError(f"OUT {text!r} holds a line break or NUL; choose a plain folder name")
     path = Path(text)
-    resolved = _refuse_protected(text)
+    _refuse_protected(text)
     if path.exists() and not path.is_dir():
         raise ImucharError(f"OUT={text} is a file, not a folder; choose another OUT=")
     return path
@@ -114,6 +114,7 @@ def clean(out_root: str | Path | None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imuchar_helpers.io.out_folder clean``: remove OUT (``$IMUCHAR_OUT``); the exit status."""
     argv = sys.argv[1:] if argv is None else argv
     if argv != ["clean"]:
         print("usage: python -m imuchar_helpers.io.out_folder clean   (OUT from $IMUCHAR_OUT)", file=sys.stderr)

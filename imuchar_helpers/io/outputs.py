@@ -47,6 +47,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` as UTF-8, atomically."""
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -73,6 +74,7 @@ def jsonable(value: Any) -> Any:
 
 
 def canonical_json(value: Any) -> str:
+    """``value`` as canonical JSON: indented, keys sorted, no NaN, a final newline."""
     return json.dumps(jsonable(value), indent=2, sort_keys=True, allow_nan=False, ensure_ascii=False) + "\n"
 
 
@@ -124,6 +126,7 @@ class ChapterOutputs:
 
     @property
     def metrics_path(self) -> Path:
+        """The chapter's metrics file, ``<out_dir>/metrics/<chapter>.json``."""
         return self.out_dir / "metrics" / f"{self.chapter}.json"
 
     def metrics(self, entries: Mapping) -> None:

@@ -89,9 +89,11 @@ class TopicInfo:
 
     @property
     def is_imu(self) -> bool:
+        """True for an IMU message type."""
         return self.msgtype in IMU_TYPES
 
     def describe(self) -> str:
+        """One line for a listing: the topic, its message type, count and rate."""
         rate = f"{self.rate_hz:.4g} Hz" if np.isfinite(self.rate_hz) else "rate unknown"
         return f"{self.topic} ({self.msgtype}, {self.count} messages, {rate})"
 

@@ -64,6 +64,7 @@ class UlogTopic:
     fields: tuple[str, ...]
 
     def describe(self) -> str:
+        """One line for a listing: the message name, its instance, count and rate."""
         rate = f"{self.rate_hz:.4g} Hz" if np.isfinite(self.rate_hz) else "rate unknown"
         return f"{self.name} instance {self.instance} ({self.count} samples, {rate})"
 

@@ -63,6 +63,7 @@ def _stop_on_sigterm() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imuchar_helpers.pipeline COMMAND``: run one step of the report build; the exit status."""
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline", description=__doc__.splitlines()[0])
     parser.add_argument("command", choices=("report", "plan", "chapter", "merge", "fleet", "index", "summary", "pdf"))
     parser.add_argument("--runs", help="the run manifest (default: $IMUCHAR_RUNS, else data/runs.toml)")

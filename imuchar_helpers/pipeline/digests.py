@@ -34,6 +34,7 @@ class Digests:
         self.used: dict = {}
 
     def of(self, path: Path) -> str:
+        """The sha256 of ``path`` (a ROS 2 bag's folder: of its files), or why it cannot be read."""
         key = str(Path(path).absolute())
         try:
             st = os.stat(path)
@@ -58,6 +59,7 @@ class Digests:
         return digest
 
     def save(self) -> None:
+        """Write the digests used to the cache file, if they changed."""
         if self.used != self.cache:
             atomic_write_text(self.cache_path, canonical_json(self.used))
 

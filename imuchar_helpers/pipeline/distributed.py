@@ -346,6 +346,7 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imuchar_helpers.pipeline.distributed``: build the chapters on a Dask cluster; the exit status."""
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.distributed",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))

@@ -103,6 +103,7 @@ def _duration(seconds: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imuchar_helpers.pipeline.estimate``: each run's expected build time to stderr; the exit status."""
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.pipeline.estimate",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("data/runs.toml"))

@@ -238,5 +238,6 @@ def tidy(runs_path: Path, out_root: Path) -> None:
 
 
 def inconsistent_runs(out_root: Path) -> list[str]:
+    """The ids of the runs marked inconsistent in the build folder, sorted."""
     folder = build_dir(out_root) / "inconsistent"
     return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []

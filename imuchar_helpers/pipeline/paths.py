@@ -43,18 +43,22 @@ def display_path(path: Path) -> str:
 
 
 def build_dir(out_root: Path) -> Path:
+    """The build's own folder, ``OUT/.build``."""
     return Path(out_root) / BUILD_DIR
 
 
 def inputs_stamp(out_root: Path, run_id: str, chapter: str) -> Path:
+    """The stamp of the inputs of ``run_id``'s ``chapter`` (their digests)."""
     return build_dir(out_root) / "inputs" / run_id / f"{chapter}.sha256"
 
 
 def done_stamp(out_root: Path, run_id: str, chapter: str) -> Path:
+    """The stamp of a successful build of ``run_id``'s ``chapter``."""
     return build_dir(out_root) / "done" / run_id / f"{chapter}.ok"
 
 
 def log_path(out_root: Path, run_id: str, chapter: str) -> Path:
+    """The execution log of ``run_id``'s ``chapter``."""
     return build_dir(out_root) / "logs" / run_id / f"{chapter}.log"
 
 

@@ -22,6 +22,7 @@ STALE = "stale"
 
 
 def read_status(run_dir: Path, chapter: str) -> dict:
+    """The status record of ``chapter`` in ``run_dir`` (``{"status", "message"}``; "not built" without one)."""
     path = run_dir / "status" / f"{chapter}.json"
     try:
         status = json.loads(path.read_text())
@@ -31,10 +32,12 @@ def read_status(run_dir: Path, chapter: str) -> dict:
 
 
 def write_status(run_dir: Path, chapter: str, status: str, message: str = "") -> None:
+    """Write the status record of ``chapter`` in ``run_dir``, atomically."""
     atomic_write_text(run_dir / "status" / f"{chapter}.json", canonical_json({"status": status, "message": message}))
 
 
 def outputs_record(run_dir: Path, chapter: str) -> Path:
+    """The record of the files the last good build of ``chapter`` wrote."""
     return Path(run_dir) / "status" / f"{chapter}.outputs.json"
 
 

@@ -317,6 +317,7 @@ def write_companion(runs: list[Run], out_root: Path) -> Path:
 
 
 def chromium_binary() -> str | None:
+    """The path of the first Chromium or Chrome on PATH, or None."""
     return next((found for name in ("chromium", "chromium-browser", "google-chrome") if (found := shutil.which(name))),
                 None)
 

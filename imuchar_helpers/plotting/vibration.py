@@ -22,6 +22,7 @@ _DASHES = ["-", "--", ":", "-."]
 
 
 def require_items(mapping, name: str, where: str) -> None:
+    """Raise unless ``mapping`` is a non-empty mapping (``name`` and ``where`` name it in the message)."""
     if not isinstance(mapping, Mapping) or not mapping:
         raise ImucharError(f"{where}: {name} must be a non-empty mapping of label to data")
 

@@ -199,6 +199,7 @@ def vibration_plan(kind: str) -> list[TrueSegment]:
 
 
 def vibration_duration_s(kind: str) -> float:
+    """The length of the ``"sine"`` or ``"random"`` replica, s: three runs and the quiet stretches."""
     run_s, quiet = (SINE_RUN_S, SINE_QUIET_S) if kind == "sine" else (RANDOM_RUN_S, RANDOM_QUIET_S)
     return 3 * run_s + sum(quiet)
 
@@ -263,6 +264,7 @@ def generate_all(folder: Path, *, seed: int = 2015) -> dict[str, list[TrueSegmen
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imuchar_helpers.thesis.replica FOLDER``: write the replica's recordings; the exit status."""
     import argparse
 
     parser = argparse.ArgumentParser(description="Write the SYNTHETIC replica of the thesis testbed recordings.")

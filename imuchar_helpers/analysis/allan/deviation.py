@@ -26,15 +26,15 @@ def allan_deviation(
     engine: str = "auto",
     block_samples: int = BLOCK_SAMPLES,
 ) -> AllanResult:
-    """Allan deviation of rate data, with χ² confidence bounds.
+    r"""Allan deviation of rate data, with χ² confidence bounds.
 
     Overlapping estimator, NIST SP 1065 eq. (11), on the phase
     ``x_k = (1/fs)·Σ_{j<k} (r_j − r̄)`` (k = 0..N):
 
     .. math::
 
-        \\sigma^2(m\\tau_0) = \\frac{1}{2 (m\\tau_0)^2 (N+1-2m)}
-            \\sum_{i=0}^{N-2m} (x_{i+2m} - 2x_{i+m} + x_i)^2
+        \sigma^2(m\tau_0) = \frac{1}{2 (m\tau_0)^2 (N+1-2m)}
+            \sum_{i=0}^{N-2m} (x_{i+2m} - 2x_{i+m} + x_i)^2
 
     which equals ``allantools.oadev(rate, rate=fs, data_type="freq", taus=...)``.
     With ``overlapping=False`` the sum runs over i = 0, m, 2m, ... (eq. 7,

@@ -132,6 +132,7 @@ class Spectral:
         return s
 
     def correlation(self, psd: np.ndarray) -> np.ndarray:
+        """The correlation matrix of the Allan variance estimates across τ for the rate PSD ``psd``."""
         weight = psd**2 * self.df
         m = np.einsum("ik,jk->ij", self.g * weight[None, :], self.g)  # small: no BLAS threads
         m[np.diag_indices_from(m)] += self.g_diag_extra @ weight
@@ -165,6 +166,8 @@ def whitener(cov: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Covariance:
+    """The covariances of the Allan variance at one fit: Cholesky factors (linear, log), log bias, model, EDF."""
+
     chol: np.ndarray  # linear-scale Cholesky factor
     chol_log: np.ndarray  # log-scale Cholesky factor
     bias_log: np.ndarray  # E[ln σ̂² − ln σ²]

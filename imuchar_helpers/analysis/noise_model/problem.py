@@ -70,6 +70,8 @@ def thin_indices(tau: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Fit:
+    """One candidate's fit: its terms, their variance coefficients, its Gauss-Markov (s², τc) pairs and χ²."""
+
     terms: tuple
     coefficients: dict  # variance coefficients (Q², N², ...)
     gms: list  # [(variance s², τc)]
@@ -105,11 +107,14 @@ class Problem:
 
     @functools.cached_property
     def bias_table(self) -> np.ndarray:
-        """E[ln σ̂² − ln σ²] per α row and τ (built on the first covariance: a residuals-only problem never needs it).
+        """E[ln σ̂² − ln σ²] per α row and τ.
+
+        Built on the first covariance: a residuals-only problem never needs it.
         """
         return log_bias_table(self.m, self.n_phase, self.overlapping, self.edf_table)
 
     def parts(self, fit: Fit) -> dict[str, np.ndarray]:
+        """The Allan variance of each term of ``fit`` at every τ (Gauss-Markov processes as ``GM1``, ``GM2``, ...)."""
         parts = {name: fit.coefficients[name] * self.columns[name] for name in fit.terms}
         for k, (variance, tau_c) in enumerate(fit.gms):
             parts[f"GM{k + 1}"] = variance * gm_shape(self.tau, tau_c, self.tau0)
@@ -233,6 +238,7 @@ class Problem:
 
 
 def nnls(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
+    """Non-negative least squares of ``y`` on the columns of ``a`` (scaled to unit norm): the coefficients and χ²."""
     norms = np.linalg.norm(a, axis=0)
     norms[norms == 0] = 1.0
     c, residual = scipy.optimize.nnls(a / norms, y, maxiter=50 * a.shape[1])

@@ -37,6 +37,7 @@ class FitQuality:
     normalised_residuals: np.ndarray
 
     def to_dict(self) -> dict:
+        """The fit quality as plain JSON types (the normalised residuals left out)."""
         return {
             "chi2": plain(self.chi2),
             "dof": int(self.dof),
@@ -59,6 +60,7 @@ class CandidateFit:
     selected: bool = False
 
     def to_dict(self) -> dict:
+        """The candidate as plain JSON types."""
         return {
             "name": self.name,
             "terms": list(self.terms),
@@ -187,6 +189,7 @@ class Overbound:
 
 
 def term_units(rate_unit: str) -> dict[str, str]:
+    """The unit of each term's value (Q, N, B, K, R) for rates in ``rate_unit``."""
     for _, unit, _, raw in UNIT_SYSTEMS.values():
         if unit == rate_unit or (rate_unit == "m/s^2" and unit == "m/s²"):
             return dict(zip(TERM_NAMES, raw))

@@ -36,10 +36,12 @@ def penalty(terms: tuple, n_gm: int) -> float:
 
 
 def candidate_name(terms: tuple, n_gm: int) -> str:
+    """A candidate's name: its terms and Gauss-Markov processes joined by ``+`` (e.g. ``"N+B+K+GM1"``)."""
     return "+".join(list(terms) + [f"GM{k + 1}" for k in range(n_gm)])
 
 
 def parse_candidates(candidates, max_gauss_markov: int) -> list[tuple[tuple, int]]:
+    """The candidates as (terms, Gauss-Markov count) pairs: the default set for None, else ``candidates`` parsed."""
     if candidates is None:
         extras = ("Q", "B", "K", "R")
         out = []

@@ -45,6 +45,7 @@ class Segment:
         return Segment(self.start_s + offset_s, self.end_s + offset_s, self.label, self.kind)
 
     def to_dict(self) -> dict:
+        """The segment as plain JSON types, with its duration."""
         return {
             "label": self.label,
             "kind": self.kind,
@@ -104,6 +105,7 @@ class SegmentationResult:
         return tuple(sorted(self.excitation + self.quiescent, key=lambda s: s.start_s))
 
     def to_dict(self) -> dict:
+        """The segmentation as plain JSON types."""
         return {
             "excitation": [s.to_dict() for s in self.excitation],
             "quiescent": [s.to_dict() for s in self.quiescent],

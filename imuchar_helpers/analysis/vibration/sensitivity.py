@@ -49,6 +49,7 @@ class LineFit:
     verdict: str
 
     def to_dict(self) -> dict:
+        """The fit as plain JSON types."""
         return {
             "slope": self.slope,
             "slope_se": self.slope_se,
@@ -141,6 +142,7 @@ class SensitivityResult:
         return self.bias.verdict
 
     def to_dict(self) -> dict:
+        """The sensitivity as plain JSON types: the bias and noise slopes with their fits."""
         return {
             "levels_grms": [float(v) for v in self.levels_grms],
             "bias_slope_deg_s_per_grms": self.bias.slope,

@@ -34,10 +34,12 @@ class GrowingNpy:
         self.count = 0
 
     def append(self, values: np.ndarray) -> None:
+        """Append ``values`` to the file as little-endian float64."""
         self.handle.write(np.ascontiguousarray(values, dtype="<f8").tobytes())
         self.count += values.size
 
     def close(self) -> None:
+        """Write the header for the values appended and close the file."""
         self.handle.seek(0)
         self.handle.write(npy_header({"descr": "<f8", "fortran_order": False, "shape": (self.count,)}))
         self.handle.close()

@@ -53,9 +53,11 @@ class Head(io.RawIOBase):
         self.left = limit
 
     def readable(self) -> bool:
+        """True: the stream can be read."""
         return True
 
     def readinto(self, buffer) -> int:
+        """Read into ``buffer`` up to the bytes left of the limit; the number of bytes read (0 at the end)."""
         if self.left <= 0:
             return 0
         data = self.handle.read(min(len(buffer), self.left))
@@ -64,6 +66,7 @@ class Head(io.RawIOBase):
         return len(data)
 
     def close(self) -> None:
+        """Close the file and the stream."""
         self.handle.close()
         super().close()
 

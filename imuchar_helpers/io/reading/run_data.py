@@ -54,9 +54,11 @@ class RunData:
 
     @property
     def devices(self) -> tuple[str, ...]:
+        """The run's devices, in column order."""
         return tuple(dict.fromkeys(self.channels.columns.get_level_values(0)))
 
     def sensors(self, device: str) -> tuple[str, ...]:
+        """The sensors of ``device`` that the run carries, in column order."""
         return tuple(dict.fromkeys(self.channels[device].columns.get_level_values(0)))
 
     def axes(self, device: str, sensor: str) -> tuple[str, ...]:
@@ -75,6 +77,7 @@ class RunData:
 
     @staticmethod
     def unit(sensor: str) -> str:
+        """The SI unit of ``sensor``'s channels."""
         return SI_UNITS[sensor]
 
     def __len__(self) -> int:
