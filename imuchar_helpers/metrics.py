@@ -147,7 +147,8 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
 
     Examples
     --------
-    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1}}}}}, partial=True)
+    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1}}}}},
+    ...          partial=True)
     >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"w": {}}}}},
     ...          partial=True)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
@@ -200,7 +201,8 @@ def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"), parse_constant=no_nan)
     except OSError as exc:
-        raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the report folder's permissions") from None
+        raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the report folder's "
+                           "permissions") from None
     except ValueError as exc:  # also UnicodeDecodeError and json.JSONDecodeError
         raise ImucharError(f"{path}: not valid JSON ({exc}); {fix}") from None
 
@@ -270,7 +272,7 @@ class NoiseModelMetric(JsonRecord):
 
     @property
     def distrusted(self) -> bool:
-        """True where no candidate follows the curve: read the published terms as the slope method's, give no verdict."""
+        """True where no candidate follows the curve: read the published terms as the slope method's, no verdict."""
         return self.trust_level == "misfit"
 
 
@@ -390,7 +392,8 @@ class RunMetrics:
         plain = {k: v for k, v in document.items()
                  if k not in ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")}
         devices = {device: {sensor: {axis: AxisMetrics.from_json(sensor, entry) for axis, entry in axes.items()}
-                            for sensor, axes in sensors.items()} for device, sensors in document.get("devices", {}).items()}
+                            for sensor, axes in sensors.items()}
+                   for device, sensors in document.get("devices", {}).items()}
         vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis,
                                                stat in axes.items()}
                                       for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
@@ -411,7 +414,9 @@ class RunMetrics:
 
     @classmethod
     def excerpt(cls, document: Mapping, *, where: str = "metrics") -> RunMetrics:
-        """Type a dict this process built (e.g. one device's terms): validated like a chapter's file, no version needed."""
+        """Type a dict this process built (e.g. one device's terms):
+        validated like a chapter's file, no version needed.
+        """
         if isinstance(document, Mapping) and "format_version" not in document:
             document = {"format_version": FORMAT_VERSION, **document}
         return cls.from_json(document, where=where, partial=True)
@@ -424,7 +429,8 @@ class RunMetrics:
                           for device, sensors in self.devices.items()}
         out["segments"] = [_record_json(s) for s in self.segments]
         out["vibration"] = {level: {device: {sensor: {axis: _record_json(s) for axis, s in axes.items()}
-                                             for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
+                                             for sensor, axes in sensors.items()}
+                                    for device, sensors in by_device.items()}
                             for level, by_device in self.vibration.items()}
         out["sensitivity"] = {device: {axis: _record_json(s) for axis, s in axes.items()} for device,
                               axes in self.sensitivity.items()}

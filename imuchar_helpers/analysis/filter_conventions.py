@@ -253,7 +253,8 @@ def gauss_markov_form(noise: SensorNoise, *, tau_c_s: float | None = None) -> Ga
         return None
     tau_c = natural if tau_c_s is None else float(tau_c_s)
     if tau_c_s is not None and abs(tau_c / natural - 1) > 1e-9:
-        rule += f"; tau_c imposed ({tau_c:.4g} s instead of {natural:.4g} s): sigma matches the rule at tau = {tau_ref:.3g} s only"
+        rule += (f"; tau_c imposed ({tau_c:.4g} s instead of {natural:.4g} s): sigma matches the rule at "
+                 f"tau = {tau_ref:.3g} s only")
     sigma = math.sqrt(target / float(gauss_markov_avar(tau_ref, 1.0, tau_c)))
     return GaussMarkovForm(sigma, tau_c, rule, term)
 
@@ -357,7 +358,8 @@ def _okvis(gyro, accel, f, g_max=None, a_max=None):
 
 
 def _gtsam(gyro, accel, f):
-    conv = "continuous-time covariance (diagonal, per axis); GTSAM divides by dt for the measurement, multiplies by dt for the bias"
+    conv = ("continuous-time covariance (diagonal, per axis); GTSAM divides by dt for the measurement, multiplies by "
+            "dt for the bias")
     return [
         _pair("gtsam", "gyroscopeCovariance", gyro, lambda n: n.white**2, "(rad/s)^2/Hz", conv, "N^2", None, "white"),
         _pair("gtsam", "accelerometerCovariance", accel, lambda n: n.white**2, "(m/s^2)^2/Hz", conv, "N^2", None,
@@ -369,8 +371,10 @@ def _gtsam(gyro, accel, f):
 
 
 def _autopilot(program, names, gyro, accel, f):
-    white = f"standard deviation of the rate over one filter step at {f:.6g} Hz (variance (dt*value)^2 on the angle/velocity)"
-    walk = f"bias-rate standard deviation per filter step at {f:.6g} Hz (the bias variance grows by (dt*value)^2 per step)"
+    white = (f"standard deviation of the rate over one filter step at {f:.6g} Hz (variance (dt*value)^2 on the "
+             "angle/velocity)")
+    walk = (f"bias-rate standard deviation per filter step at {f:.6g} Hz (the bias variance grows by (dt*value)^2 "
+            "per step)")
     g_n, a_n, g_b, a_b = names
     return [
         _pair(program, g_n, gyro, lambda n: n.white * math.sqrt(f), "rad/s", white, "N*sqrt(f)", f, "white"),

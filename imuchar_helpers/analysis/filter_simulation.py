@@ -1,4 +1,5 @@
-"""The round trip that proves each export's convention: simulate samples the way the program reads its fields, measure them back.
+"""The round trip that proves each export's convention: simulate samples the way the program reads its fields,
+measure them back.
 
 For each program of :mod:`imuchar_helpers.analysis.filter_conventions`,
 :func:`simulate_fields` draws the rate samples that program's process model
@@ -52,7 +53,8 @@ def _walk_path(step_std: float, n: int, rng) -> np.ndarray:
 
 def simulate_noise(n: int, rate_hz: float, rng, *, white_std: float, walk_step_std: float = 0.0, gm_sigma: float = 0.0,
                    gm_tau_s: float = 0.0, gm_exact: bool = True, midpoint: bool = False) -> np.ndarray:
-    """``n`` rate samples at ``rate_hz``: white (per-sample std), a random-walk bias (per-step std) and a Gauss-Markov bias.
+    """``n`` rate samples at ``rate_hz``: white (per-sample std), a random-walk bias (per-step std)
+    and a Gauss-Markov bias.
 
     ``midpoint=True`` makes each sample the mean of two independent draws of std
     ``white_std`` (VINS's midpoint step). ``gm_exact`` chooses the exact AR(1)

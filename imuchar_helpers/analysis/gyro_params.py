@@ -35,7 +35,8 @@ def _vec3(value, name: str, *, nonnegative: bool = False) -> tuple[float, float,
     if not np.all(np.isfinite(arr)):
         raise ImucharError(f"GyroParams.{name} must be finite, got {arr.tolist()}; use 0 to switch a term off")
     if nonnegative and np.any(arr < 0):
-        raise ImucharError(f"GyroParams.{name} must be zero or positive, got {arr.tolist()}; use 0 to switch a term off")
+        raise ImucharError(f"GyroParams.{name} must be zero or positive, got {arr.tolist()}; "
+                           "use 0 to switch a term off")
     return tuple(float(v) for v in arr)
 
 
@@ -214,7 +215,8 @@ class GyroParams:
         k = float(self.rrw_deg_s_rt_s[axis])
         r = float(self.rate_ramp_deg_s2[axis])
         white = n**2 + self.resolution_deg_s**2 / (12.0 * float(fs))
-        avar = 3.0 * q**2 / tau**2 + white / tau + (2.0 * math.log(2.0) / math.pi) * b**2 + k**2 * tau / 3.0 + r**2 * tau**2 / 2.0
+        avar = (3.0 * q**2 / tau**2 + white / tau + (2.0 * math.log(2.0) / math.pi) * b**2 + k**2 * tau / 3.0
+                + r**2 * tau**2 / 2.0)
         for sigma, tau_c in self.gauss_markov[axis]:
             avar = avar + gauss_markov_avar(tau, sigma, tau_c)
         return avar

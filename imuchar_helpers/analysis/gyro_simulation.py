@@ -84,7 +84,9 @@ def _output_stage(params, analog: np.ndarray) -> np.ndarray:
 
 
 def _scratch_array(shape, scratch_dir) -> np.ndarray:
-    """A float64 array of ``shape`` in a memory-mapped ``.npy`` scratch file, unlinked at once (Linux keeps the mapping)."""
+    """A float64 array of ``shape`` memory-mapped on a scratch ``.npy`` file, unlinked at once (Linux keeps the
+    mapping).
+    """
     handle, path = tempfile.mkstemp(prefix="imuchar-sim-", suffix=".npy", dir=scratch_dir)
     os.close(handle)
     try:

@@ -207,7 +207,8 @@ def _kasdin_filter(length: int, alpha: float = 1.0) -> np.ndarray:
 
 
 def _upsample(coarse: np.ndarray, before: float) -> np.ndarray:
-    """Linear interpolation onto a grid :data:`FLICKER_LEVEL_RATIO` times finer whose every ratio-th point is a coarse one.
+    """Linear interpolation onto a grid :data:`FLICKER_LEVEL_RATIO` times finer,
+    whose every ratio-th point is a coarse one.
 
     Fine point ``s`` of coarse step ``i`` (s = 0..ratio−1) lies ``(s+1)/ratio`` of the way from coarse point
     ``i − 1`` (``before`` for the first) to coarse point ``i``.
@@ -387,7 +388,9 @@ class FlickerStream:
 
 def flicker_noise_streamed(n: int, fs: float, bias_instability: float, *, rng: np.random.Generator,
                            block: int = FLICKER_BLOCK) -> np.ndarray:
-    """:func:`flicker_noise` through :class:`FlickerStream` (record mean removed), as one array, for tests and comparisons."""
+    """:func:`flicker_noise` through :class:`FlickerStream` (record mean removed), as one array,
+    for tests and comparisons.
+    """
     if n <= 0:
         return np.zeros(0)
     samples = FlickerStream(fs, bias_instability, n, rng=rng, block=block).take(n)

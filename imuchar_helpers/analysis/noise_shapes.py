@@ -1,4 +1,5 @@
-"""Closed forms of the noise model: the Gauss-Markov Allan variance (continuous and sampled AR(1)) and the Whittle bound.
+"""Closed forms of the noise model: the Gauss-Markov Allan variance (continuous and sampled AR(1))
+and the Whittle bound.
 
 Beneath :mod:`~imuchar_helpers.analysis.noise_model`, which exports :func:`gauss_markov_avar` and
 :func:`precision_limit`; ``docs/methods/noise-model.md`` says how they are used.

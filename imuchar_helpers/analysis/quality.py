@@ -291,8 +291,9 @@ class OutlierReport:
     def to_dict(self) -> dict:
         """The report as plain JSON types, with the first ten spike indices."""
         return {"channel": self.channel, "beyond": int(self.beyond), "isolated": self.count, "left_in": self.left_in,
-                "excursions": int(self.excursions), "threshold_sigma": float(self.threshold), "robust_sigma": float(self.scale),
-                "scale_method": self.scale_method, "first_indices": [int(i) for i in self.indices[:10]]}
+                "excursions": int(self.excursions), "threshold_sigma": float(self.threshold),
+                "robust_sigma": float(self.scale), "scale_method": self.scale_method,
+                "first_indices": [int(i) for i in self.indices[:10]]}
 
 
 def _running_centre(x: np.ndarray, block: int):

@@ -39,7 +39,8 @@ def bias_std_table(channels: pd.DataFrame) -> pd.DataFrame:
     # Two-pass (mean, then deviations) keeps full precision on channels with a large offset, like accel z ≈ 9.8 m/s²;
     # each pass reads the channel in blocks, so a memory-mapped record is never copied whole.
     with progress.step("bias and standard deviation", samples=channels.size):
-        moments = np.array([block_mean_std(channels.iloc[:, j].to_numpy(dtype=float)) for j in range(channels.shape[1])])
+        moments = np.array([block_mean_std(channels.iloc[:, j].to_numpy(dtype=float))
+                            for j in range(channels.shape[1])])
     mean, std = moments[:, 0], moments[:, 1]
     table = pd.DataFrame({"bias": mean, "std": std, "n": channels.shape[0]}, index=channels.columns)
     table["unit"] = [SI_UNITS[sensor] for sensor in channels.columns.get_level_values("sensor")]

@@ -164,7 +164,9 @@ def discard(folder: Path) -> None:
 
 
 def process_alive(pid: int) -> bool:
-    """True while process ``pid`` runs (a zombie counts as gone): the one check behind every stale-lock and leftover test."""
+    """True while process ``pid`` runs (a zombie counts as gone):
+    the one check behind every stale-lock and leftover test.
+    """
     try:
         with open(f"/proc/{pid}/stat") as handle:
             return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")

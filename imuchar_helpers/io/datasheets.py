@@ -128,7 +128,8 @@ _OTHER_KEYS = {
 # table -> {key: required?}; the one-of-each requirement of [gyro] is checked separately.
 SCHEMA: dict[str, dict[str, bool]] = {
     "device": {"name": True, "model": True, "source": True},
-    **{sensor: {key: False for group in CONVENTIONS[sensor].values() for key in group} | {k: False for k in _OTHER_KEYS[sensor]}
+    **{sensor: {key: False for group in CONVENTIONS[sensor].values() for key in group}
+               | {k: False for k in _OTHER_KEYS[sensor]}
        for sensor in ("gyro", "accel")},
     "assumptions": {},  # free keys, each must name a value present in the file
 }
@@ -301,7 +302,8 @@ def load_datasheet(path) -> Datasheet:
     check_keys(doc, SCHEMA, source=path, where="the datasheet's top level")
     for table in _REQUIRED_TABLES:
         if table not in doc:
-            raise ImucharError(f"{path}: missing table [{table}]; add it (see data/datasheets/README.md for the schema)")
+            raise ImucharError(f"{path}: missing table [{table}]; add it "
+                               "(see data/datasheets/README.md for the schema)")
 
     values: dict[str, object] = {}
     for table, keys in SCHEMA.items():

@@ -260,7 +260,8 @@ def _layout_table(meta: dict, *, source: Path) -> tuple[bool, float | None, str,
         if key in meta and not isinstance(meta[key], str):
             raise ImucharError(f"{path}: '{key}' in [layout] must be a string in quotes, not {meta[key]!r}")
     rate = meta.get("sample_rate_hz")
-    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0):
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate)
+                             or rate <= 0):
         raise ImucharError(f"{path}: 'sample_rate_hz' in [layout] must be a positive finite number of Hz, not {rate!r}")
     delimiter = _delimiter(meta, source=path)
     comment = meta.get("comment")

@@ -114,7 +114,8 @@ def _read_lines(path: Path) -> list[str]:
     lines = text.splitlines()
     if raw and not raw.endswith((b"\n", b"\r")) and lines:
         warnings.warn(f"{path.name} line {len(lines)}: the file ends mid-line (no line end: cut off while it was "
-                      "written or copied); that last line is dropped, copy the file again if you can", ImucharWarning, stacklevel=3)
+                      "written or copied); that last line is dropped, copy the file again if you can", ImucharWarning,
+                      stacklevel=3)
         lines = lines[:-1]
     return lines
 

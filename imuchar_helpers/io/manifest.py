@@ -60,7 +60,8 @@ def notebook_of(chapter: str) -> str:
 
 _RUN_KEYS = (
     "id", "title", "csv", "layout", "kind", "devices", "synthetic", "thesis", "datasheets",
-    "levels", "levels_grms", "vibration_axis", "segments", "notes", "chapters", "lot", "still", "stillness", *OPTION_TABLES,
+    "levels", "levels_grms", "vibration_axis", "segments", "notes", "chapters", "lot", "still", "stillness",
+    *OPTION_TABLES,
 )
 #: Keys that only some kinds of run use: on another kind they are an error naming them, never dropped.
 KIND_KEYS = {
@@ -173,7 +174,8 @@ def _segments(entry: dict, *, source: Path, where: str) -> tuple[dict[str, Any],
 
 def _still(entry: dict, *, source: Path, where: str) -> str | tuple[tuple[float, float], ...]:
     value = entry.get("still", "all")
-    example = 'still = "auto", still = "all" or still = [[7.0, 68.0]] (start and end, s from the record\'s first sample)'
+    example = ('still = "auto", still = "all" or still = [[7.0, 68.0]] (start and end, s from the record\'s '
+               "first sample)")
     if isinstance(value, str):
         if value not in STILL_MODES:
             raise ImucharError(f"{source}: 'still' in {where} is {value!r}; use {example}")
@@ -207,7 +209,9 @@ def _finite(value) -> bool:
 
 
 def lot_slug(name: str) -> str:
-    """A file-safe folder name for a lot (``"BMI088 batch 3"`` → ``"bmi088-batch-3"``): ASCII letters, digits and dashes."""
+    """A file-safe folder name for a lot (``"BMI088 batch 3"`` → ``"bmi088-batch-3"``):
+    ASCII letters, digits and dashes.
+    """
     ascii_name = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
     slug = re.sub(r"[^a-z0-9]+", "-", ascii_name.lower()).strip("-")[:60].strip("-")
     return slug or "lot"
@@ -264,7 +268,8 @@ def load_manifest(path: str | Path) -> list[Run]:
         run = _run(entry, number, path)
         if run.id.lower() in seen:
             other = seen[run.id.lower()]
-            same = "" if runs[other - 1].id == run.id else f" (as '{runs[other - 1].id}': ids that differ only in case share a folder on some disks)"
+            same = ("" if runs[other - 1].id == run.id else
+                    f" (as '{runs[other - 1].id}': ids that differ only in case share a folder on some disks)")
             raise ImucharError(f"{path}: run id '{run.id}' is used by runs {other} and {number}{same}; give each run "
                                "its own id")
         seen[run.id.lower()] = number

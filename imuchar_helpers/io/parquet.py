@@ -37,8 +37,8 @@ def _name(column: Column, names: list[str], *, path: Path, layout: Layout, what:
                                f"has {len(names)} columns; fix the layout's column numbers")
         return names[column - 1]
     if column not in names:
-        hint = suggest(column, names, cutoff=0.6, otherwise="the table has "
-                                                            f"{', '.join(names[:12])}{' ...' if len(names) > 12 else ''}")
+        hint = suggest(column, names, cutoff=0.6,
+                       otherwise=f"the table has {', '.join(names[:12])}{' ...' if len(names) > 12 else ''}")
         raise ImucharError(f"{path}: column '{column}' ({what}) is not in the table; {hint}; fix the layout "
                            f"{layout.path.name}")
     return column
@@ -83,7 +83,8 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     try:
         table = handle.read(columns=sorted(set(mapped.values()) | ({time_name} if time_name else set())))
     except (pa.ArrowException, OSError) as exc:
-        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); the file is damaged: copy it again") from None
+        raise ImucharError(f"{path}: cannot be read as Parquet ({quoted(exc, 120)}); the file is damaged: "
+                           "copy it again") from None
     n = table.num_rows
     if n == 0:
         raise ImucharError(f"{path}: the table has no rows; record data or point the manifest at the right file")
@@ -104,5 +105,6 @@ def read_parquet(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
         time_s = np.arange(n) / layout.sample_rate_hz
         time_source = "sample_rate_hz (no time column)"
     return assemble(path, layout, time_s, columns, names={k: f"column '{v}'" for k, v in mapped.items()},
-                    time_source=time_source, step_name="mean time step", order_by_time=False, stamped=time_name is not None,
-                    unit=unit, unit_fixed=unit_fixed, time_name=None if time_name is None else f"column '{time_name}'")
+                    time_source=time_source, step_name="mean time step", order_by_time=False,
+                    stamped=time_name is not None, unit=unit, unit_fixed=unit_fixed,
+                    time_name=None if time_name is None else f"column '{time_name}'")

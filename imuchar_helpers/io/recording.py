@@ -98,10 +98,12 @@ def read_lvm_run(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
                                f"the layout {layout.path.name}")
         columns[(device, sensor, axis)] = record.data[name].to_numpy(dtype=float) * to_si
         names[(device, sensor, axis)] = f"channel '{name}'"
-    stamp_rate = 1.0 / record.time_column_step_s if layout.sample_rate_hz is not None and record.time_column_step_s else None
+    stamp_rate = (1.0 / record.time_column_step_s if layout.sample_rate_hz is not None and record.time_column_step_s
+                  else None)
     run = assemble(path, layout, record.time_s, columns, names=names, time_source=f"LVM {record.fs_source}",
                    step_name=f"LVM {record.fs_source}", repairs=repairs, order_by_time=False, stamp_rate_hz=stamp_rate,
-                   unit_fixed="an LVM file's time is in s: check the file's time column, or set [layout] sample_rate_hz")
+                   unit_fixed="an LVM file's time is in s: check the file's time column, or set [layout] "
+                              "sample_rate_hz")
     if layout.sample_rate_hz is None:  # the LVM reader's rate (mean or median step, or header Δt), not a recomputation
         run = dataclasses.replace(run, sample_rate_hz=float(record.fs_hz))
     return run

@@ -130,7 +130,7 @@ def bag_location(path: str | Path) -> Path:
 
 
 def _regular_inside(folder: Path) -> None:
-    """Every file of a ROS 2 bag's folder (metadata.yaml and the storage files) regular: a FIFO inside is never opened."""
+    """Every file of a ROS 2 bag's folder (metadata.yaml, the storage files) regular: a FIFO inside is never opened."""
     for entry in sorted(folder.iterdir()):
         if entry.name == "metadata.yaml" or entry.suffix in (".db3", ".mcap", ".zstd", ".db3-shm", ".db3-wal"):
             regular_file(entry, f"a file of the ROS 2 bag {folder.name}")

@@ -153,8 +153,8 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
     time_field = layout.time_column or "timestamp"
     for column in [time_field] + [column for *_, column, _ in wanted]:
         if column not in fields:
-            hint = suggest(column, list(fields), otherwise="its fields are "
-                                                           f"{', '.join(list(fields)[:16])}{' ...' if len(fields) > 16 else ''}")
+            hint = suggest(column, list(fields), otherwise=f"its fields are {', '.join(list(fields)[:16])}"
+                                                           f"{' ...' if len(fields) > 16 else ''}")
             what = "[time] column" if column == time_field else "column"
             raise ImucharError(f"{path}: {what} {column!r} ({where}) is not a field of {topic}; {hint}")
     time_s = np.asarray(fields[time_field], dtype=np.float64) * layout.time_unit_to_s
@@ -169,7 +169,8 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
         repairs.append(f"{path}: the log is cut short (its last message is incomplete: an interrupted copy or a power "
                        "cut); the samples before it are used: copy the log again from the logger's card if you can")
     start, stop = time_s.min() / layout.time_unit_to_s, time_s.max() / layout.time_unit_to_s
-    dropouts = [d.duration for d in log.dropouts if d.duration > 0 and start <= d.timestamp <= stop] if time_field == "timestamp" else []
+    dropouts = ([d.duration for d in log.dropouts if d.duration > 0 and start <= d.timestamp <= stop]
+                if time_field == "timestamp" else [])
     if dropouts:
         repairs.append(f"{path}: the logger recorded {len(dropouts)} dropout(s) while {topic} was logged, "
                        f"{sum(dropouts)} ms in all (largest {max(dropouts)} ms); their samples are missing and show as "

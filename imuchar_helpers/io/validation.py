@@ -73,7 +73,8 @@ def quoted(text: object, limit: int = QUOTE_LIMIT) -> str:
     text = str(text)
     cut = len(text) > limit
     text = text[:limit]
-    escaped = "".join(c if c.isprintable() and c not in "'\\" else (f"\\{c}" if c in "'\\" else repr(c)[1:-1]) for c in text)
+    escaped = "".join(c if c.isprintable() and c not in "'\\" else (f"\\{c}" if c in "'\\" else repr(c)[1:-1])
+                      for c in text)
     return f"'{escaped}'" + (" ..." if cut else "")
 
 
@@ -113,7 +114,8 @@ def value_fault(values: np.ndarray, sensor: str) -> int | None:
 
 
 def limit_message(sensor: str, value_si: float, raw: str | None = None) -> str:
-    """``"700 rad/s is 4.01e+04 deg/s, beyond any gyro (limit 30000 deg/s); ..."`` with the fix for a unit or a corrupt file.
+    """``"700 rad/s is 4.01e+04 deg/s, beyond any gyro (limit 30000 deg/s); ..."``
+    with the fix for a unit or a corrupt file.
 
     ``raw`` is the value as written with its unit; without it the value is given in deg/s or m/s² only.
     """
@@ -282,7 +284,8 @@ def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n
     def said(kind: str) -> str:
         count, lost, largest, first, size = found[kind]
         return (f"{source} {locate(first)}: the {what} jumps by {size:.6g} s ({size / step:.3g} steps of {step:.3g} s)"
-                + (f", {count} {kind}s in all (largest {largest:.6g} s, {lost:.6g} s without samples)" if count > 1 else ""))
+                + (f", {count} {kind}s in all (largest {largest:.6g} s, {lost:.6g} s without samples)"
+                   if count > 1 else ""))
 
     if found["gap"][0] and off > RATE_ERROR and layout.sample_rate_hz is None:
         raise ImucharError(f"{said('gap')}: the rate over the span would be {span_rate:.4g} Hz against "
@@ -295,7 +298,9 @@ def _jumps(source: Path, layout, time_s: np.ndarray, step: float, span: float, n
 
 
 def _rate_change(source: Path, time_s: np.ndarray, step: float, n: int, *, locate: Locate) -> None:
-    """A record whose parts run at different rates (the mean step of each of :data:`RATE_PARTS` parts, jumps left out)."""
+    """A record whose parts run at different rates
+    (the mean step of each of :data:`RATE_PARTS` parts, jumps left out).
+    """
     if n < 20 * RATE_PARTS:
         return
     edges = np.linspace(0, n - 1, RATE_PARTS + 1).astype(int)
@@ -318,7 +323,9 @@ def _rate_change(source: Path, time_s: np.ndarray, step: float, n: int, *, locat
 
 
 def _override(layout, rate_hz: float, derived: float, source: Path, what: str) -> list[str]:
-    """The layout's sample_rate_hz against the stamps' rate: a warning above :data:`RATE_WARNING`, an error above :data:`RATE_ERROR`."""
+    """The layout's sample_rate_hz against the stamps' rate:
+    a warning above :data:`RATE_WARNING`, an error above :data:`RATE_ERROR`.
+    """
     off = abs(rate_hz - derived) / derived
     if off > RATE_ERROR:
         raise ImucharError(f"{layout.path}: sample_rate_hz = {rate_hz:g} in [layout] but the {what} of "
@@ -332,7 +339,8 @@ def _override(layout, rate_hz: float, derived: float, source: Path, what: str) -
 
 
 def guess_time_unit(step: float, n_rows: float | None = None) -> str | None:
-    """The time unit a median step ``step`` (in the column's own numbers) most likely has, by the same rules as :func:`check_time`.
+    """The time unit a median step ``step`` (in the column's own numbers) most likely has,
+    by the same rules as :func:`check_time`.
 
     A unit must give a rate within :data:`PLAUSIBLE_RATE_HZ` and, when the number of rows is known, a span of
     at least 10 s and at most :data:`MAX_RECORD_S`; of those, the one nearest 100 Hz. None when no unit fits.
@@ -389,7 +397,8 @@ def regular_file(path: str | Path, what: str | None = "a recording", *, folder_o
 
 
 def table_rows(path: Path, fmt: str, seen: int) -> float | None:
-    """About how many rows a table (``fmt`` "csv", "parquet" or "lvm") has, for :func:`guess_time_unit`'s span; None when it cannot be told cheaply.
+    """About how many rows a table (``fmt`` "csv", "parquet" or "lvm") has, for :func:`guess_time_unit`'s span;
+    None when it cannot be told cheaply.
 
     ``seen`` is how many rows were read (all of them for an LVM file or a small CSV).
     """
@@ -402,7 +411,8 @@ def table_rows(path: Path, fmt: str, seen: int) -> float | None:
             with open(path, "rb") as handle:
                 head = handle.read(1 << 20)
             lines = head.count(b"\n")
-            return float(max(lines, seen)) if len(head) < (1 << 20) else path.stat().st_size * lines / len(head) if lines else None
+            return (float(max(lines, seen)) if len(head) < (1 << 20)
+                    else path.stat().st_size * lines / len(head) if lines else None)
     except Exception:  # noqa: BLE001 - only an estimate: without it the span rule is left out
         return None
     return float(seen) if fmt == "lvm" else None

@@ -1,1 +1,1 @@
-"""The report build: the make plan, chapter execution (papermill, nbconvert), metrics merge, the front page and the PDF."""
+"""The report build: the make plan, chapter execution (papermill, nbconvert), metrics merge, front page and PDF."""

@@ -64,7 +64,9 @@ def checked_metrics(out_root: Path, run: Run) -> tuple[RunMetrics, str | None]:
 
 
 def load_metrics(out_root: Path, run: Run) -> RunMetrics:
-    """The run's metrics.json, checked; empty (nothing measured) when not built yet or not shown (:func:`checked_metrics`)."""
+    """The run's metrics.json, checked; empty (nothing measured) when not built yet or not shown
+    (:func:`checked_metrics`).
+    """
     return checked_metrics(out_root, run)[0]
 
 
@@ -117,7 +119,8 @@ def model_fit_text(entry: AxisMetrics | None) -> str:
         return f"fits ({p_text})"
     if model.trust_level == "approximate":
         misfit = model.trust.band_misfit
-        within = f"within {100 * misfit:.0f} % of the curve's band" if isinstance(misfit, (int, float)) else "close to the curve"
+        within = (f"within {100 * misfit:.0f} % of the curve's band" if isinstance(misfit, (int, float))
+                  else "close to the curve")
         return LINE_BREAK.join([f"approximate ({p_text}): {within}", "intervals include the model's error"])
     ranges = ", ".join(f"{a:.3g} s" if f"{a:.3g}" == f"{b:.3g}" else f"{a:.3g}–{b:.3g} s" for a,
                        b in quality.misfit_tau_s)
@@ -181,7 +184,9 @@ def dashboard(runs: list[Run], out_root: Path) -> pd.DataFrame:
 
 
 def model_fit_summary(runs: list[Run], out_root: Path) -> list[str]:
-    """Per static run and device, one sentence: does the selected noise model fit every axis, and if not, where and what not to trust."""
+    """Per static run and device, one sentence: does the selected noise model fit every axis,
+    and if not, where and what not to trust.
+    """
     lines = []
     for run in (r for r in runs if r.kind == "static"):
         for device, sensors in load_metrics(out_root, run).devices.items():
@@ -224,7 +229,9 @@ def device_comparison(runs: list[Run], out_root: Path) -> pd.DataFrame:
             stds = [stat.std for stat in quiet.values() if stat.std is not None]
             if slopes or stds:
                 rows.append({"device": device, "run": run.id, "kind": run.kind,
-                             "gyro std, mean of axes [deg/s]": f"{sum(stds) / len(stds):.5f} (quiescent)" if stds else DASH,
-                             "largest |bias sensitivity| [deg/s per g_rms]": f"{max(abs(s) for s in slopes):.2g}" if slopes else DASH})
+                             "gyro std, mean of axes [deg/s]":
+                                 f"{sum(stds) / len(stds):.5f} (quiescent)" if stds else DASH,
+                             "largest |bias sensitivity| [deg/s per g_rms]":
+                                 f"{max(abs(s) for s in slopes):.2g}" if slopes else DASH})
     frame = pd.DataFrame(rows)
     return frame.sort_values(["device", "run"]).fillna(DASH) if not frame.empty else frame

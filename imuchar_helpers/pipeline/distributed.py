@@ -314,8 +314,9 @@ def build_with_dask(runs_path: Path, out_root: Path, scheduler: str | None = Non
             with Client(scheduler, timeout=f"{START_TIMEOUT_S}s") as client:
                 return build_on_cluster(runs_path, out_root, client, stop)
         say(f"dask   a local cluster of {workers} worker process(es) (DASK_WORKERS)")
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                          timeout=f"{START_TIMEOUT_S}s") as cluster, Client(cluster, timeout=f"{START_TIMEOUT_S}s") as client:
+        with (LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           timeout=f"{START_TIMEOUT_S}s") as cluster,
+              Client(cluster, timeout=f"{START_TIMEOUT_S}s") as client):
             try:
                 return build_on_cluster(runs_path, out_root, client, stop)
             except Stop:

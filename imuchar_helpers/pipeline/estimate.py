@@ -85,7 +85,8 @@ def estimate(runs_path: Path, out_root: Path) -> list[str]:
             channels = _channels(run)
         except Exception:  # noqa: BLE001  (an estimate is advice: whatever is wrong with the input, its chapter reports it)
             continue
-        seconds = sum(COST_S.get(c, _DEFAULT_COST)[0] + COST_S.get(c, _DEFAULT_COST)[1] * rows * channels for c in run.chapters)
+        seconds = sum(COST_S.get(c, _DEFAULT_COST)[0] + COST_S.get(c, _DEFAULT_COST)[1] * rows * channels
+                      for c in run.chapters)
         total += seconds
         lines.append(f"estimate {run.id}: {rows:,} rows ({how}) × {channels} channels, chapters "
                      f"{' '.join(c[:2] for c in run.chapters)}: about {_duration(seconds)}")

@@ -157,9 +157,9 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
         try:
             with progress.Echo(staging.parent / f"{chapter}.progress", label):  # the kernel's step lines
                 papermill.execute_notebook(
-                    str(NOTEBOOKS / f"{notebook_of(chapter)}.ipynb"), str(executed), parameters=parameters, cwd=str(Path.cwd()),
-                    kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False, report_mode=False,
-                    kernel_manager_class=kernel_manager_class(_LOG.get()),
+                    str(NOTEBOOKS / f"{notebook_of(chapter)}.ipynb"), str(executed), parameters=parameters,
+                    cwd=str(Path.cwd()), kernel_name="python3", progress_bar=sys.stderr.isatty(), log_output=False,
+                    report_mode=False, kernel_manager_class=kernel_manager_class(_LOG.get()),
                 )
         except Exception as exc:
             if executed.is_file():

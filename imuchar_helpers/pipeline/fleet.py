@@ -59,8 +59,9 @@ def run_fleet(runs_path: Path, out_root: Path, slug: str) -> bool:
             raise ImucharError(f"{runs_path}: no lot has the folder {LOTS_FOLDER}/{slug} any more; run make report "
                                "again")
         name = names[0]
-        execute_notebook(FLEET_CHAPTER, lot_dir(out_root, name), {"manifest": display_path(runs_path), "lot": name,
-                                                                   "report_dir": display_path(out_root)}, label=f"lot {slug}")
+        execute_notebook(FLEET_CHAPTER, lot_dir(out_root, name),
+                         {"manifest": display_path(runs_path), "lot": name, "report_dir": display_path(out_root)},
+                         label=f"lot {slug}")
 
     return run_recorded(out_root, f"{LOTS_FOLDER}/{slug}", FLEET_CHAPTER, work)
 
@@ -81,7 +82,8 @@ def lots_section(runs: list[Run], out_root: Path) -> str:
             chapter = (f'<a href="{href}/{FLEET_CHAPTER}.html">{FLEET_TITLE}</a> <span class="ok">✔</span>'
                        f' · <a href="{href}/fleet.json">fleet.json</a>')
         elif status["status"] == "failed":
-            chapter = f'{FLEET_TITLE} <span class="failed">✘ failed</span><div class="reason">{html.escape(status["message"])}</div>'
+            chapter = (f'{FLEET_TITLE} <span class="failed">✘ failed</span>'
+                       f'<div class="reason">{html.escape(status["message"])}</div>')
         else:
             chapter = f'{FLEET_TITLE} <span class="notbuilt">(not built)</span>'
         code, sentence = verdict

@@ -57,7 +57,8 @@ def untrusted_stamps(out_root: Path, run, chapters) -> list[Path]:
     removed = []
     for chapter in chapters:
         stamp = done_stamp(out_root, run.id, chapter)
-        if stamp.is_file() and (read_status(run_dir, chapter)["status"] != "ok" or not (run_dir / f"{chapter}.html").is_file()):
+        if stamp.is_file() and (read_status(run_dir, chapter)["status"] != "ok"
+                                or not (run_dir / f"{chapter}.html").is_file()):
             stamp.unlink(missing_ok=True)
             removed.append(stamp)
     merged = done_stamp(out_root, run.id, "metrics")

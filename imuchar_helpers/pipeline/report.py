@@ -126,7 +126,8 @@ def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None)
 
 
 _INDEX_CSS = """
-body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
+body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; \
+max-width: 1100px; color: #222; }
 h1 { font-size: 1.6em; margin-bottom: 0.2em; }
 table { border-collapse: collapse; width: 100%; margin: 1em 0; font-size: 14px; }
 th, td { border: 1px solid #ccc; padding: 6px 8px; text-align: left; vertical-align: top; }
@@ -167,10 +168,12 @@ def write_index(runs: list[Run], out_root: Path) -> Path:
 <body>
 <h1>imuchar: IMU characterization report</h1>
 <p>{intro}
-Each chapter is an executed notebook; its tables are in <code>tables/</code> and its numbers in <code>metrics.json</code>.{synthetic_note}</p>
+Each chapter is an executed notebook; its tables are in <code>tables/</code> and its numbers in \
+<code>metrics.json</code>.{synthetic_note}</p>
 <h2 id="dashboard">Dashboard</h2>
 <p>Per device, sensor and axis of each static run: bias and std, the Allan noise terms of the selected noise model (with
-their confidence bounds) against the datasheet, whether that model fits the measured curve, and the vibration sensitivity of the same device. A verdict compares the whole confidence
+their confidence bounds) against the datasheet, whether that model fits the measured curve, and the vibration \
+sensitivity of the same device. A verdict compares the whole confidence
 interval with the datasheet value.</p>
 {board}
 <h2 id="devices">The devices side by side</h2>
@@ -181,7 +184,8 @@ interval with the datasheet value.</p>
 <table><tr><th>run</th><th>kind</th><th>data</th><th>chapters</th><th>metrics</th></tr>
 {''.join(rows)}
 </table>
-<footer>Built from commit <code>{html.escape(prov['git_commit'])}</code> with Python {html.escape(prov['python'])}; {html.escape(packages)}.</footer>
+<footer>Built from commit <code>{html.escape(prov['git_commit'])}</code> with Python \
+{html.escape(prov['python'])}; {html.escape(packages)}.</footer>
 </body></html>
 """
     return write_if_changed(out_root / "index.html", page)
@@ -262,7 +266,8 @@ def _guarded(make, what: str, fallback=None):
     except Exception as exc:  # noqa: BLE001 - one table's fault never stops the front page
         if fallback is not None or not what:
             return fallback
-        return f'<p class="reason">The {html.escape(what)} could not be made ({html.escape(type(exc).__name__)}: {html.escape(str(exc))}); the chapters below are unaffected.</p>'
+        return (f'<p class="reason">The {html.escape(what)} could not be made ({html.escape(type(exc).__name__)}: '
+                f'{html.escape(str(exc))}); the chapters below are unaffected.</p>')
 
 
 def _frame_html(frame, empty: str) -> str:
@@ -293,7 +298,8 @@ def _chapter_body(page: str) -> tuple[str, str]:
 
 def write_companion(runs: list[Run], out_root: Path) -> Path:
     """One HTML document for printing: the front page, then every built chapter of every run in chapter order."""
-    front = (out_root / "index.html").read_text() if (out_root / "index.html").is_file() else write_index(runs, out_root).read_text()
+    front = ((out_root / "index.html").read_text() if (out_root / "index.html").is_file()
+             else write_index(runs, out_root).read_text())
     front_body = front.split("<body>", 1)[1].rsplit("</body>", 1)[0]
     styles, sections = "", []
     for run in runs:
@@ -336,6 +342,7 @@ def print_pdf(html_path: Path, pdf_path: Path) -> Path:
                    f"--print-to-pdf={tmp}", html_path.resolve().as_uri()]
         result = subprocess.run(command, capture_output=True, text=True, timeout=600)
     if result.returncode != 0 or not tmp.is_file() or tmp.stat().st_size == 0:
-        raise ImucharError(f"chromium could not print {html_path} (exit {result.returncode}); run it by hand to see why")
+        raise ImucharError(f"chromium could not print {html_path} (exit {result.returncode}); "
+                           "run it by hand to see why")
     tmp.replace(pdf_path)
     return pdf_path

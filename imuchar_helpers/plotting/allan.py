@@ -290,7 +290,7 @@ def _component_label(name: str, kind: str) -> str:
 
 
 def _residual_taus(one: AllanResult, model) -> np.ndarray:
-    """τ of the model's normalised residuals: the fitted range of the curve (or the whole curve if the lengths say so)."""
+    """τ of the model's normalised residuals: the fitted range of the curve (the whole curve if the lengths say so)."""
     residuals = np.asarray(model.fit_quality.normalised_residuals, dtype=float)
     low, high = model.tau_range_s
     inside = one.tau_s[(one.tau_s >= low * (1 - 1e-9)) & (one.tau_s <= high * (1 + 1e-9))]

@@ -300,7 +300,8 @@ def plot_raw_rates(runs, *, unit: str, quiescent=None, axes: Sequence[str] | Non
 
 def plot_running_std_grid(running_by_axis: Mapping[str, Mapping[str, Mapping[str, object]]], *, unit: str,
                           title: str | None = None):
-    """Running standard deviation of every axis in one figure: rows are tests, columns are axes (cf. Figs. 41, 47, C1-C4).
+    """Running standard deviation of every axis in one figure: rows are tests, columns are axes
+    (cf. Figs. 41, 47, C1-C4).
 
     Parameters
     ----------
@@ -334,7 +335,8 @@ def plot_running_std_grid(running_by_axis: Mapping[str, Mapping[str, Mapping[str
                 std = np.asarray(result.std, float)
                 if std.ndim != 1:
                     raise ImucharError(f"{where}: {axis!r}/{label!r}/{name!r} holds {std.ndim}-D std; pass one channel")
-                x = (result.time_s - result.time_s[0]) if result.time_s is not None else np.arange(std.size) * result.step
+                x = ((result.time_s - result.time_s[0]) if result.time_s is not None
+                     else np.arange(std.size) * result.step)
                 ax.plot(x, std, color=color, ls=dash, lw=0.8, label=f"{name} {np.median(std):.3g}")
                 example = result
             ax.legend(loc="upper right", fontsize=7, title="median", title_fontsize=7, framealpha=0.85)

@@ -26,8 +26,10 @@ def thesis_table2(analyses: dict) -> pd.DataFrame:
             k = ("x", "y", "z").index(axis)
             report, slope = analysis.selected[i].report(), analysis.slope[i].report()
             rows.append({"device": device, "axis": axis,
-                         "thesis ARW [deg/√h]": table2[device]["arw_deg_rt_hr"][k], "ARW [deg/√h]": report["arw_deg_rt_hr"].value,
-                         "slope ARW [deg/√h]": slope["arw_deg_rt_hr"].value, "replica's own ARW [deg/√h]": truth.get(device),
+                         "thesis ARW [deg/√h]": table2[device]["arw_deg_rt_hr"][k],
+                         "ARW [deg/√h]": report["arw_deg_rt_hr"].value,
+                         "slope ARW [deg/√h]": slope["arw_deg_rt_hr"].value,
+                         "replica's own ARW [deg/√h]": truth.get(device),
                          "thesis BI [deg/h]": table2[device]["bias_instability_deg_hr"][k],
                          "BI [deg/h]": report["bias_instability_deg_hr"].value, "note": arw_note(device, axis,
                                                                                                  "chapter")})
@@ -35,7 +37,9 @@ def thesis_table2(analyses: dict) -> pd.DataFrame:
 
 
 def thesis_arw_sentence(analyses: dict) -> str:
-    """What the selected model gives for the replica's devices whose white noise the generator sets, against the slope method."""
+    """What the selected model gives for the replica's devices whose white noise the generator sets,
+    against the slope method.
+    """
     out = []
     for device, truth in replica_white_arw_deg_rt_hr().items():
         analysis = analyses.get((device, "gyro"))
@@ -50,8 +54,8 @@ def thesis_arw_sentence(analyses: dict) -> str:
         within = all(abs(v / truth - 1) < 0.05 for v in model)
         text = (f"**{device} white noise.** The replica gives the {device} a white rate noise of {truth:g} deg/√h, "
                 "with white angle noise (an ADEV slope of −1) on top. The published model gives ARW "
-                f"{min(model):.3g}–{max(model):.3g} deg/√h on its {len(model)} axes, " + ("the replica's own value "
-                                                                                          "within 5 %" if within else f"against the replica's {truth:g}"))
+                f"{min(model):.3g}–{max(model):.3g} deg/√h on its {len(model)} axes, "
+                + ("the replica's own value within 5 %" if within else f"against the replica's {truth:g}"))
         if slope:
             text += (f"; the slope method reads {min(slope):.3g}–{max(slope):.3g}, because its −½ line goes through a "
                      f"point where the −1 term still adds to the curve")

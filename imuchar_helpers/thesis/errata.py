@@ -50,7 +50,9 @@ def arw_erratum(device: str, axis: str) -> str:
 
 
 def arw_note(device: str, axis: str, where: str) -> str:
-    """The erratum on the thesis's Table 2 ARW of ``device``'s ``axis`` in words for ``where`` ("chapter", "front_page")."""
+    """The erratum on the thesis's Table 2 ARW of ``device``'s ``axis`` in words,
+    for ``where`` ("chapter", "front_page").
+    """
     return ARW_ERRATA[arw_erratum(device, axis)][where]
 
 

@@ -104,7 +104,8 @@ def front_page_section(runs: Sequence, metrics_of: Callable[..., RunMetrics]) ->
     errata = "".join(f"<li><b>{html.escape(k)}.</b> {html.escape(v)}</li>" for k, v in ERRATA)
     before = f"""<h2 id="thesis">The thesis and this project</h2>
 <p>Every number of the thesis's Tables 1–4 beside its recomputation on the replica runs. The replica is SYNTHETIC and
-calibrated to Tables 1, 3 and 4, so agreement there checks the pipeline; Table 2 is recomputed from the replica's noise.</p>
+calibrated to Tables 1, 3 and 4, so agreement there checks the pipeline; Table 2 is recomputed from the \
+replica's noise.</p>
 <details><summary>{len(rows)} published numbers (click to open)</summary>"""
     after = f"""</details>
 <h3>What the thesis got wrong, and what this project does instead</h3><ul>{errata}</ul>"""

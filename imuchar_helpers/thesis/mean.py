@@ -228,8 +228,8 @@ def _noise_hypotheses(s: _Setting) -> list[MeanHypothesis]:
         _random_row(s, "noise_power_entered_as_arw",
                     "the ARW number (0.2) typed as the Band-Limited White Noise power in (deg/s)^2/Hz, then the gain: "
                     f"record std {power_misuse_std:.3g} deg/s; level = noise power",
-                    True, arw, "(deg/s)^2/Hz", power_misuse_std / math.sqrt(s.n), (target * math.sqrt(s.n) / gain) ** 2 / s.fs,
-                    "inference"),
+                    True, arw, "(deg/s)^2/Hz", power_misuse_std / math.sqrt(s.n),
+                    (target * math.sqrt(s.n) / gain) ** 2 / s.fs, "inference"),
     ]
 
 
@@ -243,8 +243,8 @@ def _drift_hypotheses(s: _Setting) -> list[MeanHypothesis]:
         _random_row(s, "bias_instability_from_rest",
                     "flicker bias instability at the datasheet level, generated causally from t = 0 with no mean "
                     "removed (absent from the thesis's model; this project's generator removes the record mean)",
-                    False, s.bias_instability_deg_hr, "deg/h", flicker_factor * b_deg_s, BI_PER_B * target / flicker_factor,
-                    "analytic"),
+                    False, s.bias_instability_deg_hr, "deg/h", flicker_factor * b_deg_s,
+                    BI_PER_B * target / flicker_factor, "analytic"),
         MeanHypothesis(
             "rate_random_walk",
             "rate random walk starting at zero (absent from the thesis's model; no datasheet value, so only the level "
@@ -257,8 +257,8 @@ def _drift_hypotheses(s: _Setting) -> list[MeanHypothesis]:
                     "walk times the gain; level = ARW. Its Allan deviation would rise with slope +1/2 at every tau, "
                     "which the thesis's remark that Fig. 31 has the shape of the real data does not support (the "
                     "figure cannot be checked)",
-                    True, s.arw_deg_rt_hr, "deg/rt-h", integ_sigma, ARW_PER_N * target * math.sqrt(s.fs) / (s.gain * walk),
-                    "inference"),
+                    True, s.arw_deg_rt_hr, "deg/rt-h", integ_sigma,
+                    ARW_PER_N * target * math.sqrt(s.fs) / (s.gain * walk), "inference"),
     ]
 
 
@@ -361,7 +361,8 @@ def explain_thesis_mean(
     fs = positive_number(fs, "fs")
     n = _n_samples(duration_s, fs)
     setting = _Setting(observed=observed, n=n, duration=n / fs, fs=fs, arw_deg_rt_hr=arw_deg_rt_hr,
-                       bias_instability_deg_hr=bias_instability_deg_hr, gain=float(sensitivity_gain), range_deg_s=range_deg_s)
+                       bias_instability_deg_hr=bias_instability_deg_hr, gain=float(sensitivity_gain),
+                       range_deg_s=range_deg_s)
     rows = _noise_hypotheses(setting) + _drift_hypotheses(setting) + _offset_hypotheses(setting)
     means = _simulated_means(setting, n_seeds)
     mc_std = float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")

@@ -124,7 +124,9 @@ def thesis_replication_sentence(rep: ThesisReplication) -> str:
 
 
 def thesis_comparison_table(models: Sequence[DeviceModel]) -> pd.DataFrame | None:
-    """The thesis's Table 2 (published Allan values and datasheet) beside the measured set used here; None if no device is in it."""
+    """The thesis's Table 2 (published Allan values and datasheet) beside the measured set used here;
+    None if no device is in it.
+    """
     table2 = published()["table2"]
     rows = []
     for model in models:
@@ -137,7 +139,8 @@ def thesis_comparison_table(models: Sequence[DeviceModel]) -> pd.DataFrame | Non
             for i, axis in enumerate(AXES):
                 entry = model.measured_terms[axis][key]
                 rows.append({"device": model.device, "term": f"{TERMS[key][1]} ({TERMS[key][2]})", "axis": axis,
-                             "thesis Table 2": pub[pub_key][i], "datasheet (thesis)": pub[sheet_key] if i == 0 else np.nan,
+                             "thesis Table 2": pub[pub_key][i],
+                             "datasheet (thesis)": pub[sheet_key] if i == 0 else np.nan,
                              "this run, in the measured model": entry.get("value")})
     if not rows:
         return None

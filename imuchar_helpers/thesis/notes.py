@@ -20,11 +20,20 @@ _ALLAN_STD = (
     "against the 0.071 and 0.33 of its Table 2; it never compared them."
 )
 
-_ALLAN_COMPARISON = """For the thesis's replica, its published Table 2 stands beside the recomputed values. The replica is SYNTHETIC and its noise is a documented reconstruction: bias instability at the datasheet values (6 and 8 deg/h) as flicker noise; for the Epson, white rate noise scaled to Table 1's std, so its Allan ARW follows the std-implied value of the check above; for the SBG, its datasheet ARW of 0.16 deg/√h plus white angle noise (an ADEV slope of −1) filling Table 1's std. The recomputed values therefore test the method, not the thesis's IMUs. Where they differ from Table 2, the thesis's own numbers explain why:
-
-- **Formula A2** of the thesis, "ARW = √(τ·60)", is garbled. N is the value of the −½ line at τ = 1 s; with rates in deg/s it is in deg/√s, and the ARW in deg/√h is 60·N.
-- **The Epson z ARW of 0.8686 deg/√h** is about ten times its x and y values while its standard deviation matches theirs: almost certainly a misreading of the plot.
-- **The std check above** shows the thesis's Table 2 ARW values are too low for its own Table 1 std, by about a factor of two."""
+_ALLAN_COMPARISON = (
+    "For the thesis's replica, its published Table 2 stands beside the recomputed values. The replica is SYNTHETIC "
+    "and its noise is a documented reconstruction: bias instability at the datasheet values (6 and 8 deg/h) as "
+    "flicker noise; for the Epson, white rate noise scaled to Table 1's std, so its Allan ARW follows the "
+    "std-implied value of the check above; for the SBG, its datasheet ARW of 0.16 deg/√h plus white angle noise "
+    "(an ADEV slope of −1) filling Table 1's std. The recomputed values therefore test the method, not the "
+    "thesis's IMUs. Where they differ from Table 2, the thesis's own numbers explain why:\n\n"
+    '- **Formula A2** of the thesis, "ARW = √(τ·60)", is garbled. N is the value of the −½ line at τ = 1 s; with '
+    "rates in deg/s it is in deg/√s, and the ARW in deg/√h is 60·N.\n"
+    "- **The Epson z ARW of 0.8686 deg/√h** is about ten times its x and y values while its standard deviation "
+    "matches theirs: almost certainly a misreading of the plot.\n"
+    "- **The std check above** shows the thesis's Table 2 ARW values are too low for its own Table 1 std, by about "
+    "a factor of two."
+)
 
 _VIBRATION_COMMON = {
     "timing": "The thesis testbed polled three IMUs in one loop; its steps were not a clean 50 ms.",

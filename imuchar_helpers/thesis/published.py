@@ -29,7 +29,9 @@ def published() -> dict:
 
 
 def vibration_table(table: str, device: str, quantity: str) -> np.ndarray:
-    """Published Table 3 (``"table3"``, sine) or 4 (``"table4"``, random): a 3 × 4 array, axes × (runs, quiescent), deg/s."""
+    """Published Table 3 (``"table3"``, sine) or 4 (``"table4"``, random): a 3 × 4 array, deg/s,
+    axes × (runs, quiescent).
+    """
     return np.asarray(published()[table][device][quantity], dtype=float)
 
 

@@ -129,7 +129,8 @@ def _filler_columns(table: np.ndarray, time_s: np.ndarray, rng: np.random.Genera
     """Plausible values for the reconstructed, unanalysed columns."""
     n = time_s.size
     table[:, COL_COUNTER - 1] = np.arange(n)
-    table[:, COL_EPSON_TEMP - 1] = np.round(31.0 + 1.5 * (1 - np.exp(-(time_s - time_s[0]) / 1800.0)) + 0.02 * rng.standard_normal(n), 3)
+    table[:, COL_EPSON_TEMP - 1] = np.round(31.0 + 1.5 * (1 - np.exp(-(time_s - time_s[0]) / 1800.0))
+                                            + 0.02 * rng.standard_normal(n), 3)
     table[:, 9:12] = np.round(2.5 + 0.002 * rng.standard_normal((n, 3)), 4)  # analog IMU gyro, V
     table[:, 12:15] = np.round(np.array([1.65, 1.65, 1.98]) + 0.003 * rng.standard_normal((n, 3)), 4)  # analog accel, V
     table[:, 15] = np.round(0.75 + 0.001 * rng.standard_normal(n), 4)  # analog temperature, V

@@ -91,7 +91,8 @@ def row_range_sentence(rows: pd.DataFrame, time_s, kind: str, synthetic: bool) -
     if rows.empty:
         return "_The thesis gives no row ranges for this kind of test._"
     if "start (s)" not in rows or rows["start (s)"].isna().all():
-        return f"The thesis's row ranges reach beyond the end of this file ({np.asarray(time_s).size} rows); they cannot apply to it."
+        return (f"The thesis's row ranges reach beyond the end of this file ({np.asarray(time_s).size} rows); "
+                "they cannot apply to it.")
     step_ms = 1e3 * float(np.mean(np.diff(np.asarray(time_s, float))))
     durations = rows["duration (s)"].dropna()
     parts = [
@@ -267,7 +268,7 @@ def constant_dt_sentence(errors: pd.DataFrame, axis: str) -> str:
 
 
 def vibration_errata(kind: str) -> list:
-    """What to show under the thesis's Table 3/4 comparison: for Table 4, its mislabelled headers and repeated column."""
+    """What to show under the thesis's Table 3/4 comparison: for Table 4, its mislabelled headers, repeated column."""
     from IPython.display import Markdown
 
     if kind != "random":
