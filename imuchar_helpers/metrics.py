@@ -150,7 +150,8 @@ def validate(document: Any, *, where: str = "metrics.json", partial: bool = Fals
 
     Examples
     --------
-    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1}}}}}, partial=True)
+    >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"x": {"bias_deg_s": 0.1}}}}},
+    ...          partial=True)
     >>> validate({"format_version": FORMAT_VERSION, "devices": {"imu": {"gyro": {"w": {}}}}},
     ...          partial=True)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
@@ -203,7 +204,8 @@ def load_json(path: str | Path, *, fix: str = _FIX) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"), parse_constant=no_nan)
     except OSError as exc:
-        raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the report folder's permissions") from None
+        raise ImucharError(f"{path}: cannot be read ({exc.strerror or exc}); check the report folder's "
+                           "permissions") from None
     except ValueError as exc:  # also UnicodeDecodeError and json.JSONDecodeError
         raise ImucharError(f"{path}: not valid JSON ({exc}); {fix}") from None
 
@@ -273,7 +275,7 @@ class NoiseModelMetric(JsonRecord):
 
     @property
     def distrusted(self) -> bool:
-        """True where no candidate follows the curve: read the published terms as the slope method's, give no verdict."""
+        """True where no candidate follows the curve: read the published terms as the slope method's, no verdict."""
         return self.trust_level == "misfit"
 
 
@@ -318,6 +320,7 @@ class AxisMetrics:
 
     @classmethod
     def from_json(cls, sensor: str, obj: Mapping) -> AxisMetrics:
+        """The metrics of one axis of ``sensor`` from its JSON object."""
         skip = {BIAS_KEYS[sensor], STD_KEYS[sensor], *_AXIS_FIELDS}
         model, resolution, bound = obj.get("noise_model"), obj.get("resolution"), obj.get("overbound")
         return cls(sensor=sensor, bias=obj.get(BIAS_KEYS[sensor]), std=obj.get(STD_KEYS[sensor]),
@@ -329,6 +332,7 @@ class AxisMetrics:
                    overbound=None if bound is None else OverboundMetric.from_json(bound))
 
     def to_json(self) -> dict:
+        """The JSON object of the axis metrics, unset entries left out."""
         out = {BIAS_KEYS[self.sensor]: self.bias, STD_KEYS[self.sensor]: self.std, "spikes": self.spikes,
                "disagreements": None if self.disagreements is None else list(self.disagreements)}
         for name in ("noise_model", "resolution", "overbound"):
@@ -393,7 +397,8 @@ class RunMetrics:
         typed = ("devices", "segments", "vibration", "sensitivity", "input_warnings", "allan")
         plain = {k: v for k, v in document.items() if k not in typed and k not in own}
         devices = {device: {sensor: {axis: AxisMetrics.from_json(sensor, entry) for axis, entry in axes.items()}
-                            for sensor, axes in sensors.items()} for device, sensors in document.get("devices", {}).items()}
+                            for sensor, axes in sensors.items()}
+                   for device, sensors in document.get("devices", {}).items()}
         vibration = {level: {device: {sensor: {axis: VibrationStat(**_known(VibrationStat, stat)) for axis,
                                                stat in axes.items()}
                                       for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
@@ -415,7 +420,9 @@ class RunMetrics:
 
     @classmethod
     def excerpt(cls, document: Mapping, *, where: str = "metrics") -> RunMetrics:
-        """Type a dict this process built (e.g. one device's terms): validated like a chapter's file, no version needed."""
+        """Type a dict this process built (e.g. one device's terms):
+        validated like a chapter's file, no version needed.
+        """
         if isinstance(document, Mapping) and "format_version" not in document:
             document = {"format_version": FORMAT_VERSION, **document}
         return cls.from_json(document, where=where, partial=True)
@@ -429,7 +436,8 @@ class RunMetrics:
                           for device, sensors in self.devices.items()}
         out["segments"] = [_record_json(s) for s in self.segments]
         out["vibration"] = {level: {device: {sensor: {axis: _record_json(s) for axis, s in axes.items()}
-                                             for sensor, axes in sensors.items()} for device, sensors in by_device.items()}
+                                             for sensor, axes in sensors.items()}
+                                    for device, sensors in by_device.items()}
                             for level, by_device in self.vibration.items()}
         out["sensitivity"] = {device: {axis: _record_json(s) for axis, s in axes.items()} for device,
                               axes in self.sensitivity.items()}

@@ -120,6 +120,7 @@ def durable_files(folder: Path) -> dict:
 
 
 def fsync_folder(folder: Path) -> None:
+    """Flush ``folder``'s entries to disk (a rename inside it is then durable); nothing where it cannot be opened."""
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -143,6 +144,7 @@ def disk_error(exc: OSError, root: Path, needed: int | None = None) -> ImucharEr
 
 
 def touch_used(folder: Path) -> None:
+    """Mark a cache entry as used now (its marker file's mtime); nothing on a read-only cache."""
     try:
         (folder / USED).touch()
     except OSError:
@@ -162,7 +164,9 @@ def discard(folder: Path) -> None:
 
 
 def process_alive(pid: int) -> bool:
-    """True while process ``pid`` runs (a zombie counts as gone): the one check behind every stale-lock and leftover test."""
+    """True while process ``pid`` runs (a zombie counts as gone):
+    the one check behind every stale-lock and leftover test.
+    """
     try:
         with open(f"/proc/{pid}/stat") as handle:
             return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")

@@ -125,6 +125,7 @@ class Layout:
 
     @property
     def time_unit_to_s(self) -> float | None:
+        """The factor from the time column's unit to s, or None when the unit is not known."""
         return None if self.time_unit is None else TIME_UNITS_TO_S[self.time_unit]
 
 
@@ -259,7 +260,8 @@ def _layout_table(meta: dict, *, source: Path) -> tuple[bool, float | None, str,
         if key in meta and not isinstance(meta[key], str):
             raise ImucharError(f"{path}: '{key}' in [layout] must be a string in quotes, not {meta[key]!r}")
     rate = meta.get("sample_rate_hz")
-    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0):
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate)
+                             or rate <= 0):
         raise ImucharError(f"{path}: 'sample_rate_hz' in [layout] must be a positive finite number of Hz, not {rate!r}")
     delimiter = _delimiter(meta, source=path)
     comment = meta.get("comment")
