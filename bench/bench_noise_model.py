@@ -45,7 +45,7 @@ def main(argv=None) -> int:
             + random_walk_noise(n, fs, 25 / 216000, rng=rng) + gauss_markov_noise(n, fs, 10 / 3600, 30.0, rng=rng))
     allan_deviation(rate[:10_000], fs)  # warm-up (numba)
     t_allan, result = _best(lambda: allan_deviation(rate, fs, taus="dense", noise_model="auto"), args.repeats)
-    t_legacy, _ = _best(lambda: (fit_noise_model(result, units="gyro_deg_s"), slope_method(result, units="gyro_deg_s")),
+    t_legacy, _ = _best(lambda: (fit_noise_model(result, rate_unit="deg/s"), slope_method(result, rate_unit="deg/s")),
                         args.repeats)
     t_model, model = _best(lambda: fit_selected_model(result, fs=fs), args.repeats)
     t_over, _ = _best(lambda: overbound(result, model), args.repeats)

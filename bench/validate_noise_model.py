@@ -175,7 +175,7 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         if case.gm_sigma:
             gm = min(model.gauss_markov, key=lambda g: abs(math.log(g.tau_c_s / case.gm_tau_c)), default=None)
             if gm is not None and abs(math.log(gm.tau_c_s / case.gm_tau_c)) < math.log(3.0):
-                for key, est, lo, hi, true in (("GM σ", gm.sigma, gm.sigma_lower, gm.sigma_upper, case.gm_sigma),
+                for key, est, lo, hi, true in (("GM σ", gm.value, gm.lower, gm.upper, case.gm_sigma),
                                                ("GM τc", gm.tau_c_s, gm.tau_c_lower_s, gm.tau_c_upper_s,
                                                 case.gm_tau_c)):
                     tallies[key].resolved += 1

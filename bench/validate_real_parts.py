@@ -59,14 +59,14 @@ def analyse(name: str, rate: np.ndarray, fs: float, channel: str, unit_scale: fl
     model = fit_selected_model(result, fs=fs)
     seconds = time.perf_counter() - start
     bound = overbound(result, model)
-    slope = slope_method(result, units="gyro_deg_s" if channel.startswith("gyro") else "accel_m_s2")
+    slope = slope_method(result, rate_unit="deg/s" if channel.startswith("gyro") else "m/s²")
     line_1s = float(np.exp(np.interp(0.0, np.log(result.tau_s), np.log(result.adev))))
     floor = float(np.min(result.adev[result.edf >= 20]))
     b_limit = floor / BIAS_INSTABILITY_FACTOR
     n = model.terms["N"].value if "N" in model.terms else None
     b = model.terms["B"].value if "B" in model.terms else None
     peer = _peer(rate, fs)
-    slope_n, slope_b = slope.raw("N").value, slope.raw("B").value
+    slope_n, slope_b = slope["N"].value, slope["B"].value
     return {
         "record": name, "channel": channel, "range": model.tau_range_s, "trust": model.trust.level,
         "misfit": model.trust.band_misfit, "model": "+".join(list(model.terms) + [f"GM{k + 1}" for k in range(len(model.gauss_markov))]

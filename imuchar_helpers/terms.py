@@ -3,7 +3,8 @@
 A term is an estimate with its interval, unit, method and, when the data do not resolve it, the reason (its value
 is then None, and it may still carry an upper bound). A Gauss-Markov process is a term too: its value is the
 stationary σ, and it carries its correlation time ``tau_c_s`` with that time's interval. A set is terms by name
-(IEEE 952 symbols or metrics keys), with the method, rate unit, τ range and, for a selected model, its name.
+(IEEE 952 symbols or metrics keys), with the method, rate unit, τ range and, for a selected model, its name
+(for a fit, its coefficients).
 
 :meth:`Term.to_json` and :meth:`Term.from_json` are the one JSON form of a term, read by
 :mod:`imuchar_helpers.metrics` and written by the estimators; :func:`plain` makes a number JSON-safe.
@@ -17,7 +18,7 @@ Examples
 >>> Term(0.2, 0.1, 0.3, "deg/s").to_json()
 {'value': 0.2, 'lower': 0.1, 'upper': 0.3, 'unit': 'deg/s'}
 >>> gm = Term(0.01, 0.008, 0.012, "deg/s", tau_c_s=20.0, tau_c_lower_s=15.0, tau_c_upper_s=30.0)
->>> Term.from_json(gm.to_json()) == gm, gm.sigma
+>>> Term.from_json(gm.to_json()) == gm, gm.value
 (True, 0.01)
 >>> TermSet.from_json({"N": {"value": 0.1, "unit": "deg/√s"}})["N"].resolved
 True
@@ -99,21 +100,6 @@ class Term:
         """True for a Gauss-Markov process (a term with a correlation time)."""
         return self.tau_c_s is not None
 
-    @property
-    def sigma(self) -> float | None:
-        """A Gauss-Markov term's stationary σ (its ``value``)."""
-        return self.value
-
-    @property
-    def sigma_lower(self) -> float | None:
-        """The lower end of σ's interval (``lower``)."""
-        return self.lower
-
-    @property
-    def sigma_upper(self) -> float | None:
-        """The upper end of σ's interval (``upper``)."""
-        return self.upper
-
     def scaled(self, factor: float, unit: str) -> Term:
         """The same term in another unit (value and bounds × ``factor``)."""
 
@@ -169,6 +155,9 @@ class TermSet(Mapping):
         The τ range the terms were estimated on, s.
     name : str or None
         A selected model's name (its terms joined by "+", e.g. "N+B+K+GM1").
+    fitted : Mapping[str, float] or None
+        A fit's coefficients by name, also those of terms it does not resolve (0.0 for a term fitted to zero or left
+        out), so that its model curve can be redrawn; None: the curve is that of the resolved values.
     """
 
     terms: Mapping[str, Term] = field(default_factory=dict)
@@ -176,6 +165,7 @@ class TermSet(Mapping):
     rate_unit: str | None = None
     tau_range_s: tuple | None = None
     name: str | None = None
+    fitted: Mapping[str, float] | None = None
 
     def __getitem__(self, key: str) -> Term:
         return self.terms[key]

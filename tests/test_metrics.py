@@ -24,7 +24,7 @@ from conftest import ROOT
 from golden import GOLDEN, differences, snapshot
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import white_noise
-from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
+from imuchar_helpers.analysis.noise_terms import fit_noise_model, report_json, slope_method
 from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
 from imuchar_helpers.pipeline.report import merge_metrics, write_status
@@ -55,7 +55,7 @@ def written_run(tmp_path, simple_run):
     static.metrics({"devices": bias_std_metrics(bias_std_table(data.channels))})
     rate = white_noise(20_000, 20.0, 0.2 / 60, rng=np.random.default_rng(3))
     adev = allan_deviation(rate, 20.0)
-    slope, fit = slope_method(adev, units="gyro_deg_s").to_dict(), fit_noise_model(adev, units="gyro_deg_s").to_dict()
+    slope, fit = report_json(slope_method(adev, rate_unit="deg/s")), report_json(fit_noise_model(adev, rate_unit="deg/s"))
     allan = ChapterOutputs(out, "02_allan_variance")
     allan.metrics({"devices": {"imu": {"gyro": {"x": slope | {"fit": fit, "spikes": 0}}}}, "allan": {"sampling": "index"}})
     for chapter in ("01_static_bias", "02_allan_variance"):  # as the build records them: only built chapters are merged

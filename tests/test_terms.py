@@ -31,7 +31,7 @@ def test_a_gauss_markov_term_carries_its_correlation_time_and_round_trips():
     assert obj == {"sigma": 0.01, "tau_c_s": 20.0, "unit": "deg/s", "lower": {"sigma": 0.008, "tau_c_s": 15.0},
                    "upper": {"sigma": 0.012, "tau_c_s": None}}
     back = Term.from_json(obj)
-    assert (back.sigma, back.sigma_lower, back.sigma_upper, back.tau_c_s) == (0.01, 0.008, 0.012, 20.0)
+    assert (back.value, back.lower, back.upper, back.tau_c_s) == (0.01, 0.008, 0.012, 20.0)
     assert back.gauss_markov and back.to_json() == obj
 
 

@@ -30,19 +30,20 @@ import numpy as np
 import pandas as pd
 
 from imuchar_helpers.analysis.allan import AllanResult
+from imuchar_helpers.analysis.noise_terms import UNIT_SYSTEMS, sensor_kind
 from imuchar_helpers.errors import ImucharError, positive_number
-from imuchar_helpers.analysis.noise_terms import NoiseTerms
+from imuchar_helpers.terms import TermSet
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 
 DEG_TO_RAD = math.pi / 180.0
 
-#: units key -> factor from the raw coefficient's angle/velocity unit to SI (rad or m)
-TO_SI = {"gyro_deg_s": DEG_TO_RAD, "gyro_rad_s": 1.0, "accel_m_s2": 1.0}
+#: rate unit -> factor from the raw coefficient's angle/velocity unit to SI (rad or m)
+TO_SI = {"deg/s": DEG_TO_RAD, "rad/s": 1.0, "m/s²": 1.0}
 
 
-def _per_axis(terms, kind: str, where: str) -> list[tuple[str, NoiseTerms]]:
-    """Normalize one NoiseTerms, a sequence (x, y, z) or a mapping {axis: NoiseTerms} to [(axis, terms)]."""
-    if isinstance(terms, NoiseTerms):
+def _per_axis(terms, kind: str, where: str) -> list[tuple[str, TermSet]]:
+    """Normalize one TermSet, a sequence (x, y, z) or a mapping {axis: TermSet} to [(axis, terms)]."""
+    if isinstance(terms, TermSet):
         items = [("(one set for all axes)", terms)]
     elif isinstance(terms, Mapping):
         items = [(str(axis), value) for axis, value in terms.items()]
@@ -50,14 +51,14 @@ def _per_axis(terms, kind: str, where: str) -> list[tuple[str, NoiseTerms]]:
         names = ("x", "y", "z") if len(terms) == 3 else tuple(str(i) for i in range(len(terms)))
         items = list(zip(names, terms))
     else:
-        raise ImucharError(f"{where}: expected NoiseTerms (one, a list per axis or a dict per axis), got {type(terms).__name__}")
+        raise ImucharError(f"{where}: expected a TermSet (one, a list per axis or a dict per axis), got {type(terms).__name__}")
     if not items:
         raise ImucharError(f"{where}: no {kind} noise terms given")
     for axis, value in items:
-        if not isinstance(value, NoiseTerms):
-            raise ImucharError(f"{where}: {kind} axis {axis} is a {type(value).__name__}, not NoiseTerms")
-        if value.kind != kind:
-            raise ImucharError(f"{where}: {kind} axis {axis} has units {value.units!r}; pass {kind} terms here")
+        if not isinstance(value, TermSet) or value.rate_unit not in UNIT_SYSTEMS:
+            raise ImucharError(f"{where}: {kind} axis {axis} is a {type(value).__name__}, not noise terms (a TermSet)")
+        if sensor_kind(value) != kind:
+            raise ImucharError(f"{where}: {kind} axis {axis} has rate unit {value.rate_unit!r}; pass {kind} terms here")
     return items
 
 
@@ -69,8 +70,8 @@ def worst_axis(items, symbol: str, where: str) -> dict:
     """
     candidates = []
     for axis, terms in items:
-        term = terms.raw(symbol)
-        to_si = TO_SI[terms.units]
+        term = terms[symbol]
+        to_si = TO_SI[terms.rate_unit]
         if term.resolved:
             candidates.append((float(term.value) * to_si, axis, "value", terms.method, term.reason))
         elif term.upper is not None:
@@ -110,10 +111,10 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
 
     Parameters
     ----------
-    gyro_terms : NoiseTerms or sequence or mapping of NoiseTerms
-        Gyro noise terms (units "gyro_deg_s" or "gyro_rad_s"), one per axis.
-    accel_terms : NoiseTerms or sequence or mapping of NoiseTerms
-        Accelerometer noise terms (units "accel_m_s2"), one per axis.
+    gyro_terms : TermSet or sequence or mapping of TermSet
+        Gyro noise terms (rate unit "deg/s" or "rad/s"), one per axis.
+    accel_terms : TermSet or sequence or mapping of TermSet
+        Accelerometer noise terms (rate unit "m/s²"), one per axis.
     update_rate_hz : float
         IMU sampling rate, Hz (Kalibr discretizes the densities with it): the nominal rate
         (:func:`imuchar_helpers.analysis.timing.nominal_rate_hz`), not a mean that dropouts lower.
@@ -182,8 +183,8 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
     for label, items, unit in (("gyro", gyro, "rad/s"), ("accel", accel, "m/s^2")):
         floors = []
         for axis, terms in items:
-            term = terms.raw("B")
-            to_si = TO_SI[terms.units]
+            term = terms["B"]
+            to_si = TO_SI[terms.rate_unit]
             floors.append(f"{axis} {term.value * to_si:.3e}" if term.resolved else f"{axis} not resolved")
         lines.append(f"# {label} bias instability B [{unit}] (information only): " + ", ".join(floors))
     return ascii_text("\n".join(lines + body) + "\n")
@@ -207,14 +208,14 @@ def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_r
     if len(items) == 1:
         items = [(axis, items[0][1]) for axis in ("x", "y", "z")]
     if len(items) != 3:
-        raise ImucharError(f"{where}: need one NoiseTerms or three (x, y, z), got {len(items)}")
+        raise ImucharError(f"{where}: need one TermSet or three (x, y, z), got {len(items)}")
     comments = []
     per_term = {}
     for field_name, symbol in (("NoiseDensity", "N"), ("BiasInstability", "B"), ("RandomWalk", "K")):
         values = []
         for axis, axis_terms in items:
-            term = axis_terms.raw(symbol)
-            to_si = TO_SI[axis_terms.units]
+            term = axis_terms[symbol]
+            to_si = TO_SI[axis_terms.rate_unit]
             if term.resolved:
                 values.append(float(term.value) * to_si)
                 if symbol == "K":
@@ -267,8 +268,8 @@ def matlab_gyroparams(
 
     Parameters
     ----------
-    gyro_terms : NoiseTerms or sequence of three NoiseTerms (x, y, z)
-        Gyro noise terms (units "gyro_deg_s" or "gyro_rad_s"). One set is used
+    gyro_terms : TermSet or sequence of three TermSet (x, y, z)
+        Gyro noise terms (rate unit "deg/s" or "rad/s"). One set is used
         for all three axes.
     constant_bias_deg_s : float or sequence of 3 floats
         Constant (turn-on) bias, deg/s (e.g. the static-test mean per axis).
@@ -345,14 +346,14 @@ def export_resolution(sensor: str, datasheet, measured_lsbs) -> tuple[float | No
 def terms_beyond_params(axes, selected, gauss_markov, *, unit: str) -> list[str]:
     """The published terms MATLAB's ``gyroparams``/``accelparams`` have no property for, one phrase each.
 
-    ``selected`` holds each axis's published :class:`NoiseTerms` (its resolved Q and R are named) and
-    ``gauss_markov`` each axis's Gauss-Markov processes (objects with ``sigma`` in ``unit`` and ``tau_c_s``).
+    ``selected`` holds each axis's published terms (a :class:`~imuchar_helpers.terms.TermSet`; its resolved Q and R
+    are named) and ``gauss_markov`` each axis's Gauss-Markov terms (σ as ``value`` in ``unit``, and ``tau_c_s``).
     """
     words = {"Q": "quantization Q", "R": "ramp R"}
     out = []
     for axis, terms, processes in zip(axes, selected, gauss_markov):
-        out += [f"{axis} {words[s]} {terms.raw(s).value:.4g} {terms.raw(s).unit}" for s in ("Q", "R") if terms.raw(s).resolved]
-        out += [f"{axis} Gauss-Markov {k} (sigma {gm.sigma:.4g} {unit}, tau_c {gm.tau_c_s:.4g} s)"
+        out += [f"{axis} {words[s]} {terms[s].value:.4g} {terms[s].unit}" for s in ("Q", "R") if terms[s].resolved]
+        out += [f"{axis} Gauss-Markov {k} (sigma {gm.value:.4g} {unit}, tau_c {gm.tau_c_s:.4g} s)"
                 for k, gm in enumerate(processes, start=1)]
     return out
 

@@ -64,7 +64,7 @@ def _num(value: float) -> str:
 
 
 def _gm_si(gm, sensor: str) -> tuple[float, float]:
-    return (gm.sigma * (DEG_TO_RAD if sensor == "gyro" else 1.0), gm.tau_c_s)
+    return (gm.value * (DEG_TO_RAD if sensor == "gyro" else 1.0), gm.tau_c_s)
 
 
 def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
@@ -84,14 +84,14 @@ def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
         walk = worst_axis(items, "K", where)
     except ImucharError:
         walk = None
-    to_si = TO_SI[terms[0].units]
+    to_si = TO_SI[terms[0].rate_unit]
     flicker, floor_at = None, None
     if variant == "best":
-        resolved = [(float(t.raw("B").value) * to_si, i) for i, t in enumerate(terms) if t.raw("B").resolved]
+        resolved = [(float(t["B"].value) * to_si, i) for i, t in enumerate(terms) if t["B"].resolved]
         if resolved:
             flicker, i = max(resolved)
-            n_i = terms[i].raw("N").value
-            k_i = terms[i].raw("K").value if terms[i].raw("K").resolved else None
+            n_i = terms[i]["N"].value
+            k_i = terms[i]["K"].value if terms[i]["K"].resolved else None
             floor_at = floor_tau(float(n_i) * to_si, flicker, None if k_i is None else float(k_i) * to_si,
                                  analysis.model[i].tau_range_s)
     models = analysis.model if variant == "best" else analysis.bound

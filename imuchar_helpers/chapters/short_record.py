@@ -20,7 +20,7 @@ import dataclasses
 import math
 
 from imuchar_helpers.analysis.noise_model import precision_limit
-from imuchar_helpers.analysis.noise_terms import NoiseTerm
+from imuchar_helpers.terms import Term, TermSet
 
 #: Below this length, s, the record is a short one: only N is published as resolved.
 SHORT_RECORD_S = 600.0
@@ -91,19 +91,19 @@ def needed_record_s(symbol: str, value: float, *, N: float, fs: float, duration_
     return max(whittle, AVERAGES * crossing_tau_s(symbol, value, N), SHORT_RECORD_S)
 
 
-def short_record_terms(terms, *, duration_s: float, fs: float):
-    """``terms`` (a :class:`~imuchar_helpers.analysis.noise_terms.NoiseTerms`) with B, K and R not resolved on a short record.
+def short_record_terms(terms: TermSet, *, duration_s: float, fs: float) -> TermSet:
+    """``terms`` (IEEE 952 terms, a :class:`~imuchar_helpers.terms.TermSet`) with B, K and R not resolved on a short record.
 
     Each keeps an upper bound (its interval's upper end, or the bound it had) and says, in its reason, the record
     length that would resolve a term of its value (or, unresolved, of its upper bound): :func:`needed_record_s`.
     """
     if not is_short(duration_s):
         return terms
-    n_term = terms.raw("N")
+    n_term = terms["N"]
     N = n_term.value if n_term.resolved else n_term.upper
     changes = {}
     for symbol in LONG_TERMS:
-        term = terms.raw(symbol)
+        term = terms[symbol]
         upper = term.upper if term.upper is not None else term.value
         size = term.value if term.resolved else upper
         need = needed_record_s(symbol, size, N=N, fs=fs, duration_s=duration_s) if size and N else None
@@ -116,9 +116,9 @@ def short_record_terms(terms, *, duration_s: float, fs: float):
         else:
             where = (f"about {length_text(need)} would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}, and τ to "
                      f"{AVERAGES:g}× where it meets the white noise); a smaller one needs longer")
-        changes[symbol] = NoiseTerm(None, None, upper, term.unit, f"{term.method}; short record",
-                                    f"a {length_text(duration_s)} record does not resolve {_WORDS[symbol]}: {where}")
-    return dataclasses.replace(terms, **changes)
+        changes[symbol] = Term(None, None, upper, term.unit, f"{term.method}; short record",
+                               f"a {length_text(duration_s)} record does not resolve {_WORDS[symbol]}: {where}")
+    return dataclasses.replace(terms, terms={**terms.terms, **changes})
 
 
 def banner_markdown(duration_s: float, fs: float) -> str:

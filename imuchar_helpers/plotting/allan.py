@@ -18,9 +18,11 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR, FitTerms, NoiseTerms, model_adev, term_adev
+from imuchar_helpers.analysis.noise_terms import (BIAS_INSTABILITY_FACTOR, model_adev, report_term, sensor_kind,
+                                                  term_adev)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.plotting.common import device_color, use_report_style
+from imuchar_helpers.terms import TermSet
 
 #: Slope labels and read-off τ (None: read at the minimum) of the lines drawn.
 _LINE_STYLE = {
@@ -45,20 +47,20 @@ def _data_ylim(results) -> tuple[float, float]:
 def _terms_for_channel(terms, channel: int, n_channels: int):
     if terms is None:
         return None
-    if isinstance(terms, NoiseTerms):
+    if isinstance(terms, TermSet):
         return terms if n_channels == 1 or channel == 0 else None
     if isinstance(terms, Mapping):
         values = list(terms.values())
     elif isinstance(terms, Sequence):
         values = list(terms)
     else:
-        raise ImucharError(f"plot_allan: terms must be NoiseTerms or one per channel, got {type(terms).__name__}")
+        raise ImucharError(f"plot_allan: terms must be a TermSet or one per channel, got {type(terms).__name__}")
     return values[channel] if channel < len(values) else None
 
 
-def _read_point(terms: NoiseTerms, symbol: str, result: AllanResult):
+def _read_point(terms: TermSet, symbol: str, result: AllanResult):
     """(τ, σ) where the term is read off: τ = 1 s (N), 3 s (K), √3 s (Q), √2 s (R), the floor's τ (B)."""
-    term = terms.raw(symbol)
+    term = terms[symbol]
     label, tau_read, _ = _LINE_STYLE[symbol]
     if symbol == "B":
         tau_read = term.tau_s if term.tau_s is not None else float(result.tau_s[np.argmin(result.adev)])
@@ -66,10 +68,10 @@ def _read_point(terms: NoiseTerms, symbol: str, result: AllanResult):
     return tau_read, float(term.value)
 
 
-def _draw_terms(ax, result: AllanResult, terms: NoiseTerms, color: str, *, label_lines: bool) -> None:
+def _draw_terms(ax, result: AllanResult, terms: TermSet, color: str, *, label_lines: bool) -> None:
     tau = np.geomspace(result.tau_s[0], result.tau_s[-1], 200)
     for symbol in ("Q", "N", "B", "K", "R"):
-        term = terms.raw(symbol)
+        term = terms[symbol]
         if not term.resolved:
             continue
         slope_label, _, marker = _LINE_STYLE[symbol]
@@ -113,7 +115,7 @@ def plot_allan(
         ``channel_names`` order.
     channel_names : sequence of str
         Names of the channels, one panel each.
-    terms_by_device : mapping of str to (NoiseTerms or sequence of NoiseTerms), optional
+    terms_by_device : mapping of str to (TermSet or sequence of TermSet), optional
         Noise terms per device and channel. Resolved terms are drawn as dashed
         lines of slope −½ (N), 0 (B), +½ (K) (and −1, +1 for Q, R) with their
         read-off points marked: τ = 1 s for N, the minimum for B, τ = 3 s for K.
@@ -178,7 +180,7 @@ def _allan_ylim(results_by_device: Mapping, terms_by_device: Mapping | None, n_p
             for panel in range(n_panels)
             for terms in [_terms_for_channel(per_channel, panel, results_by_device[device].n_channels)]
             if terms is not None
-            for symbol in ("N", "B", "K") if terms.raw(symbol).resolved
+            for symbol in ("N", "B", "K") if terms[symbol].resolved
         ]
         if read_points:
             low = max(min(low, 0.7 * min(read_points)), low / 20.0)
@@ -204,7 +206,7 @@ def _add_allan_legend(fig, handles: list, labels: list, confidence: float, with_
 
 def plot_term_contributions(
     result: AllanResult,
-    terms: NoiseTerms,
+    terms: TermSet,
     *,
     channel=None,
     unit: str = "deg/s",
@@ -216,7 +218,7 @@ def plot_term_contributions(
     ----------
     result : AllanResult
         The measured Allan deviation.
-    terms : NoiseTerms
+    terms : TermSet
         Terms of that channel (from :func:`~imuchar_helpers.analysis.noise_terms.fit_noise_model`
         or :func:`~imuchar_helpers.analysis.noise_terms.slope_method`). For a fit, every
         fitted coefficient is drawn (dotted if not resolved); for the slope
@@ -243,20 +245,20 @@ def plot_term_contributions(
     ax.fill_between(one.tau_s, one.lower, one.upper, color="0.5", alpha=0.25, lw=0,
                     label=f"{100 * one.confidence:.0f}% confidence band")
     ax.loglog(one.tau_s, one.adev, color="black", lw=1.8, marker=".", ms=3, label="measured σ(τ)")
-    analysed_low, analysed_high = terms.tau_range_s
+    analysed_low, analysed_high = terms.tau_range_s or (float("nan"), float("nan"))
     if np.isfinite(analysed_low) and analysed_low > one.tau_s[0]:
         ax.axvspan(one.tau_s[0], analysed_low, color="0.85", alpha=0.5, lw=0, label="τ left out of the analysis")
     if np.isfinite(analysed_high) and analysed_high < one.tau_s[-1]:
         ax.axvspan(analysed_high, one.tau_s[-1], color="0.85", alpha=0.5, lw=0)
     tau = np.geomspace(one.tau_s[0], one.tau_s[-1], 300)
     for symbol in ("Q", "N", "B", "K", "R"):
-        raw = terms.raw(symbol)
-        fitted = isinstance(terms, FitTerms) and terms.fitted.get(symbol, 0.0) > 0
+        raw = terms[symbol]
+        fitted = terms.fitted is not None and terms.fitted.get(symbol, 0.0) > 0
         if not (raw.resolved or fitted):
             continue
         line = term_adev(terms, symbol, tau)
-        _, shown = terms.report_for(symbol)
-        pretty = (_GYRO_NAMES if terms.kind == "gyro" else _ACCEL_NAMES)[symbol]
+        _, shown = report_term(terms, symbol)
+        pretty = (_GYRO_NAMES if sensor_kind(terms) == "gyro" else _ACCEL_NAMES)[symbol]
         if raw.resolved:
             text = f"{symbol} ({_LINE_STYLE[symbol][0]}): {pretty} {shown.value:.4g}"
             if shown.lower is not None and shown.upper is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.thesis.errata import arw_note
 from imuchar_helpers.thesis.published import DEVICES, published, replica_white_arw_deg_rt_hr
 
@@ -24,7 +25,7 @@ def thesis_table2(analyses: dict) -> pd.DataFrame:
             if axis not in ("x", "y", "z"):
                 continue
             k = ("x", "y", "z").index(axis)
-            report, slope = analysis.selected[i].report(), analysis.slope[i].report()
+            report, slope = report_terms(analysis.selected[i]), report_terms(analysis.slope[i])
             rows.append({"device": device, "axis": axis,
                          "thesis ARW [deg/√h]": table2[device]["arw_deg_rt_hr"][k], "ARW [deg/√h]": report["arw_deg_rt_hr"].value,
                          "slope ARW [deg/√h]": slope["arw_deg_rt_hr"].value, "replica's own ARW [deg/√h]": truth.get(device),
@@ -40,8 +41,8 @@ def thesis_arw_sentence(analyses: dict) -> str:
         analysis = analyses.get((device, "gyro"))
         if analysis is None:
             continue
-        model = [t.report()["arw_deg_rt_hr"].value for t in analysis.selected]
-        slope = [t.report()["arw_deg_rt_hr"].value for t in analysis.slope]
+        model = [report_terms(t)["arw_deg_rt_hr"].value for t in analysis.selected]
+        slope = [report_terms(t)["arw_deg_rt_hr"].value for t in analysis.slope]
         model = [v for v in model if v is not None]
         slope = [v for v in slope if v is not None]
         if not model:

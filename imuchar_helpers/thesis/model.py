@@ -17,7 +17,7 @@ import pandas as pd
 
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N, SimulatedGyro
-from imuchar_helpers.analysis.noise_terms import slope_method
+from imuchar_helpers.analysis.noise_terms import report_terms, slope_method
 from imuchar_helpers.chapters.model import TERMS, DeviceModel
 from imuchar_helpers.chapters.model import ADEV_NOISE_MODEL, ADEV_TAUS, CONFIDENCE
 from imuchar_helpers.thesis.mean import ThesisMeanExplanation, explain_thesis_mean
@@ -36,7 +36,7 @@ class ThesisReplication:
         The record (deg/s).
     adev : AllanResult
         Its Allan deviation (3 channels).
-    terms : tuple of NoiseTerms
+    terms : tuple of TermSet
         Slope-method terms of x, y, z.
     explanation : ThesisMeanExplanation
         From :func:`imuchar_helpers.thesis.mean.explain_thesis_mean`.
@@ -58,7 +58,7 @@ class ThesisReplication:
             "seed": self.sim.seed,
             "duration_s": self.sim.duration_s,
             "fs_hz": self.sim.fs_hz,
-            "arw_recovered_deg_rt_hr": {axis: t.arw_deg_rt_hr.value for axis, t in zip(AXES, self.terms)},
+            "arw_recovered_deg_rt_hr": {axis: report_terms(t)["arw_deg_rt_hr"].value for axis, t in zip(AXES, self.terms)},
             "standard_error_of_mean_deg_s": white.mean_scale_deg_s,
             "z_score_of_thesis_mean": white.z_score,
             "arw_needed_for_thesis_mean_deg_rt_hr": white.level_for_observed,
@@ -80,7 +80,7 @@ def thesis_replication(*, seed: int, n_seeds: int = 20) -> ThesisReplication:
     """
     sim = thesis_simulink_epson(seed=seed)
     adev = allan_deviation(sim.rate_deg_s, sim.fs_hz, taus=ADEV_TAUS, noise_model=ADEV_NOISE_MODEL, confidence=CONFIDENCE)
-    terms = tuple(slope_method(adev, channel=i, units="gyro_deg_s") for i in range(3))
+    terms = tuple(slope_method(adev, rate_unit="deg/s", channel=i) for i in range(3))
     return ThesisReplication(sim, adev, terms, explain_thesis_mean(n_seeds=n_seeds))
 
 
@@ -106,7 +106,7 @@ def thesis_replication_sentence(rep: ThesisReplication) -> str:
     """What the redone Simulink run shows, from its numbers."""
     mean = np.mean(rep.sim.rate_deg_s, axis=0)
     std = np.std(rep.sim.rate_deg_s, axis=0, ddof=1)
-    arw = [t.arw_deg_rt_hr for t in rep.terms]
+    arw = [report_terms(t)["arw_deg_rt_hr"] for t in rep.terms]
     arw_text = ", ".join(
         f"{axis} {t.value:.4g} [{t.lower:.4g}, {t.upper:.4g}]" if t.value is not None else f"{axis} not resolved"
         for axis, t in zip(AXES, arw)

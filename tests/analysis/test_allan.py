@@ -408,7 +408,7 @@ def test_plot_allan_and_contributions(tmp_path):
     rate = 0.01 * rng.standard_normal((40_000, 3))
     first = allan_deviation(rate, 20.0, taus="dense")
     second = allan_deviation(2 * rate, 20.0, taus="dense")
-    terms = [slope_method(first, channel=c, units="gyro_deg_s") for c in range(3)]
+    terms = [slope_method(first, channel=c, rate_unit="deg/s") for c in range(3)]
     figure = plot_allan({"epson": first, "sbg": second}, terms_by_device={"epson": terms}, unit="deg/s", title="t")
     assert isinstance(figure, Figure) and len(figure.axes) == 3
     assert figure.axes[0].get_ylabel() == "σ(τ) [deg/s]" and figure.axes[0].get_xlabel() == "τ [s]"
@@ -417,7 +417,7 @@ def test_plot_allan_and_contributions(tmp_path):
     dashed = [line for line in figure.axes[0].lines if line.get_linestyle() == "--"]
     assert len(dashed) >= 1
     figure.savefig(tmp_path / "allan.png")
-    fit = fit_noise_model(first, channel=0, units="gyro_deg_s")
+    fit = fit_noise_model(first, channel=0, rate_unit="deg/s")
     contributions = plot_term_contributions(first, fit, channel=0)
     labels = [text.get_text() for text in contributions.axes[0].get_legend().get_texts()]
     assert any("ARW" in label for label in labels) and any("model" in label for label in labels)

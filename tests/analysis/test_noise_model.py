@@ -161,7 +161,7 @@ def test_gauss_markov_bump_is_found():
     assert len(model.gauss_markov) >= 1
     gm = min(model.gauss_markov, key=lambda g: abs(math.log(g.tau_c_s / 10.0)))
     assert gm.tau_c_s == pytest.approx(10.0, rel=0.5)
-    assert gm.sigma == pytest.approx(20.0 * DEG_H, rel=0.3)
+    assert gm.value == pytest.approx(20.0 * DEG_H, rel=0.3)
     assert gm.tau_c_lower_s <= gm.tau_c_s <= gm.tau_c_upper_s
     assert model.terms["N"].value == pytest.approx(N, rel=0.05)
     assert "GM1" in model.components([1.0, 10.0])
@@ -279,8 +279,8 @@ def test_real_phone_gyro(samsung_gyro_rad_s):
     gyro = np.degrees(samsung_gyro_rad_s[:, 0])
     result = allan_deviation(gyro, 10.0, taus="dense", noise_model="auto")
     model = fit_selected_model(result, fs=10.0)
-    legacy = fit_noise_model(result, units="gyro_deg_s")
-    assert model.terms["N"].value == pytest.approx(legacy.N.value, rel=0.10)
+    legacy = fit_noise_model(result, rate_unit="deg/s")
+    assert model.terms["N"].value == pytest.approx(legacy["N"].value, rel=0.10)
     assert model.tau_range_s[0] > 2.5  # the decimation-filter hump is left out
     assert isinstance(model, NoiseModel) and model.candidates
 

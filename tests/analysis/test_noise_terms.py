@@ -23,15 +23,15 @@ from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
 from imuchar_helpers.analysis.noise_terms import (
     BIAS_INSTABILITY_FACTOR,
-    FitTerms,
-    NoiseTerm,
-    SlopeTerms,
     analysis_range,
     fit_noise_model,
     local_slopes,
     model_adev,
+    report_json,
+    report_terms,
     slope_method,
 )
+from imuchar_helpers.terms import Term, TermSet
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 FS = 20.0
@@ -76,56 +76,56 @@ def test_exact_white_plus_random_walk_curve():
     target; the other term's share there is below 0.1 %.
     """
     result = _model_result(TAU_GRID, N=1e-3, K=1e-5)
-    terms = slope_method(result, units="gyro_deg_s", tau_range_s=None)
-    assert terms.N.value == pytest.approx(1e-3, rel=1e-3)
-    assert terms.K.value == pytest.approx(1e-5, rel=1e-3)
-    assert not terms.B.resolved and "explained by the −½ and +½ lines" in terms.B.reason
-    fit = fit_noise_model(result, units="gyro_deg_s", tau_range_s=None)
-    assert fit.N.value == pytest.approx(1e-3, rel=1e-6)
-    assert fit.K.value == pytest.approx(1e-5, rel=1e-6)
-    assert not fit.B.resolved
+    terms = slope_method(result, rate_unit="deg/s", tau_range_s=None)
+    assert terms["N"].value == pytest.approx(1e-3, rel=1e-3)
+    assert terms["K"].value == pytest.approx(1e-5, rel=1e-3)
+    assert not terms["B"].resolved and "explained by the −½ and +½ lines" in terms["B"].reason
+    fit = fit_noise_model(result, rate_unit="deg/s", tau_range_s=None)
+    assert fit["N"].value == pytest.approx(1e-3, rel=1e-6)
+    assert fit["K"].value == pytest.approx(1e-5, rel=1e-6)
+    assert not fit["B"].resolved
 
 
 def test_exact_five_term_curve_is_fitted_exactly():
     # Each term dominates in turn: Q below 0.07 s, N to 9 s, B to 3300 s, K to 1e5 s, then R.
     coefficients = {"Q": 3e-4, "N": 2e-3, "B": 1e-3, "K": 2e-5, "R": 5e-8}
     result = _model_result(TAU_GRID, **coefficients)
-    fit = fit_noise_model(result, units="gyro_deg_s", tau_range_s=None)
+    fit = fit_noise_model(result, rate_unit="deg/s", tau_range_s=None)
     for symbol, value in coefficients.items():
-        assert fit.raw(symbol).value == pytest.approx(value, rel=1e-6), symbol
+        assert fit[symbol].value == pytest.approx(value, rel=1e-6), symbol
     np.testing.assert_allclose(model_adev(fit, TAU_GRID), result.adev, rtol=1e-8)
 
 
 def test_slope_method_b_from_a_clear_floor():
     """Well separated regions: B = σ_min/0.6643 within the analytic overlap (the floor is raised by N and K)."""
     result = _model_result(TAU_GRID, N=1e-4, B=1e-3, K=1e-6)
-    terms = slope_method(result, units="gyro_deg_s", tau_range_s=None)
-    tau_min = terms.B.tau_s
+    terms = slope_method(result, rate_unit="deg/s", tau_range_s=None)
+    tau_min = terms["B"].tau_s
     overlap = math.sqrt(1 + ((1e-4) ** 2 / tau_min + (1e-6) ** 2 * tau_min / 3) / (BIAS_INSTABILITY_FACTOR * 1e-3) ** 2)
-    assert terms.B.value == pytest.approx(1e-3 * overlap, rel=1e-6)
-    assert terms.B.value >= 1e-3  # the slope-line value can only be biased up
+    assert terms["B"].value == pytest.approx(1e-3 * overlap, rel=1e-6)
+    assert terms["B"].value >= 1e-3  # the slope-line value can only be biased up
 
 
 def test_unit_conversions():
     """ARW = 60·N, BI = 3600·B, RRW = 216000·K for deg/s; rad/s converts to deg; accel: VRW = 60·N, mg = B/9.80665e-3."""
     result = _model_result(TAU_GRID, Q=3e-4, N=2e-3, B=1e-3, K=2e-5, R=5e-8)
-    gyro = fit_noise_model(result, units="gyro_deg_s", tau_range_s=None)
-    assert gyro.arw_deg_rt_hr.value == pytest.approx(60 * gyro.N.value)
-    assert gyro.bias_instability_deg_hr.value == pytest.approx(3600 * gyro.B.value)
-    assert gyro.rrw_deg_hr_rt_hr.value == pytest.approx(216000 * gyro.K.value)
-    assert gyro.quantization_deg.value == pytest.approx(gyro.Q.value)
-    assert gyro.rate_ramp_deg_hr2.value == pytest.approx(3600**2 * gyro.R.value)
-    assert gyro.arw_deg_rt_hr.unit == "deg/√h" and gyro.N.unit == "deg/√s"
-    radians = fit_noise_model(result, units="gyro_rad_s", tau_range_s=None)
-    assert radians.arw_deg_rt_hr.value == pytest.approx(60 * 180 / math.pi * radians.N.value)
-    assert radians.N.unit == "rad/√s"
-    accel = fit_noise_model(result, units="accel_m_s2", tau_range_s=None)
-    assert accel.vrw_m_s_rt_hr.value == pytest.approx(60 * accel.N.value)
-    assert accel.bias_instability_mg.value == pytest.approx(accel.B.value / 9.80665e-3)
-    assert accel.bias_instability_m_s2.value == pytest.approx(accel.B.value)
-    assert accel.accel_random_walk_m_s2_rt_hr.value == pytest.approx(60 * accel.K.value)
-    with pytest.raises(AttributeError, match="no term 'arw_deg_rt_hr'"):
-        accel.arw_deg_rt_hr  # noqa: B018 - an accelerometer has no ARW
+    gyro = fit_noise_model(result, rate_unit="deg/s", tau_range_s=None)
+    assert report_terms(gyro)["arw_deg_rt_hr"].value == pytest.approx(60 * gyro["N"].value)
+    assert report_terms(gyro)["bias_instability_deg_hr"].value == pytest.approx(3600 * gyro["B"].value)
+    assert report_terms(gyro)["rrw_deg_hr_rt_hr"].value == pytest.approx(216000 * gyro["K"].value)
+    assert report_terms(gyro)["quantization_deg"].value == pytest.approx(gyro["Q"].value)
+    assert report_terms(gyro)["rate_ramp_deg_hr2"].value == pytest.approx(3600**2 * gyro["R"].value)
+    assert report_terms(gyro)["arw_deg_rt_hr"].unit == "deg/√h" and gyro["N"].unit == "deg/√s"
+    radians = fit_noise_model(result, rate_unit="rad/s", tau_range_s=None)
+    assert report_terms(radians)["arw_deg_rt_hr"].value == pytest.approx(60 * 180 / math.pi * radians["N"].value)
+    assert radians["N"].unit == "rad/√s"
+    accel = fit_noise_model(result, rate_unit="m/s²", tau_range_s=None)
+    assert report_terms(accel)["vrw_m_s_rt_hr"].value == pytest.approx(60 * accel["N"].value)
+    assert report_terms(accel)["bias_instability_mg"].value == pytest.approx(accel["B"].value / 9.80665e-3)
+    assert report_terms(accel)["bias_instability_m_s2"].value == pytest.approx(accel["B"].value)
+    assert report_terms(accel)["accel_random_walk_m_s2_rt_hr"].value == pytest.approx(60 * accel["K"].value)
+    with pytest.raises(KeyError, match="arw_deg_rt_hr"):
+        report_terms(accel)["arw_deg_rt_hr"]  # noqa: B018 - an accelerometer has no ARW
 
 
 # --------------------------------------------------------------------------- synthetic records
@@ -144,11 +144,11 @@ def test_white_noise_slope_and_recovery():
     reliable = slope_se <= 0.1
     assert np.median(slope[reliable]) == pytest.approx(-0.5, abs=0.02)
     assert np.all(np.abs(slope[reliable] + 0.5) < 3 * slope_se[reliable] + 0.01)
-    for terms in (slope_method(result, units="gyro_deg_s"), fit_noise_model(result, units="gyro_deg_s")):
-        assert terms.N.lower <= density <= terms.N.upper
-        assert terms.arw_deg_rt_hr.value == pytest.approx(0.2, rel=0.02)
+    for terms in (slope_method(result, rate_unit="deg/s"), fit_noise_model(result, rate_unit="deg/s")):
+        assert terms["N"].lower <= density <= terms["N"].upper
+        assert report_terms(terms)["arw_deg_rt_hr"].value == pytest.approx(0.2, rel=0.02)
         for symbol in ("Q", "B", "K", "R"):
-            term = terms.raw(symbol)
+            term = terms[symbol]
             assert term.value is None and term.lower is None and term.reason
             assert term.upper is not None and term.upper > 0  # an honest upper bound, not a number
 
@@ -157,8 +157,8 @@ def test_white_noise_never_yields_b_or_k():
     """Across 12 white-noise records, no method ever reports B, K, Q or R as resolved."""
     for seed in range(12):
         result = allan_deviation(_record(1800, N=1e-3, seed=100 + seed), FS, taus="dense", noise_model="auto")
-        for terms in (slope_method(result, units="gyro_deg_s"), fit_noise_model(result, units="gyro_deg_s")):
-            resolved = [s for s in ("Q", "B", "K", "R") if terms.raw(s).resolved]
+        for terms in (slope_method(result, rate_unit="deg/s"), fit_noise_model(result, rate_unit="deg/s")):
+            resolved = [s for s in ("Q", "B", "K", "R") if terms[s].resolved]
             assert resolved == [], (seed, terms.method, resolved)
 
 
@@ -171,9 +171,9 @@ def test_random_walk_slope_and_recovery():
     rrw = 1e-4
     result = allan_deviation(_record(3600, N=rrw * 0.05, K=rrw, seed=1), FS, taus="dense", noise_model="auto",
                              confidence=0.95)
-    terms = slope_method(result, units="gyro_deg_s")
-    assert terms.K.resolved and terms.K.lower <= rrw <= terms.K.upper
-    assert terms.K.value == pytest.approx(rrw, rel=0.1)
+    terms = slope_method(result, rate_unit="deg/s")
+    assert terms["K"].resolved and terms["K"].lower <= rrw <= terms["K"].upper
+    assert terms["K"].value == pytest.approx(rrw, rel=0.1)
     slope, _ = local_slopes(result)
     assert slope[np.argmin(np.abs(result.tau_s - 10.0))] == pytest.approx(0.5, abs=0.1)
 
@@ -187,9 +187,9 @@ def test_flicker_floor_gives_b():
     density = BIAS_INSTABILITY_FACTOR * B_TRUE * math.sqrt(0.2)
     result = allan_deviation(_record(4 * 3600, N=density, B=B_TRUE, seed=0), FS, taus="dense", noise_model="auto",
                              confidence=0.95)
-    terms = slope_method(result, units="gyro_deg_s")
-    assert terms.B.resolved and terms.B.lower <= B_TRUE <= terms.B.upper
-    assert terms.bias_instability_deg_hr.value == pytest.approx(6.0, rel=0.1)
+    terms = slope_method(result, rate_unit="deg/s")
+    assert terms["B"].resolved and terms["B"].lower <= B_TRUE <= terms["B"].upper
+    assert report_terms(terms)["bias_instability_deg_hr"].value == pytest.approx(6.0, rel=0.1)
 
 
 def test_fit_recovers_n_b_k_together():
@@ -204,13 +204,13 @@ def test_fit_recovers_n_b_k_together():
     rrw = BIAS_INSTABILITY_FACTOR * B_TRUE * math.sqrt(3 / 50)
     rate = _record(4 * 3600, N=density, B=B_TRUE, K=rrw, seed=3)
     result = allan_deviation(rate, FS, taus="dense", noise_model="auto", confidence=0.95)
-    fit = fit_noise_model(result, units="gyro_deg_s")
+    fit = fit_noise_model(result, rate_unit="deg/s")
     for symbol, truth, limit in (("N", density, 0.03), ("B", B_TRUE, 0.05), ("K", rrw, 0.3)):
-        term = fit.raw(symbol)
+        term = fit[symbol]
         assert term.resolved, (symbol, term.reason)
         assert term.lower <= truth <= term.upper, symbol
         assert term.value == pytest.approx(truth, rel=limit), symbol
-    assert not fit.Q.resolved and not fit.R.resolved
+    assert not fit["Q"].resolved and not fit["R"].resolved
 
 
 def test_filter_hump_is_left_out():
@@ -224,13 +224,13 @@ def test_filter_hump_is_left_out():
     width = int(2.0 * FS)
     filtered = np.convolve(raw, np.ones(width) / width, mode="valid")
     result = allan_deviation(filtered, FS, taus="dense", noise_model="auto")
-    terms = slope_method(result, units="gyro_deg_s")
-    assert "left out" in terms.N.method
+    terms = slope_method(result, rate_unit="deg/s")
+    assert "left out" in terms["N"].method
     assert terms.tau_range_s[0] > 2.0
-    assert terms.N.value == pytest.approx(density, rel=0.05)
-    assert not terms.K.resolved
-    fit = fit_noise_model(result, units="gyro_deg_s")
-    assert fit.N.value == pytest.approx(density, rel=0.05)
+    assert terms["N"].value == pytest.approx(density, rel=0.05)
+    assert not terms["K"].resolved
+    fit = fit_noise_model(result, rate_unit="deg/s")
+    assert fit["N"].value == pytest.approx(density, rel=0.05)
     whole, note = analysis_range(result, tau_range_s=None)
     assert note is None and whole.tau_s.size == result.tau_s.size
     explicit, note = analysis_range(result, tau_range_s=(1.0, 100.0))
@@ -247,21 +247,21 @@ def test_real_phone_gyro_terms(samsung_gyro_rad_s):
     gyro = samsung_gyro_rad_s
     result = allan_deviation(gyro, 10.0, taus="dense", noise_model="auto")
     for axis in range(3):
-        slope = slope_method(result, channel=axis, units="gyro_rad_s")
-        fit = fit_noise_model(result, channel=axis, units="gyro_rad_s")
-        assert slope.arw_deg_rt_hr.value == pytest.approx(fit.arw_deg_rt_hr.value, rel=0.15)
+        slope = slope_method(result, channel=axis, rate_unit="rad/s")
+        fit = fit_noise_model(result, channel=axis, rate_unit="rad/s")
+        assert report_terms(slope)["arw_deg_rt_hr"].value == pytest.approx(report_terms(fit)["arw_deg_rt_hr"].value, rel=0.15)
         assert slope.tau_range_s[0] > 2.5  # the hump is out
-        assert not slope.K.resolved
-        assert fit.B.resolved and fit.bias_instability_deg_hr.value > 0
+        assert not slope["K"].resolved
+        assert fit["B"].resolved and report_terms(fit)["bias_instability_deg_hr"].value > 0
 
 
 # --------------------------------------------------------------------------- JSON, errors, properties
 
 
-def test_to_dict_is_plain_json():
+def test_report_json_is_plain_json():
     result = allan_deviation(_record(600, N=1e-3, seed=2), FS, taus="dense")
-    terms = slope_method(result, units="gyro_deg_s")
-    payload = terms.to_dict()
+    terms = slope_method(result, rate_unit="deg/s")
+    payload = report_json(terms)
     assert set(payload) == {"quantization_deg", "arw_deg_rt_hr", "bias_instability_deg_hr", "rrw_deg_hr_rt_hr",
                             "rate_ramp_deg_hr2"}
     for entry in payload.values():
@@ -269,34 +269,36 @@ def test_to_dict_is_plain_json():
         assert all(v is None or type(v) is float for k, v in entry.items() if k in ("value", "lower", "upper"))
     assert payload["rrw_deg_hr_rt_hr"]["value"] is None and payload["rrw_deg_hr_rt_hr"]["reason"]
     assert json.loads(json.dumps(payload)) == payload
-    assert isinstance(terms, SlopeTerms) and isinstance(fit_noise_model(result, units="gyro_deg_s"), FitTerms)
-    assert NoiseTerm(float("nan"), None, None, "deg", "m").to_dict()["value"] is None
+    fit = fit_noise_model(result, rate_unit="deg/s")
+    assert isinstance(terms, TermSet) and (terms.method, terms.rate_unit, terms.fitted) == ("slope", "deg/s", None)
+    assert isinstance(fit, TermSet) and fit.method == "fit" and set(fit.fitted) == set("QNBKR")
+    assert Term(float("nan"), None, None, "deg", "m").to_json()["value"] is None
 
 
 def test_errors():
     two = allan_deviation(np.random.default_rng(0).standard_normal((2000, 2)), FS)
     with pytest.raises(ImucharError, match="pass channel=0..1"):
-        slope_method(two, units="gyro_deg_s")
-    with pytest.raises(ImucharError, match="units='furlongs'"):
-        slope_method(two, channel=0, units="furlongs")
+        slope_method(two, rate_unit="deg/s")
+    with pytest.raises(ImucharError, match="rate_unit='furlongs'"):
+        slope_method(two, channel=0, rate_unit="furlongs")
     with pytest.raises(ImucharError, match="terms="):
-        fit_noise_model(two, channel=0, units="gyro_deg_s", terms=("N", "X"))
+        fit_noise_model(two, channel=0, rate_unit="deg/s", terms=("N", "X"))
     with pytest.raises(ImucharError, match="AllanResult"):
-        fit_noise_model(np.zeros(5), units="gyro_deg_s")
+        fit_noise_model(np.zeros(5), rate_unit="deg/s")
     short = allan_deviation(np.random.default_rng(0).standard_normal(5), FS)
     with pytest.raises(ImucharError, match="at least 3 τ points"):
-        slope_method(short, units="gyro_deg_s")
+        slope_method(short, rate_unit="deg/s")
     with pytest.raises(ImucharError, match="tau_range_s"):
-        slope_method(two, channel=0, units="gyro_deg_s", tau_range_s="manual")
+        slope_method(two, channel=0, rate_unit="deg/s", tau_range_s="manual")
     with pytest.raises(ImucharError, match="points left"):
-        fit_noise_model(two, channel=0, units="gyro_deg_s", tau_range_s=(1e3, 1e4))
+        fit_noise_model(two, channel=0, rate_unit="deg/s", tau_range_s=(1e3, 1e4))
 
 
 def test_left_out_terms_are_reported_unresolved():
     result = _model_result(TAU_GRID, N=1e-3, B=1e-3)
-    fit = fit_noise_model(result, units="gyro_deg_s", terms=("N", "B"), tau_range_s=None)
-    assert fit.N.resolved and fit.B.resolved
-    assert not fit.K.resolved and "left out of the fitted model" in fit.K.reason
+    fit = fit_noise_model(result, rate_unit="deg/s", terms=("N", "B"), tau_range_s=None)
+    assert fit["N"].resolved and fit["B"].resolved
+    assert not fit["K"].resolved and "left out of the fitted model" in fit["K"].reason
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -307,9 +309,9 @@ def test_property_terms_scale_with_the_rate(seed, scale):
     base = allan_deviation(rate, FS, taus="dense")
     scaled = allan_deviation(scale * rate, FS, taus="dense")
     for method in (slope_method, fit_noise_model):
-        a, b = method(base, units="gyro_deg_s"), method(scaled, units="gyro_deg_s")
+        a, b = method(base, rate_unit="deg/s"), method(scaled, rate_unit="deg/s")
         for symbol in ("N", "B", "K"):
-            ta, tb = a.raw(symbol), b.raw(symbol)
+            ta, tb = a[symbol], b[symbol]
             assert ta.resolved == tb.resolved
             for x, y in ((ta.value, tb.value), (ta.upper, tb.upper)):
                 if x is not None:

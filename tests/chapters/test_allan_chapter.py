@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, imu_layout
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.pipeline.build import run_chapter
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
@@ -123,8 +124,8 @@ def test_slope_and_model_disagreement_is_said_in_words():
     angle = rng.standard_normal((n + 1, 1)) * 0.012  # white angle noise, deg: an ADEV slope of −1
     rate = white_noise(n, FS, 0.16 / 60, rng=rng)[:, None] + np.diff(angle, axis=0) * FS
     a = ar.analyse_sensor(t, rate, device="sbg", sensor="gyro", axes=("x",), taus="dense")
-    model_arw = a.selected[0].report()["arw_deg_rt_hr"].value
-    slope_arw = a.slope[0].report()["arw_deg_rt_hr"].value
+    model_arw = report_terms(a.selected[0])["arw_deg_rt_hr"].value
+    slope_arw = report_terms(a.slope[0])["arw_deg_rt_hr"].value
     assert model_arw == pytest.approx(0.16, rel=0.05)
     assert slope_arw > 1.1 * model_arw
     # Here the slope method's lower bound, widened for the neighbouring term's share, still reaches the model's value.

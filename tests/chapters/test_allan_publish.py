@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.chapter_options import chapter_options
@@ -24,7 +25,7 @@ def record():
 
 
 def _published(analysis):
-    return {k: (t.value, t.lower, t.upper) for k, t in analysis.selected[0].report().items()}
+    return {k: (t.value, t.lower, t.upper) for k, t in report_terms(analysis.selected[0]).items()}
 
 
 def test_dense_octave_and_a_users_grid_publish_the_same_terms(record):
@@ -43,7 +44,7 @@ def test_publish_slope_and_fit_range_are_stated_in_metrics(record):
     analysis = ar.analyse_sensor(t, rate, device="imu", sensor="gyro", publish="slope", fit_tau_s=(0.5, 100.0))
     model = analysis.model[0]
     assert model.tau_range_s[0] >= 0.5 and model.tau_range_s[1] <= 100.0
-    report = analysis.selected[0].report()
+    report = report_terms(analysis.selected[0])
     assert report["arw_deg_rt_hr"].method.startswith("slope method, published because the manifest sets publish")
     entry = ar.sensor_metrics({("imu", "gyro"): analysis})["devices"]["imu"]["gyro"]["x"]
     assert entry["noise_model"]["published"] == {"source": "slope", "reason": 'the manifest sets publish = "slope"',

@@ -22,23 +22,22 @@ from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.chapters.exports import (allan_csv, kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams,
                                               matlab_gyroparams_script, matlab_params_script)
-from imuchar_helpers.analysis.noise_terms import NoiseTerm, SlopeTerms, slope_method
+from imuchar_helpers.analysis.noise_terms import slope_method
+from imuchar_helpers.terms import Term, TermSet
 
 RAD = math.pi / 180.0
 
 
-def _terms(units: str, *, N=None, B=None, K=None, K_upper=None, N_upper=None) -> SlopeTerms:
-    raw_unit = {"gyro_deg_s": "deg", "gyro_rad_s": "rad", "accel_m_s2": "m/s"}[units]
+def _terms(units: str, *, N=None, B=None, K=None, K_upper=None, N_upper=None) -> TermSet:
+    raw_unit, rate_unit = {"gyro_deg_s": ("deg", "deg/s"), "gyro_rad_s": ("rad", "rad/s"), "accel_m_s2": ("m/s", "m/s²")}[units]
 
     def term(value, upper=None):
         if value is None:
-            return NoiseTerm(None, None, upper, raw_unit, "test", "not in this record")
-        return NoiseTerm(value, 0.9 * value, 1.1 * value, raw_unit, "test")
+            return Term(None, None, upper, raw_unit, "test", "not in this record")
+        return Term(value, 0.9 * value, 1.1 * value, raw_unit, "test")
 
-    return SlopeTerms(
-        units=units, rate_unit="?", channel=None, method="slope",
-        Q=term(None), N=term(N, N_upper), B=term(B), K=term(K, K_upper), R=term(None),
-    )
+    return TermSet({"Q": term(None), "N": term(N, N_upper), "B": term(B), "K": term(K, K_upper), "R": term(None)},
+                   "slope", rate_unit)
 
 
 def _field(text: str, name: str) -> str:
@@ -109,8 +108,8 @@ def test_kalibr_from_a_real_analysis_parses():
     rng = np.random.default_rng(0)
     gyro = allan_deviation(0.01 * rng.standard_normal((20_000, 3)), 20.0, taus="dense")
     accel = allan_deviation(0.002 * rng.standard_normal((20_000, 3)), 20.0, taus="dense")
-    gyro_terms = [slope_method(gyro, channel=c, units="gyro_deg_s") for c in range(3)]
-    accel_terms = [slope_method(accel, channel=c, units="accel_m_s2") for c in range(3)]
+    gyro_terms = [slope_method(gyro, channel=c, rate_unit="deg/s") for c in range(3)]
+    accel_terms = [slope_method(accel, channel=c, rate_unit="m/s²") for c in range(3)]
     text = kalibr_imu_yaml(gyro_terms, accel_terms, 20.0)
     assert text.isascii()  # the terms' reasons carry τ, ½, ≤: comments are transliterated
     parsed = yaml.safe_load(text)

@@ -71,10 +71,10 @@ def test_a_sensor_without_white_noise_is_left_out_with_the_reason(both):
     analyses, _ = both
     import dataclasses
 
-    from imuchar_helpers.analysis.noise_terms import NoiseTerm
+    from imuchar_helpers.terms import Term
 
     accel = analyses[("imu", "accel")]
-    broken = tuple(dataclasses.replace(t, N=NoiseTerm(None, None, None, t.raw("N").unit, "test", "no white noise"))
+    broken = tuple(dataclasses.replace(t, terms={**t.terms, "N": Term(None, None, None, t["N"].unit, "test", "no white noise")})
                    for t in accel.selected)
     accel = dataclasses.replace(accel, selected=broken)
     files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], accel, headers={"best": ["Run: r."], "overbound": ["Run: r."]})
@@ -109,7 +109,7 @@ def test_gtsam_snippet_runs_and_holds_continuous_covariances(both, tmp_path):
     path = tmp_path / "imu_gtsam.py"
     path.write_text(files["exports/imu_gtsam.py"])
     numbers = runpy.run_path(str(path))
-    worst_n = max(t.raw("N").value for t in analyses[("imu", "gyro")].selected) * RAD  # deg/√s -> rad/√s
+    worst_n = max(t["N"].value for t in analyses[("imu", "gyro")].selected) * RAD  # deg/√s -> rad/√s
     assert numbers["gyroscopeCovariance"] == pytest.approx(worst_n**2, rel=1e-5)
     assert callable(numbers["make_params"])
 
@@ -142,7 +142,7 @@ def test_the_exported_px4_values_round_trip_to_the_published_model(both):
     rate = float(re.search(r"rate over one filter step at ([0-9.]+) Hz", text).group(1))
     x = simulate_noise(2**18, rate, np.random.default_rng(2), white_std=sigma)
     n, _, _ = fit_terms(x, rate)
-    worst_n = max(t.raw("N").value for t in analyses[("imu", "gyro")].selected) * RAD
+    worst_n = max(t["N"].value for t in analyses[("imu", "gyro")].selected) * RAD
     assert n == pytest.approx(worst_n, rel=0.05)
 
 

@@ -147,10 +147,10 @@ def test_a_sixty_second_log_gets_n_with_its_interval_and_says_what_it_cannot_res
     values = N * np.sqrt(fs) * rng.standard_normal((n, 3))
     analysis = ar.analyse_sensor(np.arange(n) / fs, values, device="imu", sensor="gyro")
     for terms in analysis.selected:
-        term = terms.raw("N")
+        term = terms["N"]
         assert term.resolved and abs(np.log(term.value / N)) <= 1.5 * np.log(term.upper / term.lower) and term.upper / term.lower < 1.2
         for symbol in "BKR":
-            other = terms.raw(symbol)
+            other = terms[symbol]
             assert not other.resolved and "60 s record does not resolve" in other.reason
             assert "would resolve" in other.reason or "hours" in other.reason
     assert "Short record (60 s)" in banner_markdown(60.0, fs) and banner_markdown(3600.0, fs) == ""

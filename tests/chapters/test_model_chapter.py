@@ -29,7 +29,7 @@ from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.metrics import FORMAT_VERSION
 from imuchar_helpers.analysis.gyro_model import GyroModel, GyroParams, quantize
-from imuchar_helpers.analysis.noise_terms import NoiseTerm
+from imuchar_helpers.terms import Term
 
 DATASHEETS = ROOT / "data" / "datasheets"
 DEVICES = {"epson": DATASHEETS / "epson.toml", "sbg": DATASHEETS / "sbg_ellipse.toml"}
@@ -45,14 +45,14 @@ def datasheet_params(device: str) -> GyroParams:
 @pytest.mark.parametrize(
     ("expected", "term", "passed", "verdict"),
     [
-        (0.20, NoiseTerm(0.201, 0.199, 0.203, "deg/√h", "fit"), True, "inside the bounds"),
-        (0.20, NoiseTerm(0.25, 0.24, 0.26, "deg/√h", "fit"), False, "outside the bounds"),  # deliberately wrong
-        (0.20, NoiseTerm(0.15, 0.14, 0.16, "deg/√h", "fit"), False, "outside the bounds"),
-        (6.0, NoiseTerm(None, None, 7.0, "deg/h", "slope", "no flat region"), True, "not resolved, within the upper bound"),
-        (6.0, NoiseTerm(None, None, 5.0, "deg/h", "slope", "no flat region"), False, "not resolved, upper bound below the input"),
-        (0.0, NoiseTerm(None, None, 20.0, "deg/h/√h", "fit", "fitted to zero"), True, "absent, not detected"),
-        (0.0, NoiseTerm(3.0, 1.0, 5.0, "deg/h/√h", "fit"), False, "absent, but detected"),
-        (0.0, NoiseTerm(3.0, 0.0, 5.0, "deg/h/√h", "fit"), True, "inside the bounds"),
+        (0.20, Term(0.201, 0.199, 0.203, "deg/√h", "fit"), True, "inside the bounds"),
+        (0.20, Term(0.25, 0.24, 0.26, "deg/√h", "fit"), False, "outside the bounds"),  # deliberately wrong
+        (0.20, Term(0.15, 0.14, 0.16, "deg/√h", "fit"), False, "outside the bounds"),
+        (6.0, Term(None, None, 7.0, "deg/h", "slope", "no flat region"), True, "not resolved, within the upper bound"),
+        (6.0, Term(None, None, 5.0, "deg/h", "slope", "no flat region"), False, "not resolved, upper bound below the input"),
+        (0.0, Term(None, None, 20.0, "deg/h/√h", "fit", "fitted to zero"), True, "absent, not detected"),
+        (0.0, Term(3.0, 1.0, 5.0, "deg/h/√h", "fit"), False, "absent, but detected"),
+        (0.0, Term(3.0, 0.0, 5.0, "deg/h/√h", "fit"), True, "inside the bounds"),
     ],
 )
 def test_judge_passes_and_fails_against_the_bounds(expected, term, passed, verdict):

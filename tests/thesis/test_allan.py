@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import ROOT
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
@@ -26,8 +27,8 @@ def test_replica_sbg_white_noise_is_the_replicas_own():
     sbg = ar.analyse_sensor(data.time_s, data.values("sbg", "gyro"), device="sbg", sensor="gyro")
     analyses = {("sbg", "gyro"): sbg}
     for i in range(3):
-        assert sbg.selected[i].report()["arw_deg_rt_hr"].value == pytest.approx(WHITE_ARW_DEG_RT_HR["sbg"], rel=0.05)
-        assert sbg.slope[i].report()["arw_deg_rt_hr"].value > 1.3 * WHITE_ARW_DEG_RT_HR["sbg"]
+        assert report_terms(sbg.selected[i])["arw_deg_rt_hr"].value == pytest.approx(WHITE_ARW_DEG_RT_HR["sbg"], rel=0.05)
+        assert report_terms(sbg.slope[i])["arw_deg_rt_hr"].value > 1.3 * WHITE_ARW_DEG_RT_HR["sbg"]
     text = thesis_arw_sentence(analyses)
     assert "the replica's own value within 5 %" in text and "Table 2" in text
     table = thesis_table2(analyses)

@@ -25,7 +25,8 @@ Two estimators are given, as the field uses both:
 * :func:`fit_noise_model` — weighted non-negative least squares of the model
   to the Allan variance, as nmayorov/allan-variance does.
 
-Both return every term with confidence bounds, and a term the curve does not
+Both return a :class:`~imuchar_helpers.terms.TermSet` of the raw coefficients in the rate's unit
+(:func:`report_terms` gives them in report units), every term with confidence bounds, and a term the curve does not
 show (no region of the right slope, or a fitted contribution that never
 dominates) is returned as *not resolved*: ``value`` None, a reason, and where
 the data allow it an upper bound. Because the five processes add in variance,
@@ -54,8 +55,8 @@ and 4 % where the regions overlap (its bounds are those of the reading, see
 """
 
 from imuchar_helpers.analysis.noise_terms.definitions import (BIAS_INSTABILITY_FACTOR, NO_VALUE, SHAPES, TERM_NAMES,
-                                                              UNIT_SYSTEMS, FitTerms, NoiseTerm, NoiseTerms,
-                                                              SlopeTerms, one_channel, subset, verdict)
+                                                              UNIT_SYSTEMS, one_channel, report_json, report_term,
+                                                              report_terms, sensor_kind, subset, unit_system, verdict)
 from imuchar_helpers.analysis.noise_terms.ranges import (OUTPUT_CHAIN_SLOPE_TOLERANCE, OUTPUT_CHAIN_SPAN_DECADES,
                                                          analysis_range)
 from imuchar_helpers.analysis.noise_terms.slope_line import slope_method
@@ -67,6 +68,6 @@ from imuchar_helpers.analysis.noise_terms.weighted_fit import (FIT_SD_INFLATION,
 __all__ = [
     "BIAS_INSTABILITY_FACTOR", "FIT_SD_INFLATION", "FIT_SIGNIFICANCE_SIGMA", "NO_VALUE", "OUTPUT_CHAIN_SLOPE_TOLERANCE",
     "OUTPUT_CHAIN_SPAN_DECADES", "SHAPES", "SLOPE_SE_MAX", "SLOPE_TOLERANCE", "SLOPE_WINDOW_DECADES", "TERM_NAMES",
-    "UNIT_SYSTEMS", "FitTerms", "NoiseTerm", "NoiseTerms", "SlopeTerms", "analysis_range", "fit_noise_model",
-    "local_slopes", "model_adev", "one_channel", "slope_method", "subset", "term_adev", "verdict",
+    "UNIT_SYSTEMS", "analysis_range", "fit_noise_model", "local_slopes", "model_adev", "one_channel", "report_json",
+    "report_term", "report_terms", "sensor_kind", "slope_method", "subset", "term_adev", "unit_system", "verdict",
 ]

@@ -1,4 +1,4 @@
-"""The IEEE 952 terms: names, lines and shapes, unit systems, the term and term-set types, and their checks.
+"""The IEEE 952 terms: names, lines and shapes, unit systems, the report-unit view of a term set, and the checks.
 
 See the package docstring (:mod:`imuchar_helpers.analysis.noise_terms`) for the model and its table.
 """
@@ -6,13 +6,12 @@ See the package docstring (:mod:`imuchar_helpers.analysis.noise_terms`) for the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult, chi2_bounds
 from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.terms import plain
+from imuchar_helpers.terms import Term, TermSet
 from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2
 
 #: What a table shows where there is no value at all.
@@ -38,11 +37,11 @@ SHAPES = {
 
 _RAD_TO_DEG = 180.0 / math.pi
 
-# units key -> (kind, rate unit, factor to degrees (gyro) or 1 (accel), raw units of Q, N, B, K, R)
+#: rate unit -> (kind, rate unit, factor to degrees (gyro) or 1 (accel), raw units of Q, N, B, K, R)
 UNIT_SYSTEMS = {
-    "gyro_deg_s": ("gyro", "deg/s", 1.0, ("deg", "deg/√s", "deg/s", "deg/s/√s", "deg/s²")),
-    "gyro_rad_s": ("gyro", "rad/s", _RAD_TO_DEG, ("rad", "rad/√s", "rad/s", "rad/s/√s", "rad/s²")),
-    "accel_m_s2": ("accel", "m/s²", 1.0, ("m/s", "m/s/√s", "m/s²", "m/s²/√s", "m/s³")),
+    "deg/s": ("gyro", "deg/s", 1.0, ("deg", "deg/√s", "deg/s", "deg/s/√s", "deg/s²")),
+    "rad/s": ("gyro", "rad/s", _RAD_TO_DEG, ("rad", "rad/√s", "rad/s", "rad/s/√s", "rad/s²")),
+    "m/s²": ("accel", "m/s²", 1.0, ("m/s", "m/s/√s", "m/s²", "m/s²/√s", "m/s³")),
 }
 
 # report name -> (IEEE symbol, scale from the raw value in the unit system's base unit, unit)
@@ -63,152 +62,45 @@ _ACCEL_REPORT = {
 }
 
 
-@dataclass(frozen=True)
-class NoiseTerm:
-    """One noise coefficient with its confidence bounds.
-
-    Attributes
-    ----------
-    value : float or None
-        The estimate, in ``unit``; None when the term is not resolved.
-    lower, upper : float or None
-        Confidence bounds in ``unit`` (at the ADEV result's confidence level).
-        An unresolved term may still carry an ``upper`` bound.
-    unit : str
-        Unit of ``value``, ``lower`` and ``upper``.
-    method : str
-        How the number was obtained (estimator, τ of the point used, slope).
-    reason : str or None
-        Why the term is not resolved; None when it is.
-    tau_s : float or None
-        τ (s) of the ADEV point the value was read from (slope method), if any.
-    """
-
-    value: float | None
-    lower: float | None
-    upper: float | None
-    unit: str
-    method: str
-    reason: str | None = None
-    tau_s: float | None = None
-
-    @property
-    def resolved(self) -> bool:
-        """True when the term has a value."""
-        return self.value is not None
-
-    def scaled(self, factor: float, unit: str) -> "NoiseTerm":
-        """The same term in another unit (value and bounds × ``factor``)."""
-
-        def scale(x):
-            return None if x is None else float(x) * factor
-
-        return NoiseTerm(scale(self.value), scale(self.lower), scale(self.upper), unit, self.method, self.reason,
-                         self.tau_s)
-
-    def to_dict(self) -> dict:
-        """The metrics.json object (:class:`imuchar_helpers.terms.Term`): value, bounds, unit, method, reason."""
-        return {
-            "value": plain(self.value),
-            "lower": plain(self.lower),
-            "upper": plain(self.upper),
-            "method": str(self.method),
-            "reason": None if self.reason is None else str(self.reason),
-            "unit": str(self.unit),
-        }
+def unit_system(rate_unit: str) -> tuple:
+    """The unit system of ``rate_unit``: (kind, rate unit, factor to degrees, raw units of Q, N, B, K, R)."""
+    if rate_unit not in UNIT_SYSTEMS:
+        raise ImucharError(f"rate_unit={rate_unit!r} is not known; use one of {sorted(UNIT_SYSTEMS)}")
+    return UNIT_SYSTEMS[rate_unit]
 
 
-@dataclass(frozen=True)
-class NoiseTerms:
-    """IEEE 952 coefficients of one channel, raw and in report units.
+def sensor_kind(terms: TermSet) -> str:
+    """"gyro" or "accel": the sensor whose rate unit ``terms`` are in."""
+    return unit_system(terms.rate_unit)[0]
 
-    The raw coefficients ``Q``, ``N``, ``B``, ``K``, ``R`` (IEEE 952 symbols)
-    are in the input's rate unit U: Q in U·s, N in U·√s, B in U, K in U/√s,
-    R in U/s (deg, deg/√s, deg/s, deg/s/√s, deg/s² for a gyro in deg/s).
 
-    The report values are attributes named with their units, computed from the
-    raw ones:
+def report_terms(terms: TermSet) -> dict[str, Term]:
+    """The IEEE 952 terms ``terms`` (raw, in its rate unit) in report units, keyed by unit-carrying names.
 
-    * gyro (``units="gyro_deg_s"`` or ``"gyro_rad_s"``): ``quantization_deg``,
-      ``arw_deg_rt_hr`` (60·N), ``bias_instability_deg_hr`` (3600·B),
-      ``rrw_deg_hr_rt_hr`` (216000·K), ``rate_ramp_deg_hr2`` (3600²·R);
-    * accelerometer (``units="accel_m_s2"``): ``quantization_m_s``,
-      ``vrw_m_s_rt_hr`` (60·N), ``bias_instability_m_s2`` (B),
-      ``bias_instability_mg`` (B / 9.80665e-3), ``accel_random_walk_m_s2_rt_hr``
+    The raw coefficients ``Q``, ``N``, ``B``, ``K``, ``R`` are in the rate unit U: Q in U·s, N in U·√s, B in U,
+    K in U/√s, R in U/s (deg, deg/√s, deg/s, deg/s/√s, deg/s² for a gyro in deg/s). The report names:
+
+    * gyro (``rate_unit`` "deg/s" or "rad/s"): ``quantization_deg``, ``arw_deg_rt_hr`` (60·N),
+      ``bias_instability_deg_hr`` (3600·B), ``rrw_deg_hr_rt_hr`` (216000·K), ``rate_ramp_deg_hr2`` (3600²·R);
+    * accelerometer (``rate_unit`` "m/s²"): ``quantization_m_s``, ``vrw_m_s_rt_hr`` (60·N),
+      ``bias_instability_m_s2`` (B), ``bias_instability_mg`` (B / 9.80665e-3), ``accel_random_walk_m_s2_rt_hr``
       (60·K), ``accel_ramp_m_s3`` (R).
     """
-
-    units: str
-    rate_unit: str
-    channel: int | None
-    method: str
-    Q: NoiseTerm
-    N: NoiseTerm
-    B: NoiseTerm
-    K: NoiseTerm
-    R: NoiseTerm
-    tau_range_s: tuple = (float("nan"), float("nan"))
-
-    @property
-    def kind(self) -> str:
-        """"gyro" or "accel"."""
-        return UNIT_SYSTEMS[self.units][0]
-
-    def raw(self, symbol: str) -> NoiseTerm:
-        """Raw coefficient by IEEE symbol ("Q", "N", "B", "K", "R")."""
-        if symbol not in TERM_NAMES:
-            raise ImucharError(f"unknown noise term {symbol!r}; use one of {TERM_NAMES}")
-        return getattr(self, symbol)
-
-    def report(self) -> dict[str, NoiseTerm]:
-        """Report-unit terms keyed by unit-carrying names (see the class docstring)."""
-        kind, _, to_deg, _ = UNIT_SYSTEMS[self.units]
-        table = _GYRO_REPORT if kind == "gyro" else _ACCEL_REPORT
-        return {name: self.raw(symbol).scaled(scale * to_deg, unit) for name, (symbol, scale, unit) in table.items()}
-
-    def report_for(self, symbol: str) -> tuple[str, NoiseTerm]:
-        """The first report-unit entry of an IEEE symbol, e.g. ("arw_deg_rt_hr", term) for "N"."""
-        kind = UNIT_SYSTEMS[self.units][0]
-        table = _GYRO_REPORT if kind == "gyro" else _ACCEL_REPORT
-        name = next(name for name, (sym, _, _) in table.items() if sym == symbol)
-        return name, self.report()[name]
-
-    def __getattr__(self, name: str):
-        # Report values read like fields (terms.arw_deg_rt_hr); only reached when normal lookup fails.
-        if name.startswith("_") or name in {f.name for f in fields(NoiseTerms)}:
-            raise AttributeError(name)
-        report = self.report()
-        if name in report:
-            return report[name]
-        raise AttributeError(f"{type(self).__name__} ({self.units}) has no term {name!r}; available: {sorted(report)}")
-
-    def to_dict(self) -> dict:
-        """``{report_name: {"value", "lower", "upper", "method", "reason"}}``, JSON-able."""
-        return {name: term.to_dict() for name, term in self.report().items()}
+    kind, _, to_deg, _ = unit_system(terms.rate_unit)
+    table = _GYRO_REPORT if kind == "gyro" else _ACCEL_REPORT
+    return {name: terms[symbol].scaled(scale * to_deg, unit) for name, (symbol, scale, unit) in table.items()}
 
 
-@dataclass(frozen=True)
-class SlopeTerms(NoiseTerms):
-    """Noise terms from the slope-line method (see :func:`slope_method`)."""
+def report_term(terms: TermSet, symbol: str) -> tuple[str, Term]:
+    """The first report-unit entry of an IEEE symbol, e.g. ("arw_deg_rt_hr", term) for "N"."""
+    table = _GYRO_REPORT if sensor_kind(terms) == "gyro" else _ACCEL_REPORT
+    name = next(name for name, (sym, _, _) in table.items() if sym == symbol)
+    return name, report_terms(terms)[name]
 
 
-@dataclass(frozen=True)
-class FitTerms(NoiseTerms):
-    """Noise terms from the weighted least-squares model fit (see :func:`fit_noise_model`).
-
-    ``fitted`` holds every fitted raw coefficient (0.0 for terms fitted to
-    zero or left out), including those reported as not resolved, so the model
-    curve ``σ²(τ) = Σ coefficient²·shape(τ)`` can be redrawn (:func:`model_adev`).
-    """
-
-    fitted: dict = field(default_factory=dict)
-
-
-def check_units(units: str) -> tuple:
-    """The unit system ``units`` names: (kind, rate unit, factor to degrees, raw units of Q, N, B, K, R)."""
-    if units not in UNIT_SYSTEMS:
-        raise ImucharError(f"units={units!r} is not known; use one of {sorted(UNIT_SYSTEMS)}")
-    return UNIT_SYSTEMS[units]
+def report_json(terms: TermSet) -> dict:
+    """``{report_name: {"value", "lower", "upper", "method", "reason", "unit"}}`` (:func:`report_terms`), JSON-able."""
+    return {name: term.to_json() for name, term in report_terms(terms).items()}
 
 
 def one_channel(result: AllanResult, channel) -> tuple[AllanResult, int | None]:

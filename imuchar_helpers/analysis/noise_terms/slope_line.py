@@ -9,13 +9,13 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_terms.definitions import (BIAS_INSTABILITY_FACTOR, LINES, SHAPES, TERM_NAMES,
-                                                              NoiseTerm, SlopeTerms, check_units, envelope_upper,
-                                                              one_channel, term_label)
+                                                              envelope_upper, one_channel, term_label, unit_system)
 from imuchar_helpers.analysis.noise_terms.ranges import analysis_range
 from imuchar_helpers.analysis.noise_terms.slopes import SLOPE_SE_MAX, SLOPE_TOLERANCE, reliable_count, slopes_of
+from imuchar_helpers.terms import Term, TermSet
 
 
-def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="auto") -> SlopeTerms:
+def slope_method(result: AllanResult, *, rate_unit: str = "deg/s", channel=None, tau_range_s="auto") -> TermSet:
     """IEEE 952 terms by the slope-line method (IEEE 952 Annex C; MathWorks example).
 
     Only *reliable* points take part: the leading run whose local slope is
@@ -49,27 +49,28 @@ def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="
     ----------
     result : AllanResult
         Allan deviation of rate data (see :func:`imuchar_helpers.analysis.allan.allan_deviation`).
+    rate_unit : {"deg/s", "rad/s", "m/s²"}, default "deg/s"
+        The unit of the rate the ADEV was computed from; sets the terms' units (and the report units,
+        :func:`report_terms`).
     channel : int, optional
         Column of a multi-channel result (required then).
-    units : {"gyro_deg_s", "gyro_rad_s", "accel_m_s2"}
-        The unit of the rate the ADEV was computed from; sets the report units.
     tau_range_s : "auto", None or (low, high)
         τ range analysed, see :func:`analysis_range` ("auto" drops a leading
         filter hump).
 
     Returns
     -------
-    SlopeTerms
-        Raw coefficients ``Q N B K R`` in the rate unit system and report-unit
-        attributes (``arw_deg_rt_hr``, ...).
+    TermSet
+        The raw coefficients ``Q N B K R`` in the rate unit system (method "slope"); :func:`report_terms` gives
+        them in report units (``arw_deg_rt_hr``, ...).
 
     References
     ----------
     IEEE Std 952-1997 Annex C, sec. C.1, Fig. C.2 and Table C.1; MathWorks,
     "Inertial Sensor Noise Analysis Using Allan Variance" (Navigation Toolbox example).
     """
-    _, rate_unit, _, raw_units = check_units(units)
-    full, index = one_channel(result, channel)
+    _, rate_unit, _, raw_units = unit_system(rate_unit)
+    full, _ = one_channel(result, channel)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     reading = _reading(one, range_note, raw_units)
     reliable = np.arange(reliable_count(reading.slope_se))
@@ -78,8 +79,7 @@ def slope_method(result: AllanResult, *, channel=None, units: str, tau_range_s="
         terms = {symbol: reading.unresolved(symbol, why) for symbol in TERM_NAMES}
     else:
         terms = _read_terms(reading, reliable)
-    return SlopeTerms(units=units, rate_unit=rate_unit, channel=index, method="slope",
-                      tau_range_s=(float(one.tau_s[0]), float(one.tau_s[-1])), **{k: terms[k] for k in TERM_NAMES})
+    return TermSet({k: terms[k] for k in TERM_NAMES}, "slope", rate_unit, (float(one.tau_s[0]), float(one.tau_s[-1])))
 
 
 @dataclass(frozen=True)
@@ -93,14 +93,14 @@ class _Reading:
     suffix: str
     unresolved_method: str
 
-    def unresolved(self, symbol: str, why: str) -> NoiseTerm:
+    def unresolved(self, symbol: str, why: str) -> Term:
         """``symbol`` not resolved, for the reason ``why``, with its model-free upper bound."""
-        return NoiseTerm(
+        return Term(
             None, None, envelope_upper(self.one, symbol), self.units_of[symbol], self.unresolved_method,
             f"{why}; {term_label(symbol)} not resolved, value ≤ upper bound",
         )
 
-    def line_term(self, symbol: str, candidates: np.ndarray, where: str) -> NoiseTerm:
+    def line_term(self, symbol: str, candidates: np.ndarray, where: str) -> Term:
         """The line of ``symbol`` through the candidate whose local slope is closest to its own (or unresolved)."""
         tau, adev, lower, upper, slope = self.one.tau_s, self.one.adev, self.one.lower, self.one.upper, self.slope
         target, tau_read = LINES[symbol]
@@ -114,14 +114,14 @@ class _Reading:
                 f"(closest {slope[i]:+.2f} at τ = {tau[i]:.4g} s)",
             )
         scale = (tau_read / tau[i]) ** target
-        return NoiseTerm(
+        return Term(
             float(adev[i] * scale), float(lower[i] * scale), float(upper[i] * scale), self.units_of[symbol],
             f"slope: {target:+g} line through τ = {tau[i]:.4g} s (local slope {slope[i]:+.2f}), read at "
             f"τ = {tau_read:.4g} s{self.suffix}",
             None, float(tau[i]),
         )
 
-    def bias_term(self, terms: dict, reliable: np.ndarray, i_min: int) -> NoiseTerm:
+    def bias_term(self, terms: dict, reliable: np.ndarray, i_min: int) -> Term:
         """B from the flat minimum at ``i_min``, unless it is at an end, sloped, or explained by the N and K lines."""
         tau, adev, lower, upper, slope = self.one.tau_s, self.one.adev, self.one.lower, self.one.upper, self.slope
         at_end = i_min == int(reliable[-1]) or i_min == 0
@@ -138,7 +138,7 @@ class _Reading:
         if why is not None:
             return self.unresolved(
                 "B", f"the ADEV minimum (τ = {tau[i_min]:.4g} s) {why}: no flat bias-instability region")
-        return NoiseTerm(
+        return Term(
             float(adev[i_min] / BIAS_INSTABILITY_FACTOR),
             float(lower[i_min] / BIAS_INSTABILITY_FACTOR),
             float(upper[i_min] / BIAS_INSTABILITY_FACTOR),
@@ -161,10 +161,10 @@ def _reading(one: AllanResult, range_note: str | None, raw_units: tuple) -> _Rea
     return _Reading(one, slope, slope_se, dict(zip(TERM_NAMES, raw_units)), suffix, unresolved_method)
 
 
-def _read_terms(reading: _Reading, reliable: np.ndarray) -> dict[str, NoiseTerm]:
+def _read_terms(reading: _Reading, reliable: np.ndarray) -> dict[str, Term]:
     """The five terms in the order they dominate with growing τ (N, Q, K, R, then B), bounds widened for overlap."""
     tau, adev = reading.one.tau_s, reading.one.adev
-    terms: dict[str, NoiseTerm] = {}
+    terms: dict[str, Term] = {}
     terms["N"] = reading.line_term("N", reliable, "")
     i_n = int(np.argmin(np.abs(tau - terms["N"].tau_s))) if terms["N"].resolved else 0
     after_n = reliable[reliable >= i_n]
@@ -179,7 +179,7 @@ def _read_terms(reading: _Reading, reliable: np.ndarray) -> dict[str, NoiseTerm]
     return _widen_for_overlap(terms, tau, adev, reading.one.lower)
 
 
-def _line_value(term: NoiseTerm, symbol: str, tau_s: float) -> float:
+def _line_value(term: Term, symbol: str, tau_s: float) -> float:
     """σ of a resolved term's own line at ``tau_s`` (rate unit)."""
     return float(term.value) * math.sqrt(float(SHAPES[symbol](np.array([tau_s]))[0]))
 
@@ -203,7 +203,7 @@ def _widen_for_overlap(terms: dict, tau, adev, lower) -> dict:
         own_lower_sq = lower[i] ** 2 - others
         corrected = 0.0 if own_lower_sq <= 0 else float(term.value * math.sqrt(own_lower_sq) / adev[i])
         if corrected < term.lower:
-            widened[symbol] = NoiseTerm(
+            widened[symbol] = Term(
                 term.value, corrected, term.upper, term.unit,
                 term.method + "; lower bound widened for the neighbouring terms' share at that τ",
                 None, term.tau_s,

@@ -10,10 +10,11 @@ import scipy.optimize
 import scipy.stats
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_terms.definitions import (SHAPES, TERM_NAMES, FitTerms, NoiseTerm, NoiseTerms,
-                                                              check_units, envelope_upper, one_channel, term_label)
+from imuchar_helpers.analysis.noise_terms.definitions import (SHAPES, TERM_NAMES, envelope_upper, one_channel,
+                                                              term_label, unit_system)
 from imuchar_helpers.analysis.noise_terms.ranges import analysis_range
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.terms import Term, TermSet
 
 #: random walk crossing the flicker floor at 200 s in 4 h records passed in half of 30.
 FIT_SIGNIFICANCE_SIGMA = 2.0
@@ -25,11 +26,12 @@ FIT_SIGNIFICANCE_SIGMA = 2.0
 FIT_SD_INFLATION = 1.5
 
 
-def model_adev(terms: NoiseTerms, tau_s, *, symbols=TERM_NAMES) -> np.ndarray:
+def model_adev(terms: TermSet, tau_s, *, symbols=TERM_NAMES) -> np.ndarray:
     """σ(τ) of the IEEE 952 model with the terms' raw coefficients (rate unit).
 
-    For :class:`FitTerms` the fitted coefficients are used (also those not
-    resolved), for other terms the resolved values; missing terms count as 0.
+    For a fit (a set with ``fitted`` coefficients) the fitted coefficients are
+    used (also those not resolved), for other sets the resolved values;
+    missing terms count as 0.
     """
     tau_s = np.asarray(tau_s, dtype=float)
     total = np.zeros_like(tau_s)
@@ -39,28 +41,28 @@ def model_adev(terms: NoiseTerms, tau_s, *, symbols=TERM_NAMES) -> np.ndarray:
     return np.sqrt(total)
 
 
-def term_adev(terms: NoiseTerms, symbol: str, tau_s) -> np.ndarray:
+def term_adev(terms: TermSet, symbol: str, tau_s) -> np.ndarray:
     """σ(τ) of one term alone (rate unit): the −1, −½, 0, +½, +1 lines of the plot."""
     return model_adev(terms, tau_s, symbols=(symbol,))
 
 
-def _coefficient(terms: NoiseTerms, symbol: str) -> float:
-    """The raw coefficient drawn: the fitted one for :class:`FitTerms`, else the resolved value (0 if none)."""
-    if isinstance(terms, FitTerms) and symbol in terms.fitted:
+def _coefficient(terms: TermSet, symbol: str) -> float:
+    """The raw coefficient drawn: the fitted one for a fit, else the resolved value (0 if none)."""
+    if terms.fitted is not None and symbol in terms.fitted:
         return float(terms.fitted[symbol])
-    value = terms.raw(symbol).value
-    return 0.0 if value is None else float(value)
+    term = terms.get(symbol)
+    return 0.0 if term is None or term.value is None else float(term.value)
 
 
 def fit_noise_model(
     result: AllanResult,
     *,
+    rate_unit: str = "deg/s",
     channel=None,
     terms=TERM_NAMES,
-    units: str,
     tau_range_s="auto",
     reweight_iterations: int = 3,
-) -> FitTerms:
+) -> TermSet:
     """IEEE 952 terms by weighted non-negative least squares on the Allan variance.
 
     Fits σ²(τ_i) = Σ_j c_j·f_j(τ_i), c = (Q², N², B², K², R²) ≥ 0 with
@@ -94,12 +96,12 @@ def fit_noise_model(
     ----------
     result : AllanResult
         Allan deviation of rate data.
+    rate_unit : {"deg/s", "rad/s", "m/s²"}, default "deg/s"
+        The unit of the input rate; sets the terms' units (and the report units, :func:`report_terms`).
     channel : int, optional
         Column of a multi-channel result (required then).
     terms : sequence of {"Q", "N", "B", "K", "R"}
         Terms in the model; the others are reported as not resolved.
-    units : {"gyro_deg_s", "gyro_rad_s", "accel_m_s2"}
-        The unit of the input rate; sets the report units.
     tau_range_s : "auto", None or (low, high)
         τ range fitted, see :func:`analysis_range` ("auto" drops a leading
         filter hump, which the model cannot represent).
@@ -108,17 +110,17 @@ def fit_noise_model(
 
     Returns
     -------
-    FitTerms
-        Raw coefficients ``Q N B K R`` in the rate unit system, report-unit
-        attributes, and ``fitted`` (all raw coefficients, for the model curve).
+    TermSet
+        The raw coefficients ``Q N B K R`` in the rate unit system (method "fit"), and ``fitted`` (all raw
+        coefficients, for the model curve); :func:`report_terms` gives them in report units.
 
     References
     ----------
     IEEE Std 952-1997 Annex C eq. (C.2); N. Mayorov, allan-variance
     (github.com/nmayorov/allan-variance), ``params_from_avar``.
     """
-    _, rate_unit, _, raw_units = check_units(units)
-    full, index = one_channel(result, channel)
+    _, rate_unit, _, raw_units = unit_system(rate_unit)
+    full, _ = one_channel(result, channel)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     chosen = tuple(dict.fromkeys(terms))
     if not chosen or any(symbol not in TERM_NAMES for symbol in chosen):
@@ -135,19 +137,11 @@ def fit_noise_model(
     if range_note:
         method += f" ({range_note})"
     fitted_model = _FittedModel(one, chosen, coefficients, variance, z, dominant, tau_text, method)
-    result_terms: dict[str, NoiseTerm] = {}
+    result_terms: dict[str, Term] = {}
     fitted: dict[str, float] = {}
     for symbol, raw_unit in zip(TERM_NAMES, raw_units):
         fitted[symbol], result_terms[symbol] = fitted_model.term(symbol, raw_unit)
-    return FitTerms(
-        units=units,
-        rate_unit=rate_unit,
-        channel=index,
-        method="fit",
-        fitted=fitted,
-        tau_range_s=(float(tau[0]), float(tau[-1])),
-        **result_terms,
-    )
+    return TermSet(result_terms, "fit", rate_unit, (float(tau[0]), float(tau[-1])), fitted=fitted)
 
 
 def _weighted_nnls(design: np.ndarray, avar: np.ndarray, rel_sd: np.ndarray,
@@ -206,13 +200,13 @@ class _FittedModel:
     tau_text: str
     method: str
 
-    def term(self, symbol: str, raw_unit: str) -> tuple[float, NoiseTerm]:
+    def term(self, symbol: str, raw_unit: str) -> tuple[float, Term]:
         """``(fitted coefficient, term)`` of ``symbol``: resolved, or not with the reason and an upper bound."""
         one, chosen, method, tau_text, tau, dominant = \
             self.one, self.chosen, self.method, self.tau_text, self.one.tau_s, self.dominant
         bound = envelope_upper(one, symbol)
         if symbol not in chosen:
-            return 0.0, NoiseTerm(
+            return 0.0, Term(
                 None, None, bound, raw_unit, method,
                 f"{term_label(symbol)} left out of the fitted model; value ≤ upper bound")
         j = chosen.index(symbol)
@@ -220,21 +214,21 @@ class _FittedModel:
         sd = math.sqrt(max(self.variance[j], 0.0))
         fit_upper = math.sqrt(c + self.z * sd) if c > 0 else None
         if c <= 0:
-            return math.sqrt(c), NoiseTerm(
+            return math.sqrt(c), Term(
                 None, None, bound, raw_unit, method, f"{term_label(symbol)} fitted to zero; value ≤ upper bound")
         if not np.any(dominant == j):
-            return math.sqrt(c), NoiseTerm(
+            return math.sqrt(c), Term(
                 None, None, bound, raw_unit, method,
                 f"{term_label(symbol)} never dominates on {tau_text}: not constrained by the data; value ≤ upper bound",
             )
         where = tau[dominant == j]
         if c <= FIT_SIGNIFICANCE_SIGMA * sd:
-            return math.sqrt(c), NoiseTerm(
+            return math.sqrt(c), Term(
                 None, None, bound, raw_unit, method,
                 f"{term_label(symbol)} dominates on τ = {where[0]:.4g}–{where[-1]:.4g} s but is within "
                 f"{FIT_SIGNIFICANCE_SIGMA:g} standard deviations of zero; value ≤ upper bound",
             )
-        return math.sqrt(c), NoiseTerm(
+        return math.sqrt(c), Term(
             math.sqrt(c),
             math.sqrt(max(c - self.z * sd, 0.0)),
             fit_upper,

@@ -25,9 +25,8 @@ from imuchar_helpers.chapters.allan.checks import (DISAGREE_MIN_RELATIVE, DISAGR
                                                    fit_words, tau_ranges_text, values_differ)
 from imuchar_helpers.chapters.allan.exports import device_exports, export_header
 from imuchar_helpers.chapters.allan.names import PLOT_UNIT, RATE_UNIT, SENSOR_WORD, TERM_WORD, TERMS, UNITS
-from imuchar_helpers.chapters.allan.terms import (OverboundTerms, SelectedTerms, dominant_symbols, inflation_text,
-                                                  model_name, overbound_terms, publish_reason, selected_terms,
-                                                  sensor_metrics, slope_published)
+from imuchar_helpers.chapters.allan.terms import (dominant_symbols, inflation_text, model_name, overbound_terms,
+                                                  publish_reason, selected_terms, sensor_metrics, slope_published)
 from imuchar_helpers.chapters.allan.views import (DATASHEET_FIELDS, OVERBOUND_NOTE, adequacy_notes, coverage_markdown,
                                                   datasheet_table, disagreement_markdown, model_table, overbound_table,
                                                   publish_notes, resolution_table, slope_table, std_arw_check,
@@ -36,7 +35,7 @@ from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # the noteb
 
 __all__ = [
     "DATASHEET_FIELDS", "DISAGREE_MIN_RELATIVE", "DISAGREE_Z", "OVERBOUND_NOTE", "PLOT_UNIT", "RATE_UNIT", "SENSOR_WORD",
-    "TERMS", "TERM_WORD", "UNITS", "CleanedRun", "OverboundTerms", "SelectedTerms", "SensorAllan", "adequacy_notes",
+    "TERMS", "TERM_WORD", "UNITS", "CleanedRun", "SensorAllan", "adequacy_notes",
     "analyse_run", "analyse_sensor", "axes_of", "cell_text", "clean_run", "coverage_markdown", "datasheet_table",
     "device_exports", "disagreement_markdown", "disagreements", "distrust", "dominant_symbols", "export_header",
     "fit_words", "inflation_text", "model_name", "model_table", "on_stated_rate", "overbound_table", "overbound_terms",

@@ -17,15 +17,16 @@ import pandas as pd
 
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, uniform_rate
 from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected_model, overbound, residuals_on
-from imuchar_helpers.analysis.noise_terms import FitTerms, SlopeTerms, fit_noise_model, slope_method
+from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
 from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, replace_outliers
 from imuchar_helpers.chapters.allan.names import RATE_UNIT, UNITS
-from imuchar_helpers.chapters.allan.terms import (OverboundTerms, SelectedTerms, dominant_symbols, overbound_terms,
-                                                  publish_reason, selected_terms, slope_published)
+from imuchar_helpers.chapters.allan.terms import (dominant_symbols, overbound_terms, publish_reason, selected_terms,
+                                                  slope_published)
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run
 from imuchar_helpers.chapters.short_record import short_record_terms
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
+from imuchar_helpers.terms import TermSet
 
 
 @dataclass(frozen=True)
@@ -39,12 +40,12 @@ class SensorAllan:
     sensor: str
     axes: tuple[str, ...]
     result: AllanResult
-    slope: tuple[SlopeTerms, ...]
-    fit: tuple[FitTerms, ...]
+    slope: tuple[TermSet, ...]
+    fit: tuple[TermSet, ...]
     model: tuple  # NoiseModel per axis
-    selected: tuple[SelectedTerms, ...]
+    selected: tuple[TermSet, ...]
     bound: tuple  # Overbound per axis
-    overbound_terms: tuple[OverboundTerms, ...]
+    overbound_terms: tuple[TermSet, ...]
     resolution: tuple  # Resolution per axis
     fs_hz: float
     sampling: str
@@ -59,7 +60,7 @@ class SensorAllan:
 
     def resolved(self, i: int) -> set[str]:
         """The IEEE 952 symbols published as resolved on axis ``i``."""
-        return {symbol for symbol in "QNBKR" if self.selected[i].raw(symbol).resolved}
+        return {symbol for symbol in "QNBKR" if self.selected[i][symbol].resolved}
 
     @property
     def adequate(self) -> tuple[bool, ...]:
@@ -154,8 +155,8 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
         return [r.channel(i) if r.adev.ndim == 2 else r for i in range(n_axes)]
 
     one, fit_one = channels(result), channels(dense)
-    slope = tuple(slope_method(r, units=units) for r in one)
-    fit = tuple(fit_noise_model(r, units=units) for r in one)
+    slope = tuple(slope_method(r, rate_unit=units) for r in one)
+    fit = tuple(fit_noise_model(r, rate_unit=units) for r in one)
     model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor], tau_range_s=fit_range) for r in fit_one)
     if dense is not result:
         model = tuple(residuals_on(m, r) for m, r in zip(model, one))

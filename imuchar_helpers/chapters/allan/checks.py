@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 
-from imuchar_helpers.analysis.noise_terms import NoiseTerm
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters.allan.names import SENSOR_WORD, TERMS
+from imuchar_helpers.terms import Term
 
 
-def cell_text(term: NoiseTerm) -> str:
+def cell_text(term: Term) -> str:
     """A term in a table cell: "0.157 [0.156, 0.158]", "0.2", or "not resolved (< 0.3)"."""
     if term.value is None:
         bound = f" (< {term.upper:.3g})" if term.upper is not None and math.isfinite(term.upper) else ""
@@ -39,7 +40,7 @@ def fit_words(model) -> str:
     return f"does not fit (χ² = {q.chi2:.3g} on {q.dof} dof, p = {q.p_value:.2g}" + (f"; misfit at τ = {ranges})" if ranges else ")")
 
 
-def _interval(term: NoiseTerm) -> tuple[float, float] | None:
+def _interval(term: Term) -> tuple[float, float] | None:
     if term.value is None:
         return None
     return (term.value if term.lower is None else term.lower, term.value if term.upper is None else term.upper)
@@ -78,7 +79,7 @@ def disagreements(analyses: dict) -> list[dict]:
     out = []
     for (device, sensor), analysis in analyses.items():
         for i, axis in enumerate(analysis.axes):
-            model, slope = analysis.selected[i].report(), analysis.slope[i].report()
+            model, slope = report_terms(analysis.selected[i]), report_terms(analysis.slope[i])
             for key, symbol, label in TERMS[sensor]:
                 if key == "bias_instability_m_s2" or symbol in ("Q", "R"):
                     continue
@@ -99,8 +100,8 @@ def disagreements(analyses: dict) -> list[dict]:
                             f"model's bound {a.upper:.3g}; the model attributes that part of the curve to other terms.")
                 else:
                     continue
-                out.append({"device": device, "sensor": sensor, "axis": axis, "term": label, "model": a.to_dict(),
-                            "slope": b.to_dict(), "text": text})
+                out.append({"device": device, "sensor": sensor, "axis": axis, "term": label, "model": a.to_json(),
+                            "slope": b.to_json(), "text": text})
     return out
 
 

@@ -125,10 +125,10 @@ def _kalibr_exports(run_id: str, device: str, gyro: SensorAllan, accel: SensorAl
 def _matlab_export(run_id: str, device: str, analysis: SensorAllan, *, constant_bias: dict,
                    datasheet) -> tuple[str, str] | str:
     """MATLAB's ``<device>_gyroparams.m`` or ``_accelparams.m`` of a three-axis sensor as (path, text), or why not."""
-    unresolved = [axis for axis, terms in zip(analysis.axes, analysis.selected) if not terms.raw("N").resolved]
+    unresolved = [axis for axis, terms in zip(analysis.axes, analysis.selected) if not terms["N"].resolved]
     if unresolved:  # NoiseDensity has no upper-bound form in MATLAB's object: say so rather than write a guess
         name = "gyroparams" if analysis.sensor == "gyro" else "accelparams"
-        reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)].raw('N').reason}" for axis in unresolved)
+        reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)]['N'].reason}" for axis in unresolved)
         return f"{device}_{name}.m: the white noise N is not resolved on axis {', '.join(unresolved)} ({reasons})"
     sensor = analysis.sensor
     resolution, where = _resolution_for(analysis, datasheet)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-#: Each sensor's units (the noise-term estimators' name), its rate unit in words and in figures.
-UNITS = {"gyro": "gyro_deg_s", "accel": "accel_m_s2"}
+#: Each sensor's rate unit as the noise-term estimators name it, in words and in figures.
+UNITS = {"gyro": "deg/s", "accel": "m/s²"}
 RATE_UNIT = {"gyro": "deg/s", "accel": "m/s^2"}
 PLOT_UNIT = {"gyro": "deg/s", "accel": "m/s²"}
 #: The report terms of each sensor, in table order: (metrics key, IEEE symbol, label).

@@ -1,28 +1,18 @@
 """The Allan chapter's published terms: the selected model (or the slope method) and the overbound as IEEE 952
-:class:`~imuchar_helpers.analysis.noise_terms.NoiseTerms`, and their metrics.json entries (:func:`sensor_metrics`)."""
+:class:`~imuchar_helpers.terms.TermSet`, and their metrics.json entries (:func:`sensor_metrics`)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_limits import BAND_TOLERANCE
-from imuchar_helpers.analysis.noise_terms import NoiseTerm, NoiseTerms
+from imuchar_helpers.analysis.noise_terms import report_json
 from imuchar_helpers.chapters.allan.checks import disagreements, distrust
 from imuchar_helpers.chapters.allan.names import TERM_WORD, TERMS
-
-
-@dataclass(frozen=True)
-class SelectedTerms(NoiseTerms):
-    """The selected noise model's IEEE 952 terms, in the :class:`NoiseTerms` form the exports and tables read."""
-
-
-@dataclass(frozen=True)
-class OverboundTerms(NoiseTerms):
-    """The overbounding model's terms (value = lower = upper: a chosen bound, not an estimate)."""
+from imuchar_helpers.terms import Term, TermSet, plain
 
 
 def _model_term(model, symbol: str):
@@ -48,8 +38,8 @@ def dominant_symbols(model, one: AllanResult) -> set[str]:
     return {"N" if names[k].startswith("LP") else names[k] for k in set(winners.tolist())} & set("QNBKR")
 
 
-def selected_terms(model, fallback: NoiseTerms, *, resolved=None) -> SelectedTerms:
-    """The selected model as IEEE 952 :class:`NoiseTerms` (raw coefficients in the rate unit).
+def selected_terms(model, fallback: TermSet, *, resolved=None) -> TermSet:
+    """The selected model as IEEE 952 terms, all five (raw coefficients in the rate unit; method "selected model").
 
     A term the model estimates (and, if ``resolved`` is given, one of those
     symbols) carries its value and interval; a term it keeps but that is not
@@ -60,27 +50,26 @@ def selected_terms(model, fallback: NoiseTerms, *, resolved=None) -> SelectedTer
     method = f"selected model {model_name(model)} over τ = {model.tau_range_s[0]:.4g}–{model.tau_range_s[1]:.4g} s"
     terms = {}
     for symbol in ("Q", "N", "B", "K", "R"):
-        base = fallback.raw(symbol)
+        base = fallback[symbol]
         term = _model_term(model, symbol)
         if term is not None and term.value is not None and resolved is not None and symbol not in resolved:
-            terms[symbol] = NoiseTerm(None, None, _plain(term.upper), base.unit, method + "; kept by the selection, never dominant",
+            terms[symbol] = Term(None, None, plain(term.upper), base.unit, method + "; kept by the selection, never dominant",
                                       f"{TERM_WORD[symbol]} is in the selected model but is never its largest term on the "
                                       f"fitted τ: not constrained by the data on its own; value ≤ upper bound")
         elif term is not None and term.value is not None:
-            terms[symbol] = NoiseTerm(float(term.value), _plain(term.lower), _plain(term.upper), base.unit, method)
+            terms[symbol] = Term(float(term.value), plain(term.lower), plain(term.upper), base.unit, method)
         elif term is not None:
-            terms[symbol] = NoiseTerm(None, None, _plain(term.upper), base.unit, method + "; bounded, not resolved",
+            terms[symbol] = Term(None, None, plain(term.upper), base.unit, method + "; bounded, not resolved",
                                       f"{TERM_WORD[symbol]} is in the model but not resolved; value ≤ upper bound")
         else:
             limits = model.trust.limits if getattr(model, "trust", None) is not None else {}
-            upper = _plain(limits[symbol]) if symbol in limits else base.upper  # the fitted grid's, not the display's
-            terms[symbol] = NoiseTerm(None, None, upper, base.unit, method + "; model-free upper bound",
+            upper = plain(limits[symbol]) if symbol in limits else base.upper  # the fitted grid's, not the display's
+            terms[symbol] = Term(None, None, upper, base.unit, method + "; model-free upper bound",
                                       f"{TERM_WORD[symbol]} is not in the selected model; value ≤ the curve's upper bound")
-    return SelectedTerms(units=fallback.units, rate_unit=fallback.rate_unit, channel=fallback.channel, method="selected model",
-                         tau_range_s=tuple(model.tau_range_s), **terms)
+    return TermSet(terms, "selected model", fallback.rate_unit, tuple(model.tau_range_s), model_name(model))
 
 
-def slope_published(model, slope: NoiseTerms, *, why: str) -> SelectedTerms:
+def slope_published(model, slope: TermSet, *, why: str) -> TermSet:
     """The slope method's readings published in place of a model (``why``: the manifest chose it, or no model fits).
 
     Each term keeps the slope method's value and bounds, clipped to the curve's model-free limits over the fitted
@@ -89,7 +78,7 @@ def slope_published(model, slope: NoiseTerms, *, why: str) -> SelectedTerms:
     limits = model.trust.limits if getattr(model, "trust", None) is not None else {}
     terms = {}
     for symbol in ("Q", "N", "B", "K", "R"):
-        base = slope.raw(symbol)
+        base = slope[symbol]
         method = f"slope method, published because {why}"
         value, lower, upper = base.value, base.lower, base.upper
         limit = limits.get(symbol)
@@ -98,9 +87,8 @@ def slope_published(model, slope: NoiseTerms, *, why: str) -> SelectedTerms:
             if value is not None:
                 value = min(value, limit)
                 lower = None if lower is None else min(lower, value)
-        terms[symbol] = NoiseTerm(value, lower, upper, base.unit, method, base.reason)
-    return SelectedTerms(units=slope.units, rate_unit=slope.rate_unit, channel=slope.channel, method="slope method",
-                         tau_range_s=tuple(model.tau_range_s), **terms)
+        terms[symbol] = Term(value, lower, upper, base.unit, method, base.reason)
+    return TermSet(terms, "slope method", slope.rate_unit, tuple(model.tau_range_s))
 
 
 def publish_reason(model, publish: str) -> str | None:
@@ -114,33 +102,29 @@ def publish_reason(model, publish: str) -> str | None:
     return None
 
 
-def overbound_terms(bound, published: NoiseTerms) -> OverboundTerms:
-    """The overbounding model's N and K (and any other term it has) as :class:`NoiseTerms`.
+def overbound_terms(bound, published: TermSet) -> TermSet:
+    """The overbounding model's N and K (and any other term it has) as IEEE 952 terms, all five (method "overbound";
+    value = lower = upper: a chosen bound, not an estimate).
 
     A random walk K the overbound does not need is taken from ``published``
     (its value, or its upper bound), so that a filter is never given zero.
     """
     terms = {}
     for symbol in ("Q", "N", "B", "K", "R"):
-        base = published.raw(symbol)
+        base = published[symbol]
         term = bound.terms.get(symbol)
         if term is not None and term.value is not None:
             value = float(term.value)
             factor = bound.inflation.get(symbol)
             how = f"overbound: best fit {inflation_text(factor)}" if factor is not None else "overbound"
-            terms[symbol] = NoiseTerm(value, value, value, base.unit, how)
+            terms[symbol] = Term(value, value, value, base.unit, how)
         elif symbol == "K":
             upper = base.value if base.resolved else base.upper
-            terms[symbol] = NoiseTerm(None, None, upper, base.unit, "published K (the overbound needs none)",
+            terms[symbol] = Term(None, None, upper, base.unit, "published K (the overbound needs none)",
                                       "the overbound needs no random walk here; the published K or its upper bound is given")
         else:
-            terms[symbol] = NoiseTerm(None, None, None, base.unit, "overbound", f"{TERM_WORD[symbol]} not in the overbound")
-    return OverboundTerms(units=published.units, rate_unit=published.rate_unit, channel=published.channel, method="overbound",
-                          **terms)
-
-
-def _plain(x):
-    return None if x is None or not math.isfinite(float(x)) else float(x)
+            terms[symbol] = Term(None, None, None, base.unit, "overbound", f"{TERM_WORD[symbol]} not in the overbound")
+    return TermSet(terms, "overbound", published.rate_unit)
 
 
 def inflation_text(factor) -> str:
@@ -149,8 +133,8 @@ def inflation_text(factor) -> str:
 
 
 def model_name(model) -> str:
-    """The selected candidate's name ("N+B+K+GM"), from the model's candidates."""
-    return next((str(getattr(c, "name", c)) for c in model.candidates if getattr(c, "selected", False)), "+".join(model.terms))
+    """The selected candidate's name ("N+B+K+GM"): the name of the model's terms."""
+    return model.terms.name
 
 
 def sensor_metrics(analyses: dict) -> dict:
@@ -167,11 +151,11 @@ def sensor_metrics(analyses: dict) -> dict:
         notes.setdefault((d["device"], d["sensor"], d["axis"]), []).append(d["text"])
     for (device, sensor), analysis in analyses.items():
         for i, axis in enumerate(analysis.axes):
-            selected, slope, fit = analysis.selected[i].report(), analysis.slope[i].report(), analysis.fit[i].report()
+            selected, slope, fit = (report_json(t[i]) for t in (analysis.selected, analysis.slope, analysis.fit))
             keys = [key for key, _, _ in TERMS[sensor]]
-            entry = {key: selected[key].to_dict() for key in keys}
-            entry["slope"] = {key: slope[key].to_dict() for key in keys}
-            entry["fit"] = {key: fit[key].to_dict() for key in keys}
+            entry = {key: selected[key] for key in keys}
+            entry["slope"] = {key: slope[key] for key in keys}
+            entry["fit"] = {key: fit[key] for key in keys}
             entry["noise_model"] = analysis.model[i].to_metrics()
             entry["noise_model"]["distrust"] = distrust(analysis.model[i])
             why = publish_reason(analysis.model[i], analysis.publish)
@@ -179,8 +163,8 @@ def sensor_metrics(analyses: dict) -> dict:
                                                   "publish": analysis.publish,
                                                   "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
             r = analysis.resolution[i]
-            entry["resolution"] = {"lsb": _plain(r.lsb) if r.lsb is not None else None, "unit": r.unit, "levels": int(r.levels),
-                                   "noise_to_lsb": None if r.noise_to_lsb is None else _plain(r.noise_to_lsb), "warning": r.warning}
+            entry["resolution"] = {"lsb": plain(r.lsb) if r.lsb is not None else None, "unit": r.unit, "levels": int(r.levels),
+                                   "noise_to_lsb": None if r.noise_to_lsb is None else plain(r.noise_to_lsb), "warning": r.warning}
             entry["overbound"] = analysis.bound[i].to_metrics()
             entry["disagreements"] = notes.get((device, sensor, axis), [])
             entry["spikes"] = analysis.spikes[i].count

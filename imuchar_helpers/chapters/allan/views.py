@@ -7,7 +7,7 @@ import math
 import pandas as pd
 
 from imuchar_helpers.analysis.noise_model import methods_note
-from imuchar_helpers.analysis.noise_terms import verdict
+from imuchar_helpers.analysis.noise_terms import report_terms, verdict
 from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters.allan.checks import cell_text, disagreements, distrust, fit_words, tau_ranges_text
 from imuchar_helpers.chapters.allan.names import SENSOR_WORD, TERM_WORD, TERMS
@@ -23,13 +23,13 @@ _GM_REPORT = {"gyro": (3600.0, "deg/h"), "accel": (1.0 / 9.80665e-3, "mg")}
 def _shown_terms(analyses: dict, sensor: str) -> tuple:
     """The report terms a table shows: N, B, K always, Q and R where some axis of some device resolves them."""
     resolved = {symbol for (d, s), a in analyses.items() if s == sensor for t in a.selected
-                for symbol in ("Q", "R") if t.raw(symbol).resolved}
+                for symbol in ("Q", "R") if t[symbol].resolved}
     return tuple(entry for entry in TERMS[sensor] if entry[1] in _ALWAYS | resolved)
 
 
 def _gm_cells(model, sensor: str) -> str:
     scale, unit = _GM_REPORT[sensor]
-    parts = [f"σ {gm.sigma * scale:.3g} [{gm.sigma_lower * scale:.3g}, {gm.sigma_upper * scale:.3g}] {unit}, "
+    parts = [f"σ {gm.value * scale:.3g} [{gm.lower * scale:.3g}, {gm.upper * scale:.3g}] {unit}, "
              f"τc {gm.tau_c_s:.3g} [{gm.tau_c_lower_s:.3g}, {gm.tau_c_upper_s:.3g}] s" for gm in model.gauss_markov]
     return "; ".join(parts) if parts else "none selected"
 
@@ -46,7 +46,7 @@ def model_table(analyses: dict, sensor: str) -> pd.DataFrame:
     shown = _shown_terms(analyses, sensor)
 
     def row(analysis, i):
-        report = analysis.selected[i].report()
+        report = report_terms(analysis.selected[i])
         return {label: cell_text(report[key]) for key, _, label in shown} | {
             "Gauss-Markov": _gm_cells(analysis.model[i], sensor), "fit": fit_words(analysis.model[i])}
 
@@ -59,7 +59,7 @@ def slope_table(analyses: dict, sensor: str) -> pd.DataFrame:
     shown = [(key, label) for key, symbol, label in TERMS[sensor] if symbol in _ALWAYS and key != "bias_instability_m_s2"]
 
     def row(analysis, i):
-        slope = analysis.slope[i].report()
+        slope = report_terms(analysis.slope[i])
         axis = analysis.axes[i]
         terms = [d["term"] for d in found if (d["device"], d["sensor"], d["axis"]) == (analysis.device, sensor, axis)]
         return {f"{label} slope": cell_text(slope[key]) for key, label in shown} | {
@@ -108,7 +108,7 @@ def overbound_table(analyses: dict) -> pd.DataFrame:
     rows = []
     for (device, sensor), analysis in analyses.items():
         for i, axis in enumerate(analysis.axes):
-            report = analysis.overbound_terms[i].report()
+            report = report_terms(analysis.overbound_terms[i])
             row = {"device": device, "sensor": sensor, "axis": axis}
             for key, symbol, label in TERMS[sensor]:
                 if report[key].value is None or key == "bias_instability_m_s2":
@@ -129,7 +129,7 @@ def unresolved_reasons(analyses: dict) -> pd.DataFrame:
     rows = []
     for (device, sensor), analysis in analyses.items():
         for i, axis in enumerate(analysis.axes):
-            report = analysis.selected[i].report()
+            report = report_terms(analysis.selected[i])
             for key, symbol, label in TERMS[sensor]:
                 term = report[key]
                 if symbol in _ALWAYS and term.value is None and key != "bias_instability_mg":
@@ -160,7 +160,7 @@ def datasheet_table(analyses: dict, datasheets: dict) -> pd.DataFrame:
         if sheet is None:
             continue
         for i, axis in enumerate(analysis.axes):
-            report = analysis.selected[i].report()
+            report = report_terms(analysis.selected[i])
             for s, key, field in DATASHEET_FIELDS:
                 datasheet = getattr(sheet, field, None)
                 if s != sensor or datasheet is None:
@@ -169,7 +169,7 @@ def datasheet_table(analyses: dict, datasheets: dict) -> pd.DataFrame:
                 rows.append({"device": device, "sensor": sensor, "axis": axis, "term": key, "measured": term.value,
                              "lower": term.lower, "upper": term.upper, "datasheet": datasheet,
                              "ratio": term.value / datasheet if term.value is not None and datasheet else None,
-                             "verdict": verdict(term.to_dict(), datasheet), "as written": sheet.written(field) or ""})
+                             "verdict": verdict(term.to_json(), datasheet), "as written": sheet.written(field) or ""})
     return pd.DataFrame(rows)
 
 
@@ -188,7 +188,7 @@ def std_arw_check(analyses: dict, data: RunData) -> pd.DataFrame:
         gyro = data.values(device, "gyro")
         std = [block_mean_std(gyro[:, i])[1] for i in range(gyro.shape[1])]  # in blocks: no full-length temporary
         for i, axis in enumerate(analysis.axes):
-            arw = analysis.selected[i].report()["arw_deg_rt_hr"].value
+            arw = report_terms(analysis.selected[i])["arw_deg_rt_hr"].value
             implied = 60.0 * std[i] / math.sqrt(data.sample_rate_hz)
             rows.append({"device": device, "axis": axis, "std [deg/s]": std[i], "ARW implied by std [deg/√h]": implied,
                          "ARW from Allan [deg/√h]": arw, "implied / Allan": implied / arw if arw else None})
@@ -206,7 +206,7 @@ def summary_markdown(analyses: dict, datasheets: dict) -> str:
     """A few sentences per device and sensor, every number from the analyses: the published terms and whether the model fits."""
     lines = []
     for (device, sensor), analysis in analyses.items():
-        reports = [t.report() for t in analysis.selected]
+        reports = [report_terms(t) for t in analysis.selected]
         n_axes = len(analysis.axes)
         parts = []
         for key, symbol, label in TERMS[sensor]:
@@ -233,7 +233,7 @@ def summary_markdown(analyses: dict, datasheets: dict) -> str:
                 datasheet = getattr(sheet, field, None)
                 if s == sensor and datasheet is not None:
                     verdicts.append(f"{key.split('_')[0].upper() if key.startswith(('arw', 'vrw', 'rrw')) else 'bias instability'} "
-                                    f"{verdict(reports[0][key].to_dict(), datasheet)}")
+                                    f"{verdict(reports[0][key].to_json(), datasheet)}")
             if verdicts:
                 text += f". Against the datasheet ({analysis.axes[0]} axis): " + ", ".join(verdicts)
         lines.append(text + ".")

@@ -14,7 +14,7 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult, uniform_rate
 from imuchar_helpers.analysis.gyro_model import GyroParams
-from imuchar_helpers.analysis.noise_terms import NoiseTerm, NoiseTerms, slope_method
+from imuchar_helpers.analysis.noise_terms import report_json, slope_method
 from imuchar_helpers.analysis.windowed import BLOCK, block_starts
 from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
 from imuchar_helpers.chapters.cleaning import clean_run
@@ -25,7 +25,7 @@ from imuchar_helpers.chapters.model.settings import (ALLAN_METRICS, CONFIDENCE, 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.metrics import RunMetrics, read_metrics
-from imuchar_helpers.terms import Term
+from imuchar_helpers.terms import Term, TermSet
 from imuchar_helpers.units import AXES
 
 
@@ -140,7 +140,7 @@ def measure_gyro_terms(adev: AllanResult, axes: Sequence[str] = AXES) -> dict:
     """
     out = {}
     for index, axis in enumerate(axes):
-        report = slope_method(adev, channel=index, units="gyro_deg_s").to_dict()
+        report = report_json(slope_method(adev, rate_unit="deg/s", channel=index))
         out[axis] = {key: report[key] for key in TERMS}
     return out
 
@@ -329,9 +329,9 @@ def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
     return tuple(out)
 
 
-def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
-    """The published terms of one axis as :class:`NoiseTerms` in deg/s units (raw coefficients), for the export's
-    function."""
+def _noise_terms(published: Mapping, axis: str) -> TermSet:
+    """The published terms of one axis as a :class:`~imuchar_helpers.terms.TermSet` in deg/s units (raw
+    coefficients), for the export's function."""
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
         term = published.get(key) or Term(None)
@@ -339,9 +339,9 @@ def _noise_terms(published: Mapping, axis: str) -> NoiseTerms:
         def plain(value):
             return None if value is None else float(value) / factor
 
-        raw[symbol] = NoiseTerm(plain(term.value), plain(term.lower), plain(term.upper), "deg/s",
+        raw[symbol] = Term(plain(term.value), plain(term.lower), plain(term.upper), "deg/s",
                                 term.method or "published", term.reason)
-    return NoiseTerms(units="gyro_deg_s", rate_unit="deg/s", channel=None, method="published", **raw)
+    return TermSet(raw, "published", "deg/s")
 
 
 def measured_gyroparams(model: DeviceModel) -> dict | None:

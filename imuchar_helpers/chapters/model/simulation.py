@@ -25,12 +25,13 @@ import pandas as pd
 import imuchar_helpers.progress as progress
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N, STREAM_ABOVE_SAMPLES, GyroModel, GyroParams
-from imuchar_helpers.analysis.noise_terms import NoiseTerm
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
 from imuchar_helpers.chapters.model.measured import DeviceModel
 from imuchar_helpers.chapters.model.settings import (CONFIDENCE, ESTIMATORS, TERMS, ChapterSettings, adev_of,
                                                      derived_seed)
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.terms import Term, plain
 from imuchar_helpers.units import AXES
 
 
@@ -50,7 +51,7 @@ class Simulation:
         Rate (Hz) and length (s) simulated.
     adev : AllanResult
         Allan deviation of the record (3 channels, deg/s).
-    terms : mapping of str to tuple of NoiseTerms
+    terms : mapping of str to tuple of TermSet
         Per estimator ("fit", "slope"), the terms of x, y, z.
     mean_deg_s, std_deg_s : (3,) numpy.ndarray
         Record mean and sample standard deviation per axis, deg/s.
@@ -103,7 +104,7 @@ def simulate_and_recover(params: GyroParams, duration_s: float, fs: float, *, se
                                                 stream_above=stream_above)
     rate = np.asarray(sim.rate_deg_s)
     adev = adev_of(rate, fs)
-    terms = {name: tuple(fn(adev, channel=i, units="gyro_deg_s") for i in range(len(axes)))
+    terms = {name: tuple(fn(adev, rate_unit="deg/s", channel=i) for i in range(len(axes)))
              for name, fn in ESTIMATORS.items()}
     moments = np.array([block_mean_std(rate[:, i]) for i in range(rate.shape[1])])  # in blocks: no n×3 temporaries
     largest = max(max(float(rate[s:s + BLOCK].max()), -float(rate[s:s + BLOCK].min()))
@@ -162,14 +163,14 @@ def expected_terms(params: GyroParams, fs: float) -> dict:
     return out
 
 
-def judge(expected: float, term: NoiseTerm) -> tuple[bool, str]:
+def judge(expected: float, term: Term) -> tuple[bool, str]:
     """Pass or fail one recovered term against the value expected in the record.
 
     Parameters
     ----------
     expected : float
         The value expected (0 for an absent term), in the term's unit.
-    term : NoiseTerm
+    term : Term
         The recovered term with its bounds, same unit.
 
     Returns
@@ -219,7 +220,7 @@ def round_trip_table(simulations: Sequence[Simulation], *, estimator: str) -> pd
     for sim in simulations:
         expected = expected_terms(sim.params, sim.fs_hz)
         for i, axis in enumerate(sim.axes):
-            report = sim.terms[estimator][i].report()
+            report = report_terms(sim.terms[estimator][i])
             for key, (_, name, unit, _) in TERMS.items():
                 term = report[key]
                 value_in, value_expected = expected[axis][key]
@@ -252,9 +253,9 @@ def round_trip_metrics(models: Sequence[DeviceModel], simulations: Mapping, esti
             for row in table.to_dict("records"):
                 key = next(k for k, v in TERMS.items() if v[1] == row["term"])
                 nested.setdefault(row["source"], {}).setdefault(row["axis"], {})[key] = {
-                    "value": _plain(row["recovered"]),
-                    "lower": _plain(row["lower"]),
-                    "upper": _plain(row["upper"]),
+                    "value": plain(row["recovered"]),
+                    "lower": plain(row["lower"]),
+                    "upper": plain(row["upper"]),
                     "pass": bool(row["pass"]),
                     "input": float(row["input"]),
                     "expected": float(row["expected"]),
@@ -273,10 +274,6 @@ def round_trip_metrics(models: Sequence[DeviceModel], simulations: Mapping, esti
             "fs_hz": next(iter(sims.values())).fs_hz,
         }
     return out
-
-
-def _plain(value) -> float | None:
-    return None if value is None or not math.isfinite(float(value)) else float(value)
 
 
 #: The band the simulated "measured" curve is held to: the published model's ADEV inside the simulated point's own
