@@ -55,7 +55,8 @@ def written_run(tmp_path, simple_run):
     static.metrics({"devices": bias_std_metrics(bias_std_table(data.channels))})
     rate = white_noise(20_000, 20.0, 0.2 / 60, rng=np.random.default_rng(3))
     adev = allan_deviation(rate, 20.0)
-    slope, fit = report_json(slope_method(adev, rate_unit="deg/s")), report_json(fit_noise_model(adev, rate_unit="deg/s"))
+    slope = report_json(slope_method(adev, rate_unit="deg/s"))
+    fit = report_json(fit_noise_model(adev, rate_unit="deg/s"))
     allan = ChapterOutputs(out, "02_allan_variance")
     allan.metrics({"devices": {"imu": {"gyro": {"x": slope | {"fit": fit, "spikes": 0}}}}, "allan": {"sampling": "index"}})
     for chapter in ("01_static_bias", "02_allan_variance"):  # as the build records them: only built chapters are merged

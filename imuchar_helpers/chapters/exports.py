@@ -51,7 +51,8 @@ def _per_axis(terms, kind: str, where: str) -> list[tuple[str, TermSet]]:
         names = ("x", "y", "z") if len(terms) == 3 else tuple(str(i) for i in range(len(terms)))
         items = list(zip(names, terms))
     else:
-        raise ImucharError(f"{where}: expected a TermSet (one, a list per axis or a dict per axis), got {type(terms).__name__}")
+        raise ImucharError(
+            f"{where}: expected a TermSet (one, a list per axis or a dict per axis), got {type(terms).__name__}")
     if not items:
         raise ImucharError(f"{where}: no {kind} noise terms given")
     for axis, value in items:

@@ -92,7 +92,8 @@ def needed_record_s(symbol: str, value: float, *, N: float, fs: float, duration_
 
 
 def short_record_terms(terms: TermSet, *, duration_s: float, fs: float) -> TermSet:
-    """``terms`` (IEEE 952 terms, a :class:`~imuchar_helpers.terms.TermSet`) with B, K and R not resolved on a short record.
+    """``terms`` (IEEE 952 terms, a :class:`~imuchar_helpers.terms.TermSet`) with B, K and R not resolved on a short
+    record.
 
     Each keeps an upper bound (its interval's upper end, or the bound it had) and says, in its reason, the record
     length that would resolve a term of its value (or, unresolved, of its upper bound): :func:`needed_record_s`.

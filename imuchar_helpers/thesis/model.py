@@ -58,7 +58,8 @@ class ThesisReplication:
             "seed": self.sim.seed,
             "duration_s": self.sim.duration_s,
             "fs_hz": self.sim.fs_hz,
-            "arw_recovered_deg_rt_hr": {axis: report_terms(t)["arw_deg_rt_hr"].value for axis, t in zip(AXES, self.terms)},
+            "arw_recovered_deg_rt_hr": {axis: report_terms(t)["arw_deg_rt_hr"].value
+                                        for axis, t in zip(AXES, self.terms)},
             "standard_error_of_mean_deg_s": white.mean_scale_deg_s,
             "z_score_of_thesis_mean": white.z_score,
             "arw_needed_for_thesis_mean_deg_rt_hr": white.level_for_observed,

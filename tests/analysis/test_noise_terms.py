@@ -249,7 +249,8 @@ def test_real_phone_gyro_terms(samsung_gyro_rad_s):
     for axis in range(3):
         slope = slope_method(result, channel=axis, rate_unit="rad/s")
         fit = fit_noise_model(result, channel=axis, rate_unit="rad/s")
-        assert report_terms(slope)["arw_deg_rt_hr"].value == pytest.approx(report_terms(fit)["arw_deg_rt_hr"].value, rel=0.15)
+        arw = report_terms(fit)["arw_deg_rt_hr"].value
+        assert report_terms(slope)["arw_deg_rt_hr"].value == pytest.approx(arw, rel=0.15)
         assert slope.tau_range_s[0] > 2.5  # the hump is out
         assert not slope["K"].resolved
         assert fit["B"].resolved and report_terms(fit)["bias_instability_deg_hr"].value > 0

@@ -132,9 +132,9 @@ def test_slope_and_model_disagreement_is_said_in_words():
     assert "agrees" in ar.disagreement_markdown({("sbg", "gyro"): a})
     import dataclasses
 
-    n_model = a.selected[0].N
-    shifted = dataclasses.replace(a.selected[0], N=dataclasses.replace(n_model, value=n_model.value / 2, lower=n_model.value / 2.1,
-                                                                       upper=n_model.value / 1.9))
+    n_model = a.selected[0]["N"]
+    halved = dataclasses.replace(n_model, value=n_model.value / 2, lower=n_model.value / 2.1, upper=n_model.value / 1.9)
+    shifted = dataclasses.replace(a.selected[0], terms={**a.selected[0].terms, "N": halved})
     text = ar.disagreement_markdown({("sbg", "gyro"): dataclasses.replace(a, selected=(shifted,))})
     assert "sbg gyro x" in text and "disagree beyond their bounds" in text and "biases it up" in text
 

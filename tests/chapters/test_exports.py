@@ -29,7 +29,8 @@ RAD = math.pi / 180.0
 
 
 def _terms(units: str, *, N=None, B=None, K=None, K_upper=None, N_upper=None) -> TermSet:
-    raw_unit, rate_unit = {"gyro_deg_s": ("deg", "deg/s"), "gyro_rad_s": ("rad", "rad/s"), "accel_m_s2": ("m/s", "m/s²")}[units]
+    raw_unit, rate_unit = {"gyro_deg_s": ("deg", "deg/s"), "gyro_rad_s": ("rad", "rad/s"),
+                           "accel_m_s2": ("m/s", "m/s²")}[units]
 
     def term(value, upper=None):
         if value is None:

@@ -74,8 +74,9 @@ def test_a_sensor_without_white_noise_is_left_out_with_the_reason(both):
     from imuchar_helpers.terms import Term
 
     accel = analyses[("imu", "accel")]
-    broken = tuple(dataclasses.replace(t, terms={**t.terms, "N": Term(None, None, None, t["N"].unit, "test", "no white noise")})
-                   for t in accel.selected)
+    broken = tuple(
+        dataclasses.replace(t, terms={**t.terms, "N": Term(None, None, None, t["N"].unit, "test", "no white noise")})
+        for t in accel.selected)
     accel = dataclasses.replace(accel, selected=broken)
     files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], accel, headers={"best": ["Run: r."], "overbound": ["Run: r."]})
     assert "LEFT OUT: imu accel left out of the filter exports" in files["exports/imu_vins.yaml"]
