@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, imu_layout
+from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
@@ -123,17 +124,17 @@ def test_slope_and_model_disagreement_is_said_in_words():
     angle = rng.standard_normal((n + 1, 1)) * 0.012  # white angle noise, deg: an ADEV slope of −1
     rate = white_noise(n, FS, 0.16 / 60, rng=rng)[:, None] + np.diff(angle, axis=0) * FS
     a = ar.analyse_sensor(t, rate, device="sbg", sensor="gyro", axes=("x",), taus="dense")
-    model_arw = a.selected[0].report()["arw_deg_rt_hr"].value
-    slope_arw = a.slope[0].report()["arw_deg_rt_hr"].value
+    model_arw = report_terms(a.selected[0])["arw_deg_rt_hr"].value
+    slope_arw = report_terms(a.slope[0])["arw_deg_rt_hr"].value
     assert model_arw == pytest.approx(0.16, rel=0.05)
     assert slope_arw > 1.1 * model_arw
     # Here the slope method's lower bound, widened for the neighbouring term's share, still reaches the model's value.
     assert "agrees" in ar.disagreement_markdown({("sbg", "gyro"): a})
     import dataclasses
 
-    n_model = a.selected[0].N
-    shifted = dataclasses.replace(a.selected[0], N=dataclasses.replace(n_model, value=n_model.value / 2, lower=n_model.value / 2.1,
-                                                                       upper=n_model.value / 1.9))
+    n_model = a.selected[0]["N"]
+    halved = dataclasses.replace(n_model, value=n_model.value / 2, lower=n_model.value / 2.1, upper=n_model.value / 1.9)
+    shifted = dataclasses.replace(a.selected[0], terms={**a.selected[0].terms, "N": halved})
     text = ar.disagreement_markdown({("sbg", "gyro"): dataclasses.replace(a, selected=(shifted,))})
     assert "sbg gyro x" in text and "disagree beyond their bounds" in text and "biases it up" in text
 
