@@ -22,7 +22,6 @@ import argparse
 import sys
 
 import numpy as np
-
 from bench_allan import _best_time as _best  # same folder: the one best-of-N timer
 
 from imuchar_helpers.analysis.allan import allan_deviation
@@ -51,7 +50,8 @@ def main(argv=None) -> int:
     t_over, _ = _best(lambda: overbound(result, model), args.repeats)
     total = t_model + t_over
     print(f"{n:,} samples ({args.hours:g} h at {fs:g} Hz), {result.tau_s.size} τ points, "
-          f"{len(model.candidates)} candidates; selected {'+'.join(list(model.terms) + [f'GM{i + 1}' for i in range(len(model.gauss_markov))])}")
+          f"{len(model.candidates)} candidates; selected "
+          f"{'+'.join(list(model.terms) + [f'GM{i + 1}' for i in range(len(model.gauss_markov))])}")
     print(f"  allan_deviation (dense, auto EDF) {t_allan:7.2f} s  1.00×")
     print(f"  slope_method + fit_noise_model    {t_legacy:7.2f} s  {t_legacy / t_allan:.2f}×")
     print(f"  fit_selected_model + overbound    {total:7.2f} s  {total / t_allan:.2f}×  per channel; "

@@ -3,7 +3,8 @@
 For each length it writes a synthetic six-channel static record (one IMU,
 gyro in deg/s with white noise, a bias drift and a random walk, accelerometer
 with gravity on z) as a CSV, builds the chosen chapters with the real build
-(``python -m imuchar_helpers.pipeline report``, what ``make report`` runs), and samples every 0.2 s the ``RssAnon`` of every
+(``python -m imuchar_helpers.pipeline report``, what ``make report`` runs), and samples every 0.2 s the ``RssAnon`` of
+every
 process of the build's process tree (launchers, kernels, nbconvert) from
 ``/proc/<pid>/status``. Pages of the memory-mapped cache are file-backed
 (``RssFile``) and do not count, as the issue's budget says.
@@ -51,8 +52,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from helpers import imu_layout  # noqa: E402  (the tests' layout text, shared)
 
-LAYOUT = imu_layout(name="bench6", description="synthetic six-channel static IMU for the scale benchmark", time_column="t_s",
-                    time_unit="s", gyro_unit="deg/s", accel_unit="m/s^2")
+LAYOUT = imu_layout(name="bench6", description="synthetic six-channel static IMU for the scale benchmark",
+                    time_column="t_s", time_unit="s", gyro_unit="deg/s", accel_unit="m/s^2")
 
 
 def write_record(path: Path, hours: float, rate_hz: float, *, seed: int = 24) -> int:
@@ -75,7 +76,8 @@ def write_record(path: Path, hours: float, rate_hz: float, *, seed: int = 24) ->
             walk = drift[-1]
             values = white + drift + [0.02, -0.01, 0.005, 0.01, -0.02, 9.80665]
             # Rounded like a logger writes them (7 significant digits), which keeps the CSV realistic in size.
-            table = pa.table([pa.array(np.round(t, 6))] + [pa.array(np.round(values[:, i], 7)) for i in range(6)], names=names)
+            table = pa.table([pa.array(np.round(t, 6))] + [pa.array(np.round(values[:, i], 7)) for i in range(6)],
+                             names=names)
             writer.write_table(table)
     return n
 
@@ -215,8 +217,9 @@ def main(argv=None) -> int:
         written_s = time.perf_counter() - t0
         manifest = args.work / f"runs_{tag}.toml"
         chapters = ", ".join(f'"{c}"' for c in args.chapters)
-        manifest.write_text(f'[[runs]]\nid = "bench-{tag.replace(".", "p")}"\ntitle = "synthetic {hours:g} h at {args.rate:g} Hz"\n'
-                            f'csv = "{csv.name}"\nlayout = "bench6.toml"\nkind = "static"\nsynthetic = true\n'
+        manifest.write_text(f'[[runs]]\nid = "bench-{tag.replace(".", "p")}"\ntitle = "synthetic {hours:g} h at '
+                            f'{args.rate:g} Hz"\ncsv = "{csv.name}"\nlayout = "bench6.toml"\nkind = '
+                            '"static"\nsynthetic = true\n'
                             f"chapters = [{chapters}]\n")
         out = args.work / f"reports_{tag}"
         shutil.rmtree(out, ignore_errors=True)
@@ -234,7 +237,8 @@ def main(argv=None) -> int:
             csv.unlink(missing_ok=True)
             shutil.rmtree(out, ignore_errors=True)
     print(f"\nbuild of chapters {' '.join(args.chapters)} (make -j{args.jobs}), six channels at {args.rate:g} Hz")
-    print(f"{'record':>7} {'rows':>12} {'CSV GB':>7} | {'build s':>8} {'peak RssAnon GB':>16} {'largest process':>16}  which")
+    print(f"{'record':>7} {'rows':>12} {'CSV GB':>7} | {'build s':>8} {'peak RssAnon GB':>16} {'largest process':>16}  "
+          "which")
     for hours, n, size, _, seconds, total, single, name, ok, _ in rows:
         print(f"{hours:>6g}h {n:>12,} {size / 1e9:>7.2f} | {seconds:>8.1f} {total:>16.2f} {single:>16.2f}  {name}"
               f"{'' if ok else '  (FAILED)'}")

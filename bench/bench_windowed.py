@@ -86,7 +86,8 @@ def main(argv=None) -> int:
             row["quiet_old"] = _timed(lambda: _old_quiet_medians(rms, t, block_s))
         row["segments"] = _timed(lambda: find_segments(x, t, min_duration_s=30.0))
         row["running_std"] = _timed(lambda: running_std(x, window=50, step=20))
-    print(f"windowed statistics at {FS:g} Hz (seconds; 'old' is the replaced method, run up to {args.old_max_minutes:g} min)")
+    print(f"windowed statistics at {FS:g} Hz (seconds; 'old' is the replaced method, run up to "
+          f"{args.old_max_minutes:g} min)")
     header = f"{'record':>8} {'samples':>11} | {'mean old':>9} {'mean new':>9} {'ratio':>7} {'|Δ|/std':>8} | " \
              f"{'quiet old':>9} {'quiet new':>9} {'ratio':>7} | {'segments':>9} {'run std':>8}"
     print(header)
@@ -98,7 +99,8 @@ def main(argv=None) -> int:
         ratio_quiet = f"{r['quiet_old'] / r['quiet_new']:7.0f}" if "quiet_old" in r else " " * 7
         diff = f"{r['mean_diff']:8.1e}" if "mean_diff" in r else " " * 8
         print(f"{minutes:>6g} m {r['n']:>11,} | {cell('mean_old')} {cell('mean_new')} {ratio_mean} {diff} | "
-              f"{cell('quiet_old')} {cell('quiet_new')} {ratio_quiet} | {cell('segments')} {cell('running_std', '8.3f')}")
+              f"{cell('quiet_old')} {cell('quiet_new')} {ratio_quiet} | {cell('segments')} "
+              f"{cell('running_std', '8.3f')}")
     sizes = [r["n"] for r in rows.values()]
     print("scaling exponents (time ∝ N^k):")
     for key, name in (("mean_old", "running mean, convolution"), ("mean_new", "running mean, prefix sums"),

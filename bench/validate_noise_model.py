@@ -10,7 +10,8 @@ written as markdown (``imuchar_helpers/data/noise_model_validation.md`` by defau
 
 Usage::
 
-    python bench/validate_noise_model.py [--seeds 200] [--hours 5] [--fs 100] [--out imuchar_helpers/data/noise_model_validation.md]
+    python bench/validate_noise_model.py [--seeds 200] [--hours 5] [--fs 100] [--out
+    imuchar_helpers/data/noise_model_validation.md]
 
 Exit status 1 when a target is missed (coverage outside 55–85 %, bias of N
 ≥ 5 % or of a resolved B or K ≥ 10 %, or a "done when" check fails).
@@ -27,11 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import scipy.stats
 
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import flicker_noise, gauss_markov_noise, random_walk_noise, white_noise
-import scipy.stats
-
 from imuchar_helpers.analysis.noise_model import fit_selected_model, precision_limit
 from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H
 
@@ -270,13 +270,15 @@ def peer_markdown(outcomes: list[dict]) -> list[str]:
         return []
     lines = ["", "Peer on the same records: the PyPI `allan-variance` estimator (relative-error weighted NNLS of the "
              "five IEEE 952 terms). |error| is the root-mean-square of estimate/truth − 1.", "",
-             "| case | term | ours bias | ours spread | ours |error| | peer bias | peer spread | peer |error| | ours no larger |",
+             "| case | term | ours bias | ours spread | ours |error| | peer bias | peer spread | peer |error| | ours "
+             "no larger |",
              "|---|---|---|---|---|---|---|---|---|"]
     for name, r in rows:
         ours = math.hypot(r["bias"], r["spread"] if math.isfinite(r["spread"]) else 0.0)
         peer = math.hypot(r["peer_bias"], r["peer_spread"] if math.isfinite(r["peer_spread"]) else 0.0)
-        lines.append(f"| {name} | {r['term']} | {r['bias']:+.1%} | {r['spread']:.1%} | {ours:.1%} | {r['peer_bias']:+.1%} "
-                     f"| {r['peer_spread']:.1%} | {peer:.1%} | {'yes' if ours <= peer else 'no'} |")
+        lines.append(f"| {name} | {r['term']} | {r['bias']:+.1%} | {r['spread']:.1%} | {ours:.1%} | "
+                     f"{r['peer_bias']:+.1%} | {r['peer_spread']:.1%} | {peer:.1%} | {'yes' if ours <= peer else 'no'} "
+                     "|")
     return lines
 
 
@@ -286,7 +288,8 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         "",
         f"Written by `make validate` (`bench/validate_noise_model.py --seeds {seeds} --hours {hours:g} --fs {fs:g}`).",
         f"Each case: {seeds} seeded synthetic gyro records of {hours:g} h at {fs:g} Hz with known terms, through",
-        "`allan_deviation(rate, fs, taus=\"dense\", noise_model=\"auto\")` and `fit_selected_model` (the chapter's path).",
+        "`allan_deviation(rate, fs, taus=\"dense\", noise_model=\"auto\")` and `fit_selected_model` (the chapter's "
+        "path).",
         "Bias and spread are the mean − 1 and the standard deviation of estimate/truth over the records where the term",
         "was selected; coverage is the share of those records whose 68 % interval holds the truth",
         "(target 55–85 %; bias under 5 % for N, under 10 % for B and K). A term's bias is conditional on its",
@@ -345,12 +348,15 @@ def _update_readme(path: Path, text: str) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=200, help="records per case (default 200: a share of records is then known to about ±3 points)")
+    parser.add_argument("--seeds", type=int, default=200, help="records per case (default 200: a share of records is "
+                                                               "then known to about ±3 points)")
     parser.add_argument("--hours", type=float, default=5.0, help="record length, h (default 5)")
     parser.add_argument("--fs", type=float, default=100.0, help="sampling rate, Hz (default 100)")
     parser.add_argument("--cases", default="all", help="comma-separated case numbers (1-based) or 'all'")
-    parser.add_argument("--out", default="imuchar_helpers/data/noise_model_validation.md", help="markdown table to write ('' for none)")
-    parser.add_argument("--readme", default="docs/methods/validation.md", help="page whose marked table is updated ('' for none)")
+    parser.add_argument("--out", default="imuchar_helpers/data/noise_model_validation.md", help="markdown table to "
+                                                                                                "write ('' for none)")
+    parser.add_argument("--readme", default="docs/methods/validation.md", help="page whose marked table is updated ('' "
+                                                                               "for none)")
     args = parser.parse_args(argv)
     chosen = CASES if args.cases == "all" else tuple(CASES[int(i) - 1] for i in args.cases.split(","))
     outcomes = []

@@ -41,7 +41,8 @@ def _peer(rate: np.ndarray, fs: float):
     except ImportError:
         return None
     tau, avar = allan_variance.compute_avar(rate, 1.0 / fs)
-    params, _ = allan_variance.estimate_parameters(tau, avar, effects=["quantization", "white", "flicker", "walk", "ramp"])
+    params, _ = allan_variance.estimate_parameters(tau, avar, effects=["quantization", "white", "flicker", "walk",
+                                                                       "ramp"])
     return {"N": float(params["white"]), "B": float(params["flicker"]), "K": float(params["walk"])}
 
 
@@ -123,7 +124,8 @@ def markdown(rows: list[dict], peer: bool) -> str:
             f"| {_ratio(r['ob_N'])} | {_ratio(r['tightness'])} |")
     adis = [r for r in rows if r["record"].startswith("ADIS")]
     if adis:
-        lines += ["", "Agreement of the ADIS16405 units (max/min − 1 over the units; N from the model, B where selected):", "",
+        lines += ["", "Agreement of the ADIS16405 units (max/min − 1 over the units; N from the model, B where "
+                      "selected):", "",
                   "| channel | units | N spread | B spread | trust |", "|---|---|---|---|---|"]
         for channel in CHANNELS:
             group = [r for r in adis if r["channel"] == channel]
@@ -137,7 +139,8 @@ def markdown(rows: list[dict], peer: bool) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="imuchar_helpers/data/real_parts_validation.md", help="markdown to write ('' for none)")
+    parser.add_argument("--out", default="imuchar_helpers/data/real_parts_validation.md", help="markdown to write ('' "
+                                                                                               "for none)")
     parser.add_argument("--units", default="2,3,4", help="ADIS16405 units (2, 3, 4)")
     args = parser.parse_args(argv)
     rows = []
@@ -145,9 +148,9 @@ def main(argv=None) -> int:
         row = analyse(name, rate, fs, channel, 1.0)
         rows.append(row)
         print(f"{name} {channel}: {row['model']} over {row['range'][0]:.3g}–{row['range'][1]:.4g} s, {row['trust']} "
-              f"(misfit {100 * row['misfit']:.0f} %), N {_pct(row['N_err'])} of the line, B/limit {_ratio(row['B_ratio'])}, "
-              f"peer N {_pct(row['peer_N_err'])} B/limit {_ratio(row['peer_B_ratio'])}, overbound N ×{_ratio(row['ob_N'])}, "
-              f"{row['seconds']:.1f} s", flush=True)
+              f"(misfit {100 * row['misfit']:.0f} %), N {_pct(row['N_err'])} of the line, B/limit "
+              f"{_ratio(row['B_ratio'])}, peer N {_pct(row['peer_N_err'])} B/limit {_ratio(row['peer_B_ratio'])}, "
+              f"overbound N ×{_ratio(row['ob_N'])}, {row['seconds']:.1f} s", flush=True)
     if not rows:
         print("no real records found under ../shared/data: nothing to validate", file=sys.stderr)
         return 0

@@ -42,7 +42,8 @@ import numpy as np
 
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
 from imuchar_helpers.metrics import read_metrics
-from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H, STANDARD_GRAVITY_M_S2 as G
+from imuchar_helpers.units import AXES, DEG_S_RT_S_TO_DEG_H_RT_H
+from imuchar_helpers.units import STANDARD_GRAVITY_M_S2 as G
 
 ROOT = Path(__file__).resolve().parents[1]
 DEG_H = 1.0 / 3600.0
@@ -171,7 +172,8 @@ def main(argv=None) -> int:
         manifest.write_text(manifest_text(records), encoding="utf-8")
         start = time.perf_counter()
         code, log = build(manifest, work / "reports", args.jobs)
-        print(f"built {len(records)} run(s) of {args.hours:g} h at {args.fs:g} Hz in {time.perf_counter() - start:.0f} s")
+        print(f"built {len(records)} run(s) of {args.hours:g} h at {args.fs:g} Hz in {time.perf_counter() - start:.0f} "
+              "s")
         if code != 0:
             print(log[-3000:])
             print("MISSED: the build failed")
@@ -183,8 +185,8 @@ def main(argv=None) -> int:
                 rows.append(row)
                 shown = ("not resolved" if row["value"] is None else
                          f"{row['value']:.4g} [{row['lower']:.4g}, {row['upper']:.4g}]")
-                print(f"{run_id:10} {row['sensor']:6} {row['axis']:4} {row['key']:24} {row['truth']:>9.4g} {shown:>32}  "
-                      f"{'yes' if row['within'] else 'NO'}{'' if row['bounds_hold'] else ' (bounds miss)'}")
+                print(f"{run_id:10} {row['sensor']:6} {row['axis']:4} {row['key']:24} {row['truth']:>9.4g} {shown:>32} "
+                      f" {'yes' if row['within'] else 'NO'}{'' if row['bounds_hold'] else ' (bounds miss)'}")
         failures = []
         for name, (value, floor) in verdicts(rows).items():
             print(f"{name}: {value:.0%} of axes (target ≥ {floor:.0%})")

@@ -110,7 +110,8 @@ class Term:
 
     def to_json(self) -> dict:
         """The metrics.json object: ``{value, lower, upper[, method, reason], unit}``, or a Gauss-Markov term's
-        ``{sigma, tau_c_s, unit, lower: {sigma, tau_c_s}, upper: {sigma, tau_c_s}}``; a term read back as read."""
+        ``{sigma, tau_c_s, unit, lower: {sigma, tau_c_s}, upper: {sigma, tau_c_s}}``; a term read back as read.
+        """
         if self.keys is not None:
             return {key: getattr(self, key) for key in self.keys}
         if self.gauss_markov:

@@ -108,7 +108,7 @@ def _check_fraction(value: float, name: str) -> float:
 
 
 def _half_width(z: np.ndarray, coverage: float) -> np.ndarray:
-    """r with Φ(z + r) − Φ(z − r) = coverage, for every z (Newton's method from the one-tail guess)."""
+    """R with Φ(z + r) − Φ(z − r) = coverage, for every z (Newton's method from the one-tail guess)."""
     z = np.abs(z)
     r = np.maximum(z + scipy.stats.norm.ppf(coverage), scipy.stats.norm.ppf((1.0 + coverage) / 2.0))
     for _ in range(60):

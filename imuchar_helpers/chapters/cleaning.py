@@ -17,19 +17,26 @@ from dataclasses import dataclass, replace
 import pandas as pd
 
 import imuchar_helpers.progress as progress
-from imuchar_helpers.analysis.quality import (NEIGHBOUR_SHARE, OUTLIER_CENTRE_BLOCK, OUTLIER_MAX_RUN, OUTLIER_THRESHOLD, OutlierReport,
-                                              detect_outliers, replace_outliers)
+from imuchar_helpers.analysis.quality import (
+    NEIGHBOUR_SHARE,
+    OUTLIER_CENTRE_BLOCK,
+    OUTLIER_MAX_RUN,
+    OUTLIER_THRESHOLD,
+    OutlierReport,
+    detect_outliers,
+    replace_outliers,
+)
 from imuchar_helpers.io.reading import RunData
 
 __all__ = ["CleanedRun", "clean_run", "ROBUST_RULE"]
 
 #: The rule in words (the chapter's text and the metrics carry it).
-ROBUST_RULE = (f"a sample is an outlier when it lies more than {OUTLIER_THRESHOLD:g} robust σ from its channel's running "
-               f"median (the medians of consecutive {OUTLIER_CENTRE_BLOCK}-sample blocks, interpolated; robust σ = 1.4826 × "
-               f"the median absolute residual); runs of at most {OUTLIER_MAX_RUN} such samples between two ordinary neighbours "
-               f"(within {NEIGHBOUR_SHARE * OUTLIER_THRESHOLD:g} σ) are isolated, and `robust = true` "
-               f"replaces them by the straight line between their neighbours; longer runs are excursions of the level "
-               f"(a bump, the lag of the running median at a step, motion), counted and left in")
+ROBUST_RULE = (f"a sample is an outlier when it lies more than {OUTLIER_THRESHOLD:g} robust σ from its channel's "
+               f"running median (the medians of consecutive {OUTLIER_CENTRE_BLOCK}-sample blocks, interpolated; robust "
+               f"σ = 1.4826 × the median absolute residual); runs of at most {OUTLIER_MAX_RUN} such samples between "
+               f"two ordinary neighbours (within {NEIGHBOUR_SHARE * OUTLIER_THRESHOLD:g} σ) are isolated, and `robust "
+               "= true` replaces them by the straight line between their neighbours; longer runs are excursions of "
+               f"the level (a bump, the lag of the running median at a step, motion), counted and left in")
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,11 +87,12 @@ class CleanedRun:
     def sentence(self) -> str:
         """The count in words, with what was done."""
         channels = sum(1 for r in self.reports.values() if r.beyond)
-        text = (f"Outliers: {self.beyond:,} samples beyond {OUTLIER_THRESHOLD:g} robust σ in {channels} of {len(self.reports)} "
-                f"channels, {self.isolated:,} of them isolated")
+        text = (f"Outliers: {self.beyond:,} samples beyond {OUTLIER_THRESHOLD:g} robust σ in {channels} of "
+                f"{len(self.reports)} channels, {self.isolated:,} of them isolated")
         if self.robust:
-            text += (f"; **{self.replaced:,} replaced** before every table of this chapter (the sampling table, the Allan "
-                     f"curves and model, the resolution, the std check and the exports all read the cleaned series)")
+            text += (f"; **{self.replaced:,} replaced** before every table of this chapter (the sampling table, the "
+                     "Allan curves and model, the resolution, the std check and the exports all read the cleaned "
+                     "series)")
         else:
             text += " (left in; set `robust = true` to replace the isolated ones before every table of this chapter)"
         left = self.beyond - self.isolated

@@ -24,17 +24,24 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import imuchar_helpers.progress as progress
+from imuchar_helpers.analysis.quality import check_not_constant, saturation_warnings, unit_warnings
+from imuchar_helpers.analysis.stillness import StillThresholds
+from imuchar_helpers.chapters.still import (
+    ONE_SPAN_CHAPTERS,
+    StillSelection,
+    cut,
+    select_still,
+    selection_markdown,
+    still_warnings,
+)
 from imuchar_helpers.errors import ImucharError, ImucharWarning
-from imuchar_helpers.plugins import chapter_note, synthetic_note
 from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
 from imuchar_helpers.io.layout import Layout, load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
-from imuchar_helpers.analysis.quality import check_not_constant, saturation_warnings, unit_warnings
-from imuchar_helpers.analysis.stillness import StillThresholds
-from imuchar_helpers.chapters.still import ONE_SPAN_CHAPTERS, StillSelection, cut, select_still, selection_markdown, still_warnings
 from imuchar_helpers.io.reading import RunData
 from imuchar_helpers.io.recording import read_recording
+from imuchar_helpers.plugins import chapter_note, synthetic_note
 from imuchar_helpers.units import AXES
 
 SENSOR_NAMES = {"gyro": "gyro", "accel": "accelerometer"}
@@ -42,10 +49,11 @@ SENSOR_NAMES = {"gyro": "gyro", "accel": "accelerometer"}
 #: The shortest record each chapter can analyse, s, and why.
 MIN_DURATION_S = {
     "01_static_bias": (1.0, "a bias and a standard deviation need more than a moment of data"),
-    "02_allan_variance": (30.0, "the white-noise level needs τ up to a few seconds with hundreds of averages (under 10 min only N is "
-                                "resolved; hours to see bias instability)"),
+    "02_allan_variance": (30.0, "the white-noise level needs τ up to a few seconds with hundreds of averages (under 10 "
+                                "min only N is resolved; hours to see bias instability)"),
     "03_sine_sweep": (60.0, "the vibration runs and the quiet stretches between them must each last tens of seconds"),
-    "04_random_vibration": (60.0, "the vibration runs and the quiet stretches between them must each last tens of seconds"),
+    "04_random_vibration": (60.0, "the vibration runs and the quiet stretches between them must each last tens of "
+                                  "seconds"),
     "05_gyro_model": (600.0, "the model is compared with the run's Allan deviation"),
 }
 
@@ -78,7 +86,8 @@ def axes_in(channels, device: str, sensor: str) -> tuple[str, ...]:
 
 def formatted(frame, fmt=None):
     """A table for display: ``fmt`` a format string ("{:.4f}"), a precision (int), a per-column dict,
-    a callable that styles the frame, or None (the frame as it is); NaN shows as "–"."""
+    a callable that styles the frame, or None (the frame as it is); NaN shows as "–".
+    """
     if fmt is None:
         return frame
     if callable(fmt) and not isinstance(fmt, str):
@@ -120,7 +129,8 @@ class ChapterContext:
 
     def ros_topic(self, device: str | None = None) -> str | None:
         """The ROS topic the exports name: the layout's ``ros_topic``, else a bag's topic (the device's own where the
-        layout gives one), else None (Kalibr's default ``/imu0``)."""
+        layout gives one), else None (Kalibr's default ``/imu0``).
+        """
         if self.layout.ros_topic:
             return self.layout.ros_topic
         if self.layout.format != "rosbag":
@@ -169,7 +179,8 @@ class ChapterContext:
         """
         from imuchar_helpers.io.chapter_options import chapter_parameters
 
-        return {self.chapter: {"values": dict(values), "from_manifest": sorted(chapter_parameters(self.run.options, self.chapter))}}
+        return {self.chapter: {"values": dict(values), "from_manifest": sorted(chapter_parameters(self.run.options,
+                                                                                                  self.chapter))}}
 
     def show_table(self, name: str, frame, fmt=None) -> None:
         """Save ``frame`` as ``tables/<chapter>_<name>.csv`` and display it formatted (see :func:`formatted`)."""
@@ -195,7 +206,8 @@ class ChapterContext:
         lines = [f"**Run** {md_text(self.run.id)}: {md_text(self.run.title)}  ",
                  f"**Data** {md_text(self.run.csv.name)} through layout {md_text(self.layout.name)}"
                  f"{f' ({md_text(about)})' if about else ''}  ",
-                 f"**Devices** {self.sensor_description()}; sampling rate {self.data.sample_rate_hz:.4g} Hz ({md_text(self.data.rate_source)})"]
+                 f"**Devices** {self.sensor_description()}; sampling rate {self.data.sample_rate_hz:.4g} Hz "
+                 f"({md_text(self.data.rate_source)})"]
         if self.run.synthetic:
             lines.insert(0, f"> {synthetic_note(self.run) or SYNTHETIC_NOTE}\n")
         if self.run.notes:
@@ -244,7 +256,8 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
     with warnings.catch_warnings(record=True) as caught, progress.step(f"read {run.csv.name}"):
         warnings.simplefilter("always", ImucharWarning)
         root = cache_dir or os.environ.get(CACHE_ENV)
-        data = cached_run(run.csv, layout, devices=run.devices, root=root) if root else read_recording(run.csv, layout, devices=run.devices)
+        data = cached_run(run.csv, layout, devices=run.devices, root=root) if root else read_recording(run.csv, layout,
+                                                                                                       devices=run.devices)
     repairs = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
     selection, part = None, ""
     if run.kind == "static" and len(data) >= 2:
@@ -265,8 +278,10 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
     with progress.step("input checks (constant, saturated, units, motion)", samples=data.channels.size):
         check_not_constant(data.channels, source=str(run.csv))
         repairs += saturation_warnings(data.channels, source=str(run.csv))
-        declared = {(device, sensor): spec.unit for device, sensors in layout.devices.items() for sensor, spec in sensors.items()}
-        repairs += unit_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static", declared=declared)
+        declared = {(device, sensor): spec.unit for device, sensors in layout.devices.items() for sensor,
+                    spec in sensors.items()}
+        repairs += unit_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static",
+                                 declared=declared)
         if selection is not None:
             repairs += still_warnings(selection, source=str(run.csv))
     return run, layout, data, tuple(repairs), selection
@@ -274,10 +289,12 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
 
 def open_chapter(manifest: str | Path, run_id: str, out_dir: str | Path, chapter: str) -> ChapterContext:
     """Load run ``run_id`` of ``manifest`` for ``chapter`` and prepare its outputs in ``out_dir``."""
-    run, layout, data, repairs, selection = load_chapter_still(manifest, run_id, chapter, cache_dir=default_root(out_dir))
+    run, layout, data, repairs, selection = load_chapter_still(manifest, run_id, chapter,
+                                                               cache_dir=default_root(out_dir))
     out = ChapterOutputs(out_dir, chapter)
     # The digest of the bytes this chapter analysed (not of the file as it is when the run's metrics are merged).
     out.metrics({"source": {"sha256": data.sha256}, **({"input_warnings": list(repairs)} if repairs else {})})
     if selection is not None and (selection.mode != "all" or selection.stillness.moves):
         out.metrics({"still": selection.to_dict()})
-    return ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs, still=selection)
+    return ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs,
+                          still=selection)

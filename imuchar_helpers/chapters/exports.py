@@ -202,7 +202,8 @@ _MATLAB = {
 }
 
 
-def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_range, axes_misalignment_pct, where: str) -> dict:
+def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_range, axes_misalignment_pct,
+                   where: str) -> dict:
     """Shared body of :func:`matlab_gyroparams` and :func:`matlab_accelparams` (inputs already in the caller's units)."""
     _, _, to_si_rate, _ = _MATLAB[kind]
     items = _per_axis(terms, kind, where)
@@ -225,8 +226,8 @@ def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_r
                 raise ImucharError(f"{where}: white noise N on axis {axis} is not resolved ({term.reason})")
             elif symbol == "K" and term.upper is not None:
                 values.append(float(term.upper) * to_si)
-                comments.append(f"{field_name} axis {axis}: K not resolved; its UPPER BOUND {float(term.upper) * to_si:.3e} "
-                                f"is written (conservative), not a measurement")
+                comments.append(f"{field_name} axis {axis}: K not resolved; its UPPER BOUND "
+                                f"{float(term.upper) * to_si:.3e} is written (conservative), not a measurement")
             else:
                 values.append(0.0)
                 bound = "no upper bound" if term.upper is None else f"upper bound {float(term.upper) * to_si:.3e}"
@@ -242,7 +243,8 @@ def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_r
     range_si = math.inf if measurement_range is None else float(measurement_range) * to_si_rate
     if not range_si > 0:
         raise ImucharError(f"{where}: the range must be > 0, got {measurement_range!r}")
-    misalignment = 100.0 * np.eye(3) if axes_misalignment_pct is None else np.asarray(axes_misalignment_pct, dtype=float)
+    misalignment = 100.0 * np.eye(3) if axes_misalignment_pct is None else np.asarray(axes_misalignment_pct,
+                                                                                      dtype=float)
     if misalignment.shape != (3, 3):
         raise ImucharError(f"{where}: axes_misalignment_pct must be 3×3 (percent), got shape {misalignment.shape}")
     return {
@@ -400,7 +402,8 @@ def matlab_params_script(params: dict, *, kind: str = "gyro", header=()) -> str:
     if unknown:
         raise ImucharError(f"matlab_params_script: unknown {function} properties {unknown}; use matlab_{function}()")
     lines = [f"% {' '.join(str(line).split())}" for line in header]
-    lines.append(f"% {'Gyroscope' if kind == 'gyro' else 'Accelerometer'} parameters from IEEE Std 952 Allan-variance terms (imuchar); axes x y z.")
+    lines.append(f"% {'Gyroscope' if kind == 'gyro' else 'Accelerometer'} parameters from IEEE Std 952 Allan-variance "
+                 "terms (imuchar); axes x y z.")
     lines += [f"% {comment}" for comment in params.get("_comments", [])]
     lines.append(f"params = {function}( ...")
     for k, name in enumerate(names):

@@ -15,8 +15,16 @@ from __future__ import annotations
 
 import pandas as pd
 
-from imuchar_helpers.analysis.filter_conventions import (PROGRAMS, SOURCES, Field, SensorNoise, ardupilot_rate, floor_tau,
-                                                         program_fields, px4_rate)
+from imuchar_helpers.analysis.filter_conventions import (
+    PROGRAMS,
+    SOURCES,
+    Field,
+    SensorNoise,
+    ardupilot_rate,
+    floor_tau,
+    program_fields,
+    px4_rate,
+)
 from imuchar_helpers.chapters.exports import DEG_TO_RAD, TO_SI, ascii_text, worst_axis
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -25,36 +33,38 @@ VARIANTS = {"best": "", "overbound": "_overbound"}
 #: program -> (file suffix, comment mark)
 FILES = {
     "kalibr": ("kalibr_imu_chain.yaml", "#"), "vins": ("vins.yaml", "#"), "orbslam3": ("orbslam3.yaml", "#"),
-    "okvis": ("okvis.yaml", "#"), "gtsam": ("gtsam.py", "#"), "px4": ("px4.params", "#"), "ardupilot": ("ardupilot.param", "#"),
-    "ros": ("ros_imu_covariance.yaml", "#"), "matlab_factor": ("matlab_filters.m", "%"), "matlab_ins": ("matlab_filters.m", "%"),
+    "okvis": ("okvis.yaml", "#"), "gtsam": ("gtsam.py", "#"), "px4": ("px4.params",
+                                                                      "#"), "ardupilot": ("ardupilot.param", "#"),
+    "ros": ("ros_imu_covariance.yaml", "#"), "matlab_factor": ("matlab_filters.m",
+                                                               "%"), "matlab_ins": ("matlab_filters.m", "%"),
     "kfgins": ("kfgins.yaml", "#"),
 }
 #: One short note per program, for the chapter.
 NOTES = {
     "kalibr": "continuous-time densities N and K; OpenVINS reads the same numbers from `kalibr_imu_chain.yaml` and "
               "discretises them itself (σ²/dt for the white noise, σ²·dt for the bias walk).",
-    "vins": "`acc_n`/`gyr_n` are per-sample standard deviations of the two end samples of each midpoint step, so they are "
-            "N·√(2f), not the density: pasting Kalibr's N makes VINS √(2f) (20× at 200 Hz) over-confident. `acc_w`/`gyr_w` "
-            "are K·√f.",
+    "vins": "`acc_n`/`gyr_n` are per-sample standard deviations of the two end samples of each midpoint step, so they "
+            "are N·√(2f), not the density: pasting Kalibr's N makes VINS √(2f) (20× at 200 Hz) over-confident. "
+            "`acc_w`/`gyr_w` are K·√f.",
     "orbslam3": "Kalibr's densities; ORB-SLAM3 multiplies the noise by √`IMU.Frequency` and divides the walk by it, so "
                 "`IMU.Frequency` must be the rate it really receives.",
     "okvis": "continuous densities (`_c`); `g_max`/`a_max` are the datasheet's saturation limits where the run names a "
              "datasheet.",
-    "gtsam": "continuous covariances N²·I and K²·I; GTSAM divides the measurement covariance by dt and multiplies the bias "
-             "covariance by dt. `integrationCovariance` is not an IMU property.",
+    "gtsam": "continuous covariances N²·I and K²·I; GTSAM divides the measurement covariance by dt and multiplies the "
+             "bias covariance by dt. `integrationCovariance` is not an IMU property.",
     "px4": "standard deviations per EKF step: N·√f and K·√f at the EKF's rate (EKF2_PREDICT_US, 100 Hz by default), "
            "not the IMU's. The defaults (0.015 rad/s for EKF2_GYR_NOISE) also absorb vibration and model error: on a "
            "vehicle the sensor's value is a floor.",
-    "ardupilot": "as PX4: N·√f and K·√f at EKF3's step (EKF_TARGET_DT, 12 ms, 83.3 Hz); the bias state is a delta-angle "
-                 "bias, the parameter its rate.",
-    "ros": "a per-message variance N²·f at the topic rate (the white part only; robot_localization has no IMU bias state, "
-           "so remove the bias or let another node estimate it).",
+    "ardupilot": "as PX4: N·√f and K·√f at EKF3's step (EKF_TARGET_DT, 12 ms, 83.3 Hz); the bias state is a "
+                 "delta-angle bias, the parameter its rate.",
+    "ros": "a per-message variance N²·f at the topic rate (the white part only; robot_localization has no IMU bias "
+           "state, so remove the bias or let another node estimate it).",
     "matlab_factor": "per-sample variances at `SampleRate`: N²·f for the noise, K²/f for the bias step; "
                      "`factorIMUParameters` requires SampleRate ≥ 100 Hz.",
     "matlab_ins": "the same per-sample variances for `insfilterErrorState`/`insfilterMARG` at `IMUSampleRate`.",
-    "kfgins": "`arw`/`vrw` are N in deg/√h and m/s/√h; the bias is one first-order Gauss-Markov process (`gbstd`, `abstd`, "
-              "`corrtime`) mapped from the model's Gauss-Markov term, else its flicker floor, else its random walk, by the "
-              "rule in the file; there is no random-walk field.",
+    "kfgins": "`arw`/`vrw` are N in deg/√h and m/s/√h; the bias is one first-order Gauss-Markov process (`gbstd`, "
+              "`abstd`, `corrtime`) mapped from the model's Gauss-Markov term, else its flicker floor, else its random "
+              "walk, by the rule in the file; there is no random-walk field.",
 }
 
 
@@ -121,7 +131,8 @@ def _rates(sensor_rate: float, filter_rate_hz: float) -> dict[str, float]:
     return out
 
 
-def device_fields(gyro, accel, *, variant: str = "best", filter_rate_hz: float = 0.0, datasheet=None) -> dict[str, list[Field]]:
+def device_fields(gyro, accel, *, variant: str = "best", filter_rate_hz: float = 0.0,
+                  datasheet=None) -> dict[str, list[Field]]:
     """``{program: fields}`` for one device from its gyro and accelerometer analyses (either may be None)."""
     present = [a for a in (gyro, accel) if a is not None]
     if not present:
@@ -162,17 +173,19 @@ def _rate_lines(program: str, fields: list[Field], sensor_rate: float, mark: str
     lines = []
     for rate in sorted(rates):
         if abs(rate - sensor_rate) > 1e-9 * sensor_rate:
-            lines.append(f"Rate: the values assume {rate:.6g} Hz, not the sensor's {sensor_rate:.6g} Hz. At another rate f', "
-                         f"recompute from each formula (N*sqrt(f) scales by sqrt(f'/f), N^2*f by f'/f, K^2/f by f/f').")
+            lines.append(f"Rate: the values assume {rate:.6g} Hz, not the sensor's {sensor_rate:.6g} Hz. At another "
+                         "rate f', recompute from each formula (N*sqrt(f) scales by sqrt(f'/f), N^2*f by f'/f, K^2/f "
+                         "by f/f').")
         else:
-            lines.append(f"Rate: the values assume the sensor's rate, {rate:.6g} Hz; if the program receives another rate, "
-                         f"recompute from each field's formula (manifest option [runs.allan] filter_rate_hz).")
+            lines.append(f"Rate: the values assume the sensor's rate, {rate:.6g} Hz; if the program receives another "
+                         f"rate, recompute from each field's formula (manifest option [runs.allan] filter_rate_hz).")
     if not rates:
-        lines.append("Rate: the densities do not depend on the rate; the program discretises them at the rate field given.")
+        lines.append("Rate: the densities do not depend on the rate; the program discretises them at the rate field "
+                     "given.")
         given = {f.rate_hz for f in fields if f.rate_hz is not None and not f.role}
         if any(abs(rate - sensor_rate) > 1e-9 * sensor_rate for rate in given):
-            lines.append(f"Rate: the rate field is the manifest's filter_rate_hz, not the sensor's {sensor_rate:.6g} Hz: it must "
-                         f"be the rate the program really receives the IMU at.")
+            lines.append(f"Rate: the rate field is the manifest's filter_rate_hz, not the sensor's {sensor_rate:.6g} "
+                         f"Hz: it must be the rate the program really receives the IMU at.")
     return [f"{mark} {line}" for line in lines]
 
 
@@ -185,8 +198,8 @@ def _header(program: str, header: list[str], fields: list[Field], sensor_rate: f
     missing = sorted({"gyroscope" if f.sensor == "gyro" else "accelerometer" for f in fields
                       if f.value is None and f.note.startswith("missing")})
     if missing:
-        lines.append(f"{mark} MISSING: no {' or '.join(missing)} terms for this device (none in the run, or left out above); "
-                     f"those fields are left out (fill them from a datasheet).")
+        lines.append(f"{mark} MISSING: no {' or '.join(missing)} terms for this device (none in the run, or left out "
+                     f"above); those fields are left out (fill them from a datasheet).")
     return lines
 
 
@@ -201,12 +214,14 @@ def _openvins(fields, head, rate):
 
 def _simple_yaml(fields, head, *, indent="", block=None, vector=0, skip=()):
     body = list(head) + ([block] if block else [])
-    body += [_yaml_line(f, indent, vector if f.role in ("white", "walk", "gm_sigma") else 0) for f in fields if f.name not in skip]
+    body += [_yaml_line(f, indent, vector if f.role in ("white", "walk",
+                                                        "gm_sigma") else 0) for f in fields if f.name not in skip]
     return body
 
 
 def _gtsam(fields, head):
-    body = list(head) + ['"""GTSAM PreintegrationParams / PreintegrationCombinedParams for this IMU (continuous covariances)."""',
+    body = list(head) + ['"""GTSAM PreintegrationParams / PreintegrationCombinedParams for this IMU (continuous '
+                         'covariances)."""',
                          "import numpy as np", ""]
     for f in fields:
         body.append(f"{f.name} = {_num(f.value) if f.value is not None else 'None'}  # {_comment(f)}")
@@ -228,16 +243,19 @@ def _gtsam(fields, head):
 
 
 def _px4(fields, head):
-    body = list(head) + ["# Onboard parameters for Vehicle 1 (QGroundControl parameter file: Parameters > Tools > Load from file)",
+    body = list(head) + ["# Onboard parameters for Vehicle 1 (QGroundControl parameter file: Parameters > Tools > Load "
+                         "from file)",
                          "#", "# MAV ID  COMPONENT ID  PARAM NAME  VALUE (FLOAT)"]
     for f in fields:
         body.append(f"# {f.name}: {_comment(f)}")
-        body.append(f"1\t1\t{f.name}\t{_num(f.value)}\t9" if f.value is not None else f"# {f.name} not written ({f.note})")
+        body.append(f"1\t1\t{f.name}\t{_num(f.value)}\t9" if f.value is not None else f"# {f.name} not written "
+                                                                                      f"({f.note})")
     return body
 
 
 def _ardupilot(fields, head):
-    body = list(head) + ["# ArduPilot parameter file (Mission Planner: Config > Full Parameter List > Load; MAVProxy: param load)"]
+    body = list(head) + ["# ArduPilot parameter file (Mission Planner: Config > Full Parameter List > Load; MAVProxy: "
+                         "param load)"]
     for f in fields:
         body.append(f"# {f.name}: {_comment(f)}")
         body.append(f"{f.name},{_num(f.value)}" if f.value is not None else f"# {f.name} not written ({f.note})")
@@ -261,7 +279,8 @@ def _matlab(factor, ins, head, rate):
     return body
 
 
-def render(program: str, fields: list[Field], *, header: list[str], sensor_rate: float, extra: list[Field] | None = None) -> str:
+def render(program: str, fields: list[Field], *, header: list[str], sensor_rate: float,
+           extra: list[Field] | None = None) -> str:
     """The text of one program's file (ASCII, comments first)."""
     mark = FILES[program][1]
     head = _header(program, header, fields + (extra or []), sensor_rate, mark)
@@ -281,7 +300,8 @@ def render(program: str, fields: list[Field], *, header: list[str], sensor_rate:
     elif program == "ardupilot":
         body = _ardupilot(fields, head)
     elif program == "ros":
-        body = _simple_yaml(fields, head + ["# Fill each sensor_msgs/Imu message's covariances with these (row-major 3x3)."],
+        body = _simple_yaml(fields, head + ["# Fill each sensor_msgs/Imu message's covariances with these (row-major "
+                                            "3x3)."],
                             vector=9)
     elif program == "matlab_factor":
         body = _matlab(fields, extra or [], head, rate)
@@ -301,12 +321,14 @@ def _axes_lines(*analyses) -> list[str]:
             continue
         others = [axis for axis in ("x", "y", "z") if axis not in analysis.axes]
         word = "gyro" if analysis.sensor == "gyro" else "accelerometer"
-        lines.append(f"AXES: the {word} was measured on axis {', '.join(analysis.axes)} only; where a program takes three "
-                     f"axes, the value written for {', '.join(others)} is that of the measured axis, not a measurement.")
+        lines.append(f"AXES: the {word} was measured on axis {', '.join(analysis.axes)} only; where a program takes "
+                     f"three axes, the value written for {', '.join(others)} is that of the measured axis, not a "
+                     "measurement.")
     return lines
 
 
-def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rate_hz: float = 0.0, datasheet=None) -> dict[str, str]:
+def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rate_hz: float = 0.0,
+                          datasheet=None) -> dict[str, str]:
     """Every filter export of one device, best fit and overbound: ``{"exports/<device>_<program><variant>.<ext>": text}``.
 
     Parameters
@@ -368,12 +390,12 @@ def estimator_table(analyses: dict, *, filter_rate_hz: float = 0.0, datasheets: 
 def notes_markdown(filter_rate_hz: float = 0.0) -> str:
     """The chapter's short note per program, and which variant to use for what."""
     rate = (f"the manifest's `filter_rate_hz` = {filter_rate_hz:g} Hz" if filter_rate_hz else
-            "the sensor's rate (PX4 and ArduPilot: their own EKF step); set `[runs.allan] filter_rate_hz` in the manifest "
-            "for a filter that runs at another rate")
+            "the sensor's rate (PX4 and ArduPilot: their own EKF step); set `[runs.allan] filter_rate_hz` in the "
+            "manifest for a filter that runs at another rate")
     lines = [f"Every value is the worst axis of its sensor; the rate assumed is {rate}. **Best fit** is the sensor as "
-             "measured: use it to simulate the IMU or to compare units. **Overbound** is at or above the measured Allan "
-             "deviation's upper bound at every τ: use it in a filter, which must never believe the sensor is better than it is "
-             "(its inflation per term is in the overbound table above and in each file's header).", ""]
+             "measured: use it to simulate the IMU or to compare units. **Overbound** is at or above the measured "
+             "Allan deviation's upper bound at every τ: use it in a filter, which must never believe the sensor is "
+             "better than it is (its inflation per term is in the overbound table above and in each file's header).", ""]
     lines += [f"- **{PROGRAMS[p]}**: {NOTES[p]}" for p in PROGRAMS]
     return "\n".join(lines)
 

@@ -110,8 +110,8 @@ def load_lot(manifest: str | Path, lot: str, report_dir: str | Path) -> Lot:
         path = Path(report_dir) / run.id / "metrics.json"
         metrics[run.id] = read_metrics(path) if path.is_file() else RunMetrics.empty()
         if path.is_file() and metrics[run.id].run_id != run.id:  # a unit's file copied from another run is refused
-            raise ImucharError(f"{path}: names run {metrics[run.id].run_id!r}, not the unit {run.id!r} (copied from another "
-                               "run?); run make report again to merge it from the unit's own chapters")
+            raise ImucharError(f"{path}: names run {metrics[run.id].run_id!r}, not the unit {run.id!r} (copied from "
+                               "another run?); run make report again to merge it from the unit's own chapters")
     sheets = {run.id: {device: _sheet(path) for device, path in run.datasheets.items()} for run in members}
     return Lot(name, lot_slug(name), tuple(members), metrics, sheets)
 
@@ -191,8 +191,8 @@ def _cell(entry) -> str:
 
 UNIT_COLUMNS = ("unit", "device", "sensor", "axis", "term", "value", "lower", "upper", "reason", "outlier",
                 "outside_tolerance", "datasheet", "verdict")
-LOT_COLUMNS = ("device", "sensor", "axis", "term", "label", "coverage", "confidence", "units", "median", "robust_sd", "robust_sd_pct", "scale",
-               "k_factor", "interval_units", "tolerance_lower", "tolerance_upper", "outliers", "outside_tolerance",
+LOT_COLUMNS = ("device", "sensor", "axis", "term", "label", "coverage", "confidence", "units", "median", "robust_sd",
+               "robust_sd_pct", "scale", "k_factor", "interval_units", "tolerance_lower", "tolerance_upper", "outliers", "outside_tolerance",
                "datasheet", "upper_tolerance_vs_datasheet")
 
 
@@ -335,7 +335,8 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
     built = [u for u in lot.units if u not in lot.missing]
     worse = tuple(dict.fromkeys(units.loc[units["verdict"].str.startswith("worse", na=False), "unit"]))
     flagged = list(units.loc[units["outlier"], "unit"])
-    outliers = tuple(sorted(dict.fromkeys(flagged), key=lambda u: (-flagged.count(u), flagged.index(u))))  # most flagged first
+    # most flagged first
+    outliers = tuple(sorted(dict.fromkeys(flagged), key=lambda u: (-flagged.count(u), flagged.index(u))))
     judged = units["verdict"].str.contains("datasheet", na=False) & ~units["verdict"].eq("no datasheet value")
     above = rows[rows["upper_tolerance_vs_datasheet"].str.startswith("above", na=False)]
     head = f"Lot '{lot.name}': {len(built)} of {len(lot.units)} units built"
@@ -356,7 +357,8 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
     else:
         code = "homogeneous"
     if len(built) < 2 and built:
-        parts.append("a lot of one built unit has no spread and no outlier screen; build at least two units to judge the lot")
+        parts.append("a lot of one built unit has no spread and no outlier screen; build at least two units to judge "
+                     "the lot")
     elif outliers:
         where = {u: _where(units[(units["unit"] == u) & units["outlier"]]) for u in outliers}
         parts.append("outlier(s) against the rest of the lot: " + "; ".join(f"{u} ({w})" for u, w in where.items()))
@@ -389,7 +391,8 @@ def verdict_markdown(verdict_: LotVerdict) -> str:
     return f"**Verdict: {verdict_.code}.** {markdown_text(verdict_.sentence)}"
 
 
-def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: float, confidence: float, alpha: float) -> dict:
+def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: float, confidence: float,
+               alpha: float) -> dict:
     """``fleet.json``: the lot, its units, every term's statistics and the verdict (plain JSON types).
 
     Its shape is ``imuchar_helpers/data/fleet.schema.json``, stamped with
@@ -403,7 +406,8 @@ def fleet_json(lot: Lot, analysis: dict, verdict_: LotVerdict, *, coverage: floa
             "robust_sd_log": stats.robust_sd_log, "scale": stats.scale,
             "screen_threshold": stats.screen.threshold if stats.screen else None,
             "outliers": list(stats.outliers), "outside_tolerance": list(stats.outside),
-            "tolerance_interval": None if ti is None else {"lower": ti.lower, "upper": ti.upper, "k_factor": ti.k_factor,
+            "tolerance_interval": None if ti is None else {"lower": ti.lower, "upper": ti.upper,
+                                                           "k_factor": ti.k_factor,
                                                           "n": ti.n, "method": ti.method}}
     return {"format_version": FLEET_FORMAT_VERSION, "lot": lot.name, "slug": lot.slug, "units": list(lot.units),
             "missing": list(lot.missing),
@@ -434,10 +438,11 @@ def write_fleet(out: ChapterOutputs, lot: Lot, analysis: dict, verdict_: LotVerd
 def overview_markdown(lot: Lot) -> str:
     """The chapter's header: the lot, its units and what was found for each."""
     lines = [f"**Lot** {markdown_text(lot.name)} (report folder `lots/{lot.slug}`): {len(lot.units)} units, "
-             f"{len(lot.units) - len(lot.missing)} with metrics; devices {markdown_text(', '.join(lot.devices) or NO_VALUE)}."]
+             f"{len(lot.units) - len(lot.missing)} with metrics; devices "
+             f"{markdown_text(', '.join(lot.devices) or NO_VALUE)}."]
     if lot.missing:
-        lines.append(f"\n> **Not built:** {markdown_text(', '.join(lot.missing))} (their chapters failed or have not run; "
-                     "see the front page).")
+        lines.append(f"\n> **Not built:** {markdown_text(', '.join(lot.missing))} (their chapters failed or have not "
+                     "run; see the front page).")
     synthetic = [r.id for r in lot.runs if r.synthetic]
     if synthetic:
         lines.append(f"\n> **SYNTHETIC** units: {markdown_text(', '.join(synthetic))}.")

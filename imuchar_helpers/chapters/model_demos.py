@@ -23,8 +23,14 @@ from imuchar_helpers.analysis.gyro_model import (
     GyroParams,
 )
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
-from imuchar_helpers.chapters.model import (CONFIDENCE, ChapterSettings, DeviceModel, adev_of, derived_seed,
-                                            quantizer_arw_deg_rt_hr)
+from imuchar_helpers.chapters.model import (
+    CONFIDENCE,
+    ChapterSettings,
+    DeviceModel,
+    adev_of,
+    derived_seed,
+    quantizer_arw_deg_rt_hr,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,21 +131,24 @@ def term_by_term(params: GyroParams, duration_s: float, fs: float, *, seed: int,
     mid = math.sqrt(tau_last)  # the geometric middle of 1 s … τ_max: inside the flicker floor of a long record
     if "white noise (ARW)" in curves:
         theory["white noise (ARW)"] = white_line
-        rows.append(("white noise (ARW)", f"ARW {60 * n_density:.4g} deg/√h", "N/√τ, slope −½", 1.0, n_density, curves["white noise (ARW)"]))
+        rows.append(("white noise (ARW)", f"ARW {60 * n_density:.4g} deg/√h", "N/√τ, slope −½", 1.0, n_density,
+                     curves["white noise (ARW)"]))
     if "flicker (bias instability)" in curves:
         theory["flicker (bias instability)"] = flicker_line
-        rows.append(("flicker (bias instability)", f"BI {3600 * b:.4g} deg/h", "0.6643·B, flat", mid, BIAS_INSTABILITY_FACTOR * b,
-                     curves["flicker (bias instability)"]))
+        rows.append(("flicker (bias instability)", f"BI {3600 * b:.4g} deg/h", "0.6643·B, flat", mid,
+                     BIAS_INSTABILITY_FACTOR * b, curves["flicker (bias instability)"]))
     if "rate random walk" in curves:
         theory["rate random walk"] = rrw_line
-        rows.append(("rate random walk", f"RRW {RRW_PER_K * k:.4g} deg/h/√h", "K·√(τ/3), slope +½", 3.0, k, curves["rate random walk"]))
+        rows.append(("rate random walk", f"RRW {RRW_PER_K * k:.4g} deg/h/√h", "K·√(τ/3), slope +½", 3.0, k,
+                     curves["rate random walk"]))
     if "white noise + quantizer" in curves:
         theory["white noise + quantizer"] = np.hypot(n_density, n_quant) / np.sqrt(tau)
         rows.append(("white noise + quantizer", f"LSB {lsb:.4g} deg/s (ARW_q {60 * n_quant:.3g} deg/√h)",
                      "√(N² + q²/(12·fs))/√τ", 1.0, math.hypot(n_density, n_quant), curves["white noise + quantizer"]))
     full_theory = np.sqrt((n_density**2 + n_quant**2) / tau + flicker_line**2 + rrw_line**2)
     theory["full model"] = full_theory
-    rows.append(("full model", "all of the above", "√(sum of the squares)", mid, float(np.interp(mid, tau, full_theory)), curves["full model"]))
+    rows.append(("full model", "all of the above", "√(sum of the squares)", mid,
+                 float(np.interp(mid, tau, full_theory)), curves["full model"]))
     records = []
     for label, setting, line, tau_read, sigma, result in rows:
         value, lower, upper = (_read(result, tau_read, which) for which in ("adev", "lower", "upper"))
@@ -149,7 +158,8 @@ def term_by_term(params: GyroParams, duration_s: float, fs: float, *, seed: int,
                         "theory inside the bounds": bool(lower <= sigma <= upper)})
     table = pd.DataFrame(records).set_index("term")
     if np.any(np.asarray(p.constant_bias_deg_s) != 0):
-        notes.append("the constant bias is on in the full model; it shifts the mean and leaves σ(τ) unchanged (the Allan variance differences it out)")
+        notes.append("the constant bias is on in the full model; it shifts the mean and leaves σ(τ) unchanged (the "
+                     "Allan variance differences it out)")
     return TermDemo(device, curves, theory, tau, table, tuple(notes))
 
 
@@ -158,7 +168,8 @@ def with_simulink_dynamics(params: GyroParams) -> GyroParams:
     if params.natural_frequency_hz is not None:
         return params
     return replace(params, natural_frequency_hz=SIMULINK_NATURAL_FREQUENCY_HZ, damping=SIMULINK_DAMPING,
-                   notes=params.notes + ("dynamics: the Simulink block's default ωn = 190 rad/s, ζ = 0.707 (no datasheet value)",))
+                   notes=params.notes + ("dynamics: the Simulink block's default ωn = 190 rad/s, ζ = 0.707 (no "
+                                         "datasheet value)",))
 
 
 def rrw_for_demo(model: DeviceModel) -> tuple[float | None, str]:
@@ -177,7 +188,8 @@ def term_demo(model: DeviceModel, settings: ChapterSettings) -> TermDemo:
     source = "datasheet" if "datasheet" in model.params else "measured"
     rrw, why = rrw_for_demo(model)
     demo = term_by_term(model.params[source], settings.duration_s, settings.fs_hz,
-                        seed=derived_seed(settings.seed, model.device, "terms"), device=f"{model.device} ({source} set)",
+                        seed=derived_seed(settings.seed, model.device,
+                                          "terms"), device=f"{model.device} ({source} set)",
                         rrw_deg_hr_rt_hr=rrw, rrw_note=why)
     return demo
 

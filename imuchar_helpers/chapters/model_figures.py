@@ -39,7 +39,8 @@ def show_term_demo(demo: TermDemo) -> None:
 
 def show_dynamics(model: DeviceModel, fs_hz: float) -> None:
     """The step and sine response of the device's first parameter set with the Simulink block's default dynamics,
-    at the chapter's rate ``fs_hz`` and at 20× the natural frequency (:func:`~.model_demos.dynamics_rates`)."""
+    at the chapter's rate ``fs_hz`` and at 20× the natural frequency (:func:`~.model_demos.dynamics_rates`).
+    """
     dynamic = with_simulink_dynamics(model.params[model.sources[0]])
     for rate, sine_hz in dynamics_rates(dynamic, fs_hz):
         demo = response_demo(dynamic, rate, sine_hz=sine_hz)

@@ -16,8 +16,15 @@ import pandas as pd
 
 from imuchar_helpers.analysis.gyro_model import ARW_PER_N
 from imuchar_helpers.analysis.windowed import block_mean_std
-from imuchar_helpers.chapters.model import (CONFIDENCE, MODEL_TERMS, TERMS, DeviceModel, gyroparams_equivalent, measured_gyroparams,
-                                            published_agreement)
+from imuchar_helpers.chapters.model import (
+    CONFIDENCE,
+    MODEL_TERMS,
+    TERMS,
+    DeviceModel,
+    gyroparams_equivalent,
+    measured_gyroparams,
+    published_agreement,
+)
 from imuchar_helpers.metrics import RunMetrics
 from imuchar_helpers.units import AXES
 
@@ -45,8 +52,8 @@ def round_trip_sentence(table: pd.DataFrame) -> str:
     unresolved = int(table["verdict"].str.startswith("not resolved").sum())
     estimator = ", ".join(table["estimator"].unique())
     text = (
-        f"With the **{estimator}** estimator, {passed} of {n} terms pass: the value in the simulated record lies within "
-        f"the {100 * CONFIDENCE:.0f} % bounds of the value recovered from it. If the bounds were exact, about "
+        f"With the **{estimator}** estimator, {passed} of {n} terms pass: the value in the simulated record lies "
+        f"within the {100 * CONFIDENCE:.0f} % bounds of the value recovered from it. If the bounds were exact, about "
         f"{(1 - CONFIDENCE) * n:.1f} of {n} independent checks would fail by chance."
     )
     if unresolved:
@@ -76,7 +83,8 @@ def params_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
                 ("constant bias", "deg/s", p.constant_bias_deg_s),
                 ("range", "±deg/s", (p.range_deg_s,) * 3 if p.range_deg_s is not None else (np.nan,) * 3),
                 ("LSB", "deg/s", (p.resolution_deg_s,) * 3),
-                ("dynamics fn", "Hz", (p.natural_frequency_hz,) * 3 if p.natural_frequency_hz is not None else (np.nan,) * 3),
+                ("dynamics fn", "Hz", (p.natural_frequency_hz,
+                                       ) * 3 if p.natural_frequency_hz is not None else (np.nan,) * 3),
             ):
                 rows.append({"device": model.device, "source": source, "quantity": name, "unit": unit,
                              **{axis: float(v) for axis, v in zip(AXES, values) if axis in model.axes}})
@@ -138,9 +146,10 @@ def published_model_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
 AGREEMENT_NOTE = (
     "**One model.** The measured set's simulated Allan deviation against the published model's own (every term, the "
     "Gauss-Markov processes and the output quantizer's LSB²/12 included), over the τ the Allan chapter fitted, up to a "
-    "tenth of the record: the simulation reproduces the published model when the model's curve lies inside the simulated "
-    f"point's {100 * CONFIDENCE:.0f} % confidence interval at about {100 * CONFIDENCE:.0f} % of the τ or more. Where the "
-    "measured curve departs from both, the published model does (its fit is judged in the Allan chapter), not the simulator."
+    "tenth of the record: the simulation reproduces the published model when the model's curve lies inside the "
+    f"simulated point's {100 * CONFIDENCE:.0f} % confidence interval at about {100 * CONFIDENCE:.0f} % of the τ or "
+    "more. Where the measured curve departs from both, the published model does (its fit is judged in the Allan "
+    "chapter), not the simulator."
 )
 
 
@@ -158,24 +167,24 @@ def left_out_markdown(models: Sequence[DeviceModel]) -> str:
     lines = []
     for model in models:
         if not model.published:
-            lines.append(f"- **{model.device}**: the Allan chapter's model is not available, so the measured set holds the slope "
-                         "method's N, B and K only (no quantization Q, ramp R or Gauss-Markov term).")
+            lines.append(f"- **{model.device}**: the Allan chapter's model is not available, so the measured set holds "
+                         "the slope method's N, B and K only (no quantization Q, ramp R or Gauss-Markov term).")
             continue
         lines.append(f"- **{model.device}**: {model.resolution_note}." + (
             "" if model.left_out else " Every term of the published model is simulated."))
         lines += [f"  - {text}" for text in model.left_out]
         if model.fit_tau_s:
             ranges = ", ".join(f"{axis} {lo:.3g}–{hi:.3g} s" for axis, (lo, hi) in model.fit_tau_s.items())
-            lines.append(f"  - The published model was fitted over τ = {ranges}: outside that range the measured curve is not "
-                         "what the model describes (below it, for instance, a part's own low-pass filter and decimation), "
-                         "so there the simulation follows the model's terms, not the data.")
+            lines.append(f"  - The published model was fitted over τ = {ranges}: outside that range the measured curve "
+                         "is not what the model describes (below it, for instance, a part's own low-pass filter and "
+                         "decimation), so there the simulation follows the model's terms, not the data.")
         p = model.params["measured"]
         beyond = [name for name, present in (("the angle quantization Q", any(p.quantization_deg)),
                                              ("the rate ramp R", any(p.rate_ramp_deg_hr2)),
                                              ("Gauss-Markov processes", any(p.gauss_markov))) if present]
         if beyond:
-            lines.append(f"  - MATLAB's `gyroparams` has no property for {' or '.join(beyond)}: simulated here, listed in the "
-                         "table above, and absent from `gyroparams.m` (its header names the selected model).")
+            lines.append(f"  - MATLAB's `gyroparams` has no property for {' or '.join(beyond)}: simulated here, listed "
+                         "in the table above, and absent from `gyroparams.m` (its header names the selected model).")
     return "\n".join(lines)
 
 
@@ -240,7 +249,8 @@ def sources_sentence(models: Sequence[DeviceModel], metrics: RunMetrics | Mappin
             text += f" For the measured Allan curve shown below, {model.grid_note}."
         if off:
             text += (" Switched off in the measured set because the Allan analysis did not resolve them: " + ", ".join(off)
-                     + " (the reasons are in the model's notes, metrics `model` → device → `input` → `measured` → `notes`).")
+                     + " (the reasons are in the model's notes, metrics `model` → device → `input` → `measured` → "
+                       "`notes`).")
         lines.append(text)
     return "\n".join(lines)
 
@@ -269,8 +279,8 @@ def chapter_summary(tables: Mapping, estimator: str, models: Sequence[DeviceMode
     lines = []
     for name, table in tables.items():
         marker = " (the estimator chosen)" if name == estimator else ""
-        lines.append(f"- Round trip with the **{name}** estimator{marker}: {int(table['pass'].sum())} of {len(table)} terms inside "
-                     f"their {100 * CONFIDENCE:.0f} % bounds.")
+        lines.append(f"- Round trip with the **{name}** estimator{marker}: {int(table['pass'].sum())} of {len(table)} "
+                     f"terms inside their {100 * CONFIDENCE:.0f} % bounds.")
     if simulations is not None:
         lines += [f"- {overlay_sentence(m, simulations[m.device])}" for m in models]
     no_sheet = [m.device for m in models if "datasheet" not in m.params]

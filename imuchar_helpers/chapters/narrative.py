@@ -12,8 +12,8 @@ def timing_sentence(timing: TimingDiagnostics) -> str:
     """One paragraph on how regularly the run was sampled, and what it means for later chapters."""
     text = (
         f"The run has {timing.n_samples:,} samples over {timing.duration_s / 3600:.3f} h, a mean rate of "
-        f"{timing.mean_rate_hz:.3f} Hz. Its steps are {timing.step_mean_s * 1e3:.2f} ± {timing.step_std_s * 1e3:.2f} ms "
-        f"(jitter {100 * timing.jitter_fraction:.1f} % of the mean step)"
+        f"{timing.mean_rate_hz:.3f} Hz. Its steps are {timing.step_mean_s * 1e3:.2f} ± {timing.step_std_s * 1e3:.2f} "
+        f"ms (jitter {100 * timing.jitter_fraction:.1f} % of the mean step)"
     )
     if timing.n_gaps:
         text += f", with {timing.n_gaps} gap(s) longer than {timing.gap_threshold_s * 1e3:.0f} ms (the largest {timing.largest_gap_s:.3f} s)"
@@ -67,16 +67,19 @@ def bias_std_sentences(table: pd.DataFrame) -> str:
                 gravity = f"the {up} axis carries gravity and reads {reading:+.4f} m/s²"
             else:
                 gravity = f"no mapped axis carries gravity (the largest reading is {reading:+.4f} m/s², on {up})"
-            lines.append(f"- **{device}** accelerometer: std {_range(accel['std'] * 1e3 / STANDARD_GRAVITY_M_S2, '.2f')} mg; {gravity}.")
+            lines.append(f"- **{device}** accelerometer: std "
+                         f"{_range(accel['std'] * 1e3 / STANDARD_GRAVITY_M_S2, '.2f')} mg; {gravity}.")
     with_gyro = [d for d in devices if "gyro" in table.loc[d].index.get_level_values("sensor")]
     if len(with_gyro) == 2:
         stds = [table.loc[d].loc["gyro"]["std"] for d in with_gyro]
         common = [a for a in stds[0].index if a in stds[1].index]
         if common:
             a, b = (s.loc[common].mean() for s in stds)
-            quieter, louder, ratio = (with_gyro[0], with_gyro[1], b / a) if a < b else (with_gyro[1], with_gyro[0], a / b)
+            quieter, louder, ratio = (with_gyro[0], with_gyro[1], b / a) if a < b else (with_gyro[1], with_gyro[0],
+                                                                                        a / b)
             on = "" if len(common) == 3 else f" on {', '.join(common)}"
-            lines.append(f"- The {quieter} gyro is the quieter{on}: its mean std is {ratio:.1f}× lower than the {louder}'s.")
+            lines.append(f"- The {quieter} gyro is the quieter{on}: its mean std is {ratio:.1f}× lower than the "
+                         f"{louder}'s.")
     return "\n".join(lines)
 
 

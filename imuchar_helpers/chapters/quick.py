@@ -82,7 +82,8 @@ def recording_path(path: Path) -> Path:
 
 def chapters_for(duration_s: float, *, has_gyro: bool, longest_s: float | None = None) -> list[str]:
     """The static chapters a record can carry: chapter 1 on ``duration_s`` of still record, chapters 2 and 5 on its
-    longest still span ``longest_s`` (default the same); the gyro-model chapter needs a gyro."""
+    longest still span ``longest_s`` (default the same); the gyro-model chapter needs a gyro.
+    """
     longest_s = duration_s if longest_s is None else longest_s
     chosen = []
     for chapter in CHAPTERS_BY_KIND["static"]:
@@ -156,12 +157,14 @@ def _plan(path: Path, data, layout, *, still: str, echo) -> list[str]:
         used, (a, b) = selection.used_s, selection.longest_s
         longest = b - a if selection.stillness.spans_s else 0.0  # no still span: chapter 1 alone, warned
         moving = selection.stillness
-        echo(f"# ---- still: {spans_text(moving.spans_s)} ({used:.1f} of {duration:.1f} s; moving {moving.moving_s:.1f} s"
-             f", largest rate {moving.largest_rate_deg_s:.3g} deg/s); the run uses still = \"auto\"")
+        echo(f"# ---- still: {spans_text(moving.spans_s)} ({used:.1f} of {duration:.1f} s; moving "
+             f"{moving.moving_s:.1f} s, largest rate {moving.largest_rate_deg_s:.3g} deg/s); the run uses still = "
+             "\"auto\"")
     chapters = chapters_for(used, has_gyro=has_gyro, longest_s=longest)
     if not chapters:
         need = MIN_DURATION_S["01_static_bias"][0]
-        raise ImucharError(f"{path}: the record lasts {duration:.3g} s; the static chapters need at least {need:g} s; record a longer run")
+        raise ImucharError(f"{path}: the record lasts {duration:.3g} s; the static chapters need at least {need:g} s; "
+                           "record a longer run")
     skipped = [c for c in CHAPTERS_BY_KIND["static"] if c not in chapters]
 
     def why(chapter: str) -> str:
@@ -220,20 +223,24 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
         entries.append(entry)
     manifest = out / "runs.toml"
     kept = earlier_runs(manifest, replacing={e["id"] for e in entries}, echo=echo)
-    lines = ["# Written by make quick: each recording's run(s), the static chapters their still part allows. Edit and rebuild with",
+    lines = ["# Written by make quick: each recording's run(s), the static chapters their still part allows. Edit and "
+             "rebuild with",
              f"#   make report RUNS={comment_text(str(manifest))} OUT={comment_text(str(out))}", ""]
     for entry in kept + entries:
         lines += _entry_lines(entry)
     atomic_write_text(manifest, "\n".join(lines))
     if kept:
-        echo(f"# ---- kept {len(kept)} earlier quick run(s) in {comment_text(str(manifest))}: {', '.join(e['id'] for e in kept)}")
-    echo(f"# ---- wrote {comment_text(str(layout_path))} (save and edit it for the next run) and {comment_text(str(manifest))} ----")
+        echo(f"# ---- kept {len(kept)} earlier quick run(s) in {comment_text(str(manifest))}: "
+             f"{', '.join(e['id'] for e in kept)}")
+    echo(f"# ---- wrote {comment_text(str(layout_path))} (save and edit it for the next run) and "
+         f"{comment_text(str(manifest))} ----")
     return manifest
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.chapters.quick",
-                                     description="Guess a recording's layout and write a manifest of its static chapters.")
+                                     description="Guess a recording's layout and write a manifest of its static "
+                                                 "chapters.")
     parser.add_argument("recording", type=Path)
     parser.add_argument("--out", type=Path, default=Path("reports/quick"))
     parser.add_argument("--rate", default="", help="sampling rate, Hz, for a table without a time column")

@@ -84,7 +84,8 @@ def crossing_tau_s(symbol: str, value: float, N: float) -> float:
 
 def needed_record_s(symbol: str, value: float, *, N: float, fs: float, duration_s: float) -> float | None:
     """The record that would resolve a term ``symbol`` of ``value``: the Whittle bound's length, and at least
-    ``AVERAGES`` × the τ where it meets the white noise (so the curve shows it) and ``SHORT_RECORD_S``."""
+    ``AVERAGES`` × the τ where it meets the white noise (so the curve shows it) and ``SHORT_RECORD_S``.
+    """
     whittle = record_to_resolve_s(symbol, value, N=N, fs=fs, duration_s=duration_s)
     if whittle is None:
         return None
@@ -112,11 +113,12 @@ def short_record_terms(terms: TermSet, *, duration_s: float, fs: float) -> TermS
         if need is None:
             where = "record hours to resolve it"
         elif need <= SHORT_RECORD_S:
-            where = (f"a record of {length_text(SHORT_RECORD_S)}, the shortest this chapter reads the longer-τ terms on, "
-                     f"would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}); a smaller one needs longer")
+            where = (f"a record of {length_text(SHORT_RECORD_S)}, the shortest this chapter reads the longer-τ terms "
+                     f"on, would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}); a smaller one needs "
+                     "longer")
         else:
-            where = (f"about {length_text(need)} would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}, and τ to "
-                     f"{AVERAGES:g}× where it meets the white noise); a smaller one needs longer")
+            where = (f"about {length_text(need)} would resolve one {what} (the Whittle bound for ±{PRECISION:.0%}, and "
+                     f"τ to {AVERAGES:g}× where it meets the white noise); a smaller one needs longer")
         changes[symbol] = Term(None, None, upper, term.unit, f"{term.method}; short record",
                                f"a {length_text(duration_s)} record does not resolve {_WORDS[symbol]}: {where}")
     return dataclasses.replace(terms, terms={**terms.terms, **changes})
@@ -126,8 +128,8 @@ def banner_markdown(duration_s: float, fs: float) -> str:
     """The chapter's note on a short record (empty on a long one)."""
     if not is_short(duration_s):
         return ""
-    return (f"**Short record ({length_text(duration_s)}).** Under {length_text(SHORT_RECORD_S)}, the Allan curve reaches "
-            f"τ of {length_text(duration_s / 9)} at most with a few averages: this chapter publishes the white-noise level N "
-            "(angle or velocity random walk) with its interval, and reports bias instability, random walk and ramp as *not "
-            "resolved*, each with its upper bound and the record length that would resolve it. The exports are marked as "
-            "short-record estimates: their random-walk fields are upper bounds.")
+    return (f"**Short record ({length_text(duration_s)}).** Under {length_text(SHORT_RECORD_S)}, the Allan curve "
+            f"reaches τ of {length_text(duration_s / 9)} at most with a few averages: this chapter publishes the "
+            "white-noise level N (angle or velocity random walk) with its interval, and reports bias instability, "
+            "random walk and ramp as *not resolved*, each with its upper bound and the record length that would "
+            "resolve it. The exports are marked as short-record estimates: their random-walk fields are upper bounds.")

@@ -25,7 +25,8 @@ from imuchar_helpers.plotting.static import plot_raw_and_debiased
 
 def clock_parts(run: RunData) -> Iterator[tuple[str, ClockComparison, pd.DataFrame, str]]:
     """Per second clock of the run (a bag's receive time beside its header stamps), in the run's order:
-    ``(name, comparison, its table, its sentence)``, each comparison made when it is reached."""
+    ``(name, comparison, its table, its sentence)``, each comparison made when it is reached.
+    """
     for name, other in run.clocks.items():
         clocks = clock_comparison(run.time_s, other, clock=run.time_source, other=name)
         yield name, clocks, clock_table(clocks), clock_sentence(clocks)

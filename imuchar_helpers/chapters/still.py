@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from imuchar_helpers.analysis.stillness import StillThresholds, Stillness, detect_stillness, motion_message, spans_text
+from imuchar_helpers.analysis.stillness import Stillness, StillThresholds, detect_stillness, motion_message, spans_text
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.reading import RunData
 
@@ -96,8 +96,8 @@ def select_still(data: RunData, *, still, thresholds: StillThresholds, source: s
         spans = []
         for number, (a, b) in enumerate(still, start=1):
             if a >= duration:
-                raise ImucharError(f"{source}: span {number} of the run's 'still', [{a:g}, {b:g}] s, starts after the record "
-                                   f"ends ({duration:.1f} s from its first sample); give spans inside the record")
+                raise ImucharError(f"{source}: span {number} of the run's 'still', [{a:g}, {b:g}] s, starts after the "
+                                   f"record ends ({duration:.1f} s from its first sample); give spans inside the record")
             spans.append((float(a), float(min(b, duration))))
         spans = tuple(spans)
         why = f"still = [...] in the manifest: the spans {spans_text(spans)} ({sum(b - a for a, b in spans):.1f} of {duration:.1f} s)"

@@ -203,11 +203,11 @@ def segmentation_sentence(segmentation: RecordSegmentation, time_s) -> str:
     runs = [f"**{s.label}** from {s.start_s - t0:.1f} s to {s.end_s - t0:.1f} s ({s.duration_s:.1f} s)" for s in r.excitation]
     quiet_total = sum(s.duration_s for s in r.quiescent)
     text = (
-        f"The {segmentation.device} accelerometer on the {segmentation.axis} axis defines the segments: its running RMS "
-        f"({r.window_s:g} s window) rests at {1e3 * r.quiet_level:.3g} mg between runs, and the threshold is "
+        f"The {segmentation.device} accelerometer on the {segmentation.axis} axis defines the segments: its running "
+        f"RMS ({r.window_s:g} s window) rests at {1e3 * r.quiet_level:.3g} mg between runs, and the threshold is "
         f"{1e3 * r.threshold:.3g} mg. It finds {len(r.excitation)} run(s): {join_words(runs) if runs else 'none'} "
-        f"(times from the start of the record). {len(r.quiescent)} quiet stretch(es) totalling {quiet_total:.0f} s remain "
-        f"once {r.guard_s:g} s is dropped on each side of every run"
+        f"(times from the start of the record). {len(r.quiescent)} quiet stretch(es) totalling {quiet_total:.0f} s "
+        f"remain once {r.guard_s:g} s is dropped on each side of every run"
     )
     text += f", and {len(r.bursts)} short burst(s) were set aside as not runs." if r.bursts else "."
     if r.overridden:
@@ -219,7 +219,8 @@ def segmentation_sentence(segmentation: RecordSegmentation, time_s) -> str:
         elif len(other.excitation) != len(r.excitation):
             text += f" The {name} accelerometer finds {len(other.excitation)} runs instead; check the record."
         else:
-            worst = max(max(abs(a.start_s - b.start_s), abs(a.end_s - b.end_s)) for a, b in zip(other.excitation, r.excitation))
+            worst = max(max(abs(a.start_s - b.start_s), abs(a.end_s - b.end_s)) for a, b in zip(other.excitation,
+                                                                                                r.excitation))
             text += f" The {name} accelerometer, searched the same way, puts every run edge within {worst:.2f} s of these."
     return text
 
@@ -242,9 +243,10 @@ def nyquist_sentence(fs: float, band_hz: tuple[float, float]) -> str:
              f"only {100 * fraction:.2g} % of that band (by width) lies below Nyquist, at its very bottom")
     return (
         f"The IMUs were read at {fs:.2f} Hz, so these spectra end at the Nyquist frequency of {nyq:.2f} Hz. The shaker "
-        f"drove {low:g}–{high:g} Hz: {share}. Everything above it is either removed by the IMU's internal low-pass filter before the "
-        f"sample is read or folded (aliased) into 0–{nyq:.2g} Hz, where it cannot be told from a real low-frequency "
-        f"signal. These spectra therefore cannot show the excitation's spectrum, its resonances or its upper band."
+        f"drove {low:g}–{high:g} Hz: {share}. Everything above it is either removed by the IMU's internal low-pass "
+        f"filter before the sample is read or folded (aliased) into 0–{nyq:.2g} Hz, where it cannot be told from a "
+        "real low-frequency signal. These spectra therefore cannot show the excitation's spectrum, its resonances or "
+        "its upper band."
     )
 
 
@@ -265,8 +267,8 @@ def grms_sentence(seen: pd.DataFrame, synthetic: bool = False) -> str:
         parts.append(text + ".")
     if synthetic:
         parts.append("On this SYNTHETIC replica that fraction is the generator's assumed coupling through the IMUs' "
-                     "filters, so it says nothing about the real IMUs; on a real recording a small fraction is expected, "
-                     "because the internal low-pass filter removes most of a band that lies above Nyquist.")
+                     "filters, so it says nothing about the real IMUs; on a real recording a small fraction is "
+                     "expected, because the internal low-pass filter removes most of a band that lies above Nyquist.")
     return " ".join(parts)
 
 
@@ -280,10 +282,11 @@ def sensitivity_sentence(sens: Mapping[str, Mapping[str, SensitivityResult]], ax
         if axis in by_axis:
             r = by_axis[axis]
             parts.append(
-                f"For the **{device}** {axis} gyro, the bias changes by {r.bias.slope:+.2g} ± {r.bias.slope_se:.2g} deg/s "
-                f"per g_rms ({3600 * r.bias.slope:+.3g} ± {3600 * r.bias.slope_se:.2g} deg/h per g_rms; "
-                f"95 % interval {r.bias.slope_ci95[0]:+.2g} to {r.bias.slope_ci95[1]:+.2g}), which is **{r.bias.verdict}**; "
-                f"its std changes by {r.noise.slope:+.2g} ± {r.noise.slope_se:.2g} deg/s per g_rms, {r.noise.verdict}."
+                f"For the **{device}** {axis} gyro, the bias changes by {r.bias.slope:+.2g} ± {r.bias.slope_se:.2g} "
+                f"deg/s per g_rms ({3600 * r.bias.slope:+.3g} ± {3600 * r.bias.slope_se:.2g} deg/h per g_rms; "
+                f"95 % interval {r.bias.slope_ci95[0]:+.2g} to {r.bias.slope_ci95[1]:+.2g}), which is "
+                f"**{r.bias.verdict}**; its std changes by {r.noise.slope:+.2g} ± {r.noise.slope_se:.2g} deg/s per "
+                f"g_rms, {r.noise.verdict}."
             )
             if r.bias.scale > 2.0:
                 parts.append(
@@ -294,7 +297,8 @@ def sensitivity_sentence(sens: Mapping[str, Mapping[str, SensitivityResult]], ax
                 )
         hits = [f"{a} (bias)" for a, r in by_axis.items() if r.bias.verdict == "distinguishable from zero"]
         hits += [f"{a} (std)" for a, r in by_axis.items() if r.noise.verdict == "distinguishable from zero"]
-        parts.append(f"Over all its axes, {join_words(hits)} {'is' if len(hits) == 1 else 'are'} distinguishable from zero."
+        parts.append(f"Over all its axes, {join_words(hits)} {'is' if len(hits) == 1 else 'are'} distinguishable from "
+                     "zero."
                      if hits else f"No {device} axis shows a bias or std slope distinguishable from zero.")
     return " ".join(parts)
 
@@ -313,7 +317,8 @@ def angle_sentence(stats: pd.DataFrame, axis: str) -> str:
 def tests_sentence(tests: Mapping[str, VibrationTest]) -> str:
     quiet = tests[QUIESCENT_LABEL]
     runs = [t for t in tests.values() if t.kind == EXCITATION]
-    return (f"{len(runs)} run(s) of {span_text(min(t.duration_s for t in runs), max(t.duration_s for t in runs), '.0f', ' s')}, and a "
+    return (f"{len(runs)} run(s) of "
+            f"{span_text(min(t.duration_s for t in runs), max(t.duration_s for t in runs), '.0f', ' s')}, and a "
             f"quiescent stitch of {quiet.duration_s:.0f} s joined from {quiet.pieces} piece(s)." if runs else
             f"No runs; a quiescent stitch of {quiet.duration_s:.0f} s.")
 
@@ -329,8 +334,9 @@ def std_sentence(stats: pd.DataFrame, axis: str) -> str:
         if runs.empty:
             continue
         ratio = runs["std"] / quiet["std"]
-        parts.append(f"The {device} {axis} gyro std is {span_text(runs['std'].min(), runs['std'].max(), '.4f', ' deg/s')} in "
-                     f"the runs against {quiet['std']:.4f} deg/s at rest (ratio {span_text(ratio.min(), ratio.max(), '.2f')}).")
+        parts.append(f"The {device} {axis} gyro std is "
+                     f"{span_text(runs['std'].min(), runs['std'].max(), '.4f', ' deg/s')} in the runs against "
+                     f"{quiet['std']:.4f} deg/s at rest (ratio {span_text(ratio.min(), ratio.max(), '.2f')}).")
     devices = list(dict.fromkeys(gyro["device"]))
     if len(devices) == 2:
         a, b = (gyro[(gyro["device"] == d) & (gyro["test"] == QUIESCENT_LABEL)]["std"].iloc[0] for d in devices)
@@ -353,8 +359,8 @@ def summary_sentences(
     runs = segmentation.excitation
     quiet_total = sum(s.duration_s for s in segmentation.quiescent)
     lines = [
-        f"- **Segments from the data.** {len(runs)} run(s) ({join_words([s.label for s in runs]) if runs else 'none'}) found from the "
-        f"{segmentation.device} {axis} accelerometer, and {quiet_total:.0f} s of quiet data in "
+        f"- **Segments from the data.** {len(runs)} run(s) ({join_words([s.label for s in runs]) if runs else 'none'}) "
+        f"found from the {segmentation.device} {axis} accelerometer, and {quiet_total:.0f} s of quiet data in "
         f"{len(segmentation.quiescent)} piece(s) for the quiescent reference.",
     ]
     gaxis = gyro_axis(stats, axis)
@@ -389,8 +395,9 @@ def standard_error_sentence(stats: pd.DataFrame) -> str:
     share = gyro["n_eff"] / gyro["n"]
     inflation = np.sqrt(1.0 / share)
     return (f"Neighbouring samples are correlated: over the gyro axes and tests, n_eff is "
-            f"{span_text(100 * share.min(), 100 * share.max(), '.3g', ' %')} of the sample count, so the standard error of a "
-            f"mean, std/√n_eff, is {span_text(inflation.min(), inflation.max(), '.1f', '×')} the naive std/√n.")
+            f"{span_text(100 * share.min(), 100 * share.max(), '.3g', ' %')} of the sample count, so the standard "
+            f"error of a mean, std/√n_eff, is {span_text(inflation.min(), inflation.max(), '.1f', '×')} the naive "
+            "std/√n.")
 
 
 def left_out_sentence(data, axis: str) -> str:
@@ -398,15 +405,16 @@ def left_out_sentence(data, axis: str) -> str:
     gyro = sensor_axes(data, "gyro")
     parts = []
     if not gyro:
-        parts.append("This run has **no gyro**, so the gyro tables and figures (mean and std, running std, angle drift, "
-                     "gyro spectra, vibration sensitivity) are left out; the accelerometer sections remain.")
+        parts.append("This run has **no gyro**, so the gyro tables and figures (mean and std, running std, angle "
+                     "drift, gyro spectra, vibration sensitivity) are left out; the accelerometer sections remain.")
     elif axis not in gyro:
-        parts.append(f"No gyro of this run carries the vibrated axis {axis}, so the gyro spectrum on that axis is left out "
-                     f"and the sentences speak of the axes there are ({', '.join(gyro)}).")
+        parts.append(f"No gyro of this run carries the vibrated axis {axis}, so the gyro spectrum on that axis is left "
+                     f"out and the sentences speak of the axes there are ({', '.join(gyro)}).")
     missing = [d for d in data.devices if "gyro" in data.sensors(d) and "accel" not in data.sensors(d)]
     if missing:
-        parts.append(f"{join_words(missing)} {'has' if len(missing) == 1 else 'have'} no accelerometer, so {'it is' if len(missing) == 1 else 'they are'} "
-                     "left out of the g_rms tables and of the segment cross-check.")
+        parts.append(f"{join_words(missing)} {'has' if len(missing) == 1 else 'have'} no accelerometer, so "
+                     f"{'it is' if len(missing) == 1 else 'they are'} left out of the g_rms tables and of the segment "
+                     "cross-check.")
     return " ".join(parts)
 
 
@@ -422,8 +430,8 @@ KIND_HEADINGS = {"sine": "Chapter 3 — Sine sweep", "random": "Chapter 4 — Ra
 KIND_DRIVES = {
     "sine": ("For a **sine sweep** the table drives a constant-amplitude sine whose frequency sweeps through the "
              "test band; each run is one sweep at one level."),
-    "random": ("For **random vibration** the table drives broadband noise shaped to a test spectrum; each run holds one "
-               "overall level (g_rms) for a set time."),
+    "random": ("For **random vibration** the table drives broadband noise shaped to a test spectrum; each run holds "
+               "one overall level (g_rms) for a set time."),
 }
 
 _WHY = ("**Overview.** A gyro on a spacecraft or a vehicle is shaken by its reaction wheels, fans, pumps and "

@@ -18,8 +18,13 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_terms import (BIAS_INSTABILITY_FACTOR, model_adev, report_term, sensor_kind,
-                                                  term_adev)
+from imuchar_helpers.analysis.noise_terms import (
+    BIAS_INSTABILITY_FACTOR,
+    model_adev,
+    report_term,
+    sensor_kind,
+    term_adev,
+)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.plotting.common import device_color, use_report_style
 from imuchar_helpers.terms import TermSet

@@ -54,16 +54,40 @@ and 4 % where the regions overlap (its bounds are those of the reading, see
 :func:`slope_method`).
 """
 
-from imuchar_helpers.analysis.noise_terms.definitions import (BIAS_INSTABILITY_FACTOR, NO_VALUE, SHAPES, TERM_NAMES,
-                                                              UNIT_SYSTEMS, one_channel, report_json, report_term,
-                                                              report_terms, sensor_kind, subset, unit_system, verdict)
-from imuchar_helpers.analysis.noise_terms.ranges import (OUTPUT_CHAIN_SLOPE_TOLERANCE, OUTPUT_CHAIN_SPAN_DECADES,
-                                                         analysis_range)
+from imuchar_helpers.analysis.noise_terms.definitions import (
+                                                              BIAS_INSTABILITY_FACTOR,
+                                                              NO_VALUE,
+                                                              SHAPES,
+                                                              TERM_NAMES,
+                                                              UNIT_SYSTEMS,
+                                                              one_channel,
+                                                              report_json,
+                                                              report_term,
+                                                              report_terms,
+                                                              sensor_kind,
+                                                              subset,
+                                                              unit_system,
+                                                              verdict,
+)
+from imuchar_helpers.analysis.noise_terms.ranges import (
+                                                              OUTPUT_CHAIN_SLOPE_TOLERANCE,
+                                                              OUTPUT_CHAIN_SPAN_DECADES,
+                                                              analysis_range,
+)
 from imuchar_helpers.analysis.noise_terms.slope_line import slope_method
-from imuchar_helpers.analysis.noise_terms.slopes import (SLOPE_SE_MAX, SLOPE_TOLERANCE, SLOPE_WINDOW_DECADES,
-                                                         local_slopes)
-from imuchar_helpers.analysis.noise_terms.weighted_fit import (FIT_SD_INFLATION, FIT_SIGNIFICANCE_SIGMA,
-                                                               fit_noise_model, model_adev, term_adev)
+from imuchar_helpers.analysis.noise_terms.slopes import (
+                                                              SLOPE_SE_MAX,
+                                                              SLOPE_TOLERANCE,
+                                                              SLOPE_WINDOW_DECADES,
+                                                              local_slopes,
+)
+from imuchar_helpers.analysis.noise_terms.weighted_fit import (
+                                                              FIT_SD_INFLATION,
+                                                              FIT_SIGNIFICANCE_SIGMA,
+                                                              fit_noise_model,
+                                                              model_adev,
+                                                              term_adev,
+)
 
 __all__ = [
     "BIAS_INSTABILITY_FACTOR", "FIT_SD_INFLATION", "FIT_SIGNIFICANCE_SIGMA", "NO_VALUE", "OUTPUT_CHAIN_SLOPE_TOLERANCE",

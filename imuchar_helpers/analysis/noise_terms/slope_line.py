@@ -8,8 +8,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_terms.definitions import (BIAS_INSTABILITY_FACTOR, LINES, SHAPES, TERM_NAMES,
-                                                              envelope_upper, one_channel, term_label, unit_system)
+from imuchar_helpers.analysis.noise_terms.definitions import (
+    BIAS_INSTABILITY_FACTOR,
+    LINES,
+    SHAPES,
+    TERM_NAMES,
+    envelope_upper,
+    one_channel,
+    term_label,
+    unit_system,
+)
 from imuchar_helpers.analysis.noise_terms.ranges import analysis_range
 from imuchar_helpers.analysis.noise_terms.slopes import SLOPE_SE_MAX, SLOPE_TOLERANCE, reliable_count, slopes_of
 from imuchar_helpers.terms import Term, TermSet

@@ -10,8 +10,14 @@ import scipy.optimize
 import scipy.stats
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_terms.definitions import (SHAPES, TERM_NAMES, envelope_upper, one_channel,
-                                                              term_label, unit_system)
+from imuchar_helpers.analysis.noise_terms.definitions import (
+    SHAPES,
+    TERM_NAMES,
+    envelope_upper,
+    one_channel,
+    term_label,
+    unit_system,
+)
 from imuchar_helpers.analysis.noise_terms.ranges import analysis_range
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.terms import Term, TermSet

@@ -19,21 +19,60 @@ sentences), :mod:`~.figures` (the figures), :mod:`~.exports` (the export files),
 datasheets, read once), :mod:`~.names` (units and words they share).
 """
 
-from imuchar_helpers.chapters.allan.analysis import (SensorAllan, analyse_run, analyse_sensor, axes_of, on_stated_rate,
-                                                     record_s, results_by_device, sampling_effect, stated_rate,
-                                                     terms_by_device)
-from imuchar_helpers.chapters.allan.checks import (DISAGREE_MIN_RELATIVE, DISAGREE_Z, cell_text, disagreements, distrust,
-                                                   fit_words, tau_ranges_text, values_differ)
+from imuchar_helpers.chapters.allan.analysis import (
+                                                     SensorAllan,
+                                                     analyse_run,
+                                                     analyse_sensor,
+                                                     axes_of,
+                                                     on_stated_rate,
+                                                     record_s,
+                                                     results_by_device,
+                                                     sampling_effect,
+                                                     stated_rate,
+                                                     terms_by_device,
+)
+from imuchar_helpers.chapters.allan.checks import (
+                                                     DISAGREE_MIN_RELATIVE,
+                                                     DISAGREE_Z,
+                                                     cell_text,
+                                                     disagreements,
+                                                     distrust,
+                                                     fit_words,
+                                                     tau_ranges_text,
+                                                     values_differ,
+)
 from imuchar_helpers.chapters.allan.datasheets import load_datasheets
 from imuchar_helpers.chapters.allan.exports import device_exports, export_header
 from imuchar_helpers.chapters.allan.figures import show_allan, show_noise_models
 from imuchar_helpers.chapters.allan.names import PLOT_UNIT, RATE_UNIT, SENSOR_WORD, TERM_WORD, TERMS, UNITS
-from imuchar_helpers.chapters.allan.terms import (dominant_symbols, inflation_text, model_name, overbound_terms,
-                                                  publish_reason, selected_terms, sensor_metrics, slope_published)
-from imuchar_helpers.chapters.allan.views import (DATASHEET_FIELDS, OVERBOUND_NOTE, adequacy_notes, coverage_markdown,
-                                                  datasheet_table, disagreement_markdown, model_table, overbound_table,
-                                                  publish_notes, resolution_table, slope_table, std_arw_check,
-                                                  summary_markdown, terms_table, unresolved_reasons, warnings_markdown)
+from imuchar_helpers.chapters.allan.terms import (
+                                                     dominant_symbols,
+                                                     inflation_text,
+                                                     model_name,
+                                                     overbound_terms,
+                                                     publish_reason,
+                                                     selected_terms,
+                                                     sensor_metrics,
+                                                     slope_published,
+)
+from imuchar_helpers.chapters.allan.views import (
+                                                     DATASHEET_FIELDS,
+                                                     OVERBOUND_NOTE,
+                                                     adequacy_notes,
+                                                     coverage_markdown,
+                                                     datasheet_table,
+                                                     disagreement_markdown,
+                                                     model_table,
+                                                     overbound_table,
+                                                     publish_notes,
+                                                     resolution_table,
+                                                     slope_table,
+                                                     std_arw_check,
+                                                     summary_markdown,
+                                                     terms_table,
+                                                     unresolved_reasons,
+                                                     warnings_markdown,
+)
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # the notebook's one cleaning of the run
 
 __all__ = [

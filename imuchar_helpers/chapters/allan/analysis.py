@@ -20,8 +20,13 @@ from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected
 from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
 from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, replace_outliers
 from imuchar_helpers.chapters.allan.names import RATE_UNIT, UNITS
-from imuchar_helpers.chapters.allan.terms import (dominant_symbols, overbound_terms, publish_reason, selected_terms,
-                                                  slope_published)
+from imuchar_helpers.chapters.allan.terms import (
+    dominant_symbols,
+    overbound_terms,
+    publish_reason,
+    selected_terms,
+    slope_published,
+)
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run
 from imuchar_helpers.chapters.short_record import short_record_terms
 from imuchar_helpers.errors import ImucharError
@@ -94,8 +99,8 @@ def on_stated_rate(time_s: np.ndarray, fs_hz: float | None, sampling: str = "res
     return times[0] + (times - times[0]) * (mean_rate / fs_hz)
 
 
-def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None, sampling: str = "index",
-                   taus="dense", robust: bool = False, fs_hz: float | None = None, publish: str = "model",
+def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None,
+                   sampling: str = "index", taus="dense", robust: bool = False, fs_hz: float | None = None, publish: str = "model",
                    fit_tau_s=None, outliers: tuple[OutlierReport, ...] | None = None) -> SensorAllan:
     """Allan deviation, selected noise model, overbound and cross-checks of one sensor's axes.
 
@@ -137,17 +142,20 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     axes = tuple(axes) if axes is not None else ("x", "y", "z")[: values.shape[1]] if values.shape[1] <= 3 else \
         tuple(str(i) for i in range(values.shape[1]))
     if outliers is None:
-        spikes = tuple(detect_outliers(values[:, i], channel=f"{device} {sensor} {axis}") for i, axis in enumerate(axes))
+        spikes = tuple(detect_outliers(values[:, i], channel=f"{device} {sensor} {axis}") for i,
+                       axis in enumerate(axes))
         if robust and any(r.count for r in spikes):
             values = np.column_stack([replace_outliers(values[:, i], spikes[i].indices) for i in range(len(axes))])
     else:
         spikes = tuple(outliers)
         if len(spikes) != len(axes):
-            raise ImucharError(f"{device} {sensor}: {len(spikes)} outlier reports for {len(axes)} axes; pass one per axis")
+            raise ImucharError(f"{device} {sensor}: {len(spikes)} outlier reports for {len(axes)} axes; pass one per "
+                               "axis")
     resolution = tuple(detect_resolution(values[:, i], unit=RATE_UNIT[sensor]) for i in range(len(axes)))
     rate, fs = uniform_rate(on_stated_rate(time_s, fs_hz, sampling), values, method=sampling, fs=fs_hz)
     result = allan_deviation(rate, fs, taus=taus, noise_model="auto")
-    dense = result if isinstance(taus, str) and taus == "dense" else allan_deviation(rate, fs, taus="dense", noise_model="auto")
+    dense = result if isinstance(taus, str) and taus == "dense" else allan_deviation(rate, fs, taus="dense",
+                                                                                     noise_model="auto")
     units = UNITS[sensor]
     n_axes = len(axes)
 
@@ -169,7 +177,8 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     # A short record publishes N alone; B, K and R are bounds, with the record that would resolve them.
     selected = tuple(short_record_terms(t, duration_s=rate.shape[0] / fs, fs=fs) for t in selected)
     return SensorAllan(device, sensor, axes, result, slope, fit, model, selected, bound,
-                       tuple(overbound_terms(b, t) for b, t in zip(bound, selected)), resolution, fs, sampling, spikes, robust,
+                       tuple(overbound_terms(b, t) for b,
+                             t in zip(bound, selected)), resolution, fs, sampling, spikes, robust,
                        publish, None if fit_tau_s is None else tuple(float(x) for x in fit_tau_s))
 
 
@@ -184,7 +193,8 @@ def _fit_range(fit_tau_s) -> tuple[float, float]:
 
 
 def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust: bool = False,
-                cleaned: CleanedRun | None = None, publish: str = "model", fit_tau_s=None) -> dict[tuple[str, str], SensorAllan]:
+                cleaned: CleanedRun | None = None, publish: str = "model", fit_tau_s=None) -> dict[tuple[str, str],
+                                                                                                   SensorAllan]:
     """:func:`analyse_sensor` for every device and sensor of a run, at the layout's stated rate where it states one.
 
     With ``cleaned`` (:func:`~imuchar_helpers.chapters.cleaning.clean_run`, what the chapter's other tables read)

@@ -1,5 +1,6 @@
 """The Allan chapter's checks of one analysis: a term's cell, the model's fit in words, where the slope method and
-the selected model disagree, and which terms not to trust where the model does not fit."""
+the selected model disagree, and which terms not to trust where the model does not fit.
+"""
 
 from __future__ import annotations
 
@@ -88,16 +89,20 @@ def disagreements(analyses: dict) -> list[dict]:
                 if ia and ib:
                     if not values_differ(a.value, ia, b.value, ib):
                         continue
-                    why = ("the slope line is read at one point, where the neighbouring terms still add to the curve, which biases it up"
-                           if b.value > a.value else "the slope line is read at a point the model puts below the curve's trend")
-                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the slope method's {label} {cell_text(b)} and the published "
-                            f"model's {cell_text(a)} disagree beyond their bounds; {why}. The model's value is published.")
+                    why = ("the slope line is read at one point, where the neighbouring terms still add to the curve, "
+                           "which biases it up"
+                           if b.value > a.value else "the slope line is read at a point the model puts below the "
+                                                     "curve's trend")
+                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the slope method's {label} {cell_text(b)} and the "
+                            f"published model's {cell_text(a)} disagree beyond their bounds; {why}. The model's value "
+                            "is published.")
                 elif ia and b.upper is not None and a.value > b.upper * 1.0001:
-                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the model's {label} {cell_text(a)} lies above the slope "
-                            f"method's upper bound {b.upper:.3g}; check the figure before trusting it.")
+                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the model's {label} {cell_text(a)} lies above the "
+                            f"slope method's upper bound {b.upper:.3g}; check the figure before trusting it.")
                 elif ib and a.upper is not None and b.value > a.upper * 1.0001:
-                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the slope method reads {label} {cell_text(b)}, above the "
-                            f"model's bound {a.upper:.3g}; the model attributes that part of the curve to other terms.")
+                    text = (f"{device} {SENSOR_WORD[sensor]} {axis}: the slope method reads {label} {cell_text(b)}, "
+                            f"above the model's bound {a.upper:.3g}; the model attributes that part of the curve to "
+                            "other terms.")
                 else:
                     continue
                 out.append({"device": device, "sensor": sensor, "axis": axis, "term": label, "model": a.to_json(),

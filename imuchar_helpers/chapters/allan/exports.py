@@ -8,8 +8,14 @@ from imuchar_helpers.chapters.allan.analysis import SensorAllan, record_s
 from imuchar_helpers.chapters.allan.checks import distrust, tau_ranges_text
 from imuchar_helpers.chapters.allan.names import RATE_UNIT, SENSOR_WORD
 from imuchar_helpers.chapters.allan.terms import inflation_text, model_name
-from imuchar_helpers.chapters.exports import (export_resolution, kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams,
-                                              matlab_params_script, terms_beyond_params)
+from imuchar_helpers.chapters.exports import (
+    export_resolution,
+    kalibr_imu_yaml,
+    matlab_accelparams,
+    matlab_gyroparams,
+    matlab_params_script,
+    terms_beyond_params,
+)
 from imuchar_helpers.chapters.filter_exports import device_filter_exports
 from imuchar_helpers.chapters.short_record import is_short, length_text
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
@@ -23,7 +29,8 @@ def _fit_line(analysis: SensorAllan) -> str:
 
 def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> list[str]:
     """Comment lines for an export: the run, the model, whether it fits per axis, and which terms not to trust."""
-    per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(f"{axis} {model_name(m)}" for axis, m in zip(a.axes, a.model))
+    per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(f"{axis} {model_name(m)}" for axis,
+                                                                 m in zip(a.axes, a.model))
                          for a in analyses)
     n_candidates = max((len(m.candidates) for a in analyses for m in a.model), default=0)
     lines = [f"Run: {run_id}. {what}",
@@ -32,8 +39,8 @@ def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> lis
              "Fit: " + "; ".join(_fit_line(a) for a in analyses) + "."]
     duration = min((record_s(a) for a in analyses), default=None)
     if duration is not None and is_short(duration):
-        lines.append(f"SHORT RECORD ({length_text(duration)}): a short-record estimate; only the white noise N is resolved, "
-                     "the random-walk fields are upper bounds (see the Allan chapter).")
+        lines.append(f"SHORT RECORD ({length_text(duration)}): a short-record estimate; only the white noise N is "
+                     "resolved, the random-walk fields are upper bounds (see the Allan chapter).")
     for a in analyses:
         for axis, model in zip(a.axes, a.model):
             names = distrust(model)
@@ -73,11 +80,14 @@ def device_exports(run_id: str, device: str, analyses: dict, *, constant_bias: d
     out: dict[str, str] = {}
     present = [a for a in (gyro, accel) if a is not None]
     if present:
-        inflation = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k, v in b.inflation.items())
+        inflation = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k,
+                                                                              v in b.inflation.items())
                               for a in present for axis, b in zip(a.axes, a.bound))
         headers = {"best": export_header(run_id, present, what="The published terms (metrics.json), best fit."),
-                   "overbound": export_header(run_id, present, what="The OVERBOUNDING model for filters: its Allan deviation "
-                                              "is at or above the measured curve's upper confidence bound at every fitted tau.")
+                   "overbound": export_header(run_id, present, what="The OVERBOUNDING model for filters: its Allan "
+                                                                    "deviation "
+                                              "is at or above the measured curve's upper confidence bound at every "
+                                              "fitted tau.")
                    + [f"Inflation over the best fit: {inflation}."]}
         out.update(device_filter_exports(device, gyro, accel, headers=headers, filter_rate_hz=filter_rate_hz,
                                          datasheet=datasheet))
@@ -106,19 +116,23 @@ def _kalibr_exports(run_id: str, device: str, gyro: SensorAllan, accel: SensorAl
     out = {}
     both = [gyro, accel]
     out[f"exports/{device}_imu.yaml"] = kalibr_imu_yaml(
-        gyro.selected, accel.selected, update_rate, header=export_header(run_id, both, what="The published terms (metrics.json)."),
+        gyro.selected, accel.selected, update_rate, header=export_header(run_id, both, what="The published terms "
+                                                                                            "(metrics.json)."),
         **kalibr)
-    factors = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k, v in b.inflation.items())
+    factors = "; ".join(f"{SENSOR_WORD[a.sensor]} {axis}: " + ", ".join(f"{k} {inflation_text(v)}" for k,
+                                                                        v in b.inflation.items())
                         for a in both for axis, b in zip(a.axes, a.bound))
     gm = [f"{SENSOR_WORD[a.sensor]} {axis} {name}" for a in both for axis, b in zip(a.axes, a.bound)
           for name in b.inflation if name.startswith("GM")]
-    header = export_header(run_id, both, what="The OVERBOUNDING model for filters: its Allan deviation is at or above the "
+    header = export_header(run_id, both, what="The OVERBOUNDING model for filters: its Allan deviation is at or above "
+                                              "the "
                            "measured curve's upper confidence bound at every fitted tau.")
     header.append(f"Inflation over the best fit: {factors}.")
     if gm:
-        header.append(f"Gauss-Markov terms of the overbound ({', '.join(gm)}) have no Kalibr field; model them as extra states.")
-    out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms, update_rate,
-                                                                  header=header, **kalibr)
+        header.append(f"Gauss-Markov terms of the overbound ({', '.join(gm)}) have no Kalibr field; model them as "
+                      "extra states.")
+    out[f"exports/{device}_imu_overbound.yaml"] = kalibr_imu_yaml(gyro.overbound_terms, accel.overbound_terms,
+                                                                  update_rate, header=header, **kalibr)
     return out
 
 
@@ -141,7 +155,8 @@ def _matlab_export(run_id: str, device: str, analysis: SensorAllan, *, constant_
     bias = np.asarray(constant_bias[sensor], dtype=float)
     if sensor == "gyro":
         rng = None if datasheet is None else datasheet.gyro_range_deg_s
-        params = matlab_gyroparams(analysis.selected, constant_bias_deg_s=bias, resolution_deg_s=resolution, range_deg_s=rng)
+        params = matlab_gyroparams(analysis.selected, constant_bias_deg_s=bias, resolution_deg_s=resolution,
+                                   range_deg_s=rng)
     else:
         gravity = np.where(np.abs(bias) == np.abs(bias).max(), np.sign(bias) * STANDARD_GRAVITY_M_S2, 0.0)
         rng = None if datasheet is None or datasheet.accel_range_g is None else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2

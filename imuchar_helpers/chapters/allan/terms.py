@@ -1,5 +1,6 @@
 """The Allan chapter's published terms: the selected model (or the slope method) and the overbound as IEEE 952
-:class:`~imuchar_helpers.terms.TermSet`, and their metrics.json entries (:func:`sensor_metrics`)."""
+:class:`~imuchar_helpers.terms.TermSet`, and their metrics.json entries (:func:`sensor_metrics`).
+"""
 
 from __future__ import annotations
 
@@ -53,9 +54,10 @@ def selected_terms(model, fallback: TermSet, *, resolved=None) -> TermSet:
         base = fallback[symbol]
         term = _model_term(model, symbol)
         if term is not None and term.value is not None and resolved is not None and symbol not in resolved:
-            terms[symbol] = Term(None, None, plain(term.upper), base.unit, method + "; kept by the selection, never dominant",
-                                      f"{TERM_WORD[symbol]} is in the selected model but is never its largest term on the "
-                                      f"fitted τ: not constrained by the data on its own; value ≤ upper bound")
+            terms[symbol] = Term(None, None, plain(term.upper), base.unit, method + "; kept by the selection, never "
+                                                                                    "dominant",
+                                      f"{TERM_WORD[symbol]} is in the selected model but is never its largest term on "
+                                      f"the fitted τ: not constrained by the data on its own; value ≤ upper bound")
         elif term is not None and term.value is not None:
             terms[symbol] = Term(float(term.value), plain(term.lower), plain(term.upper), base.unit, method)
         elif term is not None:
@@ -65,7 +67,8 @@ def selected_terms(model, fallback: TermSet, *, resolved=None) -> TermSet:
             limits = model.trust.limits if getattr(model, "trust", None) is not None else {}
             upper = plain(limits[symbol]) if symbol in limits else base.upper  # the fitted grid's, not the display's
             terms[symbol] = Term(None, None, upper, base.unit, method + "; model-free upper bound",
-                                      f"{TERM_WORD[symbol]} is not in the selected model; value ≤ the curve's upper bound")
+                                      f"{TERM_WORD[symbol]} is not in the selected model; value ≤ the curve's upper "
+                                      "bound")
     return TermSet(terms, "selected model", fallback.rate_unit, tuple(model.tau_range_s), model_name(model))
 
 
@@ -97,8 +100,9 @@ def publish_reason(model, publish: str) -> str | None:
         return 'the manifest sets publish = "slope"'
     trust = getattr(model, "trust", None)
     if trust is not None and trust.distrusted:
-        return (f"no candidate model follows the curve (its ADEV leaves the measured band by {100 * trust.band_misfit:.0f} % "
-                f"at τ = {trust.band_misfit_tau_s:.3g} s, beyond the {100 * BAND_TOLERANCE:.0f} % allowed)")
+        return ("no candidate model follows the curve (its ADEV leaves the measured band by "
+                f"{100 * trust.band_misfit:.0f} % at τ = {trust.band_misfit_tau_s:.3g} s, beyond the "
+                f"{100 * BAND_TOLERANCE:.0f} % allowed)")
     return None
 
 
@@ -121,7 +125,8 @@ def overbound_terms(bound, published: TermSet) -> TermSet:
         elif symbol == "K":
             upper = base.value if base.resolved else base.upper
             terms[symbol] = Term(None, None, upper, base.unit, "published K (the overbound needs none)",
-                                      "the overbound needs no random walk here; the published K or its upper bound is given")
+                                      "the overbound needs no random walk here; the published K or its upper bound is "
+                                      "given")
         else:
             terms[symbol] = Term(None, None, None, base.unit, "overbound", f"{TERM_WORD[symbol]} not in the overbound")
     return TermSet(terms, "overbound", published.rate_unit)
@@ -163,8 +168,8 @@ def sensor_metrics(analyses: dict) -> dict:
                                                   "publish": analysis.publish,
                                                   "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
             r = analysis.resolution[i]
-            entry["resolution"] = {"lsb": plain(r.lsb) if r.lsb is not None else None, "unit": r.unit, "levels": int(r.levels),
-                                   "noise_to_lsb": None if r.noise_to_lsb is None else plain(r.noise_to_lsb), "warning": r.warning}
+            entry["resolution"] = {"lsb": plain(r.lsb) if r.lsb is not None else None, "unit": r.unit,
+                                   "levels": int(r.levels), "noise_to_lsb": None if r.noise_to_lsb is None else plain(r.noise_to_lsb), "warning": r.warning}
             entry["overbound"] = analysis.bound[i].to_metrics()
             entry["disagreements"] = notes.get((device, sensor, axis), [])
             entry["spikes"] = analysis.spikes[i].count

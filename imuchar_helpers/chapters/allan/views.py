@@ -56,7 +56,8 @@ def model_table(analyses: dict, sensor: str) -> pd.DataFrame:
 def slope_table(analyses: dict, sensor: str) -> pd.DataFrame:
     """The slope method (IEEE 952's graphical cross-check) per device and axis, beside whether it agrees with the model."""
     found = disagreements(analyses)
-    shown = [(key, label) for key, symbol, label in TERMS[sensor] if symbol in _ALWAYS and key != "bias_instability_m_s2"]
+    shown = [(key, label) for key, symbol,
+             label in TERMS[sensor] if symbol in _ALWAYS and key != "bias_instability_m_s2"]
 
     def row(analysis, i):
         slope = report_terms(analysis.slope[i])
@@ -86,9 +87,10 @@ def adequacy_notes(analyses: dict) -> list[str]:
             ranges = tau_ranges_text(model.fit_quality.misfit_tau_s) or "no single range"
             words = ", ".join(TERM_WORD.get(n, f"Gauss-Markov {n}") for n in names) or "every term"
             notes.append(f"{device} {SENSOR_WORD[sensor]} {axis}: the model does not fit "
-                         f"(p = {model.fit_quality.p_value:.2g}); the curve leaves its band at τ = {ranges}. Do not trust "
-                         f"{words}: {'it dominates' if len(names) == 1 else 'they dominate'} the model there, so "
-                         f"{'its value absorbs' if len(names) == 1 else 'their values absorb'} a feature no term of the model makes.")
+                         f"(p = {model.fit_quality.p_value:.2g}); the curve leaves its band at τ = {ranges}. Do not "
+                         f"trust {words}: {'it dominates' if len(names) == 1 else 'they dominate'} the model there, so "
+                         f"{'its value absorbs' if len(names) == 1 else 'their values absorb'} a feature no term of "
+                         "the model makes.")
     return notes
 
 
@@ -98,8 +100,8 @@ def resolution_table(analyses: dict) -> pd.DataFrame:
     for (device, sensor), analysis in analyses.items():
         for i, axis in enumerate(analysis.axes):
             r = analysis.resolution[i]
-            rows.append({"device": device, "sensor": sensor, "axis": axis, "LSB": r.lsb, "unit": r.unit, "levels": r.levels,
-                         "noise [LSB]": r.noise_to_lsb, "warning": r.warning or ""})
+            rows.append({"device": device, "sensor": sensor, "axis": axis, "LSB": r.lsb, "unit": r.unit,
+                         "levels": r.levels, "noise [LSB]": r.noise_to_lsb, "warning": r.warning or ""})
     return pd.DataFrame(rows)
 
 
@@ -133,7 +135,8 @@ def unresolved_reasons(analyses: dict) -> pd.DataFrame:
             for key, symbol, label in TERMS[sensor]:
                 term = report[key]
                 if symbol in _ALWAYS and term.value is None and key != "bias_instability_mg":
-                    rows.append({"device": device, "sensor": sensor, "axis": axis, "term": label, "reason": term.reason})
+                    rows.append({"device": device, "sensor": sensor, "axis": axis, "term": label,
+                                 "reason": term.reason})
     return pd.DataFrame(rows)
 
 
@@ -244,8 +247,8 @@ OVERBOUND_NOTE = (
     "A Kalman filter propagates the noise it is told about: if its model is below the sensor's real noise at any "
     "averaging time, the filter grows over-confident there, rejects good measurements and drifts, which is why users "
     "of Kalibr, VINS and OpenVINS are told to inflate best-fit numbers by 10 to 20×. The overbound replaces that guess "
-    "with the smallest inflation of the fitted terms whose Allan deviation stays at or above the measured curve's upper "
-    "confidence bound at every fitted τ, so the filter is never told the sensor is better than the data show."
+    "with the smallest inflation of the fitted terms whose Allan deviation stays at or above the measured curve's "
+    "upper confidence bound at every fitted τ, so the filter is never told the sensor is better than the data show."
 )
 
 
@@ -256,8 +259,8 @@ def publish_notes(analyses: dict) -> list[str]:
         for i, axis in enumerate(analysis.axes):
             why = publish_reason(analysis.model[i], analysis.publish)
             if why:
-                notes.append(f"{device} {SENSOR_WORD[sensor]} {axis}: its ARW, bias instability and random walk are the "
-                             f"slope method's readings, labelled so in every table and export, because {why}; no "
+                notes.append(f"{device} {SENSOR_WORD[sensor]} {axis}: its ARW, bias instability and random walk are "
+                             f"the slope method's readings, labelled so in every table and export, because {why}; no "
                              f"datasheet verdict rests on the model there.")
         if analysis.fit_tau_s is not None:
             notes.append(f"{device} {SENSOR_WORD[sensor]}: the model is fitted on τ = {analysis.fit_tau_s[0]:g}–"

@@ -47,15 +47,41 @@ white and uniform, variance LSB²/12).
 """
 
 from imuchar_helpers.chapters.model.chapter import ModelAnalysis, analyse_model, gyroparams_equivalent
-from imuchar_helpers.chapters.model.measured import (UNIFORM_JITTER, DeviceModel, device_models, measure_gyro_terms,
-                                                     measured_adev, measured_gyroparams, measured_metrics)
-from imuchar_helpers.chapters.model.settings import (ADEV_NOISE_MODEL, ADEV_TAUS, ALLAN_METRICS, CONFIDENCE, ESTIMATORS,
-                                                     MODEL_TERMS, SOURCES, TERMS, ChapterSettings, adev_of,
-                                                     chapter_settings, derived_seed)
-from imuchar_helpers.chapters.model.simulation import (AGREEMENT_MAX_SHARE_OF_RECORD, Simulation, expected_terms, judge,
-                                                       published_agreement, quantizer_arw_deg_rt_hr,
-                                                       round_trip_metrics, round_trip_table, simulate_and_recover,
-                                                       simulate_sources)
+from imuchar_helpers.chapters.model.measured import (
+                                                     UNIFORM_JITTER,
+                                                     DeviceModel,
+                                                     device_models,
+                                                     measure_gyro_terms,
+                                                     measured_adev,
+                                                     measured_gyroparams,
+                                                     measured_metrics,
+)
+from imuchar_helpers.chapters.model.settings import (
+                                                     ADEV_NOISE_MODEL,
+                                                     ADEV_TAUS,
+                                                     ALLAN_METRICS,
+                                                     CONFIDENCE,
+                                                     ESTIMATORS,
+                                                     MODEL_TERMS,
+                                                     SOURCES,
+                                                     TERMS,
+                                                     ChapterSettings,
+                                                     adev_of,
+                                                     chapter_settings,
+                                                     derived_seed,
+)
+from imuchar_helpers.chapters.model.simulation import (
+                                                     AGREEMENT_MAX_SHARE_OF_RECORD,
+                                                     Simulation,
+                                                     expected_terms,
+                                                     judge,
+                                                     published_agreement,
+                                                     quantizer_arw_deg_rt_hr,
+                                                     round_trip_metrics,
+                                                     round_trip_table,
+                                                     simulate_and_recover,
+                                                     simulate_sources,
+)
 
 __all__ = [
     "ADEV_NOISE_MODEL", "ADEV_TAUS", "AGREEMENT_MAX_SHARE_OF_RECORD", "ALLAN_METRICS", "CONFIDENCE", "ESTIMATORS",

@@ -11,8 +11,12 @@ import numpy as np
 from imuchar_helpers.analysis.gyro_model import GyroParams
 from imuchar_helpers.chapters.model.measured import device_models
 from imuchar_helpers.chapters.model.settings import ESTIMATORS, ChapterSettings
-from imuchar_helpers.chapters.model.simulation import (published_agreement, round_trip_metrics, round_trip_table,
-                                                       simulate_sources)
+from imuchar_helpers.chapters.model.simulation import (
+    published_agreement,
+    round_trip_metrics,
+    round_trip_table,
+    simulate_sources,
+)
 
 
 def gyroparams_equivalent(params: GyroParams) -> dict:
@@ -65,7 +69,8 @@ class ModelAnalysis:
 
     def metrics(self) -> dict:
         """The ``model`` metrics (:func:`round_trip_metrics` with the chosen estimator), and per device
-        ``published_agreement``: the measured simulation against the published model's Allan deviation, per axis."""
+        ``published_agreement``: the measured simulation against the published model's Allan deviation, per axis.
+        """
         out = round_trip_metrics(self.models, self.simulations, self.settings.estimator)
         for row in published_agreement(self.models, self.simulations):
             entry = {k: v for k, v in row.items() if k not in ("device", "axis")}

@@ -20,8 +20,15 @@ from imuchar_helpers.chapters.allan import on_stated_rate, stated_rate
 from imuchar_helpers.chapters.cleaning import clean_run
 from imuchar_helpers.chapters.exports import export_resolution, matlab_gyroparams
 from imuchar_helpers.chapters.measured_params import gyro_params_from_metrics
-from imuchar_helpers.chapters.model.settings import (ALLAN_METRICS, CONFIDENCE, MODEL_TERMS, SOURCES, TERMS,
-                                                     ChapterSettings, adev_of)
+from imuchar_helpers.chapters.model.settings import (
+    ALLAN_METRICS,
+    CONFIDENCE,
+    MODEL_TERMS,
+    SOURCES,
+    TERMS,
+    ChapterSettings,
+    adev_of,
+)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.datasheets import Datasheet, load_datasheet
 from imuchar_helpers.metrics import RunMetrics, read_metrics
@@ -310,7 +317,8 @@ def _device_terms(metrics: RunMetrics | None, device: str, axes, adev: AllanResu
 
 def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
     """Sentences naming each term of the selected model, or of the export, that the measured simulation does not
-    carry."""
+    carry.
+    """
     out = []
     for axis in axes:
         selected = set(noise_models[axis].terms) if axis in noise_models else set()
@@ -331,7 +339,8 @@ def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
 
 def _noise_terms(published: Mapping, axis: str) -> TermSet:
     """The published terms of one axis as a :class:`~imuchar_helpers.terms.TermSet` in deg/s units (raw
-    coefficients), for the export's function."""
+    coefficients), for the export's function.
+    """
     raw = {}
     for key, (symbol, _, unit, factor) in MODEL_TERMS.items():
         term = published.get(key) or Term(None)

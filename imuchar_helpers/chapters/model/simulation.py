@@ -28,8 +28,14 @@ from imuchar_helpers.analysis.gyro_model import ARW_PER_N, STREAM_ABOVE_SAMPLES,
 from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.analysis.windowed import BLOCK, block_mean_std, block_starts
 from imuchar_helpers.chapters.model.measured import DeviceModel
-from imuchar_helpers.chapters.model.settings import (CONFIDENCE, ESTIMATORS, TERMS, ChapterSettings, adev_of,
-                                                     derived_seed)
+from imuchar_helpers.chapters.model.settings import (
+    CONFIDENCE,
+    ESTIMATORS,
+    TERMS,
+    ChapterSettings,
+    adev_of,
+    derived_seed,
+)
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.terms import Term, plain
 from imuchar_helpers.units import AXES

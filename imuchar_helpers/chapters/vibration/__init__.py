@@ -26,16 +26,44 @@ holds them), accelerometer spectra and g_rms in g (1 g = 9.80665 m/s²), times i
 s on the file's own clock.
 """
 
-from imuchar_helpers.chapters.vibration.chapter import (CHAPTER_BY_KIND, DEFAULT_BAND_HZ, VibrationAnalysis,
-                                                        analyse_vibration, chapter_metrics, excitation_band,
-                                                        open_vibration, vibration_chapter, vibration_metrics)
-from imuchar_helpers.chapters.vibration.figures import (show_angles, show_raw_rates, show_running_std, show_segments,
-                                                        show_sensitivity, show_spectra)
-from imuchar_helpers.chapters.vibration.measures import (STAT_COLUMNS, VibrationTest, accel_psd_g, angle_curves,
-                                                         gyro_axis, psd_by_test, raw_by_test, running_std_by_test,
-                                                         sensor_axes, split_tests, statistics_by_test)
-from imuchar_helpers.chapters.vibration.segments import (QUIESCENT_LABEL, RecordSegmentation, accelerometer_devices,
-                                                         segment_record)
+from imuchar_helpers.chapters.vibration.chapter import (
+                                                        CHAPTER_BY_KIND,
+                                                        DEFAULT_BAND_HZ,
+                                                        VibrationAnalysis,
+                                                        analyse_vibration,
+                                                        chapter_metrics,
+                                                        excitation_band,
+                                                        open_vibration,
+                                                        vibration_chapter,
+                                                        vibration_metrics,
+)
+from imuchar_helpers.chapters.vibration.figures import (
+                                                        show_angles,
+                                                        show_raw_rates,
+                                                        show_running_std,
+                                                        show_segments,
+                                                        show_sensitivity,
+                                                        show_spectra,
+)
+from imuchar_helpers.chapters.vibration.measures import (
+                                                        STAT_COLUMNS,
+                                                        VibrationTest,
+                                                        accel_psd_g,
+                                                        angle_curves,
+                                                        gyro_axis,
+                                                        psd_by_test,
+                                                        raw_by_test,
+                                                        running_std_by_test,
+                                                        sensor_axes,
+                                                        split_tests,
+                                                        statistics_by_test,
+)
+from imuchar_helpers.chapters.vibration.segments import (
+                                                        QUIESCENT_LABEL,
+                                                        RecordSegmentation,
+                                                        accelerometer_devices,
+                                                        segment_record,
+)
 from imuchar_helpers.chapters.vibration.sensitivity import sensitivity, sensitivity_metrics, sensitivity_points
 
 __all__ = [

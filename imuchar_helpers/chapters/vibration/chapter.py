@@ -18,8 +18,13 @@ import pandas as pd
 
 from imuchar_helpers.analysis.spectra import nyquist_hz
 from imuchar_helpers.chapters.context import ChapterContext, open_chapter
-from imuchar_helpers.chapters.vibration.measures import (VibrationTest, gyro_axis, sensor_axes, split_tests,
-                                                         statistics_by_test)
+from imuchar_helpers.chapters.vibration.measures import (
+    VibrationTest,
+    gyro_axis,
+    sensor_axes,
+    split_tests,
+    statistics_by_test,
+)
 from imuchar_helpers.chapters.vibration.segments import RecordSegmentation, segment_record
 from imuchar_helpers.chapters.vibration.sensitivity import sensitivity, sensitivity_metrics
 from imuchar_helpers.errors import ImucharError
@@ -51,13 +56,15 @@ def vibration_chapter(manifest: str | Path, run_id: str) -> str:
 
 def open_vibration(manifest: str | Path, run_id: str, out_dir: str | Path) -> ChapterContext:
     """Open run ``run_id`` as the vibration chapter its kind builds (:func:`vibration_chapter`), writing to
-    ``out_dir``."""
+    ``out_dir``.
+    """
     return open_chapter(manifest, run_id, out_dir, vibration_chapter(manifest, run_id))
 
 
 def excitation_band(kind: str, low_hz: float = 0.0, high_hz: float = 0.0) -> tuple[float, float]:
     """The shaker's band, Hz: ``low_hz`` and ``high_hz`` where given (non-zero), else the kind's
-    (:data:`DEFAULT_BAND_HZ`)."""
+    (:data:`DEFAULT_BAND_HZ`).
+    """
     low, high = DEFAULT_BAND_HZ[kind]
     return (low_hz or low, high_hz or high)
 
@@ -84,7 +91,8 @@ def vibration_metrics(stats: pd.DataFrame) -> dict:
 
 def chapter_metrics(segmentation: RecordSegmentation, stats: pd.DataFrame, sens: Mapping, *, fs: float) -> dict:
     """The chapter's metrics: ``segments``, ``segmentation``, ``vibration``, ``sensitivity``, ``sample_rate_hz``,
-    ``nyquist_hz``."""
+    ``nyquist_hz``.
+    """
     segmentation_info = segmentation.result.to_dict()
     segmentation_info.update({"device": segmentation.device, "axis": segmentation.axis, "accel_unit": "g",
                               "levels_grms": dict(segmentation.levels_grms)})

@@ -11,12 +11,22 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-from imuchar_helpers.chapters.vibration.measures import (VibrationTest, angle_curves, psd_by_test, raw_by_test,
-                                                         sensor_axes)
+from imuchar_helpers.chapters.vibration.measures import (
+    VibrationTest,
+    angle_curves,
+    psd_by_test,
+    raw_by_test,
+    sensor_axes,
+)
 from imuchar_helpers.chapters.vibration.segments import RecordSegmentation
 from imuchar_helpers.chapters.vibration.sensitivity import sensitivity_points
 from imuchar_helpers.plotting.common import show
-from imuchar_helpers.plotting.vibration import plot_cumulative_angle, plot_raw_rates, plot_running_std_grid, plot_segments
+from imuchar_helpers.plotting.vibration import (
+    plot_cumulative_angle,
+    plot_raw_rates,
+    plot_running_std_grid,
+    plot_segments,
+)
 from imuchar_helpers.plotting.vibration_spectra import plot_psd_by_test, plot_sensitivity
 
 

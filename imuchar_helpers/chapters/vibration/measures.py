@@ -18,13 +18,16 @@ import pandas as pd
 
 from imuchar_helpers.analysis.segmentation import EXCITATION, QUIESCENT, Segment, stitch
 from imuchar_helpers.analysis.spectra import PsdResult, grms, welch_psd
-from imuchar_helpers.analysis.vibration import (cumulative_angle, cumulative_angle_constant_dt, running_std,
-                                                segment_statistics)
+from imuchar_helpers.analysis.vibration import (
+    cumulative_angle,
+    cumulative_angle_constant_dt,
+    running_std,
+    segment_statistics,
+)
 from imuchar_helpers.chapters.context import axes_in
 from imuchar_helpers.chapters.vibration.segments import QUIESCENT_LABEL, RecordSegmentation
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import AXES, STANDARD_GRAVITY_M_S2
-
 
 # --------------------------------------------------------------------------- tests
 
@@ -262,7 +265,8 @@ def psd_by_test(tests: Mapping[str, VibrationTest], fs: float, *, sensor: str, a
 
 def gyro_axis(stats: pd.DataFrame, axis: str) -> str | None:
     """The gyro axis the chapter's sentences speak of: ``axis`` when a gyro carries it, else the first there is, else
-    None."""
+    None.
+    """
     axes = list(dict.fromkeys(stats.loc[stats["sensor"] == "gyro", "axis"]))
     if not axes:
         return None
