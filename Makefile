@@ -42,7 +42,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export JUPYTER_PLATFORM_DIRS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data report pdf test test-fast golden bench validate lab clean clean-all lock new-layout quick quick-report
+.PHONY: help setup data report pdf test test-fast lint golden bench validate lab clean clean-all lock new-layout quick quick-report
 
 help: ## list the targets
 	@echo "imuchar: IMU characterization notebooks, papermill + nbconvert"
@@ -86,6 +86,9 @@ test: $(STAMP) $(REPLICA_STAMP) ## run the whole test suite, notebook execution 
 
 test-fast: $(STAMP) ## the tests without notebook execution or make subprocesses (under a minute)
 	@$(PY) -m pytest -q -m "not notebook and not slow"
+
+lint: $(STAMP) ## check the code with ruff (pyflakes, pycodestyle, isort, pydocstyle, complexity; pyproject.toml)
+	@$(VENV)/bin/ruff check .
 
 golden: report ## refresh the replica static run's golden metrics snapshot (tests/golden/) from OUT, after a change you meant
 	@"$$PY" tests/golden.py update "$$IMUCHAR_OUT/replica-static/metrics.json"
