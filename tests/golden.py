@@ -75,13 +75,16 @@ def differences(got, want, path: str = "", *, limit: int = 20) -> list[str]:
 def update(metrics_path: Path) -> Path:
     document = json.loads(Path(metrics_path).read_text(encoding="utf-8"))
     if document.get("run_id") != "replica-static":
-        raise SystemExit(f"{metrics_path}: run_id is {document.get('run_id')!r}, not 'replica-static'; build the default manifest")
+        raise SystemExit(f"{metrics_path}: run_id is {document.get('run_id')!r}, not 'replica-static'; build the "
+                         "default manifest")
     GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-    GOLDEN.write_text(json.dumps(snapshot(document), indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
+    GOLDEN.write_text(json.dumps(snapshot(document), indent=2, sort_keys=True, ensure_ascii=False) + "\n",
+                      encoding="utf-8")
     return GOLDEN
 
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[1] != "update":
         raise SystemExit("usage: python tests/golden.py update reports/replica-static/metrics.json")
-    print(f"golden snapshot written: {update(Path(sys.argv[2])).relative_to(Path.cwd()) if GOLDEN.is_relative_to(Path.cwd()) else GOLDEN}")
+    print("golden snapshot written: "
+          f"{update(Path(sys.argv[2])).relative_to(Path.cwd()) if GOLDEN.is_relative_to(Path.cwd()) else GOLDEN}")

@@ -23,10 +23,12 @@ def imu_layout(*, name: str | None = None, description: str | None = None, time_
     meta += [f'description = "{description}"'] if description else []
     meta += ["header = true"] + ([f"sample_rate_hz = {sample_rate_hz!r}"] if sample_rate_hz is not None else [])
     time = f'[time]\ncolumn = "{time_column}"\nunit = "{time_unit}"\n\n' if time_column is not None else ""
-    return "[layout]\n" + "\n".join(meta) + "\n\n" + time + sensors_toml(device, gyro_unit=gyro_unit, accel_unit=accel_unit)
+    return "[layout]\n" + "\n".join(meta) + "\n\n" + time + sensors_toml(device, gyro_unit=gyro_unit,
+                                                                         accel_unit=accel_unit)
 
 
-def sensors_toml(device: str, *, gyro_columns=("gx", "gy", "gz"), gyro_unit: str = "rad/s", accel_columns=("ax", "ay", "az"),
+def sensors_toml(device: str, *, gyro_columns=("gx", "gy", "gz"), gyro_unit: str = "rad/s", accel_columns=("ax", "ay",
+                                                                                                           "az"),
                  accel_unit: str = "g") -> str:
     """A layout's ``[devices.<device>.gyro]`` and ``[devices.<device>.accel]`` tables (columns: names or field paths)."""
     def table(sensor: str, columns, unit: str) -> str:

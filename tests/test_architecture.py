@@ -1,6 +1,7 @@
 """The import rule of ARCHITECTURE.md, checked on every module's imports (top-level and inside functions) with ast;
 the thesis kept a plug-in: nothing outside imuchar_helpers/thesis imports it or names its devices; and the notebooks
-import only the chapters layer (the plug-in only in the cells its hook guards)."""
+import only the chapters layer (the plug-in only in the cells its hook guards).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ import ast
 import json
 import re
 from pathlib import Path
-
 
 from conftest import ROOT
 
@@ -72,7 +72,8 @@ def _broken(edges) -> list[str]:
         if layer not in ALLOWED:
             out.append(f"{source}: a top-level module without a layer; give it one here and in ARCHITECTURE.md")
         elif other != layer and other not in ALLOWED[layer]:
-            out.append(f"{source} ({layer}) imports {target} ({other}); {layer} may import {', '.join(sorted(ALLOWED[layer])) or 'nothing of the project'}")
+            out.append(f"{source} ({layer}) imports {target} ({other}); {layer} may import "
+                       f"{', '.join(sorted(ALLOWED[layer])) or 'nothing of the project'}")
     return out
 
 
@@ -90,7 +91,8 @@ def test_the_checker_sees_imports_inside_functions_and_relative_ones(tmp_path):
     folder = tmp_path / "imuchar_helpers" / "analysis"
     folder.mkdir(parents=True)
     fake = folder / "probe.py"
-    fake.write_text("import numpy\nfrom .allan import x\n\ndef f():\n    from ..io import reading\n    import imuchar_helpers.chapters.model\n")
+    fake.write_text("import numpy\nfrom .allan import x\n\ndef f():\n    from ..io import reading\n    import "
+                    "imuchar_helpers.chapters.model\n")
     found = _imports(fake, tmp_path)
     assert found == {"imuchar_helpers.analysis.allan", "imuchar_helpers.io", "imuchar_helpers.chapters.model"}
     broken = _broken({("imuchar_helpers.analysis.probe", target) for target in found})
@@ -192,7 +194,8 @@ def _modules(root: Path = ROOT) -> dict[str, Path]:
 
 def _import_sites(path: Path, modules: dict[str, Path], root: Path = ROOT) -> list[tuple[str, int, str | None]]:
     """(imported module, line, imported name) for every import of the package in ``path``, at module level or inside
-    a function; ``from X import y`` names the module ``X.y`` when that is a module (name None), else ``X`` and ``y``."""
+    a function; ``from X import y`` names the module ``X.y`` when that is a module (name None), else ``X`` and ``y``.
+    """
     module = _module_name(path, root)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     sites = []
@@ -266,7 +269,7 @@ def _one_cycle(graph: dict[str, dict[str, int]], component: list[str]) -> str:
 
 
 def _import_graph(root: Path = ROOT) -> dict[str, dict[str, int]]:
-    """module -> {module it imports: the line of the first such import}, self-imports aside."""
+    """Module -> {module it imports: the line of the first such import}, self-imports aside."""
     modules = _modules(root)
     graph: dict[str, dict[str, int]] = {name: {} for name in modules}
     for name, path in modules.items():

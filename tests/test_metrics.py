@@ -14,29 +14,29 @@ from __future__ import annotations
 import copy
 import json
 import subprocess
-import textwrap
 
 import jsonschema
 import numpy as np
 import pytest
 
-from conftest import ROOT
-from golden import GOLDEN, differences, snapshot
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import white_noise
 from imuchar_helpers.analysis.noise_terms import fit_noise_model, report_json, slope_method
 from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
-from imuchar_helpers.pipeline.records import write_status
-from imuchar_helpers.pipeline.report import merge_metrics
-from imuchar_helpers.plugins import metrics_schemas
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
 from imuchar_helpers.io.reading import read_run
 from imuchar_helpers.metrics import FORMAT_VERSION, RunMetrics, read_metrics, schema, validate
+from imuchar_helpers.pipeline.records import write_status
+from imuchar_helpers.pipeline.report import merge_metrics
+from imuchar_helpers.plugins import metrics_schemas
 from imuchar_helpers.terms import Term
+
+from conftest import ROOT
+from golden import GOLDEN, differences, snapshot
 
 
 def test_the_schema_is_valid_json_schema_and_pins_the_version():
@@ -48,7 +48,8 @@ def test_the_schema_is_valid_json_schema_and_pins_the_version():
 def written_run(tmp_path, simple_run):
     """A run whose chapter files are written by the project's own writers, merged by the build's merge."""
     csv, layout, _ = simple_run
-    (tmp_path / "runs.toml").write_text(f'[[runs]]\nid = "r"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\nkind = "static"\n')
+    (tmp_path / "runs.toml").write_text(f'[[runs]]\nid = "r"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\nkind = '
+                                        '"static"\n')
     (run,) = load_manifest(tmp_path / "runs.toml")
     data = read_run(csv, load_layout(layout))
     out = tmp_path / "reports" / "r"
@@ -60,7 +61,8 @@ def written_run(tmp_path, simple_run):
     slope = report_json(slope_method(adev, rate_unit="deg/s"))
     fit = report_json(fit_noise_model(adev, rate_unit="deg/s"))
     allan = ChapterOutputs(out, "02_allan_variance")
-    allan.metrics({"devices": {"imu": {"gyro": {"x": slope | {"fit": fit, "spikes": 0}}}}, "allan": {"sampling": "index"}})
+    allan.metrics({"devices": {"imu": {"gyro": {"x": slope | {"fit": fit, "spikes": 0}}}},
+                   "allan": {"sampling": "index"}})
     for chapter in ("01_static_bias", "02_allan_variance"):  # as the build records them: only built chapters are merged
         write_status(out, chapter, "ok")
     return run, out
@@ -107,7 +109,8 @@ def test_a_chapter_file_may_carry_part_of_the_identity():
     validate({"format_version": FORMAT_VERSION, "source": {"sha256": "0" * 64}}, partial=True)
     with pytest.raises(ImucharError, match=r"\['source'\]: 'path' is a required property"):
         validate({"format_version": FORMAT_VERSION, "run_id": "r", "title": "", "kind": "static", "synthetic": False,
-                  "source": {"sha256": None}, "chapters": {}, "provenance": {"git_commit": "", "python": "", "packages": {}}})
+                  "source": {"sha256": None}, "chapters": {}, "provenance": {"git_commit": "", "python": "",
+                                                                             "packages": {}}})
 
 
 @pytest.mark.parametrize("axes", ["x", "z", "xy", "xyz"])
@@ -118,10 +121,12 @@ def test_one_to_three_axes_and_a_device_with_one_sensor(axes):
 
 def test_the_issue_10_structures_are_allowed():
     noise_model = {
-        "terms": {"N": TERM | {"unit": "deg/√s"}, "B": {"value": 0.0016, "lower": 0.0015, "upper": 0.0017, "unit": "deg/s"},
+        "terms": {"N": TERM | {"unit": "deg/√s"}, "B": {"value": 0.0016, "lower": 0.0015, "upper": 0.0017,
+                                                        "unit": "deg/s"},
                   "K": {"value": None, "lower": None, "upper": 3e-5, "unit": "deg/s/√s"}},
         "gauss_markov": [{"sigma": 0.0028, "tau_c_s": 30.0, "unit": "deg/s", "lower": 0.002, "upper": 0.0035},
-                         {"sigma": 0.001, "tau_c_s": 400.0, "unit": "deg/s", "lower": {"sigma": 0.0008, "tau_c_s": 250.0},
+                         {"sigma": 0.001, "tau_c_s": 400.0, "unit": "deg/s", "lower": {"sigma": 0.0008,
+                                                                                       "tau_c_s": 250.0},
                           "upper": {"sigma": 0.0013, "tau_c_s": None}}],
         "fit_quality": {"chi2": 41.2, "dof": 38, "p_value": 0.33, "adequate": True, "misfit_tau_s": [[300.0, 900.0]]},
         "candidates": [{"name": "N+B"},
@@ -150,7 +155,8 @@ def test_the_issue_10_structures_are_allowed():
     assert x.overbound.terms["N"].value == 0.0031 and x.overbound.extra == {"report": {"arw_deg_rt_hr": 0.19}}
     bad = copy.deepcopy(document)
     bad["devices"]["imu"]["gyro"]["x"]["noise_model"]["fit_quality"]["adequate"] = "yes"
-    with pytest.raises(ImucharError, match=r"\['noise_model'\]\['fit_quality'\]\['adequate'\]: 'yes' is not of type 'boolean'"):
+    with pytest.raises(ImucharError, match=r"\['noise_model'\]\['fit_quality'\]\['adequate'\]: 'yes' is not of type "
+                                           r"'boolean'"):
         validate(bad, partial=True)
 
 
@@ -177,15 +183,21 @@ def test_trust_what_is_published_and_the_allan_settings_are_typed():
     [
         (lambda d: d.pop("format_version"), r"no format_version, but this imuchar reads format 2; rebuild the run"),
         (lambda d: d.update(format_version=99), r"format_version 99, but this imuchar reads format 2"),
-        (lambda d: d.update(fleet_lot="A"), r"at the top level: Additional properties are not allowed \('fleet_lot' was unexpected\).*metrics\.schema\.json"),
-        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"value": -0.1}), r"\['x'\]\['arw_deg_rt_hr'\]\['value'\]"),
-        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"sigma": 1.0}), r"'sigma' was unexpected"),
-        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(bias_deg_s="0.1"), r"\['bias_deg_s'\]: '0.1' is not of type 'number'"),
-        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(bias_deg_s=float("nan")), r"\['bias_deg_s'\]: a NaN or infinite number"),
+        (lambda d: d.update(fleet_lot="A"), r"at the top level: Additional properties are not allowed \('fleet_lot' "
+                                            r"was unexpected\).*metrics\.schema\.json"),
+        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"value": -0.1}),
+         r"\['x'\]\['arw_deg_rt_hr'\]\['value'\]"),
+        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(arw_deg_rt_hr=TERM | {"sigma": 1.0}), r"'sigma' was "
+                                                                                                 r"unexpected"),
+        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(bias_deg_s="0.1"), r"\['bias_deg_s'\]: '0.1' is not of type "
+                                                                              r"'number'"),
+        (lambda d: d["devices"]["imu"]["gyro"]["x"].update(bias_deg_s=float("nan")), r"\['bias_deg_s'\]: a NaN or "
+                                                                                     r"infinite number"),
         (lambda d: d["devices"]["imu"]["gyro"].update(w={}), r"'w' does not match '\^\[xyz\]\$'"),
         (lambda d: d["devices"]["imu"].update(magnetometer={}), r"'magnetometer' was unexpected"),
     ],
-    ids=["no-version", "other-version", "unknown-key", "negative-term", "extra-term-field", "string-number", "nan", "axis-w", "sensor"],
+    ids=["no-version", "other-version", "unknown-key", "negative-term", "extra-term-field", "string-number", "nan",
+         "axis-w", "sensor"],
 )
 def test_bad_documents_are_refused_with_one_line_naming_the_key(change, pattern):
     document = _doc(imu={"gyro": {"x": {"bias_deg_s": 0.1, "arw_deg_rt_hr": dict(TERM)}}})

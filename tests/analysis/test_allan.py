@@ -17,8 +17,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from imuchar_helpers.analysis.allan import kernels
-from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, averaging_factors, chi2_bounds, uniform_rate
+from imuchar_helpers.analysis.allan import (
+    AllanResult,
+    allan_deviation,
+    averaging_factors,
+    chi2_bounds,
+    kernels,
+    uniform_rate,
+)
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
@@ -32,7 +38,8 @@ def _relative(a, b):
 
 def _nbs14_frequency() -> np.ndarray:
     """NIST SP 1065's 1000-point frequency set (τ0 = 1 s), made here from its published recipe (pp. 107–108):
-    n0 = 1234567890, n(i+1) = 16807·n(i) mod 2147483647, y(i) = n(i)/2147483647, i = 0..999."""
+    n0 = 1234567890, n(i+1) = 16807·n(i) mod 2147483647, y(i) = n(i)/2147483647, i = 0..999.
+    """
     values, n = np.empty(1000), 1234567890
     for i in range(values.size):
         values[i] = n / 2147483647
@@ -130,7 +137,8 @@ def test_matches_allantools_grid_and_values(n, grid):
 @pytest.mark.parametrize("engine", ENGINES)
 def test_two_dimensional_matches_allantools_per_column(engine):
     rng = np.random.default_rng(7)
-    rate = np.column_stack([rng.standard_normal(5000), np.cumsum(rng.standard_normal(5000)), rng.standard_normal(5000) + 9.8])
+    rate = np.column_stack([rng.standard_normal(5000), np.cumsum(rng.standard_normal(5000)),
+                            rng.standard_normal(5000) + 9.8])
     result = allan_deviation(rate, 10.0, taus="dense", engine=engine)
     assert result.adev.shape == (result.tau_s.size, 3) == result.edf.shape
     for column in range(3):

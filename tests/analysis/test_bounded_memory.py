@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from imuchar_helpers.analysis import quality
-from imuchar_helpers.analysis.allan import kernels, resample
-from imuchar_helpers.analysis.allan import allan_deviation, uniform_rate
+from imuchar_helpers.analysis.allan import allan_deviation, kernels, resample, uniform_rate
 from imuchar_helpers.analysis.quality import detect_spikes
 from imuchar_helpers.analysis.timing import timing_diagnostics
 

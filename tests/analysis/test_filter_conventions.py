@@ -18,8 +18,16 @@ import math
 import numpy as np
 import pytest
 
-from imuchar_helpers.analysis.filter_conventions import (FLOOR_FACTOR, GM_PEAK_ADEV, GM_PEAK_X, PROGRAMS, SensorNoise,
-                                                         floor_tau, gauss_markov_form, program_fields)
+from imuchar_helpers.analysis.filter_conventions import (
+    FLOOR_FACTOR,
+    GM_PEAK_ADEV,
+    GM_PEAK_X,
+    PROGRAMS,
+    SensorNoise,
+    floor_tau,
+    gauss_markov_form,
+    program_fields,
+)
 from imuchar_helpers.analysis.filter_simulation import fit_terms, simulate_fields
 from imuchar_helpers.analysis.noise_model import gauss_markov_avar
 from imuchar_helpers.errors import ImucharError
@@ -117,7 +125,8 @@ def test_kfgins_random_walk_as_gauss_markov_round_trip():
 
 
 def test_gauss_markov_rules_and_an_imposed_correlation_time():
-    fitted = SensorNoise("gyro", white=1e-4, flicker=1e-5, floor_tau_s=100.0, gauss_markov=((2e-5, 50.0), (4e-5, 400.0)))
+    fitted = SensorNoise("gyro", white=1e-4, flicker=1e-5, floor_tau_s=100.0, gauss_markov=((2e-5, 50.0),
+                                                                                            (4e-5, 400.0)))
     gm = gauss_markov_form(fitted)
     assert (gm.sigma, gm.tau_c_s, gm.from_term) == (pytest.approx(4e-5), pytest.approx(400.0), "GM2")
     walk = SensorNoise("accel", white=1e-3, walk=1e-5, horizon_s=1000.0)
@@ -157,4 +166,5 @@ def test_floor_tau_is_the_geometric_centre_of_the_floor():
     t1, t2 = (white / level) ** 2, 3 * (level / walk) ** 2
     assert floor_tau(white, flicker, walk, (0.01, 1e6)) == pytest.approx(math.sqrt(t1 * t2))
     assert floor_tau(white, flicker, None, (0.01, 1000.0)) == pytest.approx(math.sqrt(t1 * 1000.0))
-    assert floor_tau(1.0, flicker, None, (0.01, 1000.0)) == 1000.0  # a floor the white noise hides: the end of the range
+    # a floor the white noise hides: the end of the range
+    assert floor_tau(1.0, flicker, None, (0.01, 1000.0)) == 1000.0

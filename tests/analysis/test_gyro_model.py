@@ -15,11 +15,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy import signal, stats
+from scipy import signal
 
 from imuchar_helpers.analysis import noise
-from imuchar_helpers.io.datasheets import load_datasheet
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.gyro_model import (
     SIMULINK_NATURAL_FREQUENCY_HZ,
     GyroModel,
@@ -30,6 +28,8 @@ from imuchar_helpers.analysis.gyro_model import (
     response_demo,
     saturate,
 )
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.datasheets import load_datasheet
 
 DATASHEETS = Path(__file__).resolve().parents[2] / "data" / "datasheets"
 FN_HZ = 30.0
@@ -64,7 +64,8 @@ def test_discretised_dynamics_have_unit_dc_gain_and_are_stable(method, fs):
     assert np.all(np.abs(np.roots(a)) < 1.0)
 
 
-@pytest.mark.parametrize("fs, fn_hz, damping", [(1000.0, FN_HZ, 0.707), (500.0, 12.0, 0.2), (20.0, SIMULINK_NATURAL_FREQUENCY_HZ, 0.707)])
+@pytest.mark.parametrize("fs, fn_hz, damping", [(1000.0, FN_HZ, 0.707), (500.0, 12.0, 0.2),
+                                                (20.0, SIMULINK_NATURAL_FREQUENCY_HZ, 0.707)])
 def test_zoh_step_response_equals_continuous_step_at_the_samples(fs, fn_hz, damping):
     # the last case is the thesis's 20 Hz with the Simulink-default 190 rad/s, above Nyquist
     n_pre, n = 7, 400
@@ -82,7 +83,8 @@ def steady_state_response(method: str, fs: float, f_hz: float) -> complex:
     t = np.arange(n) / fs
     x = np.sin(2 * np.pi * f_hz * t)
     params = GyroParams(natural_frequency_hz=FN_HZ, damping=0.707)
-    y = GyroModel(params, discretization=method, initial_state="rest").simulate(one_axis(x), fs, seed=0).rate_deg_s[:, 0]
+    y = GyroModel(params, discretization=method, initial_state="rest").simulate(one_axis(x), fs,
+                                                                                seed=0).rate_deg_s[:, 0]
     half = n // 2
     return fit_sine(y[half:], t[half:], f_hz)
 
@@ -224,7 +226,8 @@ def test_saturate_property(values, full_range, lsb_fraction):
 # ============================================================== determinism and independence of terms
 
 
-FULL = dict(arw_deg_rt_hr=(0.2, 0.3, 0.4), bias_instability_deg_hr=6.0, rrw_deg_hr_rt_hr=2.0, constant_bias_deg_s=(0.01, -0.02, 0.03))
+FULL = dict(arw_deg_rt_hr=(0.2, 0.3, 0.4), bias_instability_deg_hr=6.0, rrw_deg_hr_rt_hr=2.0,
+            constant_bias_deg_s=(0.01, -0.02, 0.03))
 
 
 def test_same_seed_same_output_different_seed_different_output():
@@ -287,7 +290,8 @@ def test_the_callers_array_is_not_touched():
 
 def test_bias_terms_add_exactly():
     g = np.array([[0.001, 0, 0], [0, 0.002, 0], [0.0005, 0, 0.003]])
-    params = GyroParams(constant_bias_deg_s=(0.1, -0.2, 0.3), g_sensitivity_deg_s_per_m_s2=g, temp_bias_deg_s_per_c=(0.01, 0.0, -0.02))
+    params = GyroParams(constant_bias_deg_s=(0.1, -0.2, 0.3), g_sensitivity_deg_s_per_m_s2=g,
+                        temp_bias_deg_s_per_c=(0.01, 0.0, -0.02))
     gravity = np.array([0.0, 0.0, 9.80665])
     temperature = np.linspace(20.0, 30.0, 100)
     sim = GyroModel(params).simulate_static(10, 10.0, seed=0, accel=gravity, temperature_c=temperature)
@@ -413,7 +417,8 @@ def test_bad_simulate_inputs():
     with pytest.raises(ImucharError, match="fs"):
         model.simulate(np.zeros((10, 3)), 0.0, seed=0)
     with pytest.raises(ImucharError, match="rows but true_rate has"):
-        GyroModel(GyroParams(g_sensitivity_deg_s_per_m_s2=0.01)).simulate(np.zeros((10, 3)), 20.0, seed=0, accel=np.zeros((9, 3)))
+        GyroModel(GyroParams(g_sensitivity_deg_s_per_m_s2=0.01)).simulate(np.zeros((10, 3)), 20.0, seed=0,
+                                                                          accel=np.zeros((9, 3)))
     with pytest.raises(ImucharError, match="unknown discretization"):
         GyroModel(GyroParams(), discretization="tustin")
     with pytest.raises(ImucharError, match="unknown term"):
@@ -456,7 +461,8 @@ def test_figures_render(tmp_path):
     assert isinstance(fig, matplotlib.figure.Figure) and len(fig.axes) == 3
     assert fig.axes[0].get_ylabel() == "gyro x (deg/s)"
     fig.savefig(tmp_path / "series.png")
-    fig2 = plot_step_and_sine(response_demo(GyroParams(arw_deg_rt_hr=0.2, range_deg_s=150.0, natural_frequency_hz=SIMULINK_NATURAL_FREQUENCY_HZ), 20.0, sine_hz=2.0))
+    fig2 = plot_step_and_sine(response_demo(GyroParams(arw_deg_rt_hr=0.2, range_deg_s=150.0,
+                                                       natural_frequency_hz=SIMULINK_NATURAL_FREQUENCY_HZ), 20.0, sine_hz=2.0))
     assert len(fig2.axes) == 4 and all(ax.get_xlabel() for ax in fig2.axes)
     fig2.savefig(tmp_path / "demo.png")
     assert (tmp_path / "demo.png").stat().st_size > 10_000

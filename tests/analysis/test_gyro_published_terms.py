@@ -40,7 +40,8 @@ def test_each_term_makes_its_own_allan_variance():
     # the model's variance is the sum of the IEEE 952 shapes, the Gauss-Markov one the estimator's own closed form
     tau = np.array([0.1, 10.0, 1000.0])
     got = PARAMS.allan_variance(tau, FS, axis=1) - PARAMS.switched_off("gauss_markov").allan_variance(tau, FS, axis=1)
-    np.testing.assert_allclose(got, gauss_markov_avar(tau, 0.02, 3.0) + gauss_markov_avar(tau, 0.005, 200.0), rtol=1e-12)
+    np.testing.assert_allclose(got, gauss_markov_avar(tau, 0.02, 3.0) + gauss_markov_avar(tau, 0.005, 200.0),
+                               rtol=1e-12)
 
 
 def test_the_streamed_record_is_the_whole_array_one():

@@ -1,5 +1,6 @@
 """Gyro unit sanity: a gyro declared deg/s whose noise and bias are those of rad/s (or the reverse) is warned about
-with its evidence, as accelerometers are; a moving start does not make a right unit look wrong."""
+with its evidence, as accelerometers are; a moving start does not make a right unit look wrong.
+"""
 
 from __future__ import annotations
 
@@ -75,7 +76,8 @@ def test_evidence_has_every_unit():
 @pytest.mark.shared
 def test_real_px4_and_bag_gyros_are_judged_right(shared_data, tmp_path):
     """Both move at first (the PX4 board until about 7 s, the Phidgets turned by hand throughout): the std-based
-    check called their correct rad/s wrong; the difference-based noise does not."""
+    check called their correct rad/s wrong; the difference-based noise does not.
+    """
     from imuchar_helpers.io.layout import load_layout
     from imuchar_helpers.io.recording import read_recording
 
@@ -83,9 +85,10 @@ def test_real_px4_and_bag_gyros_are_judged_right(shared_data, tmp_path):
     if not folder.is_dir():
         pytest.skip("logformats not found")
     layouts = {
-        "pyulog_sample.ulg": '[layout]\nformat = "ulog"\n[devices.d.gyro]\ncolumns = ["gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"]\n',
-        "phidgets_imu_upside_down.bag": '[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = ["angular_velocity.x", '
-                                        '"angular_velocity.y", "angular_velocity.z"]\n',
+        "pyulog_sample.ulg": '[layout]\nformat = "ulog"\n[devices.d.gyro]\ncolumns = ["gyro_rad[0]", "gyro_rad[1]", '
+                             '"gyro_rad[2]"]\n',
+        "phidgets_imu_upside_down.bag": '[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = '
+                                        '["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]\n',
     }
     for name, text in layouts.items():
         path = tmp_path / "l.toml"
@@ -93,7 +96,8 @@ def test_real_px4_and_bag_gyros_are_judged_right(shared_data, tmp_path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ImucharWarning)  # the PX4 log's dropouts, reported elsewhere
             run = read_recording(folder / name, load_layout(path))
-        assert unit_warnings(run.channels, run.sample_rate_hz, source=name, static=True, declared={("d", "gyro"): "rad/s"}) == []
+        assert unit_warnings(run.channels, run.sample_rate_hz, source=name, static=True,
+                             declared={("d", "gyro"): "rad/s"}) == []
         file_values = np.radians(run.values("d", "gyro"))
         (message,) = _warn(file_values, "deg/s", run.sample_rate_hz)
         assert 'set unit = "rad/s"' in message

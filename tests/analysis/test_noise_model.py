@@ -85,7 +85,7 @@ def test_white_flicker_random_walk_is_selected_and_recovered():
 
 
 def test_published_value_is_the_mean_unbiased_one_inside_its_median_interval():
-    """value = median·exp(−s²/2) with s the sd of ln(value): below the interval's geometric centre by that factor."""
+    """Value = median·exp(−s²/2) with s the sd of ln(value): below the interval's geometric centre by that factor."""
     import scipy.stats
 
     N, B, K = 0.15 / 60, 5.0 * DEG_H, 100.0 / 216000
@@ -146,7 +146,8 @@ def test_points_under_two_degrees_of_freedom_are_not_fitted_but_get_residuals():
 
 def test_a_gauss_markov_at_the_edge_of_its_range_loses_to_the_term_it_mimics():
     """White noise plus a strong random walk, 1 h: a GM can only mimic K with τc at its longest (a third of the
-    record); it is scored, not dropped, and N+K wins on the penalty of the GM's second parameter."""
+    record); it is scored, not dropped, and N+K wins on the penalty of the GM's second parameter.
+    """
     K = 100.0 / 216000
     _, model = _fit(_rate(1.0, K=K, seed=8), candidates=["N+K", "N+GM"])
     assert set(model.terms) == {"N", "K"} and not model.gauss_markov, model.selected_by

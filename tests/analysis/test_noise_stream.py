@@ -69,7 +69,8 @@ PARAMS = GyroParams(arw_deg_rt_hr=0.2, bias_instability_deg_hr=3.0, rrw_deg_hr_r
 
 def test_long_record_path_is_taken_above_the_threshold(tmp_path):
     model = GyroModel(PARAMS)
-    small = model.simulate_static(600.0, 100.0, seed=3, keep_components=False, stream_above=60_000, scratch_dir=tmp_path)
+    small = model.simulate_static(600.0, 100.0, seed=3, keep_components=False, stream_above=60_000,
+                                  scratch_dir=tmp_path)
     assert not isinstance(small.rate_deg_s, np.memmap)
     long = model.simulate_static(600.0, 100.0, seed=3, keep_components=False, stream_above=59_999, scratch_dir=tmp_path)
     assert isinstance(long.rate_deg_s, np.memmap) and isinstance(long.time_s, np.memmap)

@@ -19,7 +19,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, chi2_bounds
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
 from imuchar_helpers.analysis.noise_terms import (
     BIAS_INSTABILITY_FACTOR,
@@ -31,6 +30,7 @@ from imuchar_helpers.analysis.noise_terms import (
     report_terms,
     slope_method,
 )
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.terms import Term, TermSet
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"

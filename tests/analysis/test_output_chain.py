@@ -41,7 +41,8 @@ def _one(rate, fs=100.0):
 
 def test_bartlett_output_chain_gives_n_on_the_white_line_and_b_under_the_floor():
     """1 h, Bartlett ×8 and decimation, quantized at 1 LSB ≈ 0.5 σ: N within 5 %, B within 15 %, and the short-τ
-    region below the white line is left out or modelled, not read as flicker."""
+    region below the white line is left out or modelled, not read as flicker.
+    """
     N, B = 0.3 / 60, 8.0 * DEG_H
     rate = bartlett_chain(1.0, N=N, B=B, lsb=0.01, seed=3)
     result = _one(rate)
@@ -104,7 +105,8 @@ def adis_gyro():
 @pytest.mark.parametrize("axis", [0, 1])
 def test_real_adis16405_gyro(adis_gyro, axis):
     """The Done-when criteria on one real unit: N within 8 % of the −½ line at 1 s, B ≤ floor/0.6643 (+10 %), the
-    model within 25 % of the curve's band over a fitted range that covers 0.5–500 s, overbound densities ≤ 3×."""
+    model within 25 % of the curve's band over a fitted range that covers 0.5–500 s, overbound densities ≤ 3×.
+    """
     result = _one(adis_gyro[:, axis])
     model = fit_selected_model(result, fs=100.0)
     line_1s = float(np.interp(0.0, np.log(result.tau_s), result.adev))  # σ(1 s)·√1

@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.segmentation import (
     Segment,
     find_segments,
@@ -18,6 +17,7 @@ from imuchar_helpers.analysis.segmentation import (
     segment_mask,
     stitch,
 )
+from imuchar_helpers.errors import ImucharError
 
 LEVELS = ["1/8 g_rms", "1/4 g_rms", "1/2 g_rms"]
 TRUE_RUNS = [(200.0, 608.0), (900.0, 1308.0), (1600.0, 2008.0)]

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from imuchar_helpers.errors import ImucharError, ImucharWarning
-from imuchar_helpers.io.lvm import read_lvm
 from imuchar_helpers.analysis.segmentation import find_segments
 from imuchar_helpers.analysis.spectra import grms, peak_frequencies, welch_psd
+from imuchar_helpers.errors import ImucharError, ImucharWarning
+from imuchar_helpers.io.lvm import read_lvm
 
 shared = pytest.mark.shared  # needs ../shared/data (the synthetic-file tests at the end do not)
 

@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy import signal
 
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.noise import white_noise
 from imuchar_helpers.analysis.spectra import (
     PsdResult,
@@ -23,6 +22,7 @@ from imuchar_helpers.analysis.spectra import (
     psd_unit,
     welch_psd,
 )
+from imuchar_helpers.errors import ImucharError
 
 FAST = settings(max_examples=40, deadline=None)
 finite_signal = arrays(

@@ -23,7 +23,8 @@ def _still_record(seconds: float, *, fs: float = FS, gyro_noise: float = 0.1, ac
 
 
 def _spans_near(found, truth, tol=1.0):
-    return len(found) == len(truth) and all(abs(a - c) <= tol and abs(b - d) <= tol for (a, b), (c, d) in zip(found, truth))
+    return len(found) == len(truth) and all(abs(a - c) <= tol and abs(b - d) <= tol for (a, b),
+                                            (c, d) in zip(found, truth))
 
 
 def test_a_rotation_is_found_with_its_spans_within_one_second():
@@ -76,7 +77,8 @@ def test_a_noisy_part_at_a_high_rate_a_drift_and_a_spike_are_not_motion():
     from imuchar_helpers.analysis.noise import random_walk_noise
 
     rng = np.random.default_rng(4)
-    t, gyro, accel = _still_record(600.0, fs=1000.0, gyro_noise=1.5, accel_noise=0.3, seed=4)  # a noisy MEMS part at 1 kHz
+    # a noisy MEMS part at 1 kHz
+    t, gyro, accel = _still_record(600.0, fs=1000.0, gyro_noise=1.5, accel_noise=0.3, seed=4)
     gyro = [g + random_walk_noise(t.size, 1000.0, 0.3 / 60, rng=rng) for g in gyro]  # bias walk of tenths of deg/s
     gyro[2][12_345] += 5000.0  # one spike: one window at most
     still = detect_stillness(t, {"imu": {"gyro": gyro, "accel": accel}}, 1000.0)

@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.statistics import bias_std_metrics, bias_std_table, side_by_side
 from imuchar_helpers.analysis.timing import timing_diagnostics
+from imuchar_helpers.errors import ImucharError
 
 
 def test_uniform_timing():

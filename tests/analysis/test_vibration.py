@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy import integrate
 
-from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.analysis.segmentation import Segment
 from imuchar_helpers.analysis.spectra import welch_psd
 from imuchar_helpers.analysis.vibration import (
@@ -25,6 +24,7 @@ from imuchar_helpers.analysis.vibration import (
     segment_statistics,
     vibration_sensitivity,
 )
+from imuchar_helpers.errors import ImucharError
 
 FAST = settings(max_examples=40, deadline=None)
 values_strategy = arrays(np.float64, st.integers(60, 300), elements=st.floats(-100, 100, allow_nan=False))
@@ -375,7 +375,8 @@ def test_time_series_figures_render(plotting, tmp_path):
     for name, fig in {"raw": raw, "ca": ca}.items():
         fig.savefig(tmp_path / f"{name}.png")
     with pytest.raises(ImucharError, match="no device has a column 'x'"):
-        plotting.plot_raw_by_test({"r": {"epson": (t, frame.rename(columns={"x": "gx"}))}}, unit="deg/s", axes=["x", "y"])
+        plotting.plot_raw_by_test({"r": {"epson": (t, frame.rename(columns={"x": "gx"}))}}, unit="deg/s",
+                                  axes=["x", "y"])
     # a device with fewer axes is left out of the rows it lacks; the rows are every axis any device has
     mixed = plotting.plot_raw_by_test({"r": {"a": (t, frame[["x"]]), "b": (t, frame[["x", "z"]])}}, unit="deg/s")
     assert [ax.get_ylabel() for ax in mixed.axes] == ["x (deg/s)", "z (deg/s)"]

@@ -25,7 +25,8 @@ def _analyses(n=90_000, seed=4, sensors=("gyro", "accel"), axes=("x", "y", "z"))
     t = np.arange(n) / FS
     out = {}
     if "gyro" in sensors:
-        gyro = np.column_stack([white_noise(n, FS, 0.3 / 60, rng=rng) + flicker_noise(n, FS, 8 / 3600, rng=rng) for _ in axes])
+        gyro = np.column_stack([white_noise(n, FS, 0.3 / 60, rng=rng) + flicker_noise(n, FS, 8 / 3600,
+                                                                                      rng=rng) for _ in axes])
         out[("imu", "gyro")] = ar.analyse_sensor(t, gyro, device="imu", sensor="gyro", axes=axes, taus="octave")
     if "accel" in sensors:
         accel = np.column_stack([white_noise(n, FS, 1e-3, rng=rng) for _ in axes])
@@ -78,7 +79,8 @@ def test_a_sensor_without_white_noise_is_left_out_with_the_reason(both):
         dataclasses.replace(t, terms={**t.terms, "N": Term(None, None, None, t["N"].unit, "test", "no white noise")})
         for t in accel.selected)
     accel = dataclasses.replace(accel, selected=broken)
-    files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], accel, headers={"best": ["Run: r."], "overbound": ["Run: r."]})
+    files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], accel, headers={"best": ["Run: r."],
+                                                                                       "overbound": ["Run: r."]})
     assert "LEFT OUT: imu accel left out of the filter exports" in files["exports/imu_vins.yaml"]
     assert "acc_n: (no value" in files["exports/imu_vins.yaml"] and "gyr_n: " in files["exports/imu_vins.yaml"]
     assert "LEFT OUT" not in files["exports/imu_vins_overbound.yaml"]  # the overbound still has the accelerometer's N
@@ -87,7 +89,8 @@ def test_a_sensor_without_white_noise_is_left_out_with_the_reason(both):
 def test_the_files_load_in_their_own_syntax(both):
     _, files = both
     openvins = yaml.safe_load(files["exports/imu_kalibr_imu_chain.yaml"].split("\n", 1)[1])
-    assert set(openvins["imu0"]) >= {"T_i_b", "accelerometer_noise_density", "gyroscope_random_walk", "update_rate", "rostopic"}
+    assert set(openvins["imu0"]) >= {"T_i_b", "accelerometer_noise_density", "gyroscope_random_walk", "update_rate",
+                                     "rostopic"}
     assert files["exports/imu_kalibr_imu_chain.yaml"].startswith("%YAML:1.0")
     vins = yaml.safe_load(files["exports/imu_vins.yaml"])
     assert set(vins) == {"acc_n", "gyr_n", "acc_w", "gyr_w"}

@@ -48,7 +48,8 @@ def _metrics(unit: str, rng) -> dict:
                        "std_m_s2": 0.002 * np.exp(0.05 * rng.standard_normal()),
                        "vrw_m_s_rt_hr": _term(0.04 * np.exp(0.05 * rng.standard_normal()))}
     return {"format_version": FORMAT_VERSION, "run_id": unit, "title": unit, "kind": "static", "synthetic": True,
-            "source": {"path": "unit.csv", "sha256": None}, "chapters": {"01_static_bias": "ok", "02_allan_variance": "ok"},
+            "source": {"path": "unit.csv", "sha256": None}, "chapters": {"01_static_bias": "ok",
+                                                                         "02_allan_variance": "ok"},
             "provenance": {"git_commit": "test", "python": "3", "packages": {}},
             "devices": {"imu": {"gyro": gyro, "accel": accel}}}
 
@@ -323,7 +324,8 @@ def test_a_lot_of_one_unit_is_never_homogeneous(tmp_path):
     (tmp_path / "reports" / "solo").mkdir(parents=True)
     (tmp_path / "reports" / "solo" / "metrics.json").write_text(canonical_json(_metrics("solo", np.random.default_rng(1))))
     manifest = tmp_path / "runs.toml"
-    manifest.write_text('[[runs]]\nid = "solo"\ncsv = "solo.csv"\nlayout = "layout.toml"\nkind = "static"\nlot = "one"\n')
+    manifest.write_text('[[runs]]\nid = "solo"\ncsv = "solo.csv"\nlayout = "layout.toml"\nkind = "static"\nlot = '
+                        '"one"\n')
     lot = fl.load_lot(manifest, "one", tmp_path / "reports")
     analysis = fl.analyse_lot(lot)
     verdict = fl.lot_verdict(lot, fl.unit_rows(lot, analysis), fl.lot_rows(lot, analysis))

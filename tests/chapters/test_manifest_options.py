@@ -7,8 +7,9 @@ import textwrap
 
 import pytest
 
-from conftest import write_simple_csv
 from imuchar_helpers.pipeline.execute import run_chapter
+
+from conftest import write_simple_csv
 
 
 @pytest.mark.notebook

@@ -18,18 +18,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, imu_layout
-from test_device_neutral import thesis_phrases
+from imuchar_helpers.analysis.gyro_model import GyroModel, GyroParams, quantize
 from imuchar_helpers.chapters import model as mr
 from imuchar_helpers.chapters import model_demos as md
 from imuchar_helpers.chapters import model_views as mv
+from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.datasheets import load_datasheet
+from imuchar_helpers.metrics import FORMAT_VERSION
 from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.pipeline.records import write_status
-from imuchar_helpers.io.datasheets import load_datasheet
-from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.metrics import FORMAT_VERSION
-from imuchar_helpers.analysis.gyro_model import GyroModel, GyroParams, quantize
 from imuchar_helpers.terms import Term
+
+from conftest import ROOT, imu_layout
+from test_device_neutral import thesis_phrases
 
 DATASHEETS = ROOT / "data" / "datasheets"
 DEVICES = {"epson": DATASHEETS / "epson.toml", "sbg": DATASHEETS / "sbg_ellipse.toml"}
@@ -49,7 +50,8 @@ def datasheet_params(device: str) -> GyroParams:
         (0.20, Term(0.25, 0.24, 0.26, "deg/√h", "fit"), False, "outside the bounds"),  # deliberately wrong
         (0.20, Term(0.15, 0.14, 0.16, "deg/√h", "fit"), False, "outside the bounds"),
         (6.0, Term(None, None, 7.0, "deg/h", "slope", "no flat region"), True, "not resolved, within the upper bound"),
-        (6.0, Term(None, None, 5.0, "deg/h", "slope", "no flat region"), False, "not resolved, upper bound below the input"),
+        (6.0, Term(None, None, 5.0, "deg/h", "slope", "no flat region"), False, "not resolved, upper bound below the "
+                                                                                "input"),
         (0.0, Term(None, None, 20.0, "deg/h/√h", "fit", "fitted to zero"), True, "absent, not detected"),
         (0.0, Term(3.0, 1.0, 5.0, "deg/h/√h", "fit"), False, "absent, but detected"),
         (0.0, Term(3.0, 0.0, 5.0, "deg/h/√h", "fit"), True, "inside the bounds"),
@@ -161,7 +163,8 @@ def test_each_term_alone_follows_its_ieee_952_line():
     assert table["theory inside the bounds"].all(), table.to_string()
     assert table.loc["white noise (ARW)", "simulated / theory"] == pytest.approx(1.0, abs=0.02)
     assert table.loc["rate random walk", "simulated / theory"] == pytest.approx(1.0, abs=0.05)
-    assert table.loc["flicker (bias instability)", "theory σ (deg/s)"] == pytest.approx(math.sqrt(2 * math.log(2) / math.pi) * 6.0 / 3600, rel=1e-12)
+    assert table.loc["flicker (bias instability)",
+                     "theory σ (deg/s)"] == pytest.approx(math.sqrt(2 * math.log(2) / math.pi) * 6.0 / 3600, rel=1e-12)
     # the white noise is the same draw with and without the quantizer: only the q²/12 share differs
     ratio = demo.curves["white noise + quantizer"].adev[0] / demo.curves["white noise (ARW)"].adev[0]
     n = 0.2 / 60
@@ -170,7 +173,8 @@ def test_each_term_alone_follows_its_ieee_952_line():
 
 
 def test_term_demo_labels_an_rrw_that_is_not_a_device_value():
-    demo = md.term_by_term(datasheet_params("epson"), 1800.0, 20.0, seed=1, rrw_deg_hr_rt_hr=10.0, rrw_note="a test value")
+    demo = md.term_by_term(datasheet_params("epson"), 1800.0, 20.0, seed=1, rrw_deg_hr_rt_hr=10.0,
+                           rrw_note="a test value")
     assert "rate random walk" in demo.curves
     assert any("not in this parameter set" in note and "a test value" in note for note in demo.notes)
 
@@ -231,7 +235,8 @@ def test_measured_metrics_reads_the_allan_chapters_file(tmp_path):
     read = mr.measured_metrics(tmp_path)
     assert read.axis("epson", "gyro", "x").bias == 0.03 and read.to_json() == written
     (tmp_path / "metrics" / "02_allan_variance.json").write_text(json.dumps({"devices": {"epson": {}}}))
-    with pytest.raises(ImucharError, match=f"02_allan_variance.json: no format_version, but this imuchar reads format {FORMAT_VERSION}"):
+    with pytest.raises(ImucharError, match="02_allan_variance.json: no format_version, but this imuchar reads format "
+                                           f"{FORMAT_VERSION}"):
         mr.measured_metrics(tmp_path)
     (tmp_path / "metrics" / "02_allan_variance.json").write_text("{not json")
     with pytest.raises(ImucharError, match="02_allan_variance.json: not valid JSON"):
@@ -275,15 +280,16 @@ def _write_fixture(tmp_path: Path, *, minutes: float = 10.5, fs: float = 20.0) -
     (tmp_path / "layout.toml").write_text(textwrap.dedent(FIXTURE_LAYOUT))
     # the Epson datasheet's values under a neutral name: a user's own device and datasheet
     sheet = DEVICES["epson"].read_text().split("[gyro]", 1)[1].split("[assumptions]", 1)[0]
-    (tmp_path / "bench.toml").write_text('[device]\nname = "imu"\nmodel = "bench MEMS IMU"\nsource = "its datasheet"\n\n[gyro]' + sheet)
+    (tmp_path / "bench.toml").write_text('[device]\nname = "imu"\nmodel = "bench MEMS IMU"\nsource = "its '
+                                         'datasheet"\n\n[gyro]' + sheet)
     manifest = tmp_path / "runs.toml"
-    manifest.write_text(textwrap.dedent(f"""
+    manifest.write_text(textwrap.dedent("""
         [[runs]]
         id = "fixture"
         csv = "run.csv"
         layout = "layout.toml"
         kind = "static"
-        datasheets = {{ imu = "bench.toml" }}
+        datasheets = { imu = "bench.toml" }
         [runs.model]
         seed = 7
         estimator = "fit"
@@ -295,7 +301,8 @@ def _fake_allan_metrics(report_dir: Path) -> None:
     unresolved = {"value": None, "lower": None, "upper": 30.0, "method": "slope", "reason": "not resolved (test)"}
     gyro = {
         axis: {
-            "arw_deg_rt_hr": {"value": arw, "lower": arw * 0.99, "upper": arw * 1.01, "method": "slope", "reason": None},
+            "arw_deg_rt_hr": {"value": arw, "lower": arw * 0.99, "upper": arw * 1.01, "method": "slope",
+                              "reason": None},
             "bias_instability_deg_hr": dict(unresolved),
             "rrw_deg_hr_rt_hr": dict(unresolved),
         }
@@ -355,7 +362,8 @@ def test_committed_model_notebook_is_clean_and_thin():
     assert all(not c.outputs and c.execution_count is None for c in code)
     assert "parameters" in code[0].metadata.get("tags", [])
     names = [line.split(":")[0] for line in code[0].source.splitlines() if line and not line.startswith("#")]
-    assert names == ["manifest", "run_id", "out_dir", "report_dir", "devices", "duration_s", "fs_hz", "seed", "estimator"]
+    assert names == ["manifest", "run_id", "out_dir", "report_dir", "devices", "duration_s", "fs_hz", "seed",
+                     "estimator"]
     assert not any("$" in c.source for c in nb.cells if c.cell_type == "markdown"), "no LaTeX: the HTML has no MathJax"
 
 
@@ -401,7 +409,8 @@ def test_a_one_axis_gyro_is_modelled_and_reported_on_its_own_axis():
     rate = GyroModel(params).simulate_static(n / fs, fs, seed=5).rate_deg_s[:, 2]
     channels = pd.DataFrame({("fog", "gyro", "z"): rate})
     channels.columns = pd.MultiIndex.from_tuples(channels.columns, names=["device", "sensor", "axis"])
-    data = RunData(source=Path("fog.csv"), time_s=np.arange(n) / fs, channels=channels, sample_rate_hz=fs, rate_source="mean time step")
+    data = RunData(source=Path("fog.csv"), time_s=np.arange(n) / fs, channels=channels, sample_rate_hz=fs,
+                   rate_source="mean time step")
     ctx = SimpleNamespace(data=data, run=SimpleNamespace(datasheets={}))
     settings = mr.chapter_settings(data, "all", 1200.0, 0.0, 3, "fit")
     (model,) = mr.device_models(ctx, settings, None)
@@ -437,7 +446,8 @@ def test_a_run_without_gyros_is_told_how_to_leave_the_chapter_out():
     channels.columns = pd.MultiIndex.from_tuples(channels.columns, names=["device", "sensor", "axis"])
     data = RunData(source=Path("acc.csv"), time_s=np.arange(2000) / 20.0, channels=channels, sample_rate_hz=20.0,
                    rate_source="mean time step")
-    with pytest.raises(ImucharError, match=r"acc\.csv: the run has no gyro .* chapters = \[\"01_static_bias\", \"02_allan_variance\"\]"):
+    with pytest.raises(ImucharError, match=r"acc\.csv: the run has no gyro .* chapters = \[\"01_static_bias\", "
+                                           r"\"02_allan_variance\"\]"):
         mr.chapter_settings(data, "all", 0.0, 0.0, 1, "fit")
 
 

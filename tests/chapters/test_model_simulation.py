@@ -6,10 +6,9 @@ import numpy as np
 
 from imuchar_helpers.analysis import gyro_model, windowed
 from imuchar_helpers.analysis.gyro_model import GyroParams
+from imuchar_helpers.analysis.windowed import block_mean_std
 from imuchar_helpers.chapters import model
 from imuchar_helpers.chapters.model import measured, simulation
-from imuchar_helpers.analysis.windowed import block_mean_std
-
 
 PARAMS = GyroParams(arw_deg_rt_hr=0.1, bias_instability_deg_hr=1.0, range_deg_s=150.0)
 

@@ -11,8 +11,9 @@ import nbformat
 import numpy as np
 import pytest
 
-from conftest import ROOT, write_simple_csv
 from imuchar_helpers.pipeline.execute import run_chapter
+
+from conftest import ROOT, write_simple_csv
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
@@ -69,7 +70,8 @@ def test_static_chapter_executes_and_writes_the_right_numbers(tmp_path, simple_r
     assert (out / "fixture" / "tables" / "01_static_bias_bias_std.csv").is_file()
     assert not (out / "fixture" / ".staging").exists()
 
-    # Repeatable: a second build of the same inputs gives byte-identical metrics and tables, and images without timestamps.
+    # Repeatable: a second build of the same inputs gives byte-identical metrics and tables, and images without
+    # timestamps.
     again = tmp_path / "again"
     assert run_chapter(manifest, again, "fixture", "01_static_bias")
     for relative in ("metrics/01_static_bias.json", "tables/01_static_bias_bias_std.csv"):

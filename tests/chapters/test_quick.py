@@ -24,7 +24,8 @@ def _csv(path, seconds, fs=50.0, header="t_s,gx,gy,gz,ax,ay,az"):
 
 
 def test_chapters_follow_the_length():
-    assert chapters_for(56.2, has_gyro=True) == ["01_static_bias", "02_allan_variance"]  # a short record's chapter 2: N only
+    # a short record's chapter 2: N only
+    assert chapters_for(56.2, has_gyro=True) == ["01_static_bias", "02_allan_variance"]
     assert chapters_for(20.0, has_gyro=True) == ["01_static_bias"]
     # a log cut to its still part: chapter 1 on every still span, chapters 2 and 5 on the longest alone
     assert chapters_for(700.0, has_gyro=True, longest_s=400.0) == ["01_static_bias", "02_allan_variance"]
@@ -83,5 +84,6 @@ def test_make_new_layout_takes_any_file_name(tmp_path):
     layout = tomllib.loads(result.stdout)
     assert layout["layout"]["sample_rate_hz"] == 50 and layout["devices"]["imu"]["gyro"]["columns"] == [1, 2, 3]
     assert not (ROOT / "pwned").exists() and not (tmp_path / "pwned").exists()
-    usage = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "new-layout"], capture_output=True, text=True)
+    usage = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "new-layout"], capture_output=True,
+                           text=True)
     assert usage.returncode != 0 and "usage: make new-layout FILE=" in usage.stdout

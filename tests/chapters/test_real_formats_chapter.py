@@ -1,6 +1,7 @@
 """Chapter 1 on the real robotics logs (../shared/data/logformats): a ROS 1 bag, its ROS 2 MCAP copy and a PX4 ULog,
 each through a layout and the manifest's chapters key; the numbers in metrics.json are those of the formats' own
-libraries, and a bag's two clocks are compared."""
+libraries, and a bag's two clocks are compared.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +10,9 @@ import json
 import numpy as np
 import pytest
 
-from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
 from imuchar_helpers.pipeline.execute import run_chapter
+
+from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
 
 BAG_LAYOUT = ROSBAG_IMU_LAYOUT.format(device="phidgets", extra='topic = "/imu/data_raw"')
 ULOG_LAYOUT = ULOG_COMBINED_LAYOUT.format(device="px4", extra='topic = "sensor_combined"')
@@ -43,8 +45,8 @@ def test_static_chapter_on_real_logs(shared_data, tmp_path, name, device):
         pytest.skip(f"{path} not found")
     (tmp_path / "layout.toml").write_text(BAG_LAYOUT if device == "phidgets" else ULOG_LAYOUT)
     manifest = tmp_path / "runs.toml"
-    manifest.write_text(f'[[runs]]\nid = "real"\ncsv = {json.dumps(str(path))}\nlayout = "layout.toml"\nkind = "static"\n'
-                        'chapters = ["01_static_bias"]\n')
+    manifest.write_text(f'[[runs]]\nid = "real"\ncsv = {json.dumps(str(path))}\nlayout = "layout.toml"\nkind = '
+                        '"static"\nchapters = ["01_static_bias"]\n')
     out = tmp_path / "reports"
     assert run_chapter(manifest, out, "real", "01_static_bias")
     metrics = json.loads((out / "real" / "metrics" / "01_static_bias.json").read_text())

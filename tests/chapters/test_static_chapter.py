@@ -18,14 +18,16 @@ def _channels(spec: dict, n: int = 2000, seed: int = 0) -> pd.DataFrame:
     for key, (mean, std) in spec.items():
         columns.append(key)
         values.append(mean + std * rng.standard_normal(n))
-    frame = pd.DataFrame(np.column_stack(values), columns=pd.MultiIndex.from_tuples(columns, names=["device", "sensor", "axis"]))
+    frame = pd.DataFrame(np.column_stack(values), columns=pd.MultiIndex.from_tuples(columns, names=["device", "sensor",
+                                                                                                    "axis"]))
     return frame
 
 
 def test_sentences_for_a_one_axis_gyro_an_accelerometer_only_device_and_a_downward_z():
     channels = _channels({
         ("fog", "gyro", "z"): (0.002, 0.0004),
-        ("acc", "accel", "x"): (0.01, 0.002), ("acc", "accel", "y"): (-0.02, 0.002), ("acc", "accel", "z"): (-9.81, 0.003),
+        ("acc", "accel", "x"): (0.01, 0.002), ("acc", "accel", "y"): (-0.02, 0.002), ("acc", "accel",
+                                                                                      "z"): (-9.81, 0.003),
         ("tilt", "accel", "x"): (0.3, 0.001),
     })
     table = bias_std_table(channels)
@@ -76,10 +78,12 @@ def test_motion_at_the_start_does_not_set_the_y_limits(max_points):
     tc, lo, hi = envelope(t, x, max_points=max_points)
     limits = static_limits(lo, hi)
     still = x[~moving]
-    assert limits is not None and limits.low < still.min() and limits.high > still.max()  # the whole static part shows ...
+    # the whole static part shows ...
+    assert limits is not None and limits.low < still.min() and limits.high > still.max()
     assert limits.high - limits.low < 3 * (still.max() - still.min())  # ... filling the panel
     assert limits.full_low < -50 and limits.full_high > 50
-    assert limits.clipped.any() and np.all((tc[limits.clipped] > 0.9) & (tc[limits.clipped] < 6.1))  # only the motion clipped
+    # only the motion clipped
+    assert limits.clipped.any() and np.all((tc[limits.clipped] > 0.9) & (tc[limits.clipped] < 6.1))
 
 
 def test_a_still_record_keeps_its_whole_range():

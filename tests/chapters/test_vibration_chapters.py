@@ -3,7 +3,8 @@
 Three kinds of test:
 * the SYNTHETIC replica: detected run edges against the generator's truth;
 * ``imuchar_helpers.chapters.vibration`` on small inputs with known answers, and its error paths;
-* the notebook executed as each chapter on a short fixture run, its metrics checked against values computed directly from the CSV.
+* the notebook executed as each chapter on a short fixture run, its metrics checked against values computed directly
+  from the CSV.
 """
 
 from __future__ import annotations
@@ -18,23 +19,24 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT
-from test_device_neutral import thesis_phrases, visible_text
+from imuchar_helpers.analysis.segmentation import Segment
+from imuchar_helpers.analysis.vibration import cumulative_angle
 from imuchar_helpers.chapters import vibration as vr
 from imuchar_helpers.chapters import vibration_views as vv
 from imuchar_helpers.chapters.vibration import segments as vsegments
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
-from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
+from imuchar_helpers.io.reading import RunData, read_run
 from imuchar_helpers.plotting.vibration import plot_raw_rates, plot_row_ranges, plot_running_std_grid
 from imuchar_helpers.plotting.vibration_spectra import plot_psd_by_test, plot_sensitivity
-from imuchar_helpers.io.reading import RunData, read_run
-from imuchar_helpers.analysis.segmentation import Segment
 from imuchar_helpers.thesis import replica
 from imuchar_helpers.thesis import vibration as thesis
 from imuchar_helpers.thesis.published import published, vibration_table
-from imuchar_helpers.analysis.vibration import cumulative_angle
+from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
+
+from conftest import ROOT
+from test_device_neutral import thesis_phrases, visible_text
 
 G = STANDARD_GRAVITY_M_S2
 
@@ -182,7 +184,8 @@ def test_levels_are_matched_by_name_first_then_by_position():
     run = make_run(levels=("a", "b"), levels_grms=(0.5, 0.25))
     assert vsegments._levels_by_label(run, segments) == {"b": 0.25, "a": 0.5}
     unnamed = [Segment(0, 1, "run 1", "excitation"), Segment(2, 3, "run 2", "excitation")]
-    assert vsegments._levels_by_label(make_run(levels=(), levels_grms=(0.1, 0.2)), unnamed) == {"run 1": 0.1, "run 2": 0.2}
+    assert vsegments._levels_by_label(make_run(levels=(), levels_grms=(0.1, 0.2)), unnamed) == {"run 1": 0.1,
+                                                                                                "run 2": 0.2}
 
 
 def test_segment_record_error_paths():
@@ -391,7 +394,8 @@ def test_sensitivity_recovers_the_built_in_bias_slope(fixture_analysis):
                           "verdict"}
     assert entry["bias_slope_deg_s_per_grms"] == sens["alpha"]["x"].bias.slope
     table = vv.sensitivity_table(sens)
-    assert table.loc[("alpha", "x"), "bias slope (deg/h per g_rms)"] == pytest.approx(3600 * entry["bias_slope_deg_s_per_grms"])
+    assert table.loc[("alpha", "x"),
+                     "bias slope (deg/h per g_rms)"] == pytest.approx(3600 * entry["bias_slope_deg_s_per_grms"])
     points = vr.sensitivity_points(stats)
     base = points[(points["device"] == "alpha") & (points["axis"] == "x") & (points["test"] == "quiescent")]
     assert float(base["d_mean"].iloc[0]) == 0.0 and float(base["level_grms"].iloc[0]) == 0.0
@@ -591,7 +595,8 @@ def test_the_kind_decides_the_chapter_its_title_and_its_band(tmp_path):
 
 def test_the_vibration_chapter_of_a_static_run_is_one_clear_line(tmp_path):
     (tmp_path / "runs.toml").write_text('[[runs]]\nid = "s"\ncsv = "run.csv"\nlayout = "layout.toml"\nkind = "static"\n')
-    with pytest.raises(ImucharError, match="run 's' is a static run; the vibration chapter analyses a sine or random run"):
+    with pytest.raises(ImucharError, match="run 's' is a static run; the vibration chapter analyses a sine or random "
+                                           "run"):
         vr.vibration_chapter(tmp_path / "runs.toml", "s")
 
 
@@ -716,8 +721,8 @@ def run_chapter_ok(manifest, out, chapter) -> bool:
 def _subset(data: RunData, keep) -> RunData:
     """``data`` with only the (device, sensor, axis) channels in ``keep``, as a layout mapping fewer axes gives it."""
     columns = [c for c in data.channels.columns if c in keep]
-    return RunData(source=data.source, time_s=data.time_s, channels=data.channels[columns], sample_rate_hz=data.sample_rate_hz,
-                   rate_source=data.rate_source)
+    return RunData(source=data.source, time_s=data.time_s, channels=data.channels[columns],
+                   sample_rate_hz=data.sample_rate_hz, rate_source=data.rate_source)
 
 
 def test_any_number_of_axes_and_sensors_per_device(fixture_analysis, tmp_path):
@@ -775,16 +780,18 @@ def test_a_gyro_without_the_vibrated_axis_and_a_run_without_gyros(fixture_analys
     stats = vr.statistics_by_test(vr.split_tests(accel_only, segmentation), accel_only.sample_rate_hz)
     assert set(stats["sensor"]) == {"accel"} and vr.sensitivity(stats) == {} and vr.gyro_axis(stats, "x") is None
     assert "no gyro" in vv.left_out_sentence(accel_only, "x")
-    text = vv.summary_sentences(segmentation, stats, {}, vv.excitation_seen_table(stats, "x"), fs=20.0, band_hz=(2.0, 2000.0))
+    text = vv.summary_sentences(segmentation, stats, {}, vv.excitation_seen_table(stats, "x"), fs=20.0,
+                                band_hz=(2.0, 2000.0))
     assert "left out: the run has no gyro" in text and "Noise under vibration" not in text
     no_x = _subset(data, {("alpha", "gyro", "x"), ("alpha", "accel", "y")})
-    with pytest.raises(ImucharError, match=r"no device .* has an accelerometer on the vibrated axis x \(accelerometers: alpha accel \(y\)\)"):
+    with pytest.raises(ImucharError, match=r"no device .* has an accelerometer on the vibrated axis x "
+                                           r"\(accelerometers: alpha accel \(y\)\)"):
         vr.segment_record(no_x, make_run())
 
 
 @pytest.mark.notebook
 def test_the_sine_chapter_through_a_layout_with_fewer_axes(tmp_path):
-    """alpha maps gyro x and accelerometer x; beta maps gyro x and z and no accelerometer."""
+    """Alpha maps gyro x and accelerometer x; beta maps gyro x and z and no accelerometer."""
     time_s, signals = fixture_signals(devices=("alpha", "beta"))
     columns = {"t_ms": time_s * 1e3, "a_gx": signals["alpha"]["gyro"][:, 0], "a_ax": signals["alpha"]["accel"][:, 0],
                "b_gx": signals["beta"]["gyro"][:, 0], "b_gz": signals["beta"]["gyro"][:, 2]}

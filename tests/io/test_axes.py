@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import write_simple_csv
 from imuchar_helpers.analysis.quality import check_not_constant, unit_warnings
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
+
+from conftest import write_simple_csv
 
 
 def _layout(tmp_path, devices: str, name: str = "l.toml"):

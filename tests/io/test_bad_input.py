@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from imuchar_helpers.analysis.quality import despike, detect_spikes, saturation_warnings, spike_table, unit_warnings
+
 from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.analysis.quality import detect_spikes, despike, saturation_warnings, spike_table, unit_warnings
 
 
 def _lines(path):
@@ -38,19 +39,37 @@ CASES = {
     "missing-file": (lambda p: p.unlink(), None, r"missing-file\.csv: file not found; check the run's csv path"),
     "empty-file": (lambda p: p.write_text(""), None, r"the file is empty"),
     "header-only": (lambda p: _mutate(p, lambda l: l[:1]), None, r"has a header but no data rows"),
-    "wrong-delimiter": (lambda p: _mutate(p, lambda l: [x.replace(",", "\t") for x in l]), None, r"only one column was found: check the layout's delimiter"),
-    "missing-column": (lambda p: _mutate(p, lambda l: [",".join(x.split(",")[:-1]) for x in l]), None, r"column 'az' \(imu accel z\) is not in the header"),
-    "non-numeric": (lambda p: _mutate(p, lambda l: l[:50] + [_cell(l[50], 2, "1.2.3")] + l[51:]), None, r"line 51, column 2 \(imu gyro x\): '1\.2\.3' is not a number"),
-    "nan-run": (lambda p: _mutate(p, lambda l: l[:60] + [_cell(x, 3, "nan") for x in l[60:70]] + l[70:]), None, r"line 61, column 3 \(imu gyro y\): 10 NaN value\(s\) starting here"),
-    "inf": (lambda p: _mutate(p, lambda l: l[:30] + [_cell(l[30], 7, "inf")] + l[31:]), None, r"line 31, column 7 \(imu accel z\): 1 infinite value"),
-    "backwards-time": (lambda p: _mutate(p, lambda l: l[:100] + [_cell(l[100], 1, "10.0")] + l[101:]), None, r"line 101, column 1 \(time\): time goes backwards"),
-    "constant-channel": (lambda p: _mutate(p, lambda l: l[:1] + [_cell(x, 4, "0.25") for x in l[1:]]), None, r"imu gyro z is constant \(14\.3239 deg/s\) over all 2000 samples; check the layout's column map"),
-    "too-short": (lambda p: _mutate(p, lambda l: l[:6]), None, r"lasts 0\.2 s \(5 samples\) but 01_static_bias needs at least 1 s and 10 samples"),
-    "misspelt-layout-key": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "ms"', 'unti = "ms"'), r"unknown key 'unti' in \[time\]; did you mean 'unit'\?"),
-    "bad-unit": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "rad/s"', 'unit = "rpm"'), r"unit 'rpm' in \[devices\.imu\.gyro\] is not a gyro unit"),
+    "wrong-delimiter": (lambda p: _mutate(p, lambda l: [x.replace(",", "\t") for x in l]), None, r"only one column was "
+                                                                                                 r"found: check the "
+                                                                                                 r"layout's delimiter"),
+    "missing-column": (lambda p: _mutate(p, lambda l: [",".join(x.split(",")[:-1]) for x in l]), None,
+                       r"column 'az' \(imu accel z\) is not in the header"),
+    "non-numeric": (lambda p: _mutate(p, lambda l: l[:50] + [_cell(l[50], 2, "1.2.3")] + l[51:]), None,
+                    r"line 51, column 2 \(imu gyro x\): '1\.2\.3' is not a number"),
+    "nan-run": (lambda p: _mutate(p, lambda l: l[:60] + [_cell(x, 3, "nan") for x in l[60:70]] + l[70:]), None,
+                r"line 61, column 3 \(imu gyro y\): 10 NaN value\(s\) starting here"),
+    "inf": (lambda p: _mutate(p, lambda l: l[:30] + [_cell(l[30], 7, "inf")] + l[31:]), None, r"line 31, column 7 "
+                                                                                              r"\(imu accel z\): 1 "
+                                                                                              r"infinite value"),
+    "backwards-time": (lambda p: _mutate(p, lambda l: l[:100] + [_cell(l[100], 1, "10.0")] + l[101:]), None,
+                       r"line 101, column 1 \(time\): time goes backwards"),
+    "constant-channel": (lambda p: _mutate(p, lambda l: l[:1] + [_cell(x, 4, "0.25") for x in l[1:]]), None,
+                         r"imu gyro z is constant \(14\.3239 deg/s\) over all 2000 samples; check the layout's column "
+                         r"map"),
+    "too-short": (lambda p: _mutate(p, lambda l: l[:6]), None, r"lasts 0\.2 s \(5 samples\) but 01_static_bias needs "
+                                                               r"at least 1 s and 10 samples"),
+    "misspelt-layout-key": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "ms"', 'unti = "ms"'), r"unknown key 'unti' "
+                                                                                                 r"in \[time\]; did "
+                                                                                                 r"you mean 'unit'\?"),
+    "bad-unit": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "rad/s"', 'unit = "rpm"'), r"unit 'rpm' in "
+                                                                                          r"\[devices\.imu\.gyro\] is "
+                                                                                          r"not a gyro unit"),
     "not-gzip": (lambda p: p.rename(p.with_suffix(".csv.gz")) or p.with_suffix(".csv.gz").write_bytes(b"not really gzip"), None, r"is named \.gz but is not gzip data"),
-    "not-utf8": (lambda p: p.write_bytes(b"\xff\xfe\x00\x01binary\x00junk\n" * 20), None, r"is UTF-16 text; save it as UTF-8"),
-    "short-row-inside": (lambda p: _mutate(p, lambda l: l[:40] + ["1,2"] + l[40:]), None, r"line 41: 2 columns where the file has 7; repair or delete the line"),
+    "not-utf8": (lambda p: p.write_bytes(b"\xff\xfe\x00\x01binary\x00junk\n" * 20), None, r"is UTF-16 text; save it as "
+                                                                                          r"UTF-8"),
+    "short-row-inside": (lambda p: _mutate(p, lambda l: l[:40] + ["1,2"] + l[40:]), None, r"line 41: 2 columns where "
+                                                                                          r"the file has 7; repair or "
+                                                                                          r"delete the line"),
 }
 
 
@@ -67,18 +86,21 @@ def test_bad_input_corpus_through_make(tmp_path):
             csv = csv.with_suffix(".csv.gz")
         layout = tmp_path / f"{name}.toml"
         layout.write_text(textwrap.dedent(layout_text or SIMPLE_LAYOUT))
-        entries.append(f'[[runs]]\nid = "{name}"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\nkind = "static"\nchapters = ["01_static_bias"]\n')
+        entries.append(f'[[runs]]\nid = "{name}"\ncsv = "{csv.name}"\nlayout = "{layout.name}"\nkind = '
+                       '"static"\nchapters = ["01_static_bias"]\n')
         if csv.exists():
             fingerprints[csv] = hashlib.sha256(csv.read_bytes()).hexdigest()
     good = tmp_path / "good.csv"
     write_simple_csv(good, n=400)
     (tmp_path / "good.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))
-    entries.append('[[runs]]\nid = "good"\ncsv = "good.csv"\nlayout = "good.toml"\nkind = "static"\nchapters = ["01_static_bias"]\n')
+    entries.append('[[runs]]\nid = "good"\ncsv = "good.csv"\nlayout = "good.toml"\nkind = "static"\nchapters = '
+                   '["01_static_bias"]\n')
     manifest = tmp_path / "runs.toml"
     manifest.write_text("\n".join(entries))
 
     out = tmp_path / "reports"
-    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "-j2", "report", f"RUNS={manifest}", f"OUT={out}"],
+    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "-j2", "report", f"RUNS={manifest}",
+                             f"OUT={out}"],
                             capture_output=True, text=True)
     assert result.returncode != 0, result.stdout + result.stderr
     assert "Traceback" not in result.stdout + result.stderr
@@ -98,8 +120,10 @@ def test_bad_input_corpus_through_make(tmp_path):
 @pytest.mark.parametrize(
     "manifest, pattern",
     [
-        ('[[runs]]\nid = "a"\ncsv = "a.csv"\nlayout = "l.toml"\nkind = "static"\n' * 2, r"run id 'a' is used by runs 1 and 2"),
-        ('[[runs]]\nid = "a"\ncsv = "a.csv"\nlayuot = "l.toml"\nkind = "static"\n', r"unknown key 'layuot' .*did you mean 'layout'\?"),
+        ('[[runs]]\nid = "a"\ncsv = "a.csv"\nlayout = "l.toml"\nkind = "static"\n' * 2, r"run id 'a' is used by runs 1 "
+                                                                                        r"and 2"),
+        ('[[runs]]\nid = "a"\ncsv = "a.csv"\nlayuot = "l.toml"\nkind = "static"\n', r"unknown key 'layuot' .*did you "
+                                                                                    r"mean 'layout'\?"),
     ],
     ids=["duplicate-id", "misspelt-manifest-key"],
 )
@@ -107,7 +131,8 @@ def test_bad_input_corpus_through_make(tmp_path):
 def test_manifest_errors_stop_make_with_one_line(tmp_path, manifest, pattern):
     path = tmp_path / "runs.toml"
     path.write_text(manifest)
-    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={path}", f"OUT={tmp_path / 'out'}"],
+    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={path}",
+                             f"OUT={tmp_path / 'out'}"],
                             capture_output=True, text=True)
     assert result.returncode != 0
     errors = [line for line in result.stderr.splitlines() if line.startswith("error: ")]
@@ -117,7 +142,8 @@ def test_manifest_errors_stop_make_with_one_line(tmp_path, manifest, pattern):
 
 def _channels(**columns):
     frame = pd.DataFrame(columns)
-    frame.columns = pd.MultiIndex.from_tuples([tuple(k.split("_")) for k in columns], names=["device", "sensor", "axis"])
+    frame.columns = pd.MultiIndex.from_tuples([tuple(k.split("_")) for k in columns], names=["device", "sensor",
+                                                                                             "axis"])
     return frame
 
 
@@ -128,12 +154,15 @@ def test_unit_that_looks_wrong_is_a_warning_with_evidence():
                      d_accel_z=1.0 + 0.001 * rng.standard_normal(n))
     (message,) = unit_warnings(in_g, 20.0, source="f.csv", static=True, declared={("d", "accel"): "m/s^2"})
     assert "|g| = 1 m/s^2 at rest with unit 'm/s^2'" in message and 'set unit = "g"' in message
-    # A MEMS gyro's noise (0.01 deg/s at 20 Hz, ARW 0.13 deg/√h) written in rad/s but declared deg/s reads 57× too quiet.
-    rad_as_deg = _channels(d_gyro_x=np.radians(0.01) * rng.standard_normal(n), d_gyro_y=np.radians(0.01) * rng.standard_normal(n),
+    # A MEMS gyro's noise (0.01 deg/s at 20 Hz, ARW 0.13 deg/√h) written in rad/s but declared deg/s reads 57× too
+    # quiet.
+    rad_as_deg = _channels(d_gyro_x=np.radians(0.01) * rng.standard_normal(n),
+                           d_gyro_y=np.radians(0.01) * rng.standard_normal(n),
                            d_gyro_z=np.radians(0.01) * rng.standard_normal(n))
     (message,) = unit_warnings(rad_as_deg, 20.0, source="f.csv", static=True, declared={("d", "gyro"): "deg/s"})
     assert "if the file is in rad/s" in message
-    honest = _channels(d_gyro_x=0.01 * rng.standard_normal(n), d_gyro_y=0.01 * rng.standard_normal(n), d_gyro_z=0.01 * rng.standard_normal(n))
+    honest = _channels(d_gyro_x=0.01 * rng.standard_normal(n), d_gyro_y=0.01 * rng.standard_normal(n),
+                       d_gyro_z=0.01 * rng.standard_normal(n))
     assert unit_warnings(honest, 20.0, source="f.csv", static=True, declared={}) == []
     assert unit_warnings(in_g, 20.0, source="f.csv", static=False, declared={}) == []  # vibration runs are not judged
 

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SIMPLE_LAYOUT
 
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io import cache
@@ -18,6 +17,8 @@ from imuchar_helpers.io.cache import cached_run, conversion, default_root
 from imuchar_helpers.io.cache import chunked as streamed
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
+
+from conftest import SIMPLE_LAYOUT
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYOUT = textwrap.dedent(SIMPLE_LAYOUT)
@@ -150,7 +151,8 @@ def test_the_real_phone_record_reads_the_same_through_the_cache(tmp_path):
 
 
 @pytest.mark.parametrize("final_newline", [True, False])
-def test_chunked_conversion_drops_a_truncated_last_line_as_the_reader_does(tmp_path, layout, monkeypatch, final_newline):
+def test_chunked_conversion_drops_a_truncated_last_line_as_the_reader_does(tmp_path, layout, monkeypatch,
+                                                                           final_newline):
     monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 100)
     monkeypatch.setattr(streamed, "CHUNK_BYTES", 20_000)
     for gz in (False, True):

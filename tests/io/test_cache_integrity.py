@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SIMPLE_LAYOUT
 
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io import cache, cache_store
@@ -21,6 +20,8 @@ from imuchar_helpers.io.cache.arrays import npy_header
 from imuchar_helpers.io.cache_store import CacheCorrupt, Limits
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
+
+from conftest import SIMPLE_LAYOUT
 
 
 @pytest.fixture

@@ -24,7 +24,8 @@ def test_options_are_read_validated_and_passed_to_their_chapters_only(tmp_path):
     (run,) = load_manifest(path)
     assert run.options == {"allan": {"taus": "octave", "robust": True, "sampling": "resample"},
                            "model": {"seed": 7, "devices": "imu,ref", "duration_s": 3600.0}}
-    assert chapter_parameters(run.options, "02_allan_variance") == {"taus": "octave", "robust": True, "sampling": "resample"}
+    assert chapter_parameters(run.options, "02_allan_variance") == {"taus": "octave", "robust": True,
+                                                                    "sampling": "resample"}
     assert chapter_parameters(run.options, "05_gyro_model") == {"seed": 7, "devices": "imu,ref", "duration_s": 3600.0}
     assert chapter_parameters(run.options, "01_static_bias") == {}
 
@@ -44,21 +45,26 @@ def test_a_tau_list_and_no_options_at_all(tmp_path):
 @pytest.mark.parametrize(
     "run, tables, pattern",
     [
-        (STATIC, "[runs.allan]\ntau = 'octave'\n", r"unknown key 'tau' in \[runs\.allan\] of run 'a'; did you mean 'taus'\?"),
+        (STATIC, "[runs.allan]\ntau = 'octave'\n", r"unknown key 'tau' in \[runs\.allan\] of run 'a'; did you mean "
+                                                   r"'taus'\?"),
         (STATIC, "[runs.allen]\ntaus = 'octave'\n", r"unknown key 'allen' in run 1 .*; did you mean 'allan'\?"),
-        (STATIC, "[runs.allan]\ntaus = 'weekly'\n", r"\[runs\.allan\] taus = 'weekly' in run 'a'; it takes \"octave\", \"decade\", \"dense\""),
+        (STATIC, "[runs.allan]\ntaus = 'weekly'\n", r"\[runs\.allan\] taus = 'weekly' in run 'a'; it takes \"octave\", "
+                                                    r"\"decade\", \"dense\""),
         (STATIC, "[runs.allan]\ntaus = [1, 0.5]\n", r"taus = \[1, 0\.5\] .* an increasing list"),
         (STATIC, "[runs.allan]\nrobust = 'yes'\n", r"robust = 'yes' in run 'a'; it takes true or false"),
         (STATIC, "[runs.allan]\nsampling = 'spline'\n", r"sampling = 'spline' .* \"index\" or \"resample\""),
-        (STATIC, "[runs.allan]\nfilter_rate_hz = -200\n", r"filter_rate_hz = -200 in run 'a'; it takes a rate in Hz ≥ 0"),
+        (STATIC, "[runs.allan]\nfilter_rate_hz = -200\n",
+         r"filter_rate_hz = -200 in run 'a'; it takes a rate in Hz ≥ 0"),
         (STATIC, "[runs.allan]\nfilter_rate_hz = '200 Hz'\n", r"filter_rate_hz = '200 Hz' .* a rate in Hz"),
         (STATIC, "[runs.model]\nestimater = 'fit'\n", r"did you mean 'estimator'\?"),
         (STATIC, "[runs.model]\nseed = -1\n", r"seed = -1 .* an integer ≥ 0"),
         (STATIC, "[runs.model]\nseed = 1.5\n", r"seed = 1\.5"),
-        (STATIC, "[runs.vibration]\nguard_s = 5\n", r"has a \[runs\.vibration\] table, but its kind builds 01_static_bias, .* not 03_sine_sweep or 04_random_vibration"),
+        (STATIC, "[runs.vibration]\nguard_s = 5\n", r"has a \[runs\.vibration\] table, but its kind builds "
+                                                    r"01_static_bias, .* not 03_sine_sweep or 04_random_vibration"),
         (SINE, "[runs.vibration]\nguard = 5\n", r"did you mean 'guard_s'\?"),
         (SINE, "[runs.vibration]\nrunning_std_window = 1\n", r"running_std_window = 1 .* an integer ≥ 2"),
-        (SINE, "[runs.vibration]\nexcitation_low_hz = 200.0\nexcitation_high_hz = 20.0\n", r"excitation_low_hz 200 ≥ excitation_high_hz 20"),
+        (SINE, "[runs.vibration]\nexcitation_low_hz = 200.0\nexcitation_high_hz = 20.0\n", r"excitation_low_hz 200 ≥ "
+                                                                                           r"excitation_high_hz 20"),
         (SINE, "[runs.vibration]\nmin_run_s = 0\n", r"min_run_s = 0 .* a positive number"),
         (SINE, "[runs.model]\nseed = 1\n", r"kind builds 03_sine_sweep, not 05_gyro_model"),
         (SINE, "vibration = 3\n", r"'vibration' in run 'v' must be a table"),

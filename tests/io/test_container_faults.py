@@ -1,6 +1,7 @@
 """Faults of the containers rather than the samples: a ULog that pyulog flags as corrupt or that is cut short, an LVM
 file cut mid-line, a Parquet data page overwritten, several publishers on one ROS topic; FIFOs and devices that would
-block for ever; error lines that could quote a file that is not a recording; and DASK_WORKERS=0."""
+block for ever; error lines that could quote a file that is not a recording; and DASK_WORKERS=0.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import re
 import struct
 import threading
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,7 +55,8 @@ def test_a_ulog_flagged_corrupt_by_pyulog_is_a_warning(tmp_path):
 
     assert ULog(str(path)).file_corruption  # what the reader must not ignore
     run, messages = read(path, layout)
-    assert any(re.search(r"run\.ulg: the log is corrupt \(pyulog found damaged messages and skipped them\).*copy the log again", m)
+    assert any(re.search(r"run\.ulg: the log is corrupt \(pyulog found damaged messages and skipped them\).*copy the "
+                         r"log again", m)
                for m in messages), messages
     assert len(run) >= 1199
 
@@ -85,7 +86,8 @@ def test_an_lvm_cut_mid_line_drops_that_line_with_a_warning(tmp_path):
     text = path.read_text()
     path.write_text(text[: text.rstrip("\n").rfind("\t") + 3])  # the last number cut to two characters, no line end
     run, messages = read(path, layout)
-    assert any(re.search(r"rig\.lvm line \d+: the file ends mid-line \(no line end: cut off.*that last line is dropped", m)
+    assert any(re.search(r"rig\.lvm line \d+: the file ends mid-line \(no line end: cut off.*that last line is dropped",
+                         m)
                for m in messages), messages
     assert len(run) == 1199
 
@@ -103,8 +105,9 @@ def test_a_parquet_data_page_overwritten_with_absurd_values_fails_the_value_limi
     assert at > 0
     raw[at:at + 64] = np.linspace(700.0, 2360.0, 8).tobytes()  # 64 bytes of one page overwritten
     path.write_bytes(bytes(raw))
-    with pytest.raises(ImucharError, match=r"run\.parquet sample 501: column 'gx' \(imu gyro x\): 4\.01e\+04 deg/s is beyond any gyro "
-                                           r"\(limit 30000 deg/s\); .*the recording is corrupt there: copy it again"):
+    with pytest.raises(ImucharError, match=r"run\.parquet sample 501: column 'gx' \(imu gyro x\): 4\.01e\+04 deg/s is "
+                                           r"beyond any gyro \(limit 30000 deg/s\); .*the recording is corrupt there: "
+                                           r"copy it again"):
         read(path, layout)
     assert pa is not None
 
@@ -119,7 +122,8 @@ def test_a_parquet_page_with_a_checksum_that_no_longer_matches_is_an_error(tmp_p
     at = raw.find(table.column("gx").to_numpy()[500:508].tobytes())
     raw[at + 3] ^= 0x40  # one flipped bit
     path.write_bytes(bytes(raw))
-    with pytest.raises(ImucharError, match=r"run\.parquet: cannot be read as Parquet \(.*\); the file is damaged: copy it again"):
+    with pytest.raises(ImucharError, match=r"run\.parquet: cannot be read as Parquet \(.*\); the file is damaged: copy "
+                                           r"it again"):
         read(path, layout)
 
 
@@ -143,9 +147,12 @@ def _two_publishers(tmp_path, *, how: str):
             message = _imu(store, stamp, (0.01, 0.02, 0.03), (0.0, 0.0, 9.81), ros1=ros1)
             if how == "frame_id":
                 message.header.frame_id = f"imu_{sensor}"
-            # "interleaved": the first sensor's messages arrive 6 ms after their stamp, the second's 2 ms, so stamps go back
-            # as received; "in-order": both arrive 2 ms after their stamp, so the merged stamps only alternate their steps
-            records.append((stamp + (6_000_000 if sensor == 0 and how == "interleaved" else 2_000_000), sensor, message))
+            # "interleaved": the first sensor's messages arrive 6 ms after their stamp, the second's 2 ms, so stamps go
+            # back
+            # as received; "in-order": both arrive 2 ms after their stamp, so the merged stamps only alternate their
+            # steps
+            records.append((stamp + (6_000_000 if sensor == 0 and how == "interleaved" else 2_000_000), sensor,
+                            message))
     records.sort(key=lambda r: r[0])
     if ros1:
         from rosbags.rosbag1 import Writer
@@ -153,7 +160,8 @@ def _two_publishers(tmp_path, *, how: str):
         path = tmp_path / "two.bag"
         with Writer(path) as writer:
             if how == "node":
-                connections = [writer.add_connection("/imu/data", "sensor_msgs/msg/Imu", typestore=store, callerid=f"/driver_{i}")
+                connections = [writer.add_connection("/imu/data", "sensor_msgs/msg/Imu", typestore=store,
+                                                     callerid=f"/driver_{i}")
                                for i in (0, 1)]
             else:
                 connections = [writer.add_connection("/imu/data", "sensor_msgs/msg/Imu", typestore=store)] * 2
@@ -171,12 +179,15 @@ def _two_publishers(tmp_path, *, how: str):
 
 
 @pytest.mark.parametrize("how, pattern", [
-    ("frame_id", r"topic /imu/data carries 2 sensors \(header\.frame_id 'imu_\d' \(500\), 'imu_\d' \(500\)\); several publishers on "
-                 r"one topic cannot be one run: record each sensor on its own topic, or split the bag by frame_id"),
-    ("node", r"topic /imu/data has 2 publishers \('/driver_0' \(500 messages\), '/driver_1' \(500 messages\)\); several publishers"),
-    ("interleaved", r"the header stamps on /imu/data go back in \d+ of 1000 messages as received: two stamp sequences interleave"),
-    ("in-order", r"the header stamps on /imu/data are two interleaved sequences \(steps alternate between 1\.3 ms and 2\.7 ms while "
-                 r"every second stamp is 4 ms on\): several publishers on one topic cannot be one run"),
+    ("frame_id", r"topic /imu/data carries 2 sensors \(header\.frame_id 'imu_\d' \(500\), 'imu_\d' \(500\)\); several "
+                 r"publishers on one topic cannot be one run: record each sensor on its own topic, or split the bag by "
+                 r"frame_id"),
+    ("node", r"topic /imu/data has 2 publishers \('/driver_0' \(500 messages\), '/driver_1' \(500 messages\)\); "
+             r"several publishers"),
+    ("interleaved", r"the header stamps on /imu/data go back in \d+ of 1000 messages as received: two stamp sequences "
+                    r"interleave"),
+    ("in-order", r"the header stamps on /imu/data are two interleaved sequences \(steps alternate between 1\.3 ms and "
+                 r"2\.7 ms while every second stamp is 4 ms on\): several publishers on one topic cannot be one run"),
 ])
 def test_several_publishers_on_one_topic_are_refused_with_one_line(tmp_path, how, pattern):
     path, layout = _two_publishers(tmp_path, how=how)
@@ -205,13 +216,15 @@ def _within(seconds: float, call):
     return outcome.get("error")
 
 
-@pytest.mark.parametrize("reader", ["csv", "parquet", "lvm", "ros1", "ulog", "ros2-folder", "ros2-file", "new-layout", "new-layout-ros2"])
+@pytest.mark.parametrize("reader", ["csv", "parquet", "lvm", "ros1", "ulog", "ros2-folder", "ros2-file", "new-layout",
+                                    "new-layout-ros2"])
 def test_a_fifo_is_refused_at_once_with_one_line(tmp_path, reader):
     if reader.startswith("ros"):
         pytest.importorskip("rosbags")
     if reader.startswith("new-layout-ros"):
         pytest.importorskip("rosbags")
-    kind = {"ros2-folder": "ros2", "ros2-file": "ros2", "new-layout": "csv", "new-layout-ros2": "ros2"}.get(reader, reader)
+    kind = {"ros2-folder": "ros2", "ros2-file": "ros2", "new-layout": "csv",
+            "new-layout-ros2": "ros2"}.get(reader, reader)
     path, layout = write(kind, GOOD, tmp_path)
     if kind == "ros2":
         (storage,) = list(path.glob("*.mcap"))
@@ -230,7 +243,8 @@ def test_a_fifo_is_refused_at_once_with_one_line(tmp_path, reader):
     else:
         error = _within(10, lambda: read_recording(target, load_layout(layout)))
     assert isinstance(error, ImucharError), error
-    assert re.search(rf"{re.escape(str(fifo))}: is a FIFO \(named pipe\), not .*; copy the recording into a regular file", str(error)), error
+    assert re.search(rf"{re.escape(str(fifo))}: is a FIFO \(named pipe\), not .*; copy the recording into a regular "
+                     r"file", str(error)), error
     assert "\n" not in str(error)
 
 
@@ -238,7 +252,8 @@ def test_a_device_is_refused_by_the_new_readers(tmp_path):
     path, layout = write("parquet", GOOD, tmp_path)
     text = layout.read_text()
     for fmt in ("parquet", "lvm", "ulog"):
-        layout.write_text(text.replace('format = "parquet"', f'format = "{fmt}"').replace('[time]\ncolumn = "t"\nunit = "ms"\n', "")
+        layout.write_text(text.replace('format = "parquet"', f'format = "{fmt}"').replace('[time]\ncolumn = "t"\nunit '
+                                                                                          '= "ms"\n', "")
                           if fmt == "lvm" else text.replace('format = "parquet"', f'format = "{fmt}"'))
         error = _within(10, lambda: read_recording("/dev/zero", load_layout(layout)))
         assert isinstance(error, ImucharError) and "/dev/zero: is a character device, not" in str(error), (fmt, error)
@@ -250,7 +265,8 @@ def test_zero_dask_workers_fail_at_once_with_one_line(monkeypatch, capsys, tmp_p
     monkeypatch.delenv("IMUCHAR_DASK_WORKERS", raising=False)
     for value in ("0", "-1", "two"):
         monkeypatch.setenv("DASK_WORKERS", value)
-        with pytest.raises(ImucharError, match=rf"DASK_WORKERS='{value}' is not a whole number of local worker processes from 1"):
+        with pytest.raises(ImucharError, match=rf"DASK_WORKERS='{value}' is not a whole number of local worker "
+                                               r"processes from 1"):
             distributed.settings()
     monkeypatch.setenv("DASK", "local")
     monkeypatch.setenv("DASK_WORKERS", "0")
@@ -303,7 +319,8 @@ def test_a_cell_is_quoted_bounded_and_escaped(tmp_path):
         read(path, layout)
     message = str(caught.value)
     assert "\x1b" not in message and "\\x1b[31m" in message and "x" * 81 not in message and " ..." in message, message
-    assert re.search(r"run\.csv line 6, column 2 \(imu gyro x\): '\\x1b\[31mx+' \.\.\. is not a number", message), message
+    assert re.search(r"run\.csv line 6, column 2 \(imu gyro x\): '\\x1b\[31mx+' \.\.\. is not a number",
+                     message), message
 
 
 def test_quoted():
@@ -343,5 +360,5 @@ def test_a_bag_whose_index_counts_other_messages_than_it_holds_is_a_warning(tmp_
     meta.write_text(meta.read_text().replace("message_count: 1200", "message_count: 1300"))
     run, messages = read(path, layout)
     assert len(run) == 1200
-    assert any(re.search(r"run_bag: the bag's index counts 1300 messages on /imu/data but 1200 were read \(a damaged or re-indexed "
-                         r"bag\); the messages read are used", m) for m in messages), messages
+    assert any(re.search(r"run_bag: the bag's index counts 1300 messages on /imu/data but 1200 were read \(a damaged "
+                         r"or re-indexed bag\); the messages read are used", m) for m in messages), messages

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from imuchar_helpers.io.datasheets import SCHEMA, Datasheet, load_datasheet
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io.datasheets import SCHEMA, Datasheet, load_datasheet
 
 DATASHEETS = Path(__file__).resolve().parents[2] / "data" / "datasheets"
 
@@ -187,7 +187,8 @@ def test_damping_without_frequency(tmp_path):
 
 def test_assumption_naming_an_absent_value(tmp_path):
     path = write(tmp_path, MINIMAL + '\n[assumptions]\n"gyro.rrw_deg_hr_rt_hr" = "a guess"\n')
-    with pytest.raises(ImucharError, match=r"unknown key .gyro.rrw_deg_hr_rt_hr. in \[assumptions\] \(each key names a value of this file\)"):
+    with pytest.raises(ImucharError, match=r"unknown key .gyro.rrw_deg_hr_rt_hr. in \[assumptions\] \(each key names a "
+                                           r"value of this file\)"):
         load_datasheet(path)
 
 
@@ -205,7 +206,8 @@ def test_missing_file(tmp_path):
 
 def test_schema_requires_the_brief_keys():
     assert SCHEMA["device"] == {"name": True, "model": True, "source": True}
-    assert not any(SCHEMA["gyro"].values()) and not any(SCHEMA["accel"].values())  # one-of groups, checked by the loader
+    # one-of groups, checked by the loader
+    assert not any(SCHEMA["gyro"].values()) and not any(SCHEMA["accel"].values())
 
 
 # ----------------------------------------------------------------- vendor conventions
@@ -242,7 +244,8 @@ def test_vendor_conventions_convert(tmp_path, sensor, text, white, bias):
 
 
 def test_two_conventions_for_one_quantity_are_refused(tmp_path):
-    path = write(tmp_path, HEAD + "[gyro]\narw_deg_rt_hr = 1.0\nnoise_density_deg_s_rt_hz = 0.02\nbias_instability_deg_hr = 1.0\n")
+    path = write(tmp_path, HEAD + "[gyro]\narw_deg_rt_hr = 1.0\nnoise_density_deg_s_rt_hz = "
+                                  "0.02\nbias_instability_deg_hr = 1.0\n")
     with pytest.raises(ImucharError, match="arw_deg_rt_hr and noise_density_deg_s_rt_hz, two conventions"):
         load_datasheet(path)
 

@@ -2,7 +2,8 @@
 conversion (the cache's path for files over 128 MB, forced here by lowering the limit), Parquet, LVM, a ROS 1 bag,
 a ROS 2 (MCAP) bag and a PX4 ULog. Each fault is written into each format with the project's own fixture writers,
 read through a layout of that format, and must give the same message and the same fix
-(:mod:`imuchar_helpers.io.validation`); a fault a format cannot hold (a declared time unit in a bag) is left out."""
+(:mod:`imuchar_helpers.io.validation`); a fault a format cannot hold (a declared time unit in a bag) is left out.
+"""
 
 from __future__ import annotations
 
@@ -14,14 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
-from helpers import sensors_toml
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io import cache
 from imuchar_helpers.io.cache import chunked as streamed
 from imuchar_helpers.io.cache import conversion
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.recording import read_recording
+
+from conftest import ROSBAG_IMU_LAYOUT, ULOG_COMBINED_LAYOUT
+from helpers import sensors_toml
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
@@ -116,41 +118,50 @@ class Fault:
 FAULTS = [
     Fault("good", "works", ""),
     Fault("gyro-beyond-any-sensor", "error",
-          r"\(imu gyro x\)[^;]*4\.01e\+04 deg/s,? (is )?beyond any gyro \(limit 30000 deg/s\); check the layout's unit and column "
-          r"map, and if they are right the recording is corrupt there: copy it again", record=_spike),
+          r"\(imu gyro x\)[^;]*4\.01e\+04 deg/s,? (is )?beyond any gyro \(limit 30000 deg/s\); check the layout's unit "
+          r"and column map, and if they are right the recording is corrupt there: copy it again", record=_spike),
     Fault("rate-override-50-percent-off", "error",
-          r"sample_rate_hz = 150 in \[layout\] but the .* gives 100 Hz \(1\.5× apart\); remove the override, or fix the \[time\] unit",
+          r"sample_rate_hz = 150 in \[layout\] but the .* gives 100 Hz \(1\.5× apart\); remove the override, or fix "
+          r"the \[time\] unit",
           rate=150.0),
-    Fault("rate-override-25-percent-off", "error", r"sample_rate_hz = 125 in \[layout\] but the .* gives 100 Hz \(1\.25× apart\)",
+    Fault("rate-override-25-percent-off", "error", r"sample_rate_hz = 125 in \[layout\] but the .* gives 100 Hz "
+                                                   r"\(1\.25× apart\)",
           rate=125.0),
-    Fault("rate-override-5-percent-off", "warning", r"sample_rate_hz = 105 in \[layout\] is 5\.0 % from the .*100 Hz; .*fix whichever is wrong",
+    Fault("rate-override-5-percent-off", "warning", r"sample_rate_hz = 105 in \[layout\] is 5\.0 % from the .*100 Hz; "
+                                                    r".*fix whichever is wrong",
           rate=105.0),
     Fault("ms-declared-s-median-step-exactly-10-s", "error",
-          r"median time step is 10 s, a 0\.1 Hz record, which no IMU log is .*set unit = \"ms\" in \[time\].*\(the gyro's unit is not the cause\)",
+          r"median time step is 10 s, a 0\.1 Hz record, which no IMU log is .*set unit = \"ms\" in \[time\].*\(the "
+          r"gyro's unit is not the cause\)",
           declared="s", readers=DECLARED_UNIT),
     Fault("ns-declared-us", "error",
-          r"median time step is 4 s, a 0\.25 Hz record, which no IMU log is .*set unit = \"ns\" in \[time\].*\(the gyro's unit is not the cause\)",
+          r"median time step is 4 s, a 0\.25 Hz record, which no IMU log is .*set unit = \"ns\" in \[time\].*\(the "
+          r"gyro's unit is not the cause\)",
           record=lambda: base(fs=250.0), unit="ns", declared="us", readers=DECLARED_UNIT),
     Fault("us-declared-ms", "error",
           r"median time step is 4 s, a 0\.25 Hz record, which no IMU log is .*set unit = \"us\" in \[time\]",
           record=lambda: base(fs=250.0), unit="us", declared="ms", readers=DECLARED_UNIT),
     Fault("one-hour-jump", "error",
-          r"jumps by 3600\.01 s \(3\.6e\+05 steps of 0\.01 s\): the rate over the span would be 0\.3\d* Hz against 100 Hz between samples; "
-          r"split the recording at the jump", record=_jump),
+          r"jumps by 3600\.01 s \(3\.6e\+05 steps of 0\.01 s\): the rate over the span would be 0\.3\d* Hz against 100 "
+          r"Hz between samples; split the recording at the jump", record=_jump),
     Fault("second-half-at-twice-the-rate", "error",
           r"the rate changes inside the record, from 100 Hz to 200 Hz .*split the recording where the rate changes", record=_twice_the_rate),
     Fault("pause-of-half-the-span", "error",
-          r"jumps by 120\.1 s .*: the rate over the span would be 4\.99\d* Hz against 10 Hz between samples; split the recording", record=_pause),
-    Fault("repeated-stamps", "warning", r"3 repeated timestamp\(s\); kept, and counted in the timing diagnostics", record=_repeated),
-    Fault("every-second-stamp-repeated", "error", r"600 of 1199 time steps are zero .*too coarse for the rate, or rows were written twice",
+          r"jumps by 120\.1 s .*: the rate over the span would be 4\.99\d* Hz against 10 Hz between samples; split the "
+          r"recording", record=_pause),
+    Fault("repeated-stamps", "warning", r"3 repeated timestamp\(s\); kept, and counted in the timing diagnostics",
+          record=_repeated),
+    Fault("every-second-stamp-repeated", "error", r"600 of 1199 time steps are zero .*too coarse for the rate, or rows "
+                                                  r"were written twice",
           record=_coarse),
-    Fault("two-stamps-swapped", "error", r"time goes backwards .*sort the rows by time or split the file into runs", record=_swapped,
-          other={r: ("warning", r"1 (message|sample)\(s\) out of time order .*sorted by time") for r in ("ros1", "ros2", "ulog")}),
-    Fault("one-column-mapped-twice", "error", r"is mapped twice, as imu gyro x and as imu gyro y; each column holds one quantity",
+    Fault("two-stamps-swapped", "error", r"time goes backwards .*sort the rows by time or split the file into runs",
+          record=_swapped, other={r: ("warning", r"1 (message|sample)\(s\) out of time order .*sorted by time") for r in ("ros1", "ros2", "ulog")}),
+    Fault("one-column-mapped-twice", "error", r"is mapped twice, as imu gyro x and as imu gyro y; each column holds "
+                                              r"one quantity",
           gyro_twice=True),
     Fault("one-column-mapped-twice-by-name-and-index", "error",
-          r"(column 2 \('gx'\)|column 'gx'|channel 'gx') is mapped twice, as imu gyro x and as imu gyro y; each column holds one "
-          r"quantity: fix the layout's column map", gyro_by_index=True, readers=TABLES),
+          r"(column 2 \('gx'\)|column 'gx'|channel 'gx') is mapped twice, as imu gyro x and as imu gyro y; each column "
+          r"holds one quantity: fix the layout's column map", gyro_by_index=True, readers=TABLES),
 ]
 
 CASES = [pytest.param(fault, reader, id=f"{fault.name}-{reader}") for fault in FAULTS for reader in fault.readers]
@@ -189,7 +200,8 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         fmt = "" if reader != "parquet" else 'format = "parquet"\n'
         layout.write_text("[layout]\n" + fmt + ("header = true\n" if reader != "parquet" else "") + _meta(fault)
                           + f'\n[time]\ncolumn = "t"\nunit = "{declared}"\n\n'
-                          + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro, accel_unit="m/s^2"))
+                          + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro,
+                                         accel_unit="m/s^2"))
         if fault.gyro_by_index:  # t is column 1, gx column 2
             layout.write_text(layout.read_text().replace('"gy"', "2"))
         if reader == "parquet":
@@ -212,7 +224,8 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         path.write_text(head + rows)
         gyro = ["gx", "gy", "gz"]
         layout.write_text('[layout]\nformat = "lvm"\n' + _meta(fault) + "\n"
-                          + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro, accel_unit="m/s^2"))
+                          + sensors_toml("imu", gyro_columns=_gyro(gyro) if fault.gyro_twice else gyro,
+                                         accel_unit="m/s^2"))
         if fault.gyro_by_index:  # an LVM file's channels are counted after its time column: gx is channel 1
             layout.write_text(layout.read_text().replace('"gy"', "1"))
         return path, layout
@@ -220,10 +233,12 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         from test_rosbag import write_bag
 
         stamps = np.round(record.t * 1e9).astype(np.int64)
-        receive = np.round((1000.0 + np.arange(stamps.size) * (record.t[-1] - record.t[0]) / max(stamps.size - 1, 1)) * 1e9
+        receive = np.round((1000.0 + np.arange(stamps.size) * (record.t[-1] - record.t[0]) / max(stamps.size - 1,
+                                                                                                 1)) * 1e9
                            + 2e6).astype(np.int64)
         receive = np.maximum.accumulate(np.maximum(receive, stamps + 1_000_000))  # received after stamped, in order
-        messages = [(int(r), int(s), tuple(g), tuple(a)) for r, s, g, a in zip(receive, stamps, record.gyro, record.accel)]
+        messages = [(int(r), int(s), tuple(g), tuple(a)) for r, s, g, a in zip(receive, stamps, record.gyro,
+                                                                               record.accel)]
         path = write_bag(folder / ("run.bag" if reader == "ros1" else "run_bag"), {"/imu/data": messages},
                          kind="ros1" if reader == "ros1" else "mcap")
         text = ROSBAG_IMU_LAYOUT.replace("{device}", "imu").format(extra=_meta(fault))
@@ -296,8 +311,9 @@ def test_a_ten_minute_pause_inside_a_twenty_minute_record_is_not_a_66_hz_run(tmp
     t[60_000:] += 600.0
     fault = Fault("pause", "error", "", record=lambda: _with_t(t))
     path, layout = write(reader, fault, tmp_path)
-    with pytest.raises(ImucharError, match=r"jumps by 600\.01 s \(6e\+04 steps of 0\.01 s\): the rate over the span would be "
-                                           r"66\.67 Hz against 100 Hz between samples; split the recording at the jump"):
+    with pytest.raises(ImucharError, match=r"jumps by 600\.01 s \(6e\+04 steps of 0\.01 s\): the rate over the span "
+                                           r"would be 66\.67 Hz against 100 Hz between samples; split the recording at "
+                                           r"the jump"):
         read(reader, path, layout, tmp_path, monkeypatch)
 
 
@@ -310,7 +326,8 @@ def test_an_override_beside_a_jump_is_checked_against_the_steps_not_the_span(tmp
     assert any(re.search(r"jumps by 3600\.01 s .*; the samples either side are kept", m) for m in messages), messages
     assert not any("sample_rate_hz" in m for m in messages), messages
     wrong = Fault("jump-with-wrong-override", "error", "", record=lambda: _with_t(t), rate=150.0)
-    with pytest.raises(ImucharError, match=r"sample_rate_hz = 150 in \[layout\] but the time column of run\.csv gives 100 Hz"):
+    with pytest.raises(ImucharError, match=r"sample_rate_hz = 150 in \[layout\] but the time column of run\.csv gives "
+                                           r"100 Hz"):
         read("csv", *write("csv", wrong, tmp_path), tmp_path, monkeypatch)
 
 
@@ -320,10 +337,11 @@ def test_many_short_gaps_that_move_the_rate_are_an_error_and_a_few_say_nothing(t
     for k in range(100, 3000, 100):
         t[k:] += 0.5
     lossy = Fault("short-gaps", "error", "", record=lambda: _with_t(t))
-    with pytest.raises(ImucharError, match=r"jumps by 0\.51 s \(51 steps of 0\.01 s\), 29 gaps in all .*: the rate over the span "
-                                           r"would be 67\.\d+ Hz against 100 Hz between samples"):
+    with pytest.raises(ImucharError, match=r"jumps by 0\.51 s \(51 steps of 0\.01 s\), 29 gaps in all .*: the rate "
+                                           r"over the span would be 67\.\d+ Hz against 100 Hz between samples"):
         read("csv", *write("csv", lossy, tmp_path), tmp_path, monkeypatch)
     t = base(n=3000).t.copy()
     t[1500:] += 0.5
-    run, messages = read("csv", *write("csv", Fault("one-gap", "works", "", record=lambda: _with_t(t)), tmp_path), tmp_path, monkeypatch)
+    run, messages = read("csv", *write("csv", Fault("one-gap", "works", "", record=lambda: _with_t(t)), tmp_path),
+                         tmp_path, monkeypatch)
     assert messages == [] and run.sample_rate_hz == pytest.approx(2999 / 30.49)

@@ -12,7 +12,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import write_simple_csv
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import load_layout
@@ -28,13 +27,20 @@ GYRO = '[devices.d.gyro]\ncolumns = ["a", "b", "c"]\nunit = "rad/s"\n'
     ('[layout]\nformat = "rosbag"\ninstance = 1\n' + GYRO, r"instance is for ulog layouts"),
     ('[layout]\nformat = "ulog"\ninstance = -1\n' + GYRO, r"instance must be a topic instance number"),
     ('[layout]\nformat = "rosbag"\ntopic = ""\n' + GYRO, r"topic must be a topic name"),
-    ('[layout]\nformat = "rosbag"\n[time]\ncolumn = "t"\n' + GYRO, r"\[time\] column is not used by a rosbag layout.*source = \"receive\""),
-    ('[layout]\nformat = "rosbag"\n[time]\nsource = "recieve"\n' + GYRO, r"source 'recieve' is not a bag clock; did you mean 'receive'\?"),
-    ('[layout]\nformat = "rosbag"\n[time]\nsorce = "receive"\n' + GYRO, r"unknown key 'sorce' in \[time\]; did you mean 'source'\?"),
-    ('[layout]\nsample_rate_hz = 1\n[time]\ncolumn = 1\nunit = "s"\nsource = "receive"\n' + GYRO, r"source is for rosbag layouts"),
-    ('[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n', r"are message field paths such as \"angular_velocity.x\""),
-    ('[layout]\nformat = "ulog"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n', r"such as \"gyro_rad\[0\]\""),
-    ('[layout]\nformat = "lvm"\n[time]\ncolumn = 1\nunit = "s"\n' + GYRO, r"an lvm layout takes its time from the file"),
+    ('[layout]\nformat = "rosbag"\n[time]\ncolumn = "t"\n' + GYRO, r"\[time\] column is not used by a rosbag "
+                                                                   r"layout.*source = \"receive\""),
+    ('[layout]\nformat = "rosbag"\n[time]\nsource = "recieve"\n' + GYRO, r"source 'recieve' is not a bag clock; did "
+                                                                         r"you mean 'receive'\?"),
+    ('[layout]\nformat = "rosbag"\n[time]\nsorce = "receive"\n' + GYRO, r"unknown key 'sorce' in \[time\]; did you "
+                                                                        r"mean 'source'\?"),
+    ('[layout]\nsample_rate_hz = 1\n[time]\ncolumn = 1\nunit = "s"\nsource = "receive"\n' + GYRO, r"source is for "
+                                                                                                  r"rosbag layouts"),
+    ('[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n', r"are message field paths "
+                                                                                             r"such as \"angular_velocity.x\""),
+    ('[layout]\nformat = "ulog"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n',
+     r"such as \"gyro_rad\[0\]\""),
+    ('[layout]\nformat = "lvm"\n[time]\ncolumn = 1\nunit = "s"\n' + GYRO,
+     r"an lvm layout takes its time from the file"),
     ('[layout]\nformat = "parquet"\n' + GYRO, r"neither a \[time\] column nor \[layout\] sample_rate_hz"),
 ])
 def test_format_keys_are_checked(tmp_path, text, pattern):
@@ -68,7 +74,8 @@ def test_csv_goes_through_the_csv_reader(simple_run):
 
 def _parquet_layout(tmp_path, time='[time]\ncolumn = "t_ms"\nunit = "ms"\n'):
     path = tmp_path / "pq.toml"
-    path.write_text('[layout]\nformat = "parquet"\n' + time + '[devices.imu.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit = "rad/s"\n'
+    path.write_text('[layout]\nformat = "parquet"\n' + time + '[devices.imu.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit '
+                                                              '= "rad/s"\n'
                     '[devices.imu.accel]\ncolumns = [5, 6, 7]\nunit = "g"\n')
     return load_layout(path)
 
@@ -136,8 +143,8 @@ def _lvm(tmp_path, n=200, step=0.01, header_dx=0.01):
     path = tmp_path / "rig.lvm"
     path.write_text(LVM.format(n=n, dx=header_dx) + rows)
     layout = tmp_path / "lvm.toml"
-    layout.write_text('[layout]\nformat = "lvm"\n[devices.table.gyro]\ncolumns = ["rate"]\naxes = ["z"]\nunit = "deg/s"\n'
-                      '[devices.table.accel]\ncolumns = [2]\naxes = ["z"]\nunit = "g"\n')
+    layout.write_text('[layout]\nformat = "lvm"\n[devices.table.gyro]\ncolumns = ["rate"]\naxes = ["z"]\nunit = '
+                      '"deg/s"\n[devices.table.accel]\ncolumns = [2]\naxes = ["z"]\nunit = "g"\n')
     return path, load_layout(layout)
 
 
@@ -175,7 +182,8 @@ def test_real_shaker_lvm_through_a_layout(shared_data, tmp_path):
         record = read_lvm(path)
         run = read_recording(path, load_layout(layout))
     table = bias_std_table(run.channels)
-    np.testing.assert_allclose(table.loc[("base", "accel", "x"), "std"], record.data["accelerometer_base"].std() * 9.80665, rtol=1e-9)
+    np.testing.assert_allclose(table.loc[("base", "accel", "x"), "std"],
+                               record.data["accelerometer_base"].std() * 9.80665, rtol=1e-9)
     assert run.sample_rate_hz == pytest.approx(1652.89, rel=1e-4)
 
 
@@ -183,8 +191,10 @@ def test_real_shaker_lvm_through_a_layout(shared_data, tmp_path):
 @given(data=st.binary(max_size=300))
 def test_new_readers_raise_only_the_projects_error_on_random_bytes(tmp_path_factory, data):
     folder = tmp_path_factory.mktemp("fuzz")
-    for fmt, name, columns in (("rosbag", "run.bag", '["angular_velocity.x"]'), ("rosbag", "run.mcap", '["angular_velocity.x"]'),
-                               ("ulog", "run.ulg", '["gyro_rad[0]"]'), ("parquet", "run.parquet", '["gx"]'), ("lvm", "run.lvm", '["gx"]')):
+    for fmt, name, columns in (("rosbag", "run.bag", '["angular_velocity.x"]'), ("rosbag", "run.mcap",
+                                                                                 '["angular_velocity.x"]'),
+                               ("ulog", "run.ulg", '["gyro_rad[0]"]'), ("parquet", "run.parquet",
+                                                                        '["gx"]'), ("lvm", "run.lvm", '["gx"]')):
         layout = folder / f"{fmt}.toml"
         time = '[time]\ncolumn = "t"\nunit = "s"\n' if fmt == "parquet" else ""
         layout.write_text(f'[layout]\nformat = "{fmt}"\n{time}[devices.d.gyro]\ncolumns = {columns}\nunit = "rad/s"\n')

@@ -1,18 +1,20 @@
 """`make new-layout`: the guessed layout loads, maps the columns a person would, labels every guess with its
-evidence, and never assumes a rate."""
+evidence, and never assumes a rate.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, write_simple_csv
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.layout_guess import guess, guess_layout
 from imuchar_helpers.io.layout_guess.names import parse_name
 from imuchar_helpers.io.reading import read_run
 from imuchar_helpers.io.recording import read_recording
+
+from conftest import ROOT, write_simple_csv
 
 
 def _load(tmp_path, text, name="guess.toml"):
@@ -73,7 +75,8 @@ def test_small_rad_s_values_are_not_taken_for_deg_s(tmp_path):
     csv = tmp_path / "g.csv"
     n = 3000
     values = np.radians(0.1) + np.radians(0.05) * rng.standard_normal((n, 3))  # about 1e-3 rad/s, a MEMS at 100 Hz
-    csv.write_text("t,gyro_x,gyro_y,gyro_z\n" + "".join(f"{i / 100:.2f},{a:.6g},{b:.6g},{c:.6g}\n" for i, (a, b, c) in enumerate(values)))
+    csv.write_text("t,gyro_x,gyro_y,gyro_z\n" + "".join(f"{i / 100:.2f},{a:.6g},{b:.6g},{c:.6g}\n" for i,
+                                                        (a, b, c) in enumerate(values)))
     layout = _load(tmp_path, guess_layout(csv))
     assert layout.devices["imu"]["gyro"].unit == "rad/s"
     degrees = tmp_path / "d.csv"
@@ -205,7 +208,8 @@ def test_gyro_unit_from_values_is_right_across_realistic_gyros():
     """Monte Carlo over MEMS-to-tactical noise (0.02–3 deg/√h), 10 Hz to 1 kHz, biases within ±2 deg/s: the
     unit guessed from the values is right every time, for rad/s and deg/s files alike. (Outside that range the
     two readings can both be plausible: a 10 deg/√h part in rad/s reads as a 0.17 deg/√h part in deg/s, which
-    is why the guess is labelled and the chapter warns.)"""
+    is why the guess is labelled and the chapter warns.)
+    """
     from imuchar_helpers.io.layout_guess.evidence import gyro_unit
     from imuchar_helpers.units import GYRO_UNITS_TO_DEG_S
 

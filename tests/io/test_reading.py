@@ -10,11 +10,12 @@ import re
 import numpy as np
 import pytest
 
-from conftest import write_simple_csv
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import load_layout
-from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
 from imuchar_helpers.io.reading import read_run
+from imuchar_helpers.units import STANDARD_GRAVITY_M_S2
+
+from conftest import write_simple_csv
 
 
 def test_units_are_converted_to_deg_s_and_m_s2(simple_run):
@@ -93,9 +94,12 @@ def _error(csv, layout_path) -> str:
          r"line 8, column 3 \(imu gyro y\): '1\.2\.3' is not a number"),
         (lambda lines: lines[:4] + [lines[4].replace(lines[4].split(",")[1], "nan", 1)] + lines[5:],
          r"line 5, column 2 \(imu gyro x\): 1 NaN value"),
-        (lambda lines: [lines[0].replace("gz", "g_z")] + lines[1:], r"column 'gz' .* not in the header; did you mean 'g_z'\?"),
-        (lambda lines: [l.replace(",", ";") for l in lines], r"only one column was found: check the layout's delimiter"),
-        (lambda lines: lines[:10] + [lines[12], lines[11], lines[10]] + lines[13:], r"line 12, column 1 \(time\): time goes backwards"),
+        (lambda lines: [lines[0].replace("gz", "g_z")] + lines[1:], r"column 'gz' .* not in the header; did you mean "
+                                                                    r"'g_z'\?"),
+        (lambda lines: [l.replace(",", ";") for l in lines],
+         r"only one column was found: check the layout's delimiter"),
+        (lambda lines: lines[:10] + [lines[12], lines[11], lines[10]] + lines[13:], r"line 12, column 1 \(time\): time "
+                                                                                    r"goes backwards"),
     ],
     ids=["header-only", "empty", "non-numeric", "nan", "missing-column", "wrong-delimiter", "backwards-time"],
 )
@@ -119,14 +123,16 @@ def test_index_beyond_the_last_column(tmp_path):
     csv = tmp_path / "narrow.csv"
     csv.write_text("1,2,3\n4,5,6\n")
     layout = tmp_path / "wide.toml"
-    layout.write_text('[layout]\nheader = false\nsample_rate_hz = 1.0\n[devices.d.gyro]\ncolumns = [1, 2, 36]\nunit = "deg/s"\n')
+    layout.write_text('[layout]\nheader = false\nsample_rate_hz = 1.0\n[devices.d.gyro]\ncolumns = [1, 2, 36]\nunit = '
+                      '"deg/s"\n')
     assert "column 36, but the file has 3 columns" in _error(csv, layout)
 
 
 def test_real_samsung_recording_reads_with_its_layout():
     from conftest import ROOT
 
-    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz", load_layout(ROOT / "data/layouts/samsung_s5.toml"))
+    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz",
+                   load_layout(ROOT / "data/layouts/samsung_s5.toml"))
     assert len(run) == 214_800
     assert run.sample_rate_hz == pytest.approx(10.0, rel=1e-6)
     # data/README.md: measured gyro means about -0.01334 / -0.00872 / -0.03452 rad/s.
@@ -146,7 +152,8 @@ def test_one_rate_rule_for_every_reader(tmp_path):
     (tmp_path / "stated.toml").write_text(imu_layout(sample_rate_hz=50.0))
     timed, stated = load_layout(tmp_path / "timed.toml"), load_layout(tmp_path / "stated.toml")
     assert sample_rate(timed, 401, 10.0, 30.0, source="f") == (20.0, "mean time step")
-    assert sample_rate(timed, 401, 10.0, 30.0, source="f", step_name="mean header-stamp step")[1] == "mean header-stamp step"
+    assert sample_rate(timed, 401, 10.0, 30.0, source="f",
+                       step_name="mean header-stamp step")[1] == "mean header-stamp step"
     assert sample_rate(stated, 401, 10.0, 30.0, source="f") == (50.0, RATE_OVERRIDE)
     with pytest.raises(ImucharError, match=r"^f: only 1 sample\(s\) with distinct times"):
         sample_rate(timed, 1, 3.0, 3.0, source="f")

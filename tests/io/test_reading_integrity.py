@@ -7,11 +7,12 @@ import hashlib
 
 import pytest
 
-from conftest import write_simple_csv
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io import reading
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
+
+from conftest import write_simple_csv
 
 
 @pytest.mark.parametrize("compress", [False, True], ids=["csv", "gzip"])

@@ -1,6 +1,7 @@
 """ROS 1 and ROS 2 bags through a layout: the real Phidgets bags against rosbags' own reader, and tiny bags
 written here with rosbags' writer to pin the edge cases (no header stamps, out-of-order and duplicated stamps,
-two Imu topics, a sqlite3 ROS 2 bag)."""
+two Imu topics, a sqlite3 ROS 2 bag).
+"""
 
 from __future__ import annotations
 
@@ -11,13 +12,14 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import ROSBAG_IMU_LAYOUT
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.analysis.timing import clock_comparison
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.recording import read_recording
 from imuchar_helpers.io.rosbag import bag_topics
+
+from conftest import ROSBAG_IMU_LAYOUT
 
 rosbags = pytest.importorskip("rosbags")
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
@@ -60,7 +62,8 @@ def write_bag(path, topics: dict, *, kind: str = "ros1"):
     else:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
-        writer = Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3 if kind == "sqlite3" else StoragePlugin.MCAP)
+        writer = Writer(path, version=9,
+                        storage_plugin=StoragePlugin.SQLITE3 if kind == "sqlite3" else StoragePlugin.MCAP)
         serialize = typestore.serialize_cdr
     records = []
     with writer:
@@ -84,7 +87,8 @@ def messages(n=50, *, fs=100.0, t0=1_700_000_000_000_000_000, latency_ns=2_000_0
     for i in range(n):
         stamp = t0 + i * step
         gyro = tuple(0.01 * k + 1e-3 * rng.standard_normal() for k in (1, 2, 3))
-        accel = (0.1 + 0.01 * rng.standard_normal(), -0.2 + 0.01 * rng.standard_normal(), 9.81 + 0.01 * rng.standard_normal())
+        accel = (0.1 + 0.01 * rng.standard_normal(), -0.2 + 0.01 * rng.standard_normal(),
+                 9.81 + 0.01 * rng.standard_normal())
         out.append((stamp + latency_ns + int(rng.integers(0, 500_000)), stamp, gyro, accel))
     return out
 
@@ -140,7 +144,8 @@ def test_message_without_a_header_uses_receive_time(tmp_path):
     written = [(receive, None, gyro, accel) for receive, _, gyro, accel in messages(25)]
     path = write_bag(tmp_path / "run.bag", {"/gyro": written})
     lay_path = tmp_path / "vec.toml"
-    lay_path.write_text('[layout]\nformat = "rosbag"\ntopic = "/gyro"\n[devices.g.gyro]\ncolumns = ["x", "y", "z"]\nunit = "rad/s"\n')
+    lay_path.write_text('[layout]\nformat = "rosbag"\ntopic = "/gyro"\n[devices.g.gyro]\ncolumns = ["x", "y", '
+                        '"z"]\nunit = "rad/s"\n')
     run, caught = read(path, load_layout(lay_path))
     assert run.time_source == "receive time" and any("its messages have no header" in m for m in caught)
     np.testing.assert_allclose(run.values("g", "gyro")[:, 2], np.degrees([m[2][2] for m in written]), rtol=1e-15)
@@ -150,7 +155,8 @@ def test_some_zero_stamps_is_an_error_that_names_the_fix(tmp_path):
     written = messages(30)
     written[7] = (written[7][0], 0, written[7][2], written[7][3])
     path = write_bag(tmp_path / "run.bag", {"/imu": written})
-    with pytest.raises(ImucharError, match=r"1 of 30 messages on /imu have no header stamp .* message 8\); set \[time\] source = \"receive\""):
+    with pytest.raises(ImucharError, match=r"1 of 30 messages on /imu have no header stamp .* message 8\); set "
+                                           r"\[time\] source = \"receive\""):
         read(path, layout(tmp_path))
 
 
@@ -164,7 +170,8 @@ def test_out_of_order_stamps_are_sorted_and_counted(tmp_path):
     assert any("1 message(s) out of time order" in m and "sorted by time" in m for m in caught)
     assert np.all(np.diff(run.time_s) > 0)
     order = sorted(range(40), key=lambda i: written[i][1])
-    np.testing.assert_allclose(run.values("imu", "gyro")[:, 0], np.degrees([written[i][2][0] for i in order]), rtol=1e-15)
+    np.testing.assert_allclose(run.values("imu", "gyro")[:, 0], np.degrees([written[i][2][0] for i in order]),
+                               rtol=1e-15)
     comparison = clock_comparison(run.time_s, run.clocks["receive time"])
     assert comparison.n_out_of_order == 1
 
@@ -251,7 +258,8 @@ def test_real_bag_bias_and_std_match_rosbags_own_read(shared_data, tmp_path, nam
     assert len(run) == 13_964 and not caught
     reference = _independent(path)
     expected_bias = np.concatenate([np.degrees(reference[:, :3].mean(axis=0)), reference[:, 3:].mean(axis=0)])
-    expected_std = np.concatenate([np.degrees(reference[:, :3].std(axis=0, ddof=1)), reference[:, 3:].std(axis=0, ddof=1)])
+    expected_std = np.concatenate([np.degrees(reference[:, :3].std(axis=0, ddof=1)),
+                                   reference[:, 3:].std(axis=0, ddof=1)])
     table = bias_std_table(run.channels)
     np.testing.assert_allclose(table["bias"].to_numpy(), expected_bias, rtol=1e-9)
     np.testing.assert_allclose(table["std"].to_numpy(), expected_std, rtol=1e-9)

@@ -1,6 +1,7 @@
 """PX4 ULog through a layout: the real bench log against pyulog's own read, and tiny logs written here
 (a minimal ULog writer: header, flag bits, formats, subscriptions, data) to pin multi-instance topics,
-out-of-order timestamps and the errors."""
+out-of-order timestamps and the errors.
+"""
 
 from __future__ import annotations
 
@@ -10,12 +11,13 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import ULOG_COMBINED_LAYOUT
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.recording import read_recording
 from imuchar_helpers.io.ulog import ulog_topics
+
+from conftest import ULOG_COMBINED_LAYOUT
 
 pytest.importorskip("pyulog")
 
@@ -76,15 +78,19 @@ def test_tiny_log_values_and_microsecond_time(tmp_path):
 
 
 def test_several_instances_need_instance(tmp_path):
-    path = write_ulog(tmp_path / "log.ulg", {("sensor_combined", 0): samples(40), ("sensor_combined", 1): samples(20, seed=1, step_us=8000)})
-    with pytest.raises(ImucharError, match=r"2 instances of sensor_combined: sensor_combined instance 0 \(40 samples, 250 Hz\); "
-                                           r"sensor_combined instance 1 \(20 samples, 125 Hz\); set instance = 0"):
+    path = write_ulog(tmp_path / "log.ulg", {("sensor_combined", 0): samples(40), ("sensor_combined",
+                                                                                   1): samples(20, seed=1,
+                                                                                               step_us=8000)})
+    with pytest.raises(ImucharError, match=r"2 instances of sensor_combined: sensor_combined instance 0 \(40 samples, "
+                                           r"250 Hz\); sensor_combined instance 1 \(20 samples, 125 Hz\); set instance "
+                                           r"= 0"):
         read(path, layout(tmp_path))
     run, _ = read(path, layout(tmp_path, "instance = 1"))
     assert len(run) == 20
     with pytest.raises(ImucharError, match=r"sensor_combined has no instance 3 .* fix instance in \[layout\]"):
         read(path, layout(tmp_path, "instance = 3"))
-    assert {(t.name, t.instance, t.count) for t in ulog_topics(path)} == {("sensor_combined", 0, 40), ("sensor_combined", 1, 20)}
+    assert {(t.name, t.instance, t.count) for t in ulog_topics(path)} == {("sensor_combined", 0, 40),
+                                                                          ("sensor_combined", 1, 20)}
 
 
 def test_out_of_order_timestamps_are_sorted_with_a_warning(tmp_path):
@@ -100,8 +106,10 @@ def test_out_of_order_timestamps_are_sorted_with_a_warning(tmp_path):
 
 @pytest.mark.parametrize("extra, replace, pattern", [
     ('topic = "sensor_combind"', None, r"no topic 'sensor_combind' .*did you mean 'sensor_combined'\?"),
-    ("", ("gyro_rad[2]", "gyro_rad[3]"), r"column 'gyro_rad\[3\]' .* is not a field of sensor_combined; did you mean 'gyro_rad\[2\]'\?"),
-    ('[time]\ncolumn = "timestamp_sample"', None, r"\[time\] column 'timestamp_sample' .* is not a field of sensor_combined"),
+    ("", ("gyro_rad[2]", "gyro_rad[3]"), r"column 'gyro_rad\[3\]' .* is not a field of sensor_combined; did you mean "
+                                         r"'gyro_rad\[2\]'\?"),
+    ('[time]\ncolumn = "timestamp_sample"', None, r"\[time\] column 'timestamp_sample' .* is not a field of "
+                                                  r"sensor_combined"),
 ])
 def test_errors_name_the_key_and_the_fix(tmp_path, extra, replace, pattern):
     path = write_ulog(tmp_path / "log.ulg", {("sensor_combined", 0): samples(10)})
@@ -132,9 +140,11 @@ def test_real_px4_log_bias_and_std_match_pyulogs_own_read(shared_data, tmp_path)
     gyro = np.column_stack([data[f"gyro_rad[{i}]"] for i in range(3)]).astype(np.float64)
     accel = np.column_stack([data[f"accelerometer_m_s2[{i}]"] for i in range(3)]).astype(np.float64)
     table = bias_std_table(run.channels)
-    np.testing.assert_allclose(table["bias"].to_numpy(), np.concatenate([np.degrees(gyro.mean(axis=0)), accel.mean(axis=0)]), rtol=1e-9)
+    np.testing.assert_allclose(table["bias"].to_numpy(), np.concatenate([np.degrees(gyro.mean(axis=0)),
+                                                                         accel.mean(axis=0)]), rtol=1e-9)
     np.testing.assert_allclose(table["std"].to_numpy(),
-                               np.concatenate([np.degrees(gyro.std(axis=0, ddof=1)), accel.std(axis=0, ddof=1)]), rtol=1e-9)
+                               np.concatenate([np.degrees(gyro.std(axis=0, ddof=1)),
+                                               accel.std(axis=0, ddof=1)]), rtol=1e-9)
     # README: 250 Hz over 68.9 s with logger dropouts of 31 and 62 ms inside the topic's span.
     assert len(run) == 17_070
     assert run.time_s[-1] - run.time_s[0] == pytest.approx(68.88, abs=0.01)

@@ -18,13 +18,14 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.out_folder import check_out
 from imuchar_helpers.pipeline import execute
 from imuchar_helpers.pipeline.messages import ChapterFailure, describe_failure
 from imuchar_helpers.pipeline.plan import plan
 from imuchar_helpers.pipeline.records import read_status
+
+from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 
 HOSTILE = "dir with spaces $(shell touch pwned-make) `touch pwned-tick` ; #x"
 
@@ -49,7 +50,8 @@ def _env() -> dict:
 
 
 def _make(manifest: Path, out: Path, *extra: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), *extra, "report", f"RUNS={manifest}", f"OUT={out}"],
+    return subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), *extra, "report", f"RUNS={manifest}",
+                           f"OUT={out}"],
                           capture_output=True, text=True, env=_env(), **kw)
 
 
@@ -121,7 +123,8 @@ def test_an_input_fault_is_caught_before_a_kernel_starts(tmp_path, monkeypatch, 
     (OSError(errno.ENOSPC, "No space left on device"), "the disk is full"),
     (OSError(errno.EROFS, "Read-only file system"), "read-only disk: choose a writable OUT="),
     (OSError(errno.ELOOP, "Too many levels of symbolic links"), "symbolic link loop"),
-    (ChapterFailure("OSError", "[Errno 28] No space left on device: 'x'", "cell 3 of 01_static_bias"), "the disk is full"),
+    (ChapterFailure("OSError", "[Errno 28] No space left on device: 'x'", "cell 3 of 01_static_bias"),
+     "the disk is full"),
     (ChapterFailure("UnicodeDecodeError", "'utf-8' codec can't decode byte 0xe9", "cell 2"), "save it as UTF-8"),
     (ChapterFailure("DeadKernelError", "Kernel died", "running 01_static_bias"), "kernel died"),
     (ChapterFailure("ZeroDivisionError", "division by zero", "cell 9"), "report it with the log"),
@@ -172,13 +175,15 @@ def test_one_good_run_and_three_broken_ones(tmp_path):
     write_simple_csv(tmp_path / "big.csv", n=4000)
     packed = gzip.compress((tmp_path / "big.csv").read_bytes())
     (tmp_path / "truncated.csv.gz").write_bytes(packed[: len(packed) // 2])
-    entries = _run_entry("good") + _run_entry("truncated", csv="truncated.csv.gz") + _run_entry("latin1", csv="latin1.csv") \
+    entries = _run_entry("good") + _run_entry("truncated",
+                                              csv="truncated.csv.gz") + _run_entry("latin1", csv="latin1.csv") \
         + _run_entry("tab", layout="tab.toml")
     manifest = _project(tmp_path, entries)
     rows = (tmp_path / "run.csv").read_bytes().split(b"\n")
     rows[30] = rows[30].replace(b"0.", b"0\xe9", 1)
     (tmp_path / "latin1.csv").write_bytes(b"\n".join(rows))
-    (tmp_path / "tab.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT).replace("header = true", "header = true\ndelimiter = '\\t'"))
+    (tmp_path / "tab.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT).replace("header = true",
+                                                                              "header = true\ndelimiter = '\\t'"))
     out = tmp_path / "out"
     result = _make(manifest, out, "-j2")
     assert result.returncode != 0
@@ -238,7 +243,8 @@ def test_a_csv_replaced_with_the_same_mtime_is_reanalysed(tmp_path):
 def test_killing_make_stops_the_whole_build(tmp_path):
     manifest = _project(tmp_path, _run_entry("r"), n=20_000)
     out = tmp_path / "out"
-    process = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={manifest}", f"OUT={out}"],
+    process = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={manifest}",
+                                f"OUT={out}"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=_env())
     deadline = time.time() + 120
     while not (out / ".build" / "logs" / "r" / "01_static_bias.log").exists() and time.time() < deadline:
@@ -264,7 +270,8 @@ def test_killing_make_stops_the_whole_build(tmp_path):
 @pytest.mark.notebook
 def test_a_script_title_is_text_in_the_chapter_page(tmp_path, monkeypatch):
     title = "<script>alert(0)</script>"
-    manifest = _project(tmp_path, _run_entry("r", extra=f'title = "{title}"\nnotes = "<img src=x onerror=alert(1)> *bold* [link](javascript:alert(2))"\n'))
+    manifest = _project(tmp_path, _run_entry("r", extra=f'title = "{title}"\nnotes = "<img src=x onerror=alert(1)> '
+                                                        '*bold* [link](javascript:alert(2))"\n'))
     csv = tmp_path / "run.csv"
     csv.write_text(csv.read_text() + "123.0,0.1")  # a truncated last line: a warning with the file's path
     monkeypatch.chdir(ROOT)

@@ -14,9 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io import out_folder
+
+from conftest import ROOT
 
 
 @pytest.fixture

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 
-from conftest import ROOT
-from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, verdict
 from imuchar_helpers.io.manifest import load_manifest
-from imuchar_helpers.pipeline.report import write_index
 from imuchar_helpers.metrics import FORMAT_VERSION
+from imuchar_helpers.pipeline.dashboard import dashboard, device_comparison, verdict
+from imuchar_helpers.pipeline.report import write_index
+
+from conftest import ROOT
 
 
 def test_verdicts_use_the_whole_interval():
@@ -26,8 +27,10 @@ def test_dashboard_and_device_table_from_metrics(tmp_path):
     sine = next(r for r in runs if r.id == "replica-sine")
     term = {"value": 0.25, "lower": 0.24, "upper": 0.26, "method": "slope", "reason": None}
     def identity(run):  # what merge_metrics adds to the chapters' metrics
-        return {"format_version": FORMAT_VERSION, "run_id": run.id, "title": run.title, "kind": run.kind, "synthetic": True,
-                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown", "python": "3", "packages": {}}}
+        return {"format_version": FORMAT_VERSION, "run_id": run.id, "title": run.title, "kind": run.kind,
+                "synthetic": True,
+                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown",
+                                                                                            "python": "3", "packages": {}}}
 
     (tmp_path / static.id).mkdir()
     (tmp_path / static.id / "metrics.json").write_text(json.dumps(identity(static) | {"devices": {"epson": {"gyro": {
@@ -36,7 +39,8 @@ def test_dashboard_and_device_table_from_metrics(tmp_path):
         "tilt": {"accel": {"x": {"bias_m_s2": 0.1, "std_m_s2": 0.01}}}}}))
     (tmp_path / sine.id).mkdir()
     (tmp_path / sine.id / "metrics.json").write_text(json.dumps(identity(sine) | {
-        "sensitivity": {"epson": {"x": {"bias_slope_deg_s_per_grms": -0.01, "bias_slope_se": 0.02, "verdict": "not distinguishable from zero"}}},
+        "sensitivity": {"epson": {"x": {"bias_slope_deg_s_per_grms": -0.01, "bias_slope_se": 0.02,
+                                        "verdict": "not distinguishable from zero"}}},
         "vibration": {"1/8 g_rms": {"epson": {"gyro": {"x": {"std": 0.0116, "mean": 0.0452}}}},
                       "quiescent": {"epson": {"gyro": {"x": {"std": 0.0126, "mean": 0.0444}}}}}}))
     board = dashboard(runs, tmp_path)
@@ -62,15 +66,20 @@ def test_dashboard_says_whether_the_model_fits_and_shows_accelerometers(tmp_path
     runs = load_manifest(ROOT / "data/runs.toml")
     static = next(r for r in runs if r.id == "replica-static")
     term = {"value": 0.25, "lower": 0.24, "upper": 0.26, "method": "selected model", "reason": None}
-    bad = {"fit_quality": {"chi2": 300.0, "dof": 90, "p_value": 1e-9, "adequate": False, "misfit_tau_s": [[7.0, 7.0], [2000.0, 9000.0]]},
+    bad = {"fit_quality": {"chi2": 300.0, "dof": 90, "p_value": 1e-9, "adequate": False, "misfit_tau_s": [[7.0, 7.0],
+                                                                                                          [2000.0, 9000.0]]},
            "distrust": ["N", "B"]}
     good = {"fit_quality": {"chi2": 80.0, "dof": 90, "p_value": 0.7, "adequate": True, "misfit_tau_s": []}}
     (tmp_path / static.id).mkdir()
-    identity = {"format_version": FORMAT_VERSION, "run_id": static.id, "title": static.title, "kind": static.kind, "synthetic": True,
-                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown", "python": "3", "packages": {}}}
+    identity = {"format_version": FORMAT_VERSION, "run_id": static.id, "title": static.title, "kind": static.kind,
+                "synthetic": True,
+                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown",
+                                                                                            "python": "3", "packages": {}}}
     (tmp_path / static.id / "metrics.json").write_text(json.dumps(identity | {"devices": {"sbg": {
-        "gyro": {"x": {"bias_deg_s": 0.01, "std_deg_s": 0.05, "arw_deg_rt_hr": term, "noise_model": bad | {"terms": {}}}},
-        "accel": {"x": {"bias_m_s2": 0.03, "std_m_s2": 0.01, "vrw_m_s_rt_hr": term, "noise_model": good | {"terms": {}}}}}}}))
+        "gyro": {"x": {"bias_deg_s": 0.01, "std_deg_s": 0.05, "arw_deg_rt_hr": term,
+                       "noise_model": bad | {"terms": {}}}},
+        "accel": {"x": {"bias_m_s2": 0.03, "std_m_s2": 0.01, "vrw_m_s_rt_hr": term,
+                        "noise_model": good | {"terms": {}}}}}}}))
     board = dashboard([static], tmp_path)
     gyro = board[board.sensor == "gyro"].iloc[0]
     accel = board[board.sensor == "accel"].iloc[0]

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
-from imuchar_helpers.pipeline import distributed
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.pipeline import distributed
+
+from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 
 _NAMES = ("DASK", "SCHEDULER", "DASK_WORKERS", "IMUCHAR_DASK", "IMUCHAR_SCHEDULER", "IMUCHAR_DASK_WORKERS")
 
@@ -104,8 +105,8 @@ def test_the_make_command_line_reaches_the_build_verbatim(tmp_path):
     assert not list(ROOT.glob("pwned*")) and not list(tmp_path.glob("pwned*"))
     record = tmp_path / "called"
     env_make = [f"MAKE={fake}"]
-    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={tmp_path / 'runs.toml'}",
-                             f"OUT={tmp_path / 'out'}", "DASK=0", *env_make], capture_output=True, text=True,
+    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "report",
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", "DASK=0", *env_make], capture_output=True, text=True,
                             env=_env() | {"FAKE_RECORD": str(record)}, timeout=300)
     assert record.is_file() and "dask" not in result.stderr.lower(), "DASK=0 is the plain build: the plan's make runs"
 
@@ -143,8 +144,8 @@ def test_killing_make_stops_a_dask_build_and_it_writes_no_index(tmp_path):
     _manifest(tmp_path, n=20_000)
     out = tmp_path / "out"
     log = open(tmp_path / "log", "w")
-    make = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={tmp_path / 'runs.toml'}",
-                             f"OUT={out}", "DASK=local", "DASK_WORKERS=1"], stdout=log, stderr=subprocess.STDOUT,
+    make = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report",
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={out}", "DASK=local", "DASK_WORKERS=1"], stdout=log, stderr=subprocess.STDOUT,
                             env=_env(), start_new_session=True)
     deadline = time.monotonic() + 300
     while "running r/01_static_bias" not in (tmp_path / "log").read_text() and time.monotonic() < deadline:
@@ -155,7 +156,8 @@ def test_killing_make_stops_a_dask_build_and_it_writes_no_index(tmp_path):
 
     def builds() -> list[str]:  # the build, its cluster and kernels of this OUT (their environment names it)
         found = []
-        for pid in subprocess.run(["pgrep", "-f", "imuchar_helpers|spawn_main|ipykernel_launcher"], capture_output=True, text=True).stdout.split():
+        for pid in subprocess.run(["pgrep", "-f", "imuchar_helpers|spawn_main|ipykernel_launcher"], capture_output=True,
+                                  text=True).stdout.split():
             try:
                 if f"IMUCHAR_OUT={out}".encode() in Path(f"/proc/{pid}/environ").read_bytes():
                     found.append(pid)

@@ -14,18 +14,19 @@ pytest.importorskip("distributed")
 
 def _outputs(out: Path) -> dict[str, bytes]:
     files = sorted(p for p in (out / "r").rglob("*") if p.is_file() and (p.suffix in (".csv", ".json") and ".cache" not in p.parts))
-    return {str(p.relative_to(out)): p.read_bytes() for p in files if p.name not in ("status.json",) and "status" not in p.parts}
+    return {str(p.relative_to(out)): p.read_bytes() for p in files if p.name not in ("status.json",
+                                                                                     ) and "status" not in p.parts}
 
 
 @pytest.mark.notebook
 def test_a_two_worker_cluster_builds_the_same_bytes_as_one_machine(tmp_path):
     from dask.distributed import Client, LocalCluster
 
+    from imuchar_helpers.io.manifest import load_manifest
     from imuchar_helpers.pipeline.distributed import build_on_cluster
     from imuchar_helpers.pipeline.execute import run_chapter
     from imuchar_helpers.pipeline.plan import plan
     from imuchar_helpers.pipeline.report import merge_metrics
-    from imuchar_helpers.io.manifest import load_manifest
 
     write_simple_csv(tmp_path / "run.csv", n=13_000)  # 650 s at 20 Hz: long enough for chapters 02 and 05
     (tmp_path / "simple.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))

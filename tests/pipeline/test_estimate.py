@@ -5,11 +5,11 @@ from __future__ import annotations
 import gzip
 import textwrap
 
-from conftest import SIMPLE_LAYOUT, write_simple_csv
-
-from imuchar_helpers.pipeline.estimate import estimate, estimated_rows
 from imuchar_helpers.io.cache import cached_run
 from imuchar_helpers.io.layout import load_layout
+from imuchar_helpers.pipeline.estimate import estimate, estimated_rows
+
+from conftest import SIMPLE_LAYOUT, write_simple_csv
 
 
 def test_rows_from_the_size_within_a_few_percent_and_exact_from_the_cache(tmp_path):

@@ -20,7 +20,8 @@ def test_chapters_share_one_cache_and_leave_no_kernel_folders(tmp_path):
     write_simple_csv(tmp_path / "run.csv", n=2000)
     (tmp_path / "simple.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))
     manifest = tmp_path / "runs.toml"
-    manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\nchapters = ["01_static_bias"]\n')
+    manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\nchapters = '
+                        '["01_static_bias"]\n')
     temp = tmp_path / "tmp"
     temp.mkdir()
     out = tmp_path / "reports"

@@ -17,9 +17,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, SIMPLE_LAYOUT
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.io.manifest import lot_slug
+
+from conftest import ROOT, SIMPLE_LAYOUT
 
 LOT = "BMI088 batch 3 (QA lot #7)"
 UNITS = 20
@@ -38,7 +39,8 @@ def write_lot(folder) -> list[str]:
         arw_deg_rt_hr = 0.2 * np.exp(0.05 * rng.standard_normal()) * (3.0 if unit == NOISY else 1.0)
         columns = {"t_ms": 1000.0 * np.arange(n) / FS_HZ}
         for axis in "xyz":
-            columns[f"g{axis}"] = np.radians(0.02 * rng.standard_normal() + white_noise(n, FS_HZ, arw_deg_rt_hr / 60.0, rng=rng)
+            columns[f"g{axis}"] = np.radians(0.02 * rng.standard_normal() + white_noise(n, FS_HZ, arw_deg_rt_hr / 60.0,
+                                                                                        rng=rng)
                                              + flicker_noise(n, FS_HZ, 6.0 / 3600.0, rng=rng))
         for axis, gravity in zip("xyz", (0.0, 0.0, 1.0)):
             columns[f"a{axis}"] = gravity + 0.002 * rng.standard_normal() + white_noise(n, FS_HZ, 0.004 / 60.0, rng=rng)
@@ -65,7 +67,8 @@ def test_twenty_unit_lot_builds_and_names_the_noisy_unit(tmp_path):
     out = tmp_path / "reports"
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     start = time.monotonic()
-    result = subprocess.run(["make", "--no-print-directory", "-j2", "report", f"RUNS={tmp_path / 'runs.toml'}", f"OUT={out}"],
+    result = subprocess.run(["make", "--no-print-directory", "-j2", "report", f"RUNS={tmp_path / 'runs.toml'}",
+                             f"OUT={out}"],
                             cwd=ROOT, capture_output=True, text=True, env=env, timeout=1800)
     elapsed = time.monotonic() - start
     sys.stderr.write(f"make -j2 report of {UNITS} units: {elapsed:.0f} s\n")

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.outputs import atomic_write_text, canonical_json, sha256_file
 from imuchar_helpers.metrics import FORMAT_VERSION
@@ -25,6 +24,8 @@ from imuchar_helpers.pipeline.plan import plan
 from imuchar_helpers.pipeline.records import read_status, write_status
 from imuchar_helpers.pipeline.report import merge_metrics, write_index
 from imuchar_helpers.pipeline.summary import summary
+
+from conftest import ROOT, SIMPLE_LAYOUT, write_simple_csv
 
 CHAPTERS = ("01_static_bias", "02_allan_variance")
 
@@ -53,7 +54,8 @@ def _built(out: Path, run: str, chapter: str, *, sha256: str, bias: float = 0.5,
         atomic_write_text(run_dir / relative, f"{chapter} of {sha256[:8]}\n")
     key = "bias_deg_s" if chapter == CHAPTERS[0] else "std_deg_s"
     atomic_write_text(run_dir / "metrics" / f"{chapter}.json", canonical_json(
-        {"format_version": FORMAT_VERSION, "source": {"sha256": sha256}, "devices": {"imu": {"gyro": {"x": {key: bias}}}}}))
+        {"format_version": FORMAT_VERSION, "source": {"sha256": sha256},
+         "devices": {"imu": {"gyro": {"x": {key: bias}}}}}))
     records.record_outputs(run_dir, chapter, placed)
     write_status(run_dir, chapter, "ok")
     atomic_write_text(done_stamp(out, run, chapter), inputs_stamp(out, run, chapter).read_text())
@@ -105,7 +107,8 @@ def test_the_merge_keeps_only_chapters_of_the_current_input_and_marks_the_run_fo
 def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, capsys):
     manifest, out = three
     (manifest.parent / "b.toml").write_text((manifest.parent / "simple.toml").read_text())
-    manifest.write_text(manifest.read_text().replace('csv = "b.csv"\nlayout = "simple.toml"', 'csv = "b.csv"\nlayout = "b.toml"'))
+    manifest.write_text(manifest.read_text().replace('csv = "b.csv"\nlayout = "simple.toml"', 'csv = "b.csv"\nlayout = '
+                                                                                              '"b.toml"'))
     plan(manifest, out)
     for run in "abc":
         for chapter in CHAPTERS:
@@ -209,7 +212,8 @@ def test_leftovers_of_killed_chapters_are_removed_at_the_start_of_a_build(three,
     import tempfile
 
     monkeypatch.setattr(tempfile, "tempdir", None)
-    dead = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True).stdout)
+    dead = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                              text=True).stdout)
     gone = tmp_path / "tmp" / f"{kernels.KERNEL_PREFIX}{dead}-abc"
     mine = Path(kernels.kernel_folder())
     gone.mkdir()

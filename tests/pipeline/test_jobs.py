@@ -6,7 +6,6 @@ The fast tests call the launcher's choice (:func:`~imuchar_helpers.pipeline.jobs
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import textwrap
@@ -14,9 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.pipeline.jobs import default_jobs, make_jobs
+
+from conftest import ROOT
 
 
 def test_no_j_and_no_jobs_runs_one_chapter_per_core():
@@ -68,7 +68,8 @@ printf '%s\\n' "$MAKEFLAGS" "$@" > "$FAKE_MAKE_RECORD"
 
 
 def _env() -> dict:
-    return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES", "JOBS",
+    return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES",
+                                                             "JOBS",
                                                                 "IMUCHAR_JOBS")}
 
 
@@ -87,8 +88,8 @@ def _report(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, li
     record = tmp_path / "record.txt"
     record.unlink(missing_ok=True)
     env = _env() | {"FAKE_MAKE_RECORD": str(record)}
-    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), *args, "report", f"RUNS={tmp_path / 'runs.toml'}",
-                             f"OUT={tmp_path / 'out'}", f"MAKE={fake}"], capture_output=True, text=True, env=env, timeout=300)
+    result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), *args, "report",
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", f"MAKE={fake}"], capture_output=True, text=True, env=env, timeout=300)
     return result, record.read_text().splitlines() if record.is_file() else []
 
 
@@ -117,7 +118,8 @@ def test_make_report_with_an_invalid_jobs_fails_in_one_line(tmp_path):
     hostile = "$(shell touch pwned-jobs) `touch pwned-tick`"
     result, called = _report(tmp_path, f"JOBS={hostile}")
     assert result.returncode != 0 and called == [] and f"error: JOBS={hostile!r} is not a positive whole number" in result.stderr
-    assert not list(ROOT.glob("pwned*")) and not list(tmp_path.glob("pwned*"))  # the text reached the build verbatim, unexpanded
-    help_text = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "help", f"JOBS={hostile}"], capture_output=True,
-                               text=True, env=_env(), timeout=60).stdout
+    # the text reached the build verbatim, unexpanded
+    assert not list(ROOT.glob("pwned*")) and not list(tmp_path.glob("pwned*"))
+    help_text = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "help", f"JOBS={hostile}"],
+                               capture_output=True, text=True, env=_env(), timeout=60).stdout
     assert f"JOBS={hostile} (chapters" in help_text and not list(ROOT.glob("pwned*"))

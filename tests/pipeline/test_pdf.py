@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.io.manifest import load_manifest
+from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.pipeline.report import chromium_binary, print_pdf, write_companion, write_index
 
 

@@ -13,15 +13,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, SIMPLE_LAYOUT
-from imuchar_helpers.io import outputs
-from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.io import outputs
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.lvm import read_lvm
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.io.reading import read_run
+from imuchar_helpers.pipeline.execute import run_chapter
 from imuchar_helpers.pipeline.report import write_index
+
+from conftest import ROOT, SIMPLE_LAYOUT
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -64,7 +65,8 @@ def _fixture(tmp_path, n=400):
     write_simple_csv(csv, n=n)
     (tmp_path / "simple.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))
     manifest = tmp_path / "runs.toml"
-    manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\nchapters = ["01_static_bias"]\n')
+    manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\nchapters = '
+                        '["01_static_bias"]\n')
     return csv, manifest
 
 
@@ -116,7 +118,8 @@ def test_sigterm_leaves_no_kernel_folder_no_staging_and_no_kernel(tmp_path):
     tmp.mkdir()
     command = [sys.executable, "-m", "imuchar_helpers.pipeline", "chapter", "--runs", str(manifest), "--out", str(out),
                "--run", "r", "--chapter", "01_static_bias"]
-    process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, env=os.environ | {"TMPDIR": str(tmp)})
+    process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                               env=os.environ | {"TMPDIR": str(tmp)})
     assert "running r/01_static_bias" in process.stderr.readline()
     deadline = time.monotonic() + 60
     while not list(tmp.glob("imuchar-kernel-*/kernel.json")) and time.monotonic() < deadline:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 
-from conftest import ROOT
 from imuchar_helpers.io.manifest import load_manifest
 from imuchar_helpers.metrics import FORMAT_VERSION
 from imuchar_helpers.pipeline.dashboard import load_metrics
 from imuchar_helpers.pipeline.report import write_index
 from imuchar_helpers.thesis.errata import arw_note, table4_header_note
 from imuchar_helpers.thesis.front_page import comparison_table
+
+from conftest import ROOT
 
 
 def _identity(run) -> dict:  # what merge_metrics adds to the chapters' metrics

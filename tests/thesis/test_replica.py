@@ -7,13 +7,14 @@ import hashlib
 import numpy as np
 import pytest
 
-from conftest import ROOT
-from imuchar_helpers.io.layout import load_layout
-from imuchar_helpers.io.reading import read_run
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
+from imuchar_helpers.io.layout import load_layout
+from imuchar_helpers.io.reading import read_run
 from imuchar_helpers.thesis import replica
 from imuchar_helpers.thesis.published import published
+
+from conftest import ROOT
 
 LAYOUT = ROOT / "data/layouts/testbed36.toml"
 

@@ -9,9 +9,9 @@ import pytest
 from scipy import stats
 
 from imuchar_helpers.analysis import noise
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.thesis.mean import explain_thesis_mean
 from imuchar_helpers.thesis.simulink import thesis_simulink_epson, thesis_simulink_params
-from imuchar_helpers.errors import ImucharError
 
 
 def test_thesis_replication_model():
@@ -37,7 +37,8 @@ def test_explain_thesis_mean_numbers():
     # flicker from rest: √(2/π)·B
     assert rows["bias_instability_from_rest"].mean_scale_deg_s == pytest.approx(np.sqrt(2 / np.pi) * 6 / 3600, rel=1e-4)
     # walk of the integrated white noise: gain·N·√(T/3)
-    assert rows["integrating_dynamics"].mean_scale_deg_s == pytest.approx(0.125 * 0.2 / 60 * np.sqrt(duration / 3), rel=1e-4)
+    assert rows["integrating_dynamics"].mean_scale_deg_s == pytest.approx(0.125 * 0.2 / 60 * np.sqrt(duration / 3),
+                                                                          rel=1e-4)
     assert rows["truncating_quantizer"].level_for_observed == pytest.approx(0.09)
     assert "1811 standard errors" in explanation.summary
     assert len(explanation.table()) == len(explanation.hypotheses)
