@@ -445,6 +445,15 @@ class RunMetrics:
         out["allan"] = None if self.allan is None else self.allan.to_json()
         return {k: v for k, v in out.items() if k in self.present or (v is not None and v != [] and v != {})}
 
+    @property
+    def source_sha256(self) -> str | None:
+        """The sha256 of the bytes the chapters analysed (``source.sha256``), None when not written."""
+        return self.source.get("sha256") if isinstance(self.source, Mapping) else None
+
+    def chapter_status(self, chapter: str) -> str | None:
+        """The merged status of ``chapter`` ("ok", "stale", "failed", ...), None when the run does not list it."""
+        return self.chapters.get(chapter)
+
     def axis(self, device: str, sensor: str, axis: str) -> AxisMetrics | None:
         """The record of one axis, or None when no chapter measured it."""
         return self.devices.get(device, {}).get(sensor, {}).get(axis)

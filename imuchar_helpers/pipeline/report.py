@@ -104,12 +104,11 @@ def merge_metrics(run: Run, run_dir: Path, *, current_sha256: str | None = None)
         if merged["chapters"][chapter] != "ok" or not path.is_file():
             continue
         try:
-            read_metrics(path, partial=True)  # the contract, NaN included
+            digest = read_metrics(path, partial=True).source_sha256  # the contract, NaN included
             metrics = json.loads(path.read_text())
         except Exception:  # noqa: BLE001 - a damaged chapter file is rebuilt, never merged
             merged["chapters"][chapter] = "stale"
             continue
-        digest = metrics.get("source", {}).get("sha256") if isinstance(metrics.get("source"), dict) else None
         if current is not None and digest is not None and digest != current:
             merged["chapters"][chapter] = "stale"
             continue
@@ -209,7 +208,7 @@ def _chapter_cell(run: Run, run_dir: Path, chapter: str, metrics) -> str:
     """A chapter's link and status (ok, stale, failed with its reason and withdrawn page, not built)."""
     status = read_status(run_dir, chapter)
     title = html.escape(CHAPTER_TITLES.get(chapter, chapter))
-    if status["status"] == "ok" and metrics.chapters.get(chapter) == "stale":
+    if status["status"] == "ok" and metrics.chapter_status(chapter) == "stale":
         return (f'<s><a href="{html.escape(run.id)}/{chapter}.html">{title}</a></s> <span class="failed">stale</span>'
                 '<div class="reason">built from another version of the input; left out of metrics.json '
                 'and built again by the next make report</div>')
