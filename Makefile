@@ -82,7 +82,7 @@ pdf: report ## the whole companion (front page and every chapter) as OUT/report.
 	@"$$PY" -m imuchar_helpers.pipeline pdf
 
 test: $(STAMP) $(REPLICA_STAMP) ## run the whole test suite, notebook execution included
-	@$(PY) -m pytest -q
+	@$(PY) -m pytest -q --durations=25
 
 test-fast: $(STAMP) ## the tests without notebook execution or make subprocesses (under a minute)
 	@$(PY) -m pytest -q -m "not notebook and not slow"

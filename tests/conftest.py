@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 from pathlib import Path
 
@@ -30,6 +31,15 @@ def samsung_gyro_rad_s() -> np.ndarray:
 
     run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz", load_layout(ROOT / "data/layouts/samsung_s5.toml"))
     return np.radians(run.values("phone", "gyro"))
+
+
+def only_sensor(data, sensor: str):
+    """``data`` (a :class:`~imuchar_helpers.io.reading.RunData`) with the channels of one sensor kind only.
+
+    For tests that check one sensor's analysis: every sensor analysed costs a noise-model fit per axis.
+    """
+    keep = data.channels.columns.get_level_values("sensor") == sensor
+    return dataclasses.replace(data, channels=data.channels.loc[:, keep])
 
 
 #: The layout of :func:`write_simple_csv`'s runs: time in ms, gyro in rad/s, accelerometer in g.

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import ROOT, imu_layout
+from conftest import ROOT, imu_layout, only_sensor
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.pipeline.build import run_chapter
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
@@ -151,11 +151,11 @@ def test_sampling_treatments_differ_only_at_short_tau():
 
 def test_robust_option_removes_a_spike_from_the_curve():
     data = _run(n=36_000, seed=8)
-    values = data.values("imu", "gyro").copy()
+    values = data.values("imu", "gyro")[:, :1].copy()  # the x axis alone: the one the spike is in
     values[10_000, 0] += 50.0  # one bad sample of 50 deg/s
     plain = ar.analyse_sensor(data.time_s, values, device="imu", sensor="gyro", taus="octave")
     robust = ar.analyse_sensor(data.time_s, values, device="imu", sensor="gyro", taus="octave", robust=True)
-    clean = ar.analyse_sensor(data.time_s, data.values("imu", "gyro"), device="imu", sensor="gyro", taus="octave")
+    clean = ar.analyse_sensor(data.time_s, data.values("imu", "gyro")[:, :1], device="imu", sensor="gyro", taus="octave")
     assert plain.spikes[0].indices.tolist() == [10_000]
     assert plain.result.adev[0, 0] > 3 * clean.result.adev[0, 0]  # the spike dominates the short-τ curve ...
     np.testing.assert_allclose(robust.result.adev[:, 0], clean.result.adev[:, 0], rtol=0.02)  # ... unless removed
@@ -195,8 +195,9 @@ def test_a_stated_rate_sets_the_tau_axis_and_the_noise_model(tmp_path, sampling)
     manifest, _ = _fixture(tmp_path / "true", minutes=11)
     _, _, true, _ = load_chapter_run(manifest, "long", "02_allan_variance")
     assert ar.stated_rate(true) is None
-    a = ar.analyse_run(stated, taus="octave", sampling=sampling)[("epson", "gyro")]
-    b = ar.analyse_run(true, taus="octave", sampling=sampling)[("epson", "gyro")]
+    # the gyro alone: the accelerometer's analysis takes the same path and would double the test's time
+    a = ar.analyse_run(only_sensor(stated, "gyro"), taus="octave", sampling=sampling)[("epson", "gyro")]
+    b = ar.analyse_run(only_sensor(true, "gyro"), taus="octave", sampling=sampling)[("epson", "gyro")]
     assert a.fs_hz == pytest.approx(FS, rel=1e-12)
     assert a.result.tau_s[0] == pytest.approx(1 / FS, rel=1e-9)
     np.testing.assert_allclose(a.result.tau_s, b.result.tau_s, rtol=1e-9)
@@ -227,7 +228,7 @@ def test_a_stated_rate_without_a_time_column(tmp_path):
     (tmp_path / "rate.toml").write_text(imu_layout(time_column=None, sample_rate_hz=12.5, device="epson", gyro_unit="deg/s",
                                                    accel_unit="m/s^2"))
     data = read_run(tmp_path / "long.csv", load_layout(tmp_path / "rate.toml"))
-    a = ar.analyse_run(data, taus="octave")[("epson", "gyro")]
+    a = ar.analyse_run(only_sensor(data, "gyro"), taus="octave")[("epson", "gyro")]
     assert a.fs_hz == 12.5 and a.result.tau_s[0] == pytest.approx(1 / 12.5)
 
 

@@ -8,10 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from imuchar_helpers.analysis.allan import allan_deviation, uniform_rate
 from imuchar_helpers.analysis.quality import spike_table
 from imuchar_helpers.analysis.statistics import bias_std_table
 from imuchar_helpers.analysis.timing import timing_diagnostics
-from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.chapters.context import load_chapter_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,6 +35,7 @@ def test_chapter_numbers_from_the_cache_equal_those_from_the_csv(tmp_path, monke
     for function in (bias_std_table, spike_table):
         np.testing.assert_allclose(_numbers(function(again.channels)), _numbers(function(fresh.channels)), rtol=1e-12, atol=0)
     device = fresh.devices[0]
-    a = ar.analyse_sensor(fresh.time_s, fresh.values(device, "gyro"), device=device, sensor="gyro", taus="octave")
-    b = ar.analyse_sensor(again.time_s, again.values(device, "gyro"), device=device, sensor="gyro", taus="octave")
-    np.testing.assert_allclose(b.result.adev, a.result.adev, rtol=1e-12, atol=0)
+    # the Allan chapter's curve as analyse_sensor computes it (its noise-model fits do not read the run again)
+    a, b = (allan_deviation(*uniform_rate(run.time_s, run.values(device, "gyro"), method="index"), taus="octave",
+                            noise_model="auto") for run in (fresh, again))
+    np.testing.assert_allclose(b.adev, a.adev, rtol=1e-12, atol=0)

@@ -179,9 +179,10 @@ def test_nominal_rate_and_the_kalibr_topic():
     t = np.delete(t, np.arange(100, 15_000, 97))  # dropouts: the mean rate falls to 247.4 Hz
     assert nominal_rate_hz(t) == 250.0 and (len(t) - 1) / (t[-1] - t[0]) < 248.0
     rng = np.random.default_rng(1)
-    analyses = {("imu", s): ar.analyse_sensor(t, 0.05 * rng.standard_normal((t.size, 3)) + (9.8 if s == "accel" else 0.0),
-                                               device="imu", sensor=s) for s in ("gyro", "accel")}
-    files = ar.device_exports("r", "imu", analyses, constant_bias={"gyro": np.zeros(3), "accel": np.array([0, 0, 9.8])},
+    # one axis per sensor: the export's header is the same at any number of axes, and each axis costs a model fit
+    analyses = {("imu", s): ar.analyse_sensor(t, 0.05 * rng.standard_normal((t.size, 1)) + (9.8 if s == "accel" else 0.0),
+                                               device="imu", sensor=s, axes=("z",)) for s in ("gyro", "accel")}
+    files = ar.device_exports("r", "imu", analyses, constant_bias={"gyro": np.zeros(1), "accel": np.array([9.8])},
                               rostopic="/imu/data_raw", nominal_rate_hz=nominal_rate_hz(t))
     text = files["exports/imu_imu.yaml"]
     assert "\nrostopic: /imu/data_raw\n" in text

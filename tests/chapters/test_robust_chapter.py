@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, only_sensor
 from helpers import ADIS16405_LAYOUT
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.chapters import allan as ar
@@ -64,7 +64,7 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     spiky, clean, injected = _spiky_run()
     cleaning = ar.clean_run(spiky, robust=True)
     analyses = ar.analyse_run(cleaning.data, taus="octave", cleaned=cleaning)
-    reference = ar.analyse_run(clean, taus="octave")
+    reference = ar.analyse_run(only_sensor(clean, "gyro"), taus="octave")  # only its gyro curve is compared
     gyro = analyses[("imu", "gyro")]
     assert gyro.despiked and gyro.spikes[0].count == injected[("imu", "gyro", "x")].size
     metrics = ar.sensor_metrics(analyses)["devices"]["imu"]
@@ -72,7 +72,7 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     # the curve, the model, the std check, the sampling table and the exports' bias are those of the clean record
     np.testing.assert_allclose(gyro.result.adev[:, 0], reference[("imu", "gyro")].result.adev[:, 0], rtol=0.02)
     check = ar.std_arw_check(analyses, cleaning.data)
-    raw = ar.std_arw_check(ar.analyse_run(spiky, taus="octave"), spiky)
+    raw = ar.std_arw_check(ar.analyse_run(only_sensor(spiky, "gyro"), taus="octave"), spiky)  # the check reads gyros only
     want = clean.values("imu", "gyro")[:, 0].std(ddof=1)
     assert check.loc[0, "std [deg/s]"] == pytest.approx(want, rel=0.02)
     assert raw.loc[0, "std [deg/s]"] > 1.5 * want  # what the raw series would have shown
