@@ -42,6 +42,29 @@ def only_sensor(data, sensor: str):
     return dataclasses.replace(data, channels=data.channels.loc[:, keep])
 
 
+@pytest.fixture(scope="session")
+def phone_chapters(tmp_path_factory):
+    """Chapters of the real phone run (``samsung-s5-static`` of ``data/runs.toml``), each executed once per session.
+
+    ``phone_chapters("02_allan_variance", "05_gyro_model")`` executes, in the order given, those not executed yet
+    (as ``make report`` runs them, one ``run_chapter`` each) into one temporary OUT, and returns the run's folder
+    there. Several tests read the same 6 h record's chapters; each chapter starts a kernel and costs minutes.
+    """
+    from imuchar_helpers.pipeline.build import run_chapter
+
+    out = tmp_path_factory.mktemp("phone") / "reports"
+    done: dict[str, bool] = {}
+
+    def build(*chapters: str) -> Path:
+        for chapter in chapters:
+            if chapter not in done:
+                done[chapter] = run_chapter(ROOT / "data" / "runs.toml", out, "samsung-s5-static", chapter)
+            assert done[chapter], f"{chapter} of samsung-s5-static failed; see {out / '.build' / 'logs'}"
+        return out / "samsung-s5-static"
+
+    return build
+
+
 #: The layout of :func:`write_simple_csv`'s runs: time in ms, gyro in rad/s, accelerometer in g.
 SIMPLE_LAYOUT = imu_layout(name="simple")
 

@@ -281,11 +281,10 @@ def test_allan_chapter_executes_with_metrics_and_exports(tmp_path):
 
 
 @pytest.mark.notebook
-def test_allan_chapter_on_the_real_samsung_recording(tmp_path):
+def test_allan_chapter_on_the_real_samsung_recording(phone_chapters):
     """The real 6 h phone record: the chapter runs, and every term its curve resolves is a finite number with bounds."""
-    out = tmp_path / "reports"
-    assert run_chapter(ROOT / "data/runs.toml", out, "samsung-s5-static", "02_allan_variance")
-    gyro = json.loads((out / "samsung-s5-static" / "metrics" / "02_allan_variance.json").read_text())["devices"]["phone"]["gyro"]
+    folder = phone_chapters("02_allan_variance")  # executed once per session, shared with test_model_published
+    gyro = json.loads((folder / "metrics" / "02_allan_variance.json").read_text())["devices"]["phone"]["gyro"]
     for axis in "xyz":
         arw = gyro[axis]["arw_deg_rt_hr"]
         assert math.isfinite(arw["value"]) and arw["lower"] <= arw["value"] <= arw["upper"]

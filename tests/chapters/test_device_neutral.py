@@ -58,19 +58,16 @@ def test_the_phrase_check_finds_the_thesis_in_the_thesis_notes():
 
 
 @pytest.mark.notebook
-def test_the_static_chapter_of_a_real_phone_record_has_no_thesis_text(tmp_path):
-    from imuchar_helpers.pipeline.build import run_chapter
-
-    out = tmp_path / "reports"
-    assert run_chapter(ROOT / "data" / "runs.toml", out, "samsung-s5-static", "01_static_bias")
-    found = thesis_phrases(out / "samsung-s5-static" / "01_static_bias.ipynb")
+def test_the_static_chapter_of_a_real_phone_record_has_no_thesis_text(phone_chapters):
+    folder = phone_chapters("01_static_bias")  # the session's one execution of the phone run's chapter 1
+    found = thesis_phrases(folder / "01_static_bias.ipynb")
     assert not found, found
-    page = (out / "samsung-s5-static" / "01_static_bias.html").read_text()
+    page = (folder / "01_static_bias.html").read_text()
     assert "Epson" not in page and "testbed" not in page.lower() and "Table 1" not in page
-    metrics = json.loads((out / "samsung-s5-static" / "metrics" / "01_static_bias.json").read_text())
+    metrics = json.loads((folder / "metrics" / "01_static_bias.json").read_text())
     # the signed reading of the axis that carries gravity, as the metrics hold it
     z = metrics["devices"]["phone"]["accel"]["z"]["bias_m_s2"]
-    assert f"the z axis carries gravity and reads {z:+.4f} m/s²" in visible_text(out / "samsung-s5-static" / "01_static_bias.ipynb")
+    assert f"the z axis carries gravity and reads {z:+.4f} m/s²" in visible_text(folder / "01_static_bias.ipynb")
 
 
 def _context(tmp_path, simple_run, *, thesis_run: bool, description: str | None = "a bench IMU") -> ChapterContext:

@@ -129,18 +129,13 @@ def test_the_phone_gauss_markov_term_is_simulated_and_needed(phone):
 
 
 @pytest.mark.notebook
-def test_the_notebooks_carry_one_model_on_the_real_phone_record(tmp_path):
+def test_the_notebooks_carry_one_model_on_the_real_phone_record(phone_chapters):
     """Chapters 2 and 5 built as `make report` builds them: chapter 5's saved gyroparams table is chapter 2's .m file."""
     import json
 
     import pandas as pd
 
-    from imuchar_helpers.pipeline.build import run_chapter
-
-    out = tmp_path / "reports"
-    for chapter in ("02_allan_variance", "05_gyro_model"):
-        assert run_chapter(ROOT / "data/runs.toml", out, "samsung-s5-static", chapter)
-    folder = out / "samsung-s5-static"
+    folder = phone_chapters("02_allan_variance", "05_gyro_model")  # one execution of each per session
     exported = _m_values((folder / "exports" / "phone_gyroparams.m").read_text())
     table = pd.read_csv(folder / "tables" / "05_gyro_model_gyroparams.csv")
     measured = table[table["source"] == "measured"].set_index("property")
