@@ -155,7 +155,8 @@ def test_robust_option_removes_a_spike_from_the_curve():
     values[10_000, 0] += 50.0  # one bad sample of 50 deg/s
     plain = ar.analyse_sensor(data.time_s, values, device="imu", sensor="gyro", taus="octave")
     robust = ar.analyse_sensor(data.time_s, values, device="imu", sensor="gyro", taus="octave", robust=True)
-    clean = ar.analyse_sensor(data.time_s, data.values("imu", "gyro")[:, :1], device="imu", sensor="gyro", taus="octave")
+    clean = ar.analyse_sensor(data.time_s, data.values("imu", "gyro")[:, :1], device="imu", sensor="gyro",
+                              taus="octave")
     assert plain.spikes[0].indices.tolist() == [10_000]
     assert plain.result.adev[0, 0] > 3 * clean.result.adev[0, 0]  # the spike dominates the short-τ curve ...
     np.testing.assert_allclose(robust.result.adev[:, 0], clean.result.adev[:, 0], rtol=0.02)  # ... unless removed

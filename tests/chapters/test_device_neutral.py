@@ -18,7 +18,6 @@ import pandas as pd
 import pytest
 from IPython.display import Markdown
 
-from conftest import ROOT
 from imuchar_helpers.chapters.context import ChapterContext, open_chapter
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.thesis.notes import NOTES

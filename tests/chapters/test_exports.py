@@ -221,7 +221,7 @@ def _record(seed, hours=2.0, fs=20.0):
     return np.arange(n) / fs, gyro, accel
 
 
-# A second record (a second draw of the same noise) runs with the slow tests; the first keeps the check in make test-fast.
+# A second record (another draw of the same noise) runs with the slow tests; the first keeps the check in test-fast.
 @pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_overbound_is_at_or_above_the_measured_upper_bound_for_every_device_with_both_sensors(seed):
     from imuchar_helpers.chapters import allan as ar

@@ -72,7 +72,7 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     # the curve, the model, the std check, the sampling table and the exports' bias are those of the clean record
     np.testing.assert_allclose(gyro.result.adev[:, 0], reference[("imu", "gyro")].result.adev[:, 0], rtol=0.02)
     check = ar.std_arw_check(analyses, cleaning.data)
-    raw = ar.std_arw_check(ar.analyse_run(only_sensor(spiky, "gyro"), taus="octave"), spiky)  # the check reads gyros only
+    raw = ar.std_arw_check(ar.analyse_run(only_sensor(spiky, "gyro"), taus="octave"), spiky)  # it reads gyros only
     want = clean.values("imu", "gyro")[:, 0].std(ddof=1)
     assert check.loc[0, "std [deg/s]"] == pytest.approx(want, rel=0.02)
     assert raw.loc[0, "std [deg/s]"] > 1.5 * want  # what the raw series would have shown
