@@ -29,7 +29,8 @@ def samsung_gyro_rad_s() -> np.ndarray:
     from imuchar_helpers.io.layout import load_layout
     from imuchar_helpers.io.reading import read_run
 
-    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz", load_layout(ROOT / "data/layouts/samsung_s5.toml"))
+    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz",
+                   load_layout(ROOT / "data/layouts/samsung_s5.toml"))
     return np.radians(run.values("phone", "gyro"))
 
 
@@ -105,10 +106,10 @@ def simple_run(tmp_path, simple_layout):
 
 #: A ``sensor_msgs/Imu`` bag layout (``.format(device=..., extra=...)``; ``extra`` goes under [layout]).
 ROSBAG_IMU_LAYOUT = '[layout]\nformat = "rosbag"\n{extra}\n' + sensors_toml(
-    "{device}", gyro_columns=[f"angular_velocity.{a}" for a in "xyz"], accel_columns=[f"linear_acceleration.{a}" for a in "xyz"],
-    accel_unit="m/s^2")
+    "{device}", gyro_columns=[f"angular_velocity.{a}" for a in "xyz"],
+    accel_columns=[f"linear_acceleration.{a}" for a in "xyz"], accel_unit="m/s^2")
 
 #: A PX4 ``sensor_combined`` ULog layout (``.format(device=..., extra=...)``).
 ULOG_COMBINED_LAYOUT = '[layout]\nformat = "ulog"\n{extra}\n' + sensors_toml(
-    "{device}", gyro_columns=[f"gyro_rad[{i}]" for i in range(3)], accel_columns=[f"accelerometer_m_s2[{i}]" for i in range(3)],
-    accel_unit="m/s^2")
+    "{device}", gyro_columns=[f"gyro_rad[{i}]" for i in range(3)],
+    accel_columns=[f"accelerometer_m_s2[{i}]" for i in range(3)], accel_unit="m/s^2")

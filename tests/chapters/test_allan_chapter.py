@@ -11,12 +11,13 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import ROOT, imu_layout, only_sensor
+from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
-from imuchar_helpers.pipeline.execute import run_chapter
-from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.pipeline.execute import run_chapter
+
+from conftest import ROOT, imu_layout, only_sensor
 
 FS = 20.0
 
@@ -26,11 +27,13 @@ def _run(n=72_000, *, seed=3, arw=0.2, bi=6.0):
     rng = np.random.default_rng(seed)
     columns = {}
     for axis in "xyz":
-        columns[("imu", "gyro", axis)] = white_noise(n, FS, arw / 60, rng=rng) + flicker_noise(n, FS, bi / 3600, rng=rng) + 0.01
+        columns[("imu", "gyro", axis)] = white_noise(n, FS, arw / 60, rng=rng) + flicker_noise(n, FS, bi / 3600,
+                                                                                               rng=rng) + 0.01
         columns[("imu", "accel", axis)] = white_noise(n, FS, 1e-3, rng=rng) + (9.80665 if axis == "z" else 0.0)
     frame = pd.DataFrame(columns)
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["device", "sensor", "axis"])
-    return RunData(source=ROOT / "none.csv", time_s=np.arange(n) / FS, channels=frame, sample_rate_hz=FS, rate_source="test")
+    return RunData(source=ROOT / "none.csv", time_s=np.arange(n) / FS, channels=frame, sample_rate_hz=FS,
+                   rate_source="test")
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +57,8 @@ def test_terms_recovered_and_reported_in_metrics(analyses):
         assert {"chi2", "dof", "p_value", "adequate", "misfit_tau_s"} <= set(entry["noise_model"]["fit_quality"])
         assert {"lsb", "unit", "levels", "noise_to_lsb"} <= set(entry["resolution"])
         assert "inflation" in entry["overbound"]
-        assert metrics["accel"][axis]["vrw_m_s_rt_hr"]["value"] == pytest.approx(0.06, rel=0.05)  # 60·N, N = 1e-3 m/s²·√s
+        # 60·N, N = 1e-3 m/s²·√s
+        assert metrics["accel"][axis]["vrw_m_s_rt_hr"]["value"] == pytest.approx(0.06, rel=0.05)
         assert metrics["gyro"][axis]["spikes"] == 0
     json.dumps(metrics)  # plain JSON
 
@@ -76,7 +80,8 @@ def test_published_terms_are_the_selected_models(analyses):
         assert entry["arw_deg_rt_hr"]["value"] == pytest.approx(60 * model.terms["N"].value, rel=1e-12)
         if "B" in model.terms and model.terms["B"].value is not None:
             assert entry["bias_instability_deg_hr"]["value"] == pytest.approx(3600 * model.terms["B"].value, rel=1e-12)
-        assert entry["bias_instability_deg_hr"]["value"] == pytest.approx(6.0, rel=0.35)  # 1 h: the floor is known to ~10 %
+        # 1 h: the floor is known to ~10 %
+        assert entry["bias_instability_deg_hr"]["value"] == pytest.approx(6.0, rel=0.35)
 
 
 def test_axis_agnostic_one_and_two_axis_sensors():
@@ -86,16 +91,18 @@ def test_axis_agnostic_one_and_two_axis_sensors():
     t = np.arange(n) / FS
     gyro = white_noise(n, FS, 0.3 / 60, rng=rng)
     one = ar.analyse_sensor(t, gyro, device="d", sensor="gyro", axes=("z",), taus="octave")
-    two = ar.analyse_sensor(t, np.column_stack([white_noise(n, FS, 1e-3, rng=rng) for _ in range(2)]), device="d", sensor="accel",
-                            axes=("x", "y"), taus="octave")
+    two = ar.analyse_sensor(t, np.column_stack([white_noise(n, FS, 1e-3, rng=rng) for _ in range(2)]), device="d",
+                            sensor="accel", axes=("x", "y"), taus="octave")
     analyses = {("d", "gyro"): one, ("d", "accel"): two}
     metrics = ar.sensor_metrics(analyses)["devices"]["d"]
     assert set(metrics["gyro"]) == {"z"} and set(metrics["accel"]) == {"x", "y"}
     assert metrics["gyro"]["z"]["arw_deg_rt_hr"]["value"] == pytest.approx(0.3, rel=0.08)
     assert list(ar.model_table(analyses, "accel").index.get_level_values("axis")) == ["x", "y"]
     files = ar.device_exports("r", "d", analyses, constant_bias={"gyro": [0.0], "accel": [0.0, 0.0]})
-    assert {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml", "exports/d_vins.yaml", "exports/d_px4_overbound.params"} <= set(files)
-    assert not any(name.endswith(("gyroparams.m", "accelparams.m")) for name in files)  # MATLAB's objects are three-axis
+    assert {"exports/d_imu.yaml", "exports/d_imu_overbound.yaml", "exports/d_vins.yaml",
+            "exports/d_px4_overbound.params"} <= set(files)
+    # MATLAB's objects are three-axis
+    assert not any(name.endswith(("gyroparams.m", "accelparams.m")) for name in files)
     assert ar.summary_markdown(analyses, {}).count("fits") == 2
 
 
@@ -105,7 +112,8 @@ def test_inadequate_model_is_said_in_words(analyses):
 
     _, result = analyses
     a = result[("imu", "gyro")]
-    bad_quality = dataclasses.replace(a.model[0].fit_quality, adequate=False, p_value=1e-6, misfit_tau_s=((50.0, 400.0),))
+    bad_quality = dataclasses.replace(a.model[0].fit_quality, adequate=False, p_value=1e-6, misfit_tau_s=((50.0, 400.0),
+                                                                                                          ))
     bad = dataclasses.replace(a, model=(dataclasses.replace(a.model[0], fit_quality=bad_quality),) + a.model[1:])
     notes = [n for n in ar.adequacy_notes({("imu", "gyro"): bad}) if n.startswith("imu gyro x")]
     assert len(notes) == 1 and "imu gyro x" in notes[0] and "50–400 s" in notes[0] and "Do not trust" in notes[0]
@@ -117,7 +125,9 @@ def test_inadequate_model_is_said_in_words(analyses):
 
 
 def test_slope_and_model_disagreement_is_said_in_words():
-    """White angle noise under white rate noise (the replica SBG's make-up): the slope method's N is biased up, the model's is not."""
+    """White angle noise under white rate noise (the replica SBG's make-up): the slope method's N is biased up, the
+    model's is not.
+    """
     rng = np.random.default_rng(21)
     n = 20 * 3600 * 2
     t = np.arange(n) / FS
@@ -171,10 +181,11 @@ def _fixture(tmp_path, minutes=15, *, clock=1.0, stated_rate_hz=None):
     t = np.arange(n) / FS / clock
     gyro = [white_noise(n, FS, 0.2 / 60, rng=rng) + 0.02 for _ in range(3)]
     accel = [white_noise(n, FS, 2e-3, rng=rng) + g for g in (0.0, 0.0, 9.80665)]
-    frame = pd.DataFrame({"t_s": t, "gx": gyro[0], "gy": gyro[1], "gz": gyro[2], "ax": accel[0], "ay": accel[1], "az": accel[2]})
+    frame = pd.DataFrame({"t_s": t, "gx": gyro[0], "gy": gyro[1], "gz": gyro[2], "ax": accel[0], "ay": accel[1],
+                          "az": accel[2]})
     frame.to_csv(tmp_path / "long.csv", index=False, float_format="%.9g")
-    (tmp_path / "long.toml").write_text(imu_layout(time_column="t_s", time_unit="s", sample_rate_hz=stated_rate_hz, device="epson",
-                                                   gyro_unit="deg/s", accel_unit="m/s^2"))
+    (tmp_path / "long.toml").write_text(imu_layout(time_column="t_s", time_unit="s", sample_rate_hz=stated_rate_hz,
+                                                   device="epson", gyro_unit="deg/s", accel_unit="m/s^2"))
     (tmp_path / "runs.toml").write_text(textwrap.dedent(f"""
         [[runs]]
         id = "long"
@@ -205,7 +216,8 @@ def test_a_stated_rate_sets_the_tau_axis_and_the_noise_model(tmp_path, sampling)
     np.testing.assert_allclose(a.result.tau_s, b.result.tau_s, rtol=1e-9)
     np.testing.assert_allclose(a.result.adev, b.result.adev, rtol=1e-4)  # the CSV keeps 9 digits of time
     assert a.model[0].terms["N"].value == pytest.approx(b.model[0].terms["N"].value, rel=1e-4)
-    effect = ar.sampling_effect(stated.time_s, stated.values("epson", "gyro"), taus_s=(1.0, 10.0), fs_hz=ar.stated_rate(stated))
+    effect = ar.sampling_effect(stated.time_s, stated.values("epson", "gyro"), taus_s=(1.0, 10.0),
+                                fs_hz=ar.stated_rate(stated))
     truth = ar.sampling_effect(true.time_s, true.values("epson", "gyro"), taus_s=(1.0, 10.0))
     np.testing.assert_allclose(effect.to_numpy(), truth.to_numpy(), rtol=1e-4)
 
@@ -217,7 +229,8 @@ def test_the_times_are_rescaled_to_the_stated_rate_only_for_resampling():
     assert np.shares_memory(index, t)  # index sampling reads only the order: a long record is not copied
     scaled = ar.on_stated_rate(t, 25.0, "resample")
     assert scaled[0] == t[0] and (scaled.size - 1) / (scaled[-1] - scaled[0]) == pytest.approx(25.0, rel=1e-12)
-    np.testing.assert_allclose(np.diff(scaled) / np.diff(t), np.diff(scaled).mean() / np.diff(t).mean(), rtol=1e-9)  # jitter kept
+    # jitter kept
+    np.testing.assert_allclose(np.diff(scaled) / np.diff(t), np.diff(scaled).mean() / np.diff(t).mean(), rtol=1e-9)
     assert np.shares_memory(ar.on_stated_rate(t, None, "resample"), t)  # no stated rate: the times as they are
 
 
@@ -227,8 +240,8 @@ def test_a_stated_rate_without_a_time_column(tmp_path):
     from imuchar_helpers.io.reading import read_run
 
     _fixture(tmp_path, minutes=11)
-    (tmp_path / "rate.toml").write_text(imu_layout(time_column=None, sample_rate_hz=12.5, device="epson", gyro_unit="deg/s",
-                                                   accel_unit="m/s^2"))
+    (tmp_path / "rate.toml").write_text(imu_layout(time_column=None, sample_rate_hz=12.5, device="epson",
+                                                   gyro_unit="deg/s", accel_unit="m/s^2"))
     data = read_run(tmp_path / "long.csv", load_layout(tmp_path / "rate.toml"))
     a = ar.analyse_run(only_sensor(data, "gyro"), taus="octave")[("epson", "gyro")]
     assert a.fs_hz == 12.5 and a.result.tau_s[0] == pytest.approx(1 / 12.5)
@@ -320,6 +333,7 @@ def test_model_figure_draws_q_only_where_the_model_resolves_it(analyses):
     rate = white_noise(n, FS, 0.16 / 60, rng=rng) + np.diff(rng.standard_normal(n + 1) * 0.012) * FS
     q = ar.analyse_sensor(np.arange(n) / FS, rate, device="sbg", sensor="gyro", axes=("x",), taus="dense")
     assert "Q" in q.resolved(0)
-    labels = _legend_labels(plot_noise_model([q.axis(0)], q.model, q.bound, axes=q.axes, kind="gyro", resolved=[q.resolved(0)]))
+    labels = _legend_labels(plot_noise_model([q.axis(0)], q.model, q.bound, axes=q.axes, kind="gyro",
+                                             resolved=[q.resolved(0)]))
     assert any(label.startswith("Q (−1)") for label in labels)
     assert "quantization [deg]" in ar.model_table({("sbg", "gyro"): q}, "gyro").columns  # and in the table

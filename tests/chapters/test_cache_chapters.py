@@ -33,7 +33,8 @@ def test_chapter_numbers_from_the_cache_equal_those_from_the_csv(tmp_path, monke
     assert fresh_warnings == cached_warnings
     assert timing_diagnostics(fresh.time_s) == timing_diagnostics(again.time_s)
     for function in (bias_std_table, spike_table):
-        np.testing.assert_allclose(_numbers(function(again.channels)), _numbers(function(fresh.channels)), rtol=1e-12, atol=0)
+        np.testing.assert_allclose(_numbers(function(again.channels)), _numbers(function(fresh.channels)), rtol=1e-12,
+                                   atol=0)
     device = fresh.devices[0]
     # the Allan chapter's curve as analyse_sensor computes it (its noise-model fits do not read the run again)
     a, b = (allan_deviation(*uniform_rate(run.time_s, run.values(device, "gyro"), method="index"), taus="octave",

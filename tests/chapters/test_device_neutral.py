@@ -73,7 +73,8 @@ def _context(tmp_path, simple_run, *, thesis_run: bool, description: str | None 
     csv, layout, _ = simple_run
     if description is not None:
         described = tmp_path / f"described_{thesis_run}.toml"
-        described.write_text(layout.read_text().replace('name = "simple"', f'name = "simple"\ndescription = "{description}"'))
+        described.write_text(layout.read_text().replace('name = "simple"', 'name = "simple"\ndescription = '
+                                                                           f'"{description}"'))
         layout = described
     manifest = tmp_path / f"runs_{thesis_run}.toml"
     manifest.write_text(textwrap.dedent(f"""
@@ -169,10 +170,13 @@ def test_a_one_axis_gyro_and_an_accelerometer_only_device_through_their_layout(t
     assert "**fog** gyro: the bias (z axis) is" in text and "the z axis carries gravity and reads +9.8" in text
     assert not thesis_phrases(out / "bench" / "01_static_bias.ipynb")
 
-    write_status(out / "bench", "02_allan_variance", "ok")  # the build runs 05 after 02; without 02's file it measures itself
+    # the build runs 05 after 02; without 02's file it measures itself
+    write_status(out / "bench", "02_allan_variance", "ok")
     assert run_chapter(manifest, out, "bench", "05_gyro_model")
     model = json.loads((out / "bench" / "metrics" / "05_gyro_model.json").read_text())
     assert list(model["model"]) == ["fog"], "the accelerometer-only device is not simulated"
     assert set(model["model"]["fog"]["recovered"]["measured"]) == {"z"}
-    assert model["options"]["05_gyro_model"]["values"]["seed"] == 3 and model["options"]["05_gyro_model"]["from_manifest"] == ["seed"]
-    assert not thesis_phrases(out / "bench" / "05_gyro_model.ipynb"), thesis_phrases(out / "bench" / "05_gyro_model.ipynb")
+    options = model["options"]["05_gyro_model"]
+    assert options["values"]["seed"] == 3 and options["from_manifest"] == ["seed"]
+    found = thesis_phrases(out / "bench" / "05_gyro_model.ipynb")
+    assert not found, found

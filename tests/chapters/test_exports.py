@@ -19,10 +19,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from imuchar_helpers.analysis.allan import allan_deviation
-from imuchar_helpers.errors import ImucharError
-from imuchar_helpers.chapters.exports import (allan_csv, kalibr_imu_yaml, matlab_accelparams, matlab_gyroparams,
-                                              matlab_gyroparams_script, matlab_params_script)
 from imuchar_helpers.analysis.noise_terms import slope_method
+from imuchar_helpers.chapters.exports import (
+    allan_csv,
+    kalibr_imu_yaml,
+    matlab_accelparams,
+    matlab_gyroparams,
+    matlab_gyroparams_script,
+    matlab_params_script,
+)
+from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.terms import Term, TermSet
 
 RAD = math.pi / 180.0
@@ -195,9 +201,11 @@ def test_matlab_random_walk_is_never_zero_when_resolved_or_bounded():
 
 def test_matlab_accelparams_units():
     terms = _terms("accel_m_s2", N=1e-3, B=5e-4, K=2e-5)
-    params = matlab_accelparams(terms, constant_bias_m_s2=[0.01, -0.02, 0.03], resolution_m_s2=3.33e-3 * 9.80665, range_m_s2=18 * 9.80665)
+    params = matlab_accelparams(terms, constant_bias_m_s2=[0.01, -0.02, 0.03], resolution_m_s2=3.33e-3 * 9.80665,
+                                range_m_s2=18 * 9.80665)
     assert params["NoiseDensity"] == pytest.approx([1e-3] * 3) and params["RandomWalk"] == pytest.approx([2e-5] * 3)
-    assert params["Resolution"] == pytest.approx(0.032656, rel=1e-4) and params["MeasurementRange"] == pytest.approx(176.5197)
+    assert params["Resolution"] == pytest.approx(0.032656, rel=1e-4)
+    assert params["MeasurementRange"] == pytest.approx(176.5197)
     script = matlab_params_script(params, kind="accel")
     assert "params = accelparams(" in script and "(m/s^2)/sqrt(Hz)" in script and "rad" not in script
 
@@ -229,7 +237,8 @@ def test_overbound_is_at_or_above_the_measured_upper_bound_for_every_device_with
     t, gyro, accel = _record(seed)
     analyses = {("imu", "gyro"): ar.analyse_sensor(t, gyro, device="imu", sensor="gyro", taus="dense"),
                 ("imu", "accel"): ar.analyse_sensor(t, accel, device="imu", sensor="accel", taus="dense")}
-    files = ar.device_exports("mc", "imu", analyses, constant_bias={"gyro": gyro.mean(axis=0), "accel": accel.mean(axis=0)})
+    files = ar.device_exports("mc", "imu", analyses, constant_bias={"gyro": gyro.mean(axis=0),
+                                                                    "accel": accel.mean(axis=0)})
     assert {"exports/imu_imu.yaml", "exports/imu_imu_overbound.yaml"} <= set(files)
     for analysis in analyses.values():
         for i, (model, bound) in enumerate(zip(analysis.model, analysis.bound)):

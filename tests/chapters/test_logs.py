@@ -1,5 +1,6 @@
 """A robot's own logs: the still part found and cut, short records, exports that know their source,
-several IMUs in one bag, and make quick's files (issue 20)."""
+several IMUs in one bag, and make quick's files (issue 20).
+"""
 
 from __future__ import annotations
 
@@ -11,13 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ULOG_COMBINED_LAYOUT
 from imuchar_helpers.chapters.context import load_chapter_still
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.units import STANDARD_GRAVITY_M_S2 as G
 
-LAYOUT = ('[layout]\n[time]\ncolumn = "t_s"\nunit = "s"\n\n[devices.imu.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit = "deg/s"\n\n'
-          '[devices.imu.accel]\ncolumns = ["ax", "ay", "az"]\nunit = "m/s^2"\n')
+from conftest import ULOG_COMBINED_LAYOUT
+
+LAYOUT = ('[layout]\n[time]\ncolumn = "t_s"\nunit = "s"\n\n[devices.imu.gyro]\ncolumns = ["gx", "gy", "gz"]\nunit = '
+          '"deg/s"\n\n[devices.imu.accel]\ncolumns = ["ax", "ay", "az"]\nunit = "m/s^2"\n')
 BIAS = (0.3, -0.2, 0.5)
 NOISE = 0.1  # deg/s per sample
 
@@ -40,7 +42,8 @@ def _write(folder: Path, seconds: float, fs: float, *, motion=None, seed: int = 
 def _manifest(folder: Path, csv: Path, extra: str = "", layout: str = LAYOUT) -> Path:
     (folder / "layout.toml").write_text(layout)
     manifest = folder / "runs.toml"
-    manifest.write_text(f'[[runs]]\nid = "r"\ncsv = {json.dumps(str(csv))}\nlayout = "layout.toml"\nkind = "static"\n{extra}\n')
+    manifest.write_text(f'[[runs]]\nid = "r"\ncsv = {json.dumps(str(csv))}\nlayout = "layout.toml"\nkind = '
+                        f'"static"\n{extra}\n')
     return manifest
 
 
@@ -82,7 +85,8 @@ def test_still_all_warns_and_uses_everything_and_explicit_spans_cut(tmp_path):
     _, _, data, _, selection = load_chapter_still(manifest, "r", "02_allan_variance")
     assert len(data) == pytest.approx(5001, abs=2)
     manifest = _manifest(tmp_path, csv, "still = [[130, 140]]")
-    with pytest.raises(ImucharError, match=r"span 1 of the run's 'still', \[130, 140\] s, starts after the record ends"):
+    with pytest.raises(ImucharError,
+                       match=r"span 1 of the run's 'still', \[130, 140\] s, starts after the record ends"):
         load_chapter_still(manifest, "r", "01_static_bias")
 
 
@@ -148,7 +152,8 @@ def test_a_sixty_second_log_gets_n_with_its_interval_and_says_what_it_cannot_res
     analysis = ar.analyse_sensor(np.arange(n) / fs, values, device="imu", sensor="gyro")
     for terms in analysis.selected:
         term = terms["N"]
-        assert term.resolved and abs(np.log(term.value / N)) <= 1.5 * np.log(term.upper / term.lower) and term.upper / term.lower < 1.2
+        assert term.resolved and abs(np.log(term.value / N)) <= 1.5 * np.log(term.upper / term.lower)
+        assert term.upper / term.lower < 1.2
         for symbol in "BKR":
             other = terms[symbol]
             assert not other.resolved and "60 s record does not resolve" in other.reason
@@ -180,8 +185,11 @@ def test_nominal_rate_and_the_kalibr_topic():
     assert nominal_rate_hz(t) == 250.0 and (len(t) - 1) / (t[-1] - t[0]) < 248.0
     rng = np.random.default_rng(1)
     # one axis per sensor: the export's header is the same at any number of axes, and each axis costs a model fit
-    analyses = {("imu", s): ar.analyse_sensor(t, 0.05 * rng.standard_normal((t.size, 1)) + (9.8 if s == "accel" else 0.0),
-                                               device="imu", sensor=s, axes=("z",)) for s in ("gyro", "accel")}
+    def record(sensor):
+        return 0.05 * rng.standard_normal((t.size, 1)) + (9.8 if sensor == "accel" else 0.0)
+
+    analyses = {("imu", s): ar.analyse_sensor(t, record(s), device="imu", sensor=s, axes=("z",))
+                for s in ("gyro", "accel")}
     files = ar.device_exports("r", "imu", analyses, constant_bias={"gyro": np.zeros(1), "accel": np.array([9.8])},
                               rostopic="/imu/data_raw", nominal_rate_hz=nominal_rate_hz(t))
     text = files["exports/imu_imu.yaml"]
@@ -230,7 +238,8 @@ def test_a_bag_with_two_imu_topics_gives_one_device_and_one_run_each(tmp_path):
     bag = _two_topic_bag(tmp_path)
     manifest = prepare(bag, tmp_path / "quick", echo=lambda line: None)
     runs = load_manifest(manifest)
-    assert [(r.id, r.devices, r.still) for r in runs] == [("two-imu", ("imu",), "auto"), ("two-odom", ("odom",), "auto")]
+    assert [(r.id, r.devices, r.still) for r in runs] == [("two-imu", ("imu",), "auto"), ("two-odom", ("odom",),
+                                                                                          "auto")]
     layout = load_layout(runs[0].layout)
     assert layout.device_topics == {"imu": "/imu/data", "odom": "/odom/imu"}
     assert len(read_recording(bag, layout, devices=["imu"])) == 4000
@@ -239,7 +248,8 @@ def test_a_bag_with_two_imu_topics_gives_one_device_and_one_run_each(tmp_path):
         read_recording(bag, layout)
     for run in runs:  # each run's chapter opens its own device on its own clock
         _, _, data, _, _ = load_chapter_still(manifest, run.id, "01_static_bias")
-        assert data.devices == run.devices and data.sample_rate_hz == pytest.approx(100.0 if run.id == "two-imu" else 50.0, rel=1e-3)
+        assert data.devices == run.devices
+        assert data.sample_rate_hz == pytest.approx(100.0 if run.id == "two-imu" else 50.0, rel=1e-3)
 
 
 def test_quick_keeps_earlier_runs_and_quotes_every_name(tmp_path):
@@ -268,7 +278,8 @@ def test_quick_keeps_earlier_runs_and_quotes_every_name(tmp_path):
 
 
 @pytest.mark.parametrize("name, expected", [("_imu.csv", "imu"), ("Ü.csv", "U"), ("index.csv", "index-run"),
-                                            ("a b;c.csv.gz", "a_b_c"), (".hidden.bag", "hidden"), ("日本.csv", "recording"),
+                                            ("a b;c.csv.gz", "a_b_c"), (".hidden.bag",
+                                                                        "hidden"), ("日本.csv", "recording"),
                                             ("x" * 240 + ".csv", "x" * 60)])
 def test_run_ids_are_valid_for_any_file_name(tmp_path, name, expected):
     from imuchar_helpers.chapters.quick import run_id_for
@@ -291,7 +302,8 @@ def test_a_long_file_name_ends_in_one_line(tmp_path):
 def test_the_disagreement_sentence_needs_a_difference_its_intervals_and_the_methods_cannot_explain():
     from imuchar_helpers.chapters.allan import values_differ
 
-    # the replica's Epson gyro x: 0.157 [0.156, 0.157] against 0.155 [0.155, 0.156] deg/√h, 1.3 % apart: not a disagreement
+    # the replica's Epson gyro x: 0.157 [0.156, 0.157] against 0.155 [0.155, 0.156] deg/√h, 1.3 % apart: not a
+    # disagreement
     assert not values_differ(0.157, (0.156, 0.157), 0.155, (0.155, 0.156))
     assert not values_differ(0.0229, (0.0228, 0.0229), 0.0228, (0.0227, 0.0228))
     assert values_differ(0.20, (0.19, 0.21), 0.15, (0.14, 0.16))  # 29 % apart, intervals of ±5 %
@@ -313,7 +325,8 @@ def test_allan_figures_fit_their_titles_and_legends_at_one_two_or_three_axes(n_a
     figures = [plot_allan(ar.results_by_device(analyses, "gyro"), channel_names=a.axes,
                           terms_by_device=ar.terms_by_device(analyses, "gyro"), unit=ar.PLOT_UNIT["gyro"], title=title),
                plot_noise_model([a.axis(i) for i in range(n_axes)], a.model, a.bound, axes=a.axes, kind="gyro",
-                                resolved=[a.resolved(i) for i in range(n_axes)], unit=ar.PLOT_UNIT["gyro"], title=title)]
+                                resolved=[a.resolved(i) for i in range(n_axes)], unit=ar.PLOT_UNIT["gyro"],
+                                title=title)]
     for fig in figures:
         canvas = FigureCanvasAgg(fig)
         canvas.draw()
@@ -337,7 +350,8 @@ def test_chapter_two_builds_on_a_sixty_second_log_and_says_so(tmp_path):
     for axis in "xyz":
         entry = metrics["devices"]["imu"]["gyro"][axis]
         arw = entry["arw_deg_rt_hr"]  # a 68 % interval: the truth within three of its half-widths
-        assert abs(np.log(arw["value"] / N)) <= 3 * np.log(arw["upper"] / arw["lower"]) / 2 and arw["upper"] / arw["lower"] < 1.2
+        assert abs(np.log(arw["value"] / N)) <= 3 * np.log(arw["upper"] / arw["lower"]) / 2
+        assert arw["upper"] / arw["lower"] < 1.2
         assert entry["bias_instability_deg_hr"]["value"] is None
         assert "60 s record does not resolve" in entry["rrw_deg_hr_rt_hr"]["reason"]
     page = (out / "r" / "02_allan_variance.html").read_text()

@@ -10,17 +10,17 @@ import math
 import re
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 
-from conftest import ROOT
-from helpers import ADIS16405_LAYOUT
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.chapters import model as mr
 from imuchar_helpers.chapters import model_views as mv
 from imuchar_helpers.io.datasheets import load_datasheet
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import read_run
+
+from conftest import ROOT
+from helpers import ADIS16405_LAYOUT
 
 
 def _chapters(run, device: str, datasheets: dict) -> SimpleNamespace:
@@ -49,7 +49,8 @@ def _m_values(text: str) -> dict:
 
 @pytest.fixture(scope="module")
 def phone():
-    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz", load_layout(ROOT / "data/layouts/samsung_s5.toml"))
+    run = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz",
+                   load_layout(ROOT / "data/layouts/samsung_s5.toml"))
     return _chapters(run, "phone", {})
 
 
@@ -62,7 +63,8 @@ def adis(tmp_path_factory):
         pytest.skip(f"reference data not found at {path}")
     layout = tmp_path_factory.mktemp("adis") / "adis.toml"
     layout.write_text(ADIS16405_LAYOUT)
-    return _chapters(read_run(path, load_layout(layout)), "adis", {"adis": str(ROOT / "data/datasheets/adis16405.toml")})
+    return _chapters(read_run(path, load_layout(layout)), "adis",
+                     {"adis": str(ROOT / "data/datasheets/adis16405.toml")})
 
 
 def _printed(value: float) -> str:
@@ -120,8 +122,9 @@ def test_the_phone_gauss_markov_term_is_simulated_and_needed(phone):
     table = mv.published_model_table(phone.model.models)
     assert "Gauss-Markov 1 τc" in table.loc[("phone", "y")].index.get_level_values("term")
     # the same record without it, as the chapter used to simulate: the published model's curve leaves the band
-    bare = mr.simulate_and_recover(params.switched_off("gauss_markov"), phone.model.settings.duration_s,
-                                   phone.model.settings.fs_hz, seed=7, device="phone", source="measured", axes=model.axes)
+    settings = phone.model.settings
+    bare = mr.simulate_and_recover(params.switched_off("gauss_markov"), settings.duration_s, settings.fs_hz, seed=7,
+                                   device="phone", source="measured", axes=model.axes)
     with_gm = mr.published_agreement([model], {"phone": {"measured": phone.model.simulations["phone"]["measured"]}})[y]
     without = mr.published_agreement([model], {"phone": {"measured": bare}})[y]
     assert without["inside_band"] < with_gm["inside_band"]
@@ -130,7 +133,9 @@ def test_the_phone_gauss_markov_term_is_simulated_and_needed(phone):
 
 @pytest.mark.notebook
 def test_the_notebooks_carry_one_model_on_the_real_phone_record(phone_chapters):
-    """Chapters 2 and 5 built as `make report` builds them: chapter 5's saved gyroparams table is chapter 2's .m file."""
+    """Chapters 2 and 5 built as `make report` builds them: chapter 5's saved gyroparams table is chapter 2's .m
+    file.
+    """
     import json
 
     import pandas as pd

@@ -1,4 +1,6 @@
-"""The Allan chapter's robust option: injected outliers of known count replaced once, and every table reads the cleaned run."""
+"""The Allan chapter's robust option: injected outliers of known count replaced once, and every table reads the
+cleaned run.
+"""
 
 from __future__ import annotations
 
@@ -8,12 +10,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, only_sensor
-from helpers import ADIS16405_LAYOUT
 from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.reading import RunData, read_run
+
+from conftest import ROOT, only_sensor
+from helpers import ADIS16405_LAYOUT
 
 FS = 20.0
 
@@ -23,7 +26,8 @@ def _spiky_run(n=72_000, seed=21):
     rng = np.random.default_rng(seed)
     columns = {}
     for axis in "xyz":
-        columns[("imu", "gyro", axis)] = white_noise(n, FS, 0.2 / 60, rng=rng) + flicker_noise(n, FS, 6 / 3600, rng=rng) + 0.01
+        columns[("imu", "gyro", axis)] = white_noise(n, FS, 0.2 / 60, rng=rng) + flicker_noise(n, FS, 6 / 3600,
+                                                                                               rng=rng) + 0.01
         columns[("imu", "accel", axis)] = white_noise(n, FS, 1e-3, rng=rng) + (9.80665 if axis == "z" else 0.0)
     frame = pd.DataFrame(columns)
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["device", "sensor", "axis"])
@@ -36,7 +40,8 @@ def _spiky_run(n=72_000, seed=21):
         frame.loc[where, column] = frame[column].to_numpy()[where] + size * rng.choice([-1, 1], where.size)
         injected[column] = where
     def run(channels):
-        return RunData(source=ROOT / "none.csv", time_s=np.arange(n) / FS, channels=channels, sample_rate_hz=FS, rate_source="test")
+        return RunData(source=ROOT / "none.csv", time_s=np.arange(n) / FS, channels=channels, sample_rate_hz=FS,
+                       rate_source="test")
     return run(frame), run(clean), injected
 
 
@@ -48,7 +53,8 @@ def test_robust_replaces_every_injected_outlier_once_and_says_how_many():
     for column, where in injected.items():
         assert cleaning.reports[column].indices.tolist() == where.tolist()
         noise = clean.channels[column].to_numpy().std()
-        assert np.all(np.abs(cleaning.data.channels[column].to_numpy()[where] - clean.channels[column].to_numpy()[where]) < 6 * noise)
+        cleaned = cleaning.data.channels[column].to_numpy()[where]
+        assert np.all(np.abs(cleaned - clean.channels[column].to_numpy()[where]) < 6 * noise)
     table = cleaning.table()
     assert table.loc[("imu", "gyro", "x"), "replaced"] == injected[("imu", "gyro", "x")].size
     assert table["replaced"].sum() == total
@@ -68,7 +74,8 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     gyro = analyses[("imu", "gyro")]
     assert gyro.despiked and gyro.spikes[0].count == injected[("imu", "gyro", "x")].size
     metrics = ar.sensor_metrics(analyses)["devices"]["imu"]
-    assert metrics["gyro"]["x"]["spikes"] == injected[("imu", "gyro", "x")].size and metrics["accel"]["z"]["spikes"] == 9
+    assert metrics["gyro"]["x"]["spikes"] == injected[("imu", "gyro",
+                                                       "x")].size and metrics["accel"]["z"]["spikes"] == 9
     # the curve, the model, the std check, the sampling table and the exports' bias are those of the clean record
     np.testing.assert_allclose(gyro.result.adev[:, 0], reference[("imu", "gyro")].result.adev[:, 0], rtol=0.02)
     check = ar.std_arw_check(analyses, cleaning.data)
@@ -77,11 +84,13 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     assert check.loc[0, "std [deg/s]"] == pytest.approx(want, rel=0.02)
     assert raw.loc[0, "std [deg/s]"] > 1.5 * want  # what the raw series would have shown
     effect = ar.sampling_effect(cleaning.data.time_s, cleaning.data.values("imu", "gyro"))
-    np.testing.assert_allclose(effect["index"], ar.sampling_effect(clean.time_s, clean.values("imu", "gyro"))["index"], rtol=0.05)
+    np.testing.assert_allclose(effect["index"], ar.sampling_effect(clean.time_s, clean.values("imu", "gyro"))["index"],
+                               rtol=0.05)
     # the notebook hands the cleaned run to every later cell: the raw one is read only to clean it
     cells = json.loads((ROOT / "notebooks/02_allan_variance.ipynb").read_text())["cells"]
     code = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
-    assert sum(text.count("ctx.data") for text in code) == 1 and "cleaning = ar.clean_run(ctx.data, robust=robust)" in code[1]
+    assert sum(text.count("ctx.data") for text in code) == 1
+    assert "cleaning = ar.clean_run(ctx.data, robust=robust)" in code[1]
     assert "run = cleaning.data" in code[1] and "cleaned=cleaning" in "".join(code)
 
 
@@ -92,7 +101,8 @@ def test_real_records_outliers(shared_data, tmp_path):
     adis = read_run(shared_data / "adis16405_replicates/adis16405_imu3_100Hz.csv.gz", load_layout(layout))
     cleaning = ar.clean_run(adis, robust=True)
     assert cleaning.beyond == 0 and cleaning.data is adis
-    phone = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz", load_layout(ROOT / "data/layouts/samsung_s5.toml"))
+    phone = read_run(ROOT / "data/real/samsung_galaxy_s5_static_10Hz.csv.gz",
+                     load_layout(ROOT / "data/layouts/samsung_s5.toml"))
     found = ar.clean_run(phone, robust=True)
     assert found.replaced == found.isolated
     assert all(r.indices.size == 0 or r.indices.max() < 300 * 10 for r in found.reports.values())

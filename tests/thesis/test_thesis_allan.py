@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import ROOT
 from imuchar_helpers.analysis.noise_terms import report_terms
 from imuchar_helpers.chapters import allan as ar
 from imuchar_helpers.io.layout import load_layout
@@ -13,10 +12,13 @@ from imuchar_helpers.thesis.allan import thesis_arw_sentence, thesis_table2
 from imuchar_helpers.thesis.published import replica_white_arw_deg_rt_hr
 from imuchar_helpers.thesis.replica import SBG_DATASHEET_ARW_DEG_RT_HR
 
+from conftest import ROOT
+
 
 def test_replica_sbg_white_noise_is_the_replicas_own():
     """The replica SBG: white rate noise 0.16 deg/√h under white angle noise; the published ARW is 0.16, not the
-    slope's 0.24."""
+    slope's 0.24.
+    """
     WHITE_ARW_DEG_RT_HR = replica_white_arw_deg_rt_hr()
     assert WHITE_ARW_DEG_RT_HR["sbg"] == SBG_DATASHEET_ARW_DEG_RT_HR  # the generator and the report agree on the truth
 
@@ -27,7 +29,8 @@ def test_replica_sbg_white_noise_is_the_replicas_own():
     sbg = ar.analyse_sensor(data.time_s, data.values("sbg", "gyro"), device="sbg", sensor="gyro")
     analyses = {("sbg", "gyro"): sbg}
     for i in range(3):
-        assert report_terms(sbg.selected[i])["arw_deg_rt_hr"].value == pytest.approx(WHITE_ARW_DEG_RT_HR["sbg"], rel=0.05)
+        assert report_terms(sbg.selected[i])["arw_deg_rt_hr"].value == pytest.approx(WHITE_ARW_DEG_RT_HR["sbg"],
+                                                                                     rel=0.05)
         assert report_terms(sbg.slope[i])["arw_deg_rt_hr"].value > 1.3 * WHITE_ARW_DEG_RT_HR["sbg"]
     text = thesis_arw_sentence(analyses)
     assert "the replica's own value within 5 %" in text and "Table 2" in text
