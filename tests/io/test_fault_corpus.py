@@ -53,8 +53,8 @@ def _gz(path: Path, transform=lambda b: b) -> str:
 
 def _wrap(path: Path) -> None:
     lines = _lines(path)
-    _put(path, lines[:1] + [f"{(4294967000 + 50 * i) % 2**32}," + ",".join(l.split(",")[1:]) for i,
-                            l in enumerate(lines[1:])])
+    _put(path, lines[:1] + [f"{(4294967000 + 50 * i) % 2**32}," + ",".join(line.split(",")[1:]) for i,
+                            line in enumerate(lines[1:])])
 
 
 def _replace_csv(path: Path, make) -> str:
@@ -127,8 +127,8 @@ FAULTS = [
     Fault("ulog-file", "error", r"is a PX4 ULog, not CSV text; set format = \"ulog\"",
           csv=lambda p: p.write_bytes(b"ULog\x01\x12\x35\x01" + bytes(64))),
     Fault("latin1-cell", "error", r"line 31: byte 0xE9 is not UTF-8 .*save it as UTF-8",
-          csv=lambda p: p.write_bytes(b"\n".join(l.replace(b"0.", b"0\xe9", 1) if i == 30 else l for i,
-                                                 l in enumerate(p.read_bytes().split(b"\n"))))),
+          csv=lambda p: p.write_bytes(b"\n".join(line.replace(b"0.", b"0\xe9", 1) if i == 30 else line for i,
+                                                 line in enumerate(p.read_bytes().split(b"\n"))))),
     Fault("latin1-header", "error", r"line 1: byte 0xB5 is not UTF-8",
           csv=lambda p: p.write_bytes(p.read_bytes().replace(b"t_ms", b"t_\xb5s", 1))),
     Fault("nul-tail", "error", r"line 202: the file ends in 200000 NUL bytes .*head -n 201",
@@ -145,9 +145,9 @@ FAULTS = [
     Fault("wide-row-inside", "error", r"line 31: 9 columns where the file has 7",
           csv=lambda p: _put(p, _lines(p)[:30] + [_lines(p)[30] + ",1,2"] + _lines(p)[31:])),
     Fault("wrong-delimiter", "error", r"only one column was found: check the layout's delimiter",
-          csv=lambda p: _put(p, [l.replace(",", ";") for l in _lines(p)])),
+          csv=lambda p: _put(p, [line.replace(",", ";") for line in _lines(p)])),
     Fault("missing-column", "error", r"column 'az' \(imu accel z\) is not in the header",
-          csv=lambda p: _put(p, [",".join(l.split(",")[:-1]) for l in _lines(p)])),
+          csv=lambda p: _put(p, [",".join(line.split(",")[:-1]) for line in _lines(p)])),
     Fault("misspelt-column", "error", r"column 'gz' .* not in the header; did you mean 'g_z'\?",
           csv=lambda p: _put(p, [_lines(p)[0].replace("gz", "g_z")] + _lines(p)[1:])),
     Fault("non-numeric", "error", r"line 51, column 2 \(imu gyro x\): '1\.2\.3' is not a number",

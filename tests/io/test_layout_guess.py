@@ -206,9 +206,10 @@ def test_parquet_and_lvm_tables_are_guessed(tmp_path):
 
 def test_gyro_unit_from_values_is_right_across_realistic_gyros():
     """Monte Carlo over MEMS-to-tactical noise (0.02–3 deg/√h), 10 Hz to 1 kHz, biases within ±2 deg/s: the
-    unit guessed from the values is right every time, for rad/s and deg/s files alike. (Outside that range the
-    two readings can both be plausible: a 10 deg/√h part in rad/s reads as a 0.17 deg/√h part in deg/s, which
-    is why the guess is labelled and the chapter warns.)
+    unit guessed from the values is right every time, for rad/s and deg/s files alike.
+
+    (Outside that range the two readings can both be plausible: a 10 deg/√h part in rad/s reads as a 0.17 deg/√h
+    part in deg/s, which is why the guess is labelled and the chapter warns.)
     """
     from imuchar_helpers.io.layout_guess.evidence import gyro_unit
     from imuchar_helpers.units import GYRO_UNITS_TO_DEG_S

@@ -96,7 +96,7 @@ def _error(csv, layout_path) -> str:
          r"line 5, column 2 \(imu gyro x\): 1 NaN value"),
         (lambda lines: [lines[0].replace("gz", "g_z")] + lines[1:], r"column 'gz' .* not in the header; did you mean "
                                                                     r"'g_z'\?"),
-        (lambda lines: [l.replace(",", ";") for l in lines],
+        (lambda lines: [line.replace(",", ";") for line in lines],
          r"only one column was found: check the layout's delimiter"),
         (lambda lines: lines[:10] + [lines[12], lines[11], lines[10]] + lines[13:], r"line 12, column 1 \(time\): time "
                                                                                     r"goes backwards"),

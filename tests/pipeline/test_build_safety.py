@@ -45,7 +45,7 @@ def _project(folder: Path, entries: str, n: int = 400) -> Path:
 
 
 def _env() -> dict:
-    """This process's environment without a calling make's flags (the tests run the same under make test)."""
+    """The environment of this process without a calling make's flags (the tests run the same under make test)."""
     return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES")}
 
 
@@ -151,7 +151,7 @@ def test_a_hostile_run_id_runs_nothing_and_prints_one_line(tmp_path, run_id):
     manifest = _project(tmp_path, _run_entry(run_id))
     result = _make(manifest, tmp_path / "out", cwd=tmp_path)
     assert result.returncode != 0
-    lines = [l for l in result.stderr.splitlines() if not re.match(r"make(\[\d+\])?: \*\*\*", l)]
+    lines = [line for line in result.stderr.splitlines() if not re.match(r"make(\[\d+\])?: \*\*\*", line)]
     assert len(lines) == 1 and lines[0].startswith("error: ") and repr(run_id) in lines[0] and "not allowed" in lines[0], result.stderr
     assert _pwned(tmp_path, ROOT) == [], "nothing was executed"
     assert "Traceback" not in result.stdout + result.stderr
@@ -189,7 +189,7 @@ def test_one_good_run_and_three_broken_ones(tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stdout + result.stderr
     assert (out / "good" / "01_static_bias.html").is_file()
-    failed = {l.split()[1].rstrip(":"): l for l in result.stderr.splitlines() if l.startswith("FAILED ")}
+    failed = {line.split()[1].rstrip(":"): line for line in result.stderr.splitlines() if line.startswith("FAILED ")}
     assert set(failed) == {"truncated/01_static_bias", "latin1/01_static_bias", "tab/01_static_bias"}, result.stderr
     index = (out / "index.html").read_text()
     assert index.count("✘ failed") == 3

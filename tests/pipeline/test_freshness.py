@@ -125,7 +125,7 @@ def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, caps
     monkeypatch.setattr(report, "sha256_file", unreadable)
     results = {run: freshness.merge(manifest, out, run) for run in "abc"}
     assert results == {"a": True, "b": False, "c": True}
-    line = [l for l in capsys.readouterr().err.splitlines() if l.startswith("FAILED b/metrics.json")]
+    line = [err_line for err_line in capsys.readouterr().err.splitlines() if err_line.startswith("FAILED b/metrics.json")]
     assert len(line) == 1 and "Permission denied" in line[0] and "make the file readable" in line[0]
     assert not done_stamp(out, "b", "metrics").exists(), "the merge is tried again by the next build"
     assert done_stamp(out, "a", "metrics").exists() and done_stamp(out, "c", "metrics").exists()
