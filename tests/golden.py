@@ -62,7 +62,8 @@ def differences(got, want, path: str = "", *, limit: int = 20) -> list[str]:
         elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
             for i, (x, y) in enumerate(zip(a, b)):
                 walk(x, y, f"{where}[{i}]", rtol)
-        elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) and not isinstance(b, bool):
+        elif (isinstance(a, (int, float)) and isinstance(b, (int, float))
+              and not isinstance(a, bool) and not isinstance(b, bool)):
             if not math.isclose(a, b, rel_tol=rtol, abs_tol=ATOL):
                 out.append(f"{where}: {a!r}, golden {b!r}")
         elif a != b:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 
 def imu_layout(*, name: str | None = None, description: str | None = None, time_column: str | None = "t_ms",
-               time_unit: str = "ms", sample_rate_hz: float | None = None, device: str = "imu", gyro_unit: str = "rad/s",
-               accel_unit: str = "g") -> str:
+               time_unit: str = "ms", sample_rate_hz: float | None = None, device: str = "imu",
+               gyro_unit: str = "rad/s", accel_unit: str = "g") -> str:
     """The TOML of a layout for a CSV with a header, a time column and one device's ``gx gy gz`` and ``ax ay az``.
 
     Parameters
@@ -30,7 +30,9 @@ def imu_layout(*, name: str | None = None, description: str | None = None, time_
 def sensors_toml(device: str, *, gyro_columns=("gx", "gy", "gz"), gyro_unit: str = "rad/s", accel_columns=("ax", "ay",
                                                                                                            "az"),
                  accel_unit: str = "g") -> str:
-    """A layout's ``[devices.<device>.gyro]`` and ``[devices.<device>.accel]`` tables (columns: names or field paths)."""
+    """A layout's ``[devices.<device>.gyro]`` and ``[devices.<device>.accel]`` tables (columns: names or field
+    paths).
+    """
     def table(sensor: str, columns, unit: str) -> str:
         listed = ", ".join(f'"{c}"' for c in columns)
         return f'[devices.{device}.{sensor}]\ncolumns = [{listed}]\nunit = "{unit}"\n'

@@ -78,7 +78,8 @@ def test_nbs14_generated_set_matches_the_shared_copy_and_its_reference_table():
     np.testing.assert_array_equal(_nbs14_frequency(), shared)
     for statistic, values in NBS14_PUBLISHED.items():
         np.testing.assert_array_equal(_nbs14_reference(statistic), values)
-    line = next(li for li in _shared_file("nbs14_10pt_reference.csv").read_text().splitlines() if li.startswith("# frequency data"))
+    line = next(li for li in _shared_file("nbs14_10pt_reference.csv").read_text().splitlines()
+                if li.startswith("# frequency data"))
     assert [float(v) for v in line.split(":", 1)[1].split()] == NBS14_10PT_FREQUENCY
 
 

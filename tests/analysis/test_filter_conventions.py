@@ -1,4 +1,5 @@
-"""Every estimator's convention proved by a round trip: fields from known terms, samples as the program reads them, ADEV back.
+"""Every estimator's convention proved by a round trip: fields from known terms, samples as the program reads them,
+ADEV back.
 
 For each program, :func:`program_fields` turns a known N and K into the program's
 fields, :func:`simulate_fields` draws the samples that program's process model implies
@@ -74,14 +75,18 @@ def _mutate(fields, mistake, f):
 @pytest.mark.parametrize("mistake", ["sqrt_f", "square"])
 @pytest.mark.parametrize("program", WITH_WALK + ["ros", "kfgins"])
 def test_a_wrong_sqrt_f_or_a_square_fails_the_round_trip(program, mistake):
-    """A √f too many (or too few) is a factor 10 at 100 Hz; a square of a 1e-3 density is a factor 1000: neither passes 5 %."""
+    """A √f too many (or too few) is a factor 10 at 100 Hz; a square of a 1e-3 density is a factor 1000: neither
+    passes 5 %.
+    """
     fields = _mutate(program_fields(program, TRUTH["gyro"], TRUTH["accel"], FS), mistake, FS)
     n, _, _ = _round_trip(program, fields, "gyro", n=2**18)
     assert abs(n / TRUTH["gyro"].white - 1) > 0.5, (program, mistake, n)
 
 
 def test_vins_white_fields_are_not_the_density():
-    """VINS's midpoint step reads gyr_n as the std of each of two samples: N·√(2f); the density itself is √(2f) too small."""
+    """VINS's midpoint step reads gyr_n as the std of each of two samples: N·√(2f); the density itself is √(2f) too
+    small.
+    """
     fields = {f.name: f for f in program_fields("vins", TRUTH["gyro"], TRUTH["accel"], 200.0)}
     assert fields["gyr_n"].value == pytest.approx(1e-3 * 20.0)
     assert fields["gyr_w"].value == pytest.approx(1e-4 * math.sqrt(200.0))

@@ -1,4 +1,6 @@
-"""Lot statistics: the exact tolerance factor against published tables, its coverage by Monte Carlo, the robust screen."""
+"""Lot statistics: the exact tolerance factor against published tables, its coverage by Monte Carlo, the robust
+screen.
+"""
 
 from __future__ import annotations
 

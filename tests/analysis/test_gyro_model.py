@@ -462,7 +462,8 @@ def test_figures_render(tmp_path):
     assert fig.axes[0].get_ylabel() == "gyro x (deg/s)"
     fig.savefig(tmp_path / "series.png")
     fig2 = plot_step_and_sine(response_demo(GyroParams(arw_deg_rt_hr=0.2, range_deg_s=150.0,
-                                                       natural_frequency_hz=SIMULINK_NATURAL_FREQUENCY_HZ), 20.0, sine_hz=2.0))
+                                                       natural_frequency_hz=SIMULINK_NATURAL_FREQUENCY_HZ),
+                                            20.0, sine_hz=2.0))
     assert len(fig2.axes) == 4 and all(ax.get_xlabel() for ax in fig2.axes)
     fig2.savefig(tmp_path / "demo.png")
     assert (tmp_path / "demo.png").stat().st_size > 10_000

@@ -1,4 +1,6 @@
-"""The simulator carries every term of the published model: angle quantization Q, Gauss-Markov processes, a rate ramp."""
+"""The simulator carries every term of the published model: angle quantization Q, Gauss-Markov processes, a rate
+ramp.
+"""
 
 from __future__ import annotations
 
@@ -36,7 +38,8 @@ def test_each_term_makes_its_own_allan_variance():
     assert {"angle_quantization", "gauss_markov", "ramp"} <= set(parts)
     assert np.std(parts["gauss_markov"][:, 0]) == pytest.approx(0.01, rel=0.1)
     ramp = parts["ramp"][:, 2]
-    assert ramp.mean() == pytest.approx(0.0, abs=1e-12) and (ramp[-1] - ramp[0]) == pytest.approx(30.0 / 3600**2 * 20_000.0, rel=1e-3)
+    assert (ramp.mean() == pytest.approx(0.0, abs=1e-12)
+            and (ramp[-1] - ramp[0]) == pytest.approx(30.0 / 3600**2 * 20_000.0, rel=1e-3))
     # the model's variance is the sum of the IEEE 952 shapes, the Gauss-Markov one the estimator's own closed form
     tau = np.array([0.1, 10.0, 1000.0])
     got = PARAMS.allan_variance(tau, FS, axis=1) - PARAMS.switched_off("gauss_markov").allan_variance(tau, FS, axis=1)
@@ -53,7 +56,8 @@ def test_the_streamed_record_is_the_whole_array_one():
 
 def test_switching_off_and_the_json_form():
     off = PARAMS.switched_off("angle_quantization", "gauss_markov", "ramp")
-    assert off.quantization_deg == (0.0,) * 3 and off.gauss_markov == ((), (), ()) and off.rate_ramp_deg_hr2 == (0.0,) * 3
+    assert (off.quantization_deg == (0.0,) * 3 and off.gauss_markov == ((), (), ())
+            and off.rate_ramp_deg_hr2 == (0.0,) * 3)
     assert PARAMS.to_dict()["gauss_markov"] == [[[0.01, 20.0]], [[0.02, 3.0], [0.005, 200.0]], []]
 
 

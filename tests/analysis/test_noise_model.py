@@ -1,4 +1,5 @@
-"""Tests of imuchar_helpers.analysis.noise_model (selected noise model, Gauss-Markov, fit quality, overbound, resolution).
+"""Tests of imuchar_helpers.analysis.noise_model (selected noise model, Gauss-Markov, fit quality, overbound,
+resolution).
 
 Seeded short synthetic records pin the estimator (the Monte Carlo of bias and
 coverage is ``make validate``); outside references are the NIST 1000-point
@@ -276,7 +277,9 @@ def test_nist_1000_point_set_is_white_frequency_noise():
 
 
 def test_real_phone_gyro(samsung_gyro_rad_s):
-    """Samsung S5 still on a table (real, 10 Hz, 6 h): the selected model's N agrees with the weighted fit within 10 %."""
+    """Samsung S5 still on a table (real, 10 Hz, 6 h): the selected model's N agrees with the weighted fit within
+    10 %.
+    """
     gyro = np.degrees(samsung_gyro_rad_s[:, 0])
     result = allan_deviation(gyro, 10.0, taus="dense", noise_model="auto")
     model = fit_selected_model(result, fs=10.0)
@@ -298,7 +301,9 @@ def test_methods_note_carries_the_validation_table():
 
 
 def test_metrics_follow_the_metrics_schema():
-    """to_metrics / to_dict give objects the project's metrics.json schema accepts ($defs noise_model, overbound, resolution)."""
+    """to_metrics / to_dict give objects the project's metrics.json schema accepts ($defs noise_model, overbound,
+    resolution).
+    """
     jsonschema = pytest.importorskip("jsonschema")
     schema_path = Path(__file__).resolve().parents[2] / "imuchar_helpers" / "data" / "metrics.schema.json"
     if not schema_path.exists():
@@ -312,7 +317,9 @@ def test_metrics_follow_the_metrics_schema():
 
 
 def test_an_unconstrained_interval_is_unbounded_not_an_overflow():
-    """A Gauss-Markov τc the curve does not constrain has a log-scale spread beyond a float's range: its bound is inf (null in JSON)."""
+    """A Gauss-Markov τc the curve does not constrain has a log-scale spread beyond a float's range: its bound is inf
+    (null in JSON).
+    """
     import math
 
     from imuchar_helpers.analysis.noise_model.intervals import exp_or_inf

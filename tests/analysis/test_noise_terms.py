@@ -41,7 +41,8 @@ B_TRUE = 6.0 / 3600.0  # 6 deg/h in deg/s, the Epson datasheet bias instability
 def _model_result(tau_s, *, Q=0.0, N=0.0, B=0.0, K=0.0, R=0.0, edf=1e9) -> AllanResult:
     """An AllanResult that *is* the IEEE 952 model curve, with bounds from a huge EDF."""
     tau_s = np.asarray(tau_s, dtype=float)
-    avar = 3 * Q**2 / tau_s**2 + N**2 / tau_s + 2 * math.log(2) / math.pi * B**2 + K**2 * tau_s / 3 + R**2 * tau_s**2 / 2
+    avar = (3 * Q**2 / tau_s**2 + N**2 / tau_s + 2 * math.log(2) / math.pi * B**2 + K**2 * tau_s / 3
+            + R**2 * tau_s**2 / 2)
     adev = np.sqrt(avar)
     edf_array = np.full(tau_s.size, float(edf))
     lower, upper = chi2_bounds(adev, edf_array, 0.683)
@@ -107,7 +108,9 @@ def test_slope_method_b_from_a_clear_floor():
 
 
 def test_unit_conversions():
-    """ARW = 60·N, BI = 3600·B, RRW = 216000·K for deg/s; rad/s converts to deg; accel: VRW = 60·N, mg = B/9.80665e-3."""
+    """ARW = 60·N, BI = 3600·B, RRW = 216000·K for deg/s; rad/s converts to deg; accel: VRW = 60·N,
+    mg = B/9.80665e-3.
+    """
     result = _model_result(TAU_GRID, Q=3e-4, N=2e-3, B=1e-3, K=2e-5, R=5e-8)
     gyro = fit_noise_model(result, rate_unit="deg/s", tau_range_s=None)
     assert report_terms(gyro)["arw_deg_rt_hr"].value == pytest.approx(60 * gyro["N"].value)

@@ -12,7 +12,9 @@ from imuchar_helpers.errors import ImucharError
 
 
 def _injected(seed=1, n=200_000):
-    """Gaussian noise on a drift of 60 σ, with spikes of known positions and an excursion and a step that are not spikes."""
+    """Gaussian noise on a drift of 60 σ, with spikes of known positions and an excursion and a step that are not
+    spikes.
+    """
     rng = np.random.default_rng(seed)
     x = rng.standard_normal(n) + 60.0 * np.sin(np.linspace(0.0, 3.0, n))  # drift far beyond 10 σ of the noise
     starts = np.sort(rng.choice(np.arange(2_000, n - 2_000, 40), 150, replace=False))

@@ -125,7 +125,8 @@ def _log(shared_data, name):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         data = read_recording(recording_path(path), load_layout(layout))
-    devices = {d: {s: [data.channels[d][s][a].to_numpy() for a in data.axes(d, s)] for s in data.sensors(d)} for d in data.devices}
+    devices = {d: {s: [data.channels[d][s][a].to_numpy() for a in data.axes(d, s)] for s in data.sensors(d)}
+               for d in data.devices}
     return detect_stillness(data.time_s, devices, data.sample_rate_hz)
 
 

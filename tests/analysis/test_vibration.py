@@ -380,7 +380,8 @@ def test_time_series_figures_render(plotting, tmp_path):
     # a device with fewer axes is left out of the rows it lacks; the rows are every axis any device has
     mixed = plotting.plot_raw_by_test({"r": {"a": (t, frame[["x"]]), "b": (t, frame[["x", "z"]])}}, unit="deg/s")
     assert [ax.get_ylabel() for ax in mixed.axes] == ["x (deg/s)", "z (deg/s)"]
-    assert len(mixed.axes[0].collections + mixed.axes[0].lines) == 2 and len(mixed.axes[1].collections + mixed.axes[1].lines) == 1
+    assert (len(mixed.axes[0].collections + mixed.axes[0].lines) == 2
+            and len(mixed.axes[1].collections + mixed.axes[1].lines) == 1)
     matplotlib.pyplot.close("all")
 
 

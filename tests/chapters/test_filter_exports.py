@@ -1,4 +1,6 @@
-"""The filter exports as written: every program's file, best fit and overbound, and the chapter's table agreeing with them."""
+"""The filter exports as written: every program's file, best fit and overbound, and the chapter's table agreeing with
+them.
+"""
 
 from __future__ import annotations
 
@@ -42,7 +44,9 @@ def both():
 
 
 def _value(text: str, name: str) -> str:
-    """The printed value of field ``name`` in any of the export syntaxes (YAML, Python, MATLAB, PX4 tabs, ArduPilot commas)."""
+    """The printed value of field ``name`` in any of the export syntaxes (YAML, Python, MATLAB, PX4 tabs, ArduPilot
+    commas).
+    """
     pattern = rf"(?m)^\s*(?:1\t1\t)?{re.escape(name)}(?:\s*[:=,]\s*|\t)\[?\s*([-+0-9.eE]+)"
     found = re.findall(pattern, text)
     assert found, f"{name} not found"
@@ -104,7 +108,8 @@ def test_the_files_load_in_their_own_syntax(both):
     px4 = [line.split("\t") for line in files["exports/imu_px4.params"].splitlines() if not line.startswith("#")]
     assert {row[2] for row in px4} == {"EKF2_GYR_NOISE", "EKF2_ACC_NOISE", "EKF2_GYR_B_NOISE", "EKF2_ACC_B_NOISE"}
     assert all(row[:2] == ["1", "1"] and row[4] == "9" for row in px4)
-    ardu = dict(line.split(",") for line in files["exports/imu_ardupilot.param"].splitlines() if not line.startswith("#"))
+    ardu = dict(line.split(",") for line in files["exports/imu_ardupilot.param"].splitlines()
+                if not line.startswith("#"))
     assert set(ardu) == {"EK3_GYRO_P_NSE", "EK3_ACC_P_NSE", "EK3_GBIAS_P_NSE", "EK3_ABIAS_P_NSE"}
 
 
@@ -158,7 +163,8 @@ def test_filter_rate_changes_the_discrete_fields_only(both):
     faster = {(p, f.name): f.value for p, fields in fast.items() for f in fields}
     assert faster[("kalibr", "gyroscope_noise_density")] == value[("kalibr", "gyroscope_noise_density")]
     assert faster[("vins", "gyr_n")] == pytest.approx(value[("vins", "gyr_n")] * 2.0)  # √(200/50)
-    assert faster[("ros", "angular_velocity_covariance")] == pytest.approx(value[("ros", "angular_velocity_covariance")] * 4.0)
+    assert faster[("ros", "angular_velocity_covariance")] == pytest.approx(
+        value[("ros", "angular_velocity_covariance")] * 4.0)
     # without the option the autopilots keep their own step where the sensor is faster, else the sensor's rate
     assert next(f.rate_hz for f in base["px4"]) == FS and next(f.rate_hz for f in base["ardupilot"]) == FS
     files = fx.device_filter_exports("imu", analyses[("imu", "gyro")], analyses[("imu", "accel")],

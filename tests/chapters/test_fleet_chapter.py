@@ -1,4 +1,6 @@
-"""The fleet chapter from synthetic metrics.json files: tables, verdicts, fleet.json, the lot's make target and front page."""
+"""The fleet chapter from synthetic metrics.json files: tables, verdicts, fleet.json, the lot's make target and front
+page.
+"""
 
 from __future__ import annotations
 
@@ -322,7 +324,8 @@ def test_front_page_shows_a_failed_lot_with_its_reason_escaped(lot_reports):
 
 def test_a_lot_of_one_unit_is_never_homogeneous(tmp_path):
     (tmp_path / "reports" / "solo").mkdir(parents=True)
-    (tmp_path / "reports" / "solo" / "metrics.json").write_text(canonical_json(_metrics("solo", np.random.default_rng(1))))
+    (tmp_path / "reports" / "solo" / "metrics.json").write_text(
+        canonical_json(_metrics("solo", np.random.default_rng(1))))
     manifest = tmp_path / "runs.toml"
     manifest.write_text('[[runs]]\nid = "solo"\ncsv = "solo.csv"\nlayout = "layout.toml"\nkind = "static"\nlot = '
                         '"one"\n')

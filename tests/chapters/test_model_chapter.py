@@ -273,7 +273,8 @@ def _write_fixture(tmp_path: Path, *, minutes: float = 10.5, fs: float = 20.0) -
     accel = np.array([0.0, 0.0, 1.0]) + 2e-4 * rng.standard_normal((n, 3))
     t_ms = np.arange(n) * 1000.0 / fs
     rows = ["t_ms,gx,gy,gz,ax,ay,az"] + [
-        f"{t_ms[i]:.3f},{gyro[i, 0]:.8f},{gyro[i, 1]:.8f},{gyro[i, 2]:.8f},{accel[i, 0]:.7f},{accel[i, 1]:.7f},{accel[i, 2]:.7f}"
+        f"{t_ms[i]:.3f},{gyro[i, 0]:.8f},{gyro[i, 1]:.8f},{gyro[i, 2]:.8f},"
+        f"{accel[i, 0]:.7f},{accel[i, 1]:.7f},{accel[i, 2]:.7f}"
         for i in range(n)
     ]
     (tmp_path / "run.csv").write_text("\n".join(rows) + "\n")
@@ -311,7 +312,8 @@ def _fake_allan_metrics(report_dir: Path) -> None:
     (report_dir / "metrics").mkdir(parents=True)
     allan = {"sampling": "index", "taus": "dense", "robust": False, "fs_hz": 20.0}
     (report_dir / "metrics" / "02_allan_variance.json").write_text(json.dumps({"format_version": FORMAT_VERSION,
-                                                                               "devices": {"imu": {"gyro": gyro}}, "allan": allan}))
+                                                                               "devices": {"imu": {"gyro": gyro}},
+                                                                               "allan": allan}))
 
 
 @pytest.mark.notebook
@@ -347,7 +349,8 @@ def test_model_chapter_executes_on_a_short_run_and_writes_the_right_numbers(tmp_
     assert "thesis_replication" not in metrics
     assert not thesis_phrases(run_dir / "05_gyro_model.ipynb"), thesis_phrases(run_dir / "05_gyro_model.ipynb")
     assert metrics["options"]["05_gyro_model"]["from_manifest"] == ["estimator", "seed"]
-    assert metrics["options"]["05_gyro_model"]["values"]["seed"] == 7 and metrics["options"]["05_gyro_model"]["values"]["estimator"] == "fit"
+    assert (metrics["options"]["05_gyro_model"]["values"]["seed"] == 7
+            and metrics["options"]["05_gyro_model"]["values"]["estimator"] == "fit")
 
     page = (run_dir / "05_gyro_model.html").read_text()
     assert page.count("data:image/png;base64") >= 6

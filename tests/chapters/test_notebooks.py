@@ -78,8 +78,10 @@ def test_static_chapter_executes_and_writes_the_right_numbers(tmp_path, simple_r
         assert (out / "fixture" / relative).read_bytes() == (again / "fixture" / relative).read_bytes(), relative
     nb = nbformat.read(out / "fixture" / "01_static_bias.ipynb", as_version=4)
     nb_again = nbformat.read(again / "fixture" / "01_static_bias.ipynb", as_version=4)
-    images = [o["data"]["image/png"] for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
-    images_again = [o["data"]["image/png"] for c in nb_again.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    images = [o["data"]["image/png"] for c in nb.cells for o in c.get("outputs", [])
+              if "image/png" in o.get("data", {})]
+    images_again = [o["data"]["image/png"] for c in nb_again.cells for o in c.get("outputs", [])
+                    if "image/png" in o.get("data", {})]
     assert images and images == images_again, "figures are byte-identical between builds"
     import base64
 

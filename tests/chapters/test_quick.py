@@ -19,7 +19,8 @@ def _csv(path, seconds, fs=50.0, header="t_s,gx,gy,gz,ax,ay,az"):
     gyro = np.radians(0.1) + np.radians(0.05) * rng.standard_normal((n, 3))
     accel = np.array([0.0, 0.0, 9.81]) + 0.01 * rng.standard_normal((n, 3))
     rows = np.column_stack([t, gyro, accel]) if header.startswith("t") else np.column_stack([gyro, accel])
-    path.write_text((header + "\n" if header else "") + "\n".join(",".join(f"{v:.7g}" for v in row) for row in rows) + "\n")
+    path.write_text((header + "\n" if header else "")
+                    + "\n".join(",".join(f"{v:.7g}" for v in row) for row in rows) + "\n")
     return path
 
 

@@ -57,7 +57,8 @@ def test_static_chapter_on_real_logs(shared_data, tmp_path, name, device):
         assert entry["std_deg_s"] == pytest.approx(np.degrees(reference[:, i].std(ddof=1)), rel=1e-9)
     if device == "phidgets":
         clocks = metrics["clocks"]["receive time"]
-        assert clocks["clock"] == "header stamp" and clocks["n_out_of_order"] == 0 and 90 <= clocks["missing_clock"] <= 100
+        assert (clocks["clock"] == "header stamp" and clocks["n_out_of_order"] == 0
+                and 90 <= clocks["missing_clock"] <= 100)
     else:
         assert "clocks" not in metrics
         assert any("dropout" in w for w in metrics["input_warnings"])

@@ -594,7 +594,8 @@ def test_the_kind_decides_the_chapter_its_title_and_its_band(tmp_path):
 
 
 def test_the_vibration_chapter_of_a_static_run_is_one_clear_line(tmp_path):
-    (tmp_path / "runs.toml").write_text('[[runs]]\nid = "s"\ncsv = "run.csv"\nlayout = "layout.toml"\nkind = "static"\n')
+    (tmp_path / "runs.toml").write_text('[[runs]]\nid = "s"\ncsv = "run.csv"\n'
+                                        'layout = "layout.toml"\nkind = "static"\n')
     with pytest.raises(ImucharError, match="run 's' is a static run; the vibration chapter analyses a sine or random "
                                            "run"):
         vr.vibration_chapter(tmp_path / "runs.toml", "s")
@@ -648,7 +649,8 @@ def test_sine_chapter_executes_on_a_two_device_fixture(tmp_path):
     metrics = json.loads((out / "vib" / "metrics" / "03_sine_sweep.json").read_text())
     # the manifest's [runs.vibration] options reach the chapter and are recorded
     assert metrics["options"]["03_sine_sweep"]["from_manifest"] == ["guard_s", "running_std_window"]
-    assert metrics["options"]["03_sine_sweep"]["values"]["guard_s"] == 8.0 and metrics["options"]["03_sine_sweep"]["values"]["running_std_window"] == 40
+    assert (metrics["options"]["03_sine_sweep"]["values"]["guard_s"] == 8.0
+            and metrics["options"]["03_sine_sweep"]["values"]["running_std_window"] == 40)
     assert metrics["options"]["03_sine_sweep"]["values"]["min_run_s"] == 30.0, "the rest keep the notebook's defaults"
     assert metrics["options"]["03_sine_sweep"]["values"]["excitation_low_hz"] == 2.0, "a sine sweep's own band"
     assert metrics["segmentation"]["guard_s"] == 8.0
@@ -704,7 +706,8 @@ def test_random_chapter_executes_on_one_device_without_levels_and_with_an_overri
     page = (out / "vib" / "04_random_vibration.html").read_text()
     assert "Chapter 4 — Random vibration" in page and "Sine sweep" not in page
     assert "not computed" in page
-    assert not thesis_phrases(out / "vib" / "04_random_vibration.ipynb"), thesis_phrases(out / "vib" / "04_random_vibration.ipynb")
+    assert not thesis_phrases(out / "vib" / "04_random_vibration.ipynb"), \
+        thesis_phrases(out / "vib" / "04_random_vibration.ipynb")
 
 
 def run_chapter_ok(manifest, out, chapter) -> bool:
@@ -733,7 +736,8 @@ def test_any_number_of_axes_and_sensors_per_device(fixture_analysis, tmp_path):
                                                ("beta", "gyro", "z"), *(("gamma", "accel", a) for a in "xyz")})
     segmentation = vr.segment_record(data, make_run())
     assert set(segmentation.by_device) == {"alpha", "gamma"}, "beta has no accelerometer"
-    assert [(s.start_s, s.end_s) for s in segmentation.excitation] == [(s.start_s, s.end_s) for s in full_segmentation.excitation]
+    assert ([(s.start_s, s.end_s) for s in segmentation.excitation]
+            == [(s.start_s, s.end_s) for s in full_segmentation.excitation])
     tests = vr.split_tests(data, segmentation)
     stats = vr.statistics_by_test(tests, data.sample_rate_hz)
     channels = set(zip(stats["device"], stats["sensor"], stats["axis"]))
@@ -814,7 +818,8 @@ def test_the_sine_chapter_through_a_layout_with_fewer_axes(tmp_path):
     out = tmp_path / "reports"
     assert run_chapter_ok(manifest, out, "03_sine_sweep")
     metrics = json.loads((out / "vib" / "metrics" / "03_sine_sweep.json").read_text())
-    assert set(metrics["vibration"]["mid"]["beta"]["gyro"]) == {"x", "z"} and "accel" not in metrics["vibration"]["mid"]["beta"]
+    assert (set(metrics["vibration"]["mid"]["beta"]["gyro"]) == {"x", "z"}
+            and "accel" not in metrics["vibration"]["mid"]["beta"])
     assert set(metrics["vibration"]["mid"]["alpha"]["accel"]) == {"x"}
     assert set(metrics["sensitivity"]["beta"]) == {"x", "z"}
     text = visible_text(out / "vib" / "03_sine_sweep.ipynb")

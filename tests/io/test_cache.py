@@ -138,7 +138,8 @@ def test_concurrent_conversions_share_one_complete_cache(tmp_path, layout):
 
 def test_default_root_is_beside_the_runs(tmp_path, monkeypatch):
     monkeypatch.delenv(cache.CACHE_ENV, raising=False)
-    assert default_root(tmp_path / "reports" / "run-a" / ".staging" / "01_static_bias") == (tmp_path / "reports" / ".cache").resolve()
+    assert (default_root(tmp_path / "reports" / "run-a" / ".staging" / "01_static_bias")
+            == (tmp_path / "reports" / ".cache").resolve())
     assert default_root(tmp_path / "reports" / "run-a") == (tmp_path / "reports" / ".cache").resolve()
     monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "elsewhere"))
     assert default_root(tmp_path / "reports" / "run-a") == tmp_path / "elsewhere"

@@ -90,4 +90,5 @@ def test_every_option_is_a_parameter_of_its_notebooks_with_the_same_default():
                 assert f"\n{key}: " in source, (chapter, key)
                 if option.default is not None:
                     line = next(line for line in source.splitlines() if line.startswith(f"{key}: "))
-                    assert line.split(" = ", 1)[1].split("  #")[0] == repr(option.default).replace("'", '"'), (chapter, key, line)
+                    assert line.split(" = ", 1)[1].split("  #")[0] == repr(option.default).replace("'", '"'), \
+                        (chapter, key, line)
