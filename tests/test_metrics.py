@@ -136,7 +136,8 @@ def test_the_issue_10_structures_are_allowed():
     axis = {"bias_deg_s": 0.03, "arw_deg_rt_hr": TERM, "slope": {"arw_deg_rt_hr": TERM}, "noise_model": noise_model,
             "resolution": {"lsb": 0.0137, "unit": "deg/s", "levels": 18, "noise_to_lsb": 1.1, "warning": None},
             "overbound": {"terms": {"N": {"value": 0.0031, "unit": "deg/√s"}}, "inflation": {"N": 1.12, "K": None},
-                          "gauss_markov": [], "tau_range_s": [0.05, 3600.0], "confidence": 0.683, "report": {"arw_deg_rt_hr": 0.19}},
+                          "gauss_markov": [], "tau_range_s": [0.05, 3600.0], "confidence": 0.683,
+                          "report": {"arw_deg_rt_hr": 0.19}},
             "disagreements": ["the slope method's bias instability is 30 % above the selected model's"]}
     document = _doc(imu={"gyro": {"x": axis}})
     metrics = RunMetrics.from_json(document, partial=True)

@@ -131,7 +131,9 @@ def test_a_parquet_page_with_a_checksum_that_no_longer_matches_is_an_error(tmp_p
 
 
 def _two_publishers(tmp_path, *, how: str):
-    """A bag whose /imu/data carries two sensors at 250 Hz each: by frame_id, by ROS 1 node, or by interleaved stamps."""
+    """A bag whose /imu/data carries two sensors at 250 Hz each: by frame_id, by ROS 1 node, or by interleaved
+    stamps.
+    """
     pytest.importorskip("rosbags")
     from rosbags.typesys import Stores, get_typestore
 
@@ -300,7 +302,8 @@ def test_an_error_line_never_quotes_a_file_that_is_not_a_recording(tmp_path, rea
     if reader == "csv-no-header":
         layout.write_text(layout.read_text().replace("header = true", "header = false").replace('"t"', "1")
                           .replace('"gx", "gy", "gz"', "2, 3, 4").replace('"ax", "ay", "az"', "1, 1, 1"))
-        layout.write_text(layout.read_text().replace("2, 3, 4", "1, 2, 3").replace("1, 1, 1", "4, 5, 6").replace("column = 1", "column = 7"))
+        layout.write_text(layout.read_text().replace("2, 3, 4", "1, 2, 3").replace("1, 1, 1", "4, 5, 6")
+                          .replace("column = 1", "column = 7"))
     error = _within(10, lambda: read_recording(secret, load_layout(layout)))
     assert isinstance(error, ImucharError), error
     message = str(error)

@@ -97,8 +97,8 @@ FAULTS = [
     Fault("a-folder", "error", r"is a folder, not a CSV file; point the manifest at the CSV file inside it",
           csv=lambda p: _replace_csv(p, Path.mkdir)),
     Fault("a-fifo", "error", r"is a FIFO \(named pipe\), not a CSV file", csv=lambda p: _replace_csv(p, os.mkfifo)),
-    Fault("dev-zero", "error", r"/dev/zero: is a character device, not a CSV file", manifest=_layout('csv = "run.csv"',
-                                                                                                     'csv = "/dev/zero"')),
+    Fault("dev-zero", "error", r"/dev/zero: is a character device, not a CSV file",
+          manifest=_layout('csv = "run.csv"', 'csv = "/dev/zero"')),
     Fault("symlink-loop", "error", r"a symbolic link loop",
           csv=lambda p: _replace_csv(p, lambda q: os.symlink(q.name, q))),
     Fault("dangling-symlink", "error", r"a symbolic link to gone\.csv, which does not exist",
@@ -168,9 +168,8 @@ FAULTS = [
     Fault("beyond-any-accelerometer", "error", r"beyond any accel", csv=lambda p: _cell(p, 20, 7, "2e5")),
     Fault("header-with-header-false", "error", r"line 1: the first row is all names \(t_ms, gx, gy, gz \.\.\.\), a "
                                                r"header, but the layout l\.toml says header = false",
-          layout=lambda t: t.replace("header = true",
-                                     "header = false").replace('"t_ms"', "1").replace('["gx", "gy", "gz"]',
-                                                                                      "[2, 3, 4]").replace('["ax", "ay", "az"]', "[5, 6, 7]")),
+          layout=lambda t: t.replace("header = true", "header = false").replace('"t_ms"', "1")
+                            .replace('["gx", "gy", "gz"]', "[2, 3, 4]").replace('["ax", "ay", "az"]', "[5, 6, 7]")),
     Fault("numeric-header", "error", r"line 1: the header row is all numbers .*set header = false",
           csv=lambda p: _put(p, _lines(p)[1:])),
     # --- time
@@ -201,7 +200,8 @@ FAULTS = [
     Fault("rate-10x-off", "error", r"sample_rate_hz = 200 in \[layout\] but the time column of run\.csv gives 20 Hz "
                                    r"\(10× apart\)", layout=_meta("sample_rate_hz = 200.0")),
     Fault("rate-3-percent-off", "warning", r"sample_rate_hz = 20\.6 in \[layout\] is 3\.0 % from the time column's 20 "
-                                           r"Hz; the override is the run.s rate", layout=_meta("sample_rate_hz = 20.6")),
+                                           r"Hz; the override is the run.s rate",
+          layout=_meta("sample_rate_hz = 20.6")),
     Fault("rate-agrees", "works", "", layout=_meta("sample_rate_hz = 20.05")),
     Fault("column-mapped-twice", "error", r"column 'gx' is mapped twice, as imu gyro x and as imu gyro y",
           layout=_layout('["gx", "gy", "gz"]', '["gx", "gx", "gz"]')),
@@ -253,14 +253,14 @@ FAULTS = [
                                                                                                      'kind = "vibe"')),
     Fault("id-backtick", "error", r"run id 'a`touch x`' is not allowed; use ASCII letters, digits",
           manifest=_layout('id = "r"', 'id = "a`touch x`"')),
-    Fault("id-dollar-paren", "error", r"run id 'a\$\(touch x\)' is not allowed", manifest=_layout('id = "r"',
-                                                                                                  'id = "a$(touch x)"')),
+    Fault("id-dollar-paren", "error", r"run id 'a\$\(touch x\)' is not allowed",
+          manifest=_layout('id = "r"', 'id = "a$(touch x)"')),
     Fault("id-semicolon", "error", r"run id 'a;b' is not allowed", manifest=_layout('id = "r"', 'id = "a;b"')),
     Fault("id-glob", "error", r"run id 'imu\*' is not allowed", manifest=_layout('id = "r"', 'id = "imu*"')),
     Fault("id-index-html", "error", r"run id 'index\.html' is a name the report folder uses itself",
           manifest=_layout('id = "r"', 'id = "index.html"')),
-    Fault("id-index", "error", r"run id 'Index' is a name the report folder uses itself", manifest=_layout('id = "r"',
-                                                                                                           'id = "Index"')),
+    Fault("id-index", "error", r"run id 'Index' is a name the report folder uses itself",
+          manifest=_layout('id = "r"', 'id = "Index"')),
     Fault("id-too-long", "error", r"run id 'aaaa.*' is not allowed; .*at most 100 characters",
           manifest=_layout('id = "r"', f'id = "{"a" * 101}"')),
     Fault("id-nul", "error", r"run id 'a\\x00b' is not allowed", manifest=_layout('id = "r"', 'id = "a\\u0000b"')),
@@ -288,7 +288,8 @@ def test_fault(tmp_path, fault):
     entry = RUN.replace('csv = "run.csv"', f'csv = "{csv_name}"')
     manifest = tmp_path / "runs.toml"
     manifest.write_text("[[runs]]\n" + (fault.manifest or (lambda t: t))(entry))
-    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in tmp_path.iterdir() if p.is_file() and not p.is_symlink() and os.access(p, os.R_OK)}
+    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in tmp_path.iterdir()
+              if p.is_file() and not p.is_symlink() and os.access(p, os.R_OK)}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ImucharWarning)
         try:

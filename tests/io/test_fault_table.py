@@ -145,7 +145,8 @@ FAULTS = [
           r"jumps by 3600\.01 s \(3\.6e\+05 steps of 0\.01 s\): the rate over the span would be 0\.3\d* Hz against 100 "
           r"Hz between samples; split the recording at the jump", record=_jump),
     Fault("second-half-at-twice-the-rate", "error",
-          r"the rate changes inside the record, from 100 Hz to 200 Hz .*split the recording where the rate changes", record=_twice_the_rate),
+          r"the rate changes inside the record, from 100 Hz to 200 Hz .*split the recording where the rate changes",
+          record=_twice_the_rate),
     Fault("pause-of-half-the-span", "error",
           r"jumps by 120\.1 s .*: the rate over the span would be 4\.99\d* Hz against 10 Hz between samples; split the "
           r"recording", record=_pause),
@@ -155,7 +156,8 @@ FAULTS = [
                                                   r"were written twice",
           record=_coarse),
     Fault("two-stamps-swapped", "error", r"time goes backwards .*sort the rows by time or split the file into runs",
-          record=_swapped, other={r: ("warning", r"1 (message|sample)\(s\) out of time order .*sorted by time") for r in ("ros1", "ros2", "ulog")}),
+          record=_swapped, other={r: ("warning", r"1 (message|sample)\(s\) out of time order .*sorted by time")
+                                  for r in ("ros1", "ros2", "ulog")}),
     Fault("one-column-mapped-twice", "error", r"is mapped twice, as imu gyro x and as imu gyro y; each column holds "
                                               r"one quantity",
           gyro_twice=True),
@@ -216,10 +218,12 @@ def write(reader: str, fault: Fault, folder: Path) -> tuple[Path, Path]:
         columns = _table_columns(record, "s")
         names = ["time", "gx", "gy", "gz", "ax", "ay", "az"]
         n = record.t.size
-        head = ("LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\nDecimal_Separator\t.\nX_Columns\tNo\n***End_of_Header***\t\n\n"
+        head = ("LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\nDecimal_Separator\t.\nX_Columns\tNo\n"
+                "***End_of_Header***\t\n\n"
                 "Channels\t7\n" + "Samples" + f"\t{n}" * 7 + "\n" + "X0" + "\t0" * 7 + "\n" + "Delta_X" + "\t0.01" * 7
                 + "\n***End_of_Header***\t\nX_Value\t" + "\t".join(names) + "\tComment\n")
-        rows = "".join("\t" + "\t".join(repr(float(v)) for v in row) + "\n" for row in np.column_stack(list(columns.values())))
+        rows = "".join("\t" + "\t".join(repr(float(v)) for v in row) + "\n"
+                       for row in np.column_stack(list(columns.values())))
         path = folder / "rig.lvm"
         path.write_text(head + rows)
         gyro = ["gx", "gy", "gz"]

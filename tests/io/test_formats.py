@@ -35,8 +35,8 @@ GYRO = '[devices.d.gyro]\ncolumns = ["a", "b", "c"]\nunit = "rad/s"\n'
                                                                         r"mean 'source'\?"),
     ('[layout]\nsample_rate_hz = 1\n[time]\ncolumn = 1\nunit = "s"\nsource = "receive"\n' + GYRO, r"source is for "
                                                                                                   r"rosbag layouts"),
-    ('[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n', r"are message field paths "
-                                                                                             r"such as \"angular_velocity.x\""),
+    ('[layout]\nformat = "rosbag"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n',
+     r"are message field paths such as \"angular_velocity.x\""),
     ('[layout]\nformat = "ulog"\n[devices.d.gyro]\ncolumns = [1, 2, 3]\nunit = "rad/s"\n',
      r"such as \"gyro_rad\[0\]\""),
     ('[layout]\nformat = "lvm"\n[time]\ncolumn = 1\nunit = "s"\n' + GYRO,

@@ -126,7 +126,8 @@ def test_one_column_file_is_a_single_axis_gyro(tmp_path):
 
 def test_named_single_axis_gyro(tmp_path):
     csv = tmp_path / "rate.csv"
-    csv.write_text("time_s,gyro_z_dps\n" + "".join(f"{i * 0.01:.2f},{0.1 + 0.01 * ((i * 7919) % 13 - 6):.4f}\n" for i in range(500)))
+    csv.write_text("time_s,gyro_z_dps\n" + "".join(f"{i * 0.01:.2f},{0.1 + 0.01 * ((i * 7919) % 13 - 6):.4f}\n"
+                                                    for i in range(500)))
     layout = _load(tmp_path, guess_layout(csv))
     assert layout.devices["imu"]["gyro"].columns == ("gyro_z_dps",) and layout.devices["imu"]["gyro"].axes == ("z",)
     assert layout.devices["imu"]["gyro"].unit == "deg/s" and layout.time_unit == "s"
@@ -134,7 +135,8 @@ def test_named_single_axis_gyro(tmp_path):
 
 def test_epoch_times_and_headerless_time(tmp_path):
     csv = tmp_path / "raw.csv"
-    csv.write_text("\n".join(f"{1_700_000_000_000 + 20 * i},{0.01 * np.sin(i)},{0.2},{0.3 + 0.001 * (i % 3)}" for i in range(50)))
+    csv.write_text("\n".join(f"{1_700_000_000_000 + 20 * i},{0.01 * np.sin(i)},{0.2},{0.3 + 0.001 * (i % 3)}"
+                             for i in range(50)))
     result = guess(csv)
     assert "header = false" in result.toml and 'unit = "ms"' in result.toml and "Unix epoch ms" in result.toml
     layout = _load(tmp_path, result.toml)
@@ -194,9 +196,12 @@ def test_parquet_and_lvm_tables_are_guessed(tmp_path):
     assert run.sample_rate_hz == pytest.approx(200.0)
 
     lvm = tmp_path / "rig.lvm"
-    header = ("LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\nDecimal_Separator\t.\nX_Columns\tNo\n***End_of_Header***\t\n\n"
-              "Channels\t2\nSamples\t500\t500\nX0\t0\t0\nDelta_X\t1\t0.01\n***End_of_Header***\t\nX_Value\ttime\tgyro_z_dps\tComment\n")
-    lvm.write_text(header + "".join(f"\t{k * 0.01:.6f}\t{0.1 + 0.01 * rng.standard_normal():.6f}\n" for k in range(500)))
+    header = ("LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\nDecimal_Separator\t.\nX_Columns\tNo\n"
+              "***End_of_Header***\t\n\n"
+              "Channels\t2\nSamples\t500\t500\nX0\t0\t0\nDelta_X\t1\t0.01\n***End_of_Header***\t\n"
+              "X_Value\ttime\tgyro_z_dps\tComment\n")
+    lvm.write_text(header + "".join(f"\t{k * 0.01:.6f}\t{0.1 + 0.01 * rng.standard_normal():.6f}\n"
+                                    for k in range(500)))
     result = guess(lvm)
     layout = _load(tmp_path, result.toml, "lvm.toml")
     assert layout.format == "lvm" and layout.devices["imu"]["gyro"].columns == ("gyro_z_dps",)

@@ -245,7 +245,8 @@ def test_killing_make_stops_the_whole_build(tmp_path):
     out = tmp_path / "out"
     process = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={manifest}",
                                 f"OUT={out}"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=_env())
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               env=_env())
     deadline = time.time() + 120
     while not (out / ".build" / "logs" / "r" / "01_static_bias.log").exists() and time.time() < deadline:
         time.sleep(0.2)

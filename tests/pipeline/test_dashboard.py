@@ -29,8 +29,8 @@ def test_dashboard_and_device_table_from_metrics(tmp_path):
     def identity(run):  # what merge_metrics adds to the chapters' metrics
         return {"format_version": FORMAT_VERSION, "run_id": run.id, "title": run.title, "kind": run.kind,
                 "synthetic": True,
-                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown",
-                                                                                            "python": "3", "packages": {}}}
+                "source": {"path": "x.csv", "sha256": None}, "chapters": {},
+                "provenance": {"git_commit": "unknown", "python": "3", "packages": {}}}
 
     (tmp_path / static.id).mkdir()
     (tmp_path / static.id / "metrics.json").write_text(json.dumps(identity(static) | {"devices": {"epson": {"gyro": {
@@ -66,15 +66,15 @@ def test_dashboard_says_whether_the_model_fits_and_shows_accelerometers(tmp_path
     runs = load_manifest(ROOT / "data/runs.toml")
     static = next(r for r in runs if r.id == "replica-static")
     term = {"value": 0.25, "lower": 0.24, "upper": 0.26, "method": "selected model", "reason": None}
-    bad = {"fit_quality": {"chi2": 300.0, "dof": 90, "p_value": 1e-9, "adequate": False, "misfit_tau_s": [[7.0, 7.0],
-                                                                                                          [2000.0, 9000.0]]},
+    bad = {"fit_quality": {"chi2": 300.0, "dof": 90, "p_value": 1e-9, "adequate": False,
+                           "misfit_tau_s": [[7.0, 7.0], [2000.0, 9000.0]]},
            "distrust": ["N", "B"]}
     good = {"fit_quality": {"chi2": 80.0, "dof": 90, "p_value": 0.7, "adequate": True, "misfit_tau_s": []}}
     (tmp_path / static.id).mkdir()
     identity = {"format_version": FORMAT_VERSION, "run_id": static.id, "title": static.title, "kind": static.kind,
                 "synthetic": True,
-                "source": {"path": "x.csv", "sha256": None}, "chapters": {}, "provenance": {"git_commit": "unknown",
-                                                                                            "python": "3", "packages": {}}}
+                "source": {"path": "x.csv", "sha256": None}, "chapters": {},
+                "provenance": {"git_commit": "unknown", "python": "3", "packages": {}}}
     (tmp_path / static.id / "metrics.json").write_text(json.dumps(identity | {"devices": {"sbg": {
         "gyro": {"x": {"bias_deg_s": 0.01, "std_deg_s": 0.05, "arw_deg_rt_hr": term,
                        "noise_model": bad | {"terms": {}}}},

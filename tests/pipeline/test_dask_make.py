@@ -106,7 +106,8 @@ def test_the_make_command_line_reaches_the_build_verbatim(tmp_path):
     record = tmp_path / "called"
     env_make = [f"MAKE={fake}"]
     result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "report",
-                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", "DASK=0", *env_make], capture_output=True, text=True,
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", "DASK=0", *env_make],
+                            capture_output=True, text=True,
                             env=_env() | {"FAKE_RECORD": str(record)}, timeout=300)
     assert record.is_file() and "dask" not in result.stderr.lower(), "DASK=0 is the plain build: the plan's make runs"
 
@@ -145,7 +146,8 @@ def test_killing_make_stops_a_dask_build_and_it_writes_no_index(tmp_path):
     out = tmp_path / "out"
     log = open(tmp_path / "log", "w")
     make = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report",
-                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={out}", "DASK=local", "DASK_WORKERS=1"], stdout=log, stderr=subprocess.STDOUT,
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={out}", "DASK=local", "DASK_WORKERS=1"],
+                            stdout=log, stderr=subprocess.STDOUT,
                             env=_env(), start_new_session=True)
     deadline = time.monotonic() + 300
     while "running r/01_static_bias" not in (tmp_path / "log").read_text() and time.monotonic() < deadline:

@@ -89,7 +89,8 @@ def _report(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, li
     record.unlink(missing_ok=True)
     env = _env() | {"FAKE_MAKE_RECORD": str(record)}
     result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), *args, "report",
-                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", f"MAKE={fake}"], capture_output=True, text=True, env=env, timeout=300)
+                             f"RUNS={tmp_path / 'runs.toml'}", f"OUT={tmp_path / 'out'}", f"MAKE={fake}"],
+                            capture_output=True, text=True, env=env, timeout=300)
     return result, record.read_text().splitlines() if record.is_file() else []
 
 
