@@ -142,7 +142,8 @@ def test_the_issue_10_structures_are_allowed():
     document = _doc(imu={"gyro": {"x": axis}})
     metrics = RunMetrics.from_json(document, partial=True)
     x = metrics.axis("imu", "gyro", "x")
-    assert x.noise_model.adequate is True and x.noise_model.terms["K"].resolved is False and x.noise_model.distrust == ("K",)
+    assert (x.noise_model.adequate is True and x.noise_model.terms["K"].resolved is False
+            and x.noise_model.distrust == ("K",))
     assert x.resolution.levels == 18 and x.slope["arw_deg_rt_hr"] == Term.from_json(TERM)
     assert x.disagreements[0].startswith("the slope method's") and x.overbound.inflation["N"] == 1.12
     assert metrics.to_json() == document
@@ -174,7 +175,8 @@ def test_trust_what_is_published_and_the_allan_settings_are_typed():
     assert noise.published_source == "slope" and noise.published.fit_tau_s is None and not noise.distrusted
     assert noise.adequate is None and noise.fit_quality is None and noise.distrust == ("K",)
     allan = metrics.allan
-    assert allan.sampling == "index" and allan.robust and allan.fit_tau_s == (1.0, 100.0) and allan.extra == {"taus": "octave"}
+    assert (allan.sampling == "index" and allan.robust and allan.fit_tau_s == (1.0, 100.0)
+            and allan.extra == {"taus": "octave"})
     assert metrics.axes_of("imu", "gyro")["x"].noise_model == noise and metrics.axes_of("imu", "accel") == {}
     assert metrics.to_json() == document
 
@@ -223,7 +225,9 @@ def test_reading_a_broken_file_names_it(tmp_path):
 
 @pytest.fixture(scope="session")
 def built_reports(tmp_path_factory):
-    """``make report`` of the default manifest (replica static, real phone, sine and random replicas) into a temporary OUT."""
+    """``make report`` of the default manifest (replica static, real phone, sine and random replicas) into a temporary
+    OUT.
+    """
     out = tmp_path_factory.mktemp("built") / "reports"
     result = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "-j2", "report", f"OUT={out}"],
                             capture_output=True, text=True)

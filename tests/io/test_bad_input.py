@@ -39,37 +39,36 @@ CASES = {
     "missing-file": (lambda p: p.unlink(), None, r"missing-file\.csv: file not found; check the run's csv path"),
     "empty-file": (lambda p: p.write_text(""), None, r"the file is empty"),
     "header-only": (lambda p: _mutate(p, lambda lines: lines[:1]), None, r"has a header but no data rows"),
-    "wrong-delimiter": (lambda p: _mutate(p, lambda lines: [x.replace(",", "\t") for x in lines]), None, r"only one column was "
-                                                                                                 r"found: check the "
-                                                                                                 r"layout's delimiter"),
+    "wrong-delimiter": (lambda p: _mutate(p, lambda lines: [x.replace(",", "\t") for x in lines]), None,
+                        r"only one column was found: check the layout's delimiter"),
     "missing-column": (lambda p: _mutate(p, lambda lines: [",".join(x.split(",")[:-1]) for x in lines]), None,
                        r"column 'az' \(imu accel z\) is not in the header"),
     "non-numeric": (lambda p: _mutate(p, lambda lines: lines[:50] + [_cell(lines[50], 2, "1.2.3")] + lines[51:]), None,
                     r"line 51, column 2 \(imu gyro x\): '1\.2\.3' is not a number"),
-    "nan-run": (lambda p: _mutate(p, lambda lines: lines[:60] + [_cell(x, 3, "nan") for x in lines[60:70]] + lines[70:]), None,
+    "nan-run": (lambda p: _mutate(p, lambda lines: lines[:60] + [_cell(x, 3, "nan") for x in lines[60:70]]
+                                                   + lines[70:]), None,
                 r"line 61, column 3 \(imu gyro y\): 10 NaN value\(s\) starting here"),
-    "inf": (lambda p: _mutate(p, lambda lines: lines[:30] + [_cell(lines[30], 7, "inf")] + lines[31:]), None, r"line 31, column 7 "
-                                                                                              r"\(imu accel z\): 1 "
-                                                                                              r"infinite value"),
-    "backwards-time": (lambda p: _mutate(p, lambda lines: lines[:100] + [_cell(lines[100], 1, "10.0")] + lines[101:]), None,
+    "inf": (lambda p: _mutate(p, lambda lines: lines[:30] + [_cell(lines[30], 7, "inf")] + lines[31:]), None,
+            r"line 31, column 7 \(imu accel z\): 1 infinite value"),
+    "backwards-time": (lambda p: _mutate(p, lambda lines: lines[:100] + [_cell(lines[100], 1, "10.0")]
+                                                          + lines[101:]), None,
                        r"line 101, column 1 \(time\): time goes backwards"),
     "constant-channel": (lambda p: _mutate(p, lambda lines: lines[:1] + [_cell(x, 4, "0.25") for x in lines[1:]]), None,
                          r"imu gyro z is constant \(14\.3239 deg/s\) over all 2000 samples; check the layout's column "
                          r"map"),
-    "too-short": (lambda p: _mutate(p, lambda lines: lines[:6]), None, r"lasts 0\.2 s \(5 samples\) but 01_static_bias needs "
-                                                               r"at least 1 s and 10 samples"),
-    "misspelt-layout-key": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "ms"', 'unti = "ms"'), r"unknown key 'unti' "
-                                                                                                 r"in \[time\]; did "
-                                                                                                 r"you mean 'unit'\?"),
-    "bad-unit": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "rad/s"', 'unit = "rpm"'), r"unit 'rpm' in "
-                                                                                          r"\[devices\.imu\.gyro\] is "
-                                                                                          r"not a gyro unit"),
-    "not-gzip": (lambda p: p.rename(p.with_suffix(".csv.gz")) or p.with_suffix(".csv.gz").write_bytes(b"not really gzip"), None, r"is named \.gz but is not gzip data"),
-    "not-utf8": (lambda p: p.write_bytes(b"\xff\xfe\x00\x01binary\x00junk\n" * 20), None, r"is UTF-16 text; save it as "
-                                                                                          r"UTF-8"),
-    "short-row-inside": (lambda p: _mutate(p, lambda lines: lines[:40] + ["1,2"] + lines[40:]), None, r"line 41: 2 columns where "
-                                                                                          r"the file has 7; repair or "
-                                                                                          r"delete the line"),
+    "too-short": (lambda p: _mutate(p, lambda lines: lines[:6]), None,
+                  r"lasts 0\.2 s \(5 samples\) but 01_static_bias needs at least 1 s and 10 samples"),
+    "misspelt-layout-key": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "ms"', 'unti = "ms"'),
+                            r"unknown key 'unti' in \[time\]; did you mean 'unit'\?"),
+    "bad-unit": (lambda p: None, SIMPLE_LAYOUT.replace('unit = "rad/s"', 'unit = "rpm"'),
+                 r"unit 'rpm' in \[devices\.imu\.gyro\] is not a gyro unit"),
+    "not-gzip": (lambda p: p.rename(p.with_suffix(".csv.gz"))
+                           or p.with_suffix(".csv.gz").write_bytes(b"not really gzip"), None,
+                 r"is named \.gz but is not gzip data"),
+    "not-utf8": (lambda p: p.write_bytes(b"\xff\xfe\x00\x01binary\x00junk\n" * 20), None,
+                 r"is UTF-16 text; save it as UTF-8"),
+    "short-row-inside": (lambda p: _mutate(p, lambda lines: lines[:40] + ["1,2"] + lines[40:]), None,
+                         r"line 41: 2 columns where the file has 7; repair or delete the line"),
 }
 
 

@@ -112,7 +112,8 @@ def test_parquet_timestamp_column_nulls_and_backwards_time(tmp_path, simple_run)
         read_recording(path, _parquet_layout(tmp_path))
 
     run = read_recording(path, _parquet_layout(tmp_path, time="sample_rate_hz = 20.0\n"))
-    assert run.time_source == "sample_rate_hz (no time column)" and run.time_s[1] == pytest.approx(0.05) and len(run) == n
+    assert (run.time_source == "sample_rate_hz (no time column)" and run.time_s[1] == pytest.approx(0.05)
+            and len(run) == n)
 
     layout = _parquet_layout(tmp_path)
     gyro = dataclasses.replace(layout.devices["imu"]["gyro"], columns=("gxx", "gy", "gz"))
@@ -215,4 +216,5 @@ def test_shipped_format_layouts_load(name, fmt):
     from conftest import ROOT
 
     layout = load_layout(ROOT / "data" / "layouts" / name)
-    assert layout.format == fmt and all(len(spec.columns) == 3 for sensors in layout.devices.values() for spec in sensors.values())
+    assert layout.format == fmt and all(len(spec.columns) == 3 for sensors in layout.devices.values()
+                                        for spec in sensors.values())

@@ -104,7 +104,8 @@ def test_any_exception_in_a_chapter_is_one_line_with_a_log_and_the_status_failed
     monkeypatch.setattr(execute, "_execute", boom)
     assert execute.run_chapter(manifest, out, "r", "01_static_bias") is False
     (line,) = capsys.readouterr().err.splitlines()
-    assert line.startswith("FAILED r/01_static_bias: TypeError: unsupported operand") and "the full traceback is in" in line
+    assert (line.startswith("FAILED r/01_static_bias: TypeError: unsupported operand")
+            and "the full traceback is in" in line)
     log = out / ".build" / "logs" / "r" / "01_static_bias.log"
     assert "Traceback (most recent call last)" in log.read_text() and str(log.name) in line
     assert read_status(out / "r", "01_static_bias")["status"] == "failed"
@@ -152,7 +153,8 @@ def test_a_hostile_run_id_runs_nothing_and_prints_one_line(tmp_path, run_id):
     result = _make(manifest, tmp_path / "out", cwd=tmp_path)
     assert result.returncode != 0
     lines = [line for line in result.stderr.splitlines() if not re.match(r"make(\[\d+\])?: \*\*\*", line)]
-    assert len(lines) == 1 and lines[0].startswith("error: ") and repr(run_id) in lines[0] and "not allowed" in lines[0], result.stderr
+    assert (len(lines) == 1 and lines[0].startswith("error: ") and repr(run_id) in lines[0]
+            and "not allowed" in lines[0]), result.stderr
     assert _pwned(tmp_path, ROOT) == [], "nothing was executed"
     assert "Traceback" not in result.stdout + result.stderr
 
@@ -282,7 +284,8 @@ def test_a_script_title_is_text_in_the_chapter_page(tmp_path, monkeypatch):
     assert "<img src=x" not in page and "&lt;img src=x onerror=alert(1)&gt; *bold* [link](javascript:alert(2))" in page
     assert 'href="javascript' not in page
     (warning,) = json.loads((tmp_path / "out" / "r" / "metrics" / "01_static_bias.json").read_text())["input_warnings"]
-    assert warning.startswith(f"{csv} line 402: truncated last line dropped"), "paths as the build names them, not from notebooks/"
+    assert warning.startswith(f"{csv} line 402: truncated last line dropped"), \
+        "paths as the build names them, not from notebooks/"
 
 
 def test_a_report_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypatch, capsys):

@@ -1,4 +1,5 @@
-"""``make clean`` deletes only a report folder the build made: never the project, its parents, HOME or an unmarked folder.
+"""``make clean`` deletes only a report folder the build made: never the project, its parents, HOME or an unmarked
+folder.
 
 Each case runs the real Makefile recipe in a scratch copy of the project (its Makefile and its
 package), with HOME pointed at a scratch home, and checks that nothing outside the marked

@@ -83,7 +83,8 @@ def test_dashboard_says_whether_the_model_fits_and_shows_accelerometers(tmp_path
     board = dashboard([static], tmp_path)
     gyro = board[board.sensor == "gyro"].iloc[0]
     accel = board[board.sensor == "accel"].iloc[0]
-    assert "does NOT fit (p = 1e-09) at τ = 7 s, 2e+03–9e+03 s" in gyro["noise model"] and "do not trust N, B" in gyro["noise model"]
+    assert ("does NOT fit (p = 1e-09) at τ = 7 s, 2e+03–9e+03 s" in gyro["noise model"]
+            and "do not trust N, B" in gyro["noise model"])
     assert accel["noise model"] == "fits (p = 0.7)" and accel["VRW [m/s/√h]"].startswith("0.25 [0.24, 0.26]")
     assert accel["bias"] == "+0.03000 m/s²" and accel["ARW [deg/√h]"] == "—"
     assert model_fit_summary([static], tmp_path) == [

@@ -122,7 +122,8 @@ def test_make_report_dask_local_builds_the_plain_builds_bytes_and_skips_what_is_
     dask.rename(plain)
     second = _make(tmp_path, dask, "DASK=local", "DASK_WORKERS=1", timeout=600)
     assert second.returncode == 0, second.stderr
-    assert "dask   a local cluster of 1 worker process(es)" in second.stderr and "[1/1] r/01_static_bias ok" in second.stderr
+    assert ("dask   a local cluster of 1 worker process(es)" in second.stderr
+            and "[1/1] r/01_static_bias ok" in second.stderr)
     # Every file but the executed notebooks, which carry papermill's run times (two plain builds differ there too).
     compared = [p.relative_to(plain) for p in sorted(plain.rglob("*"))
                 if p.is_file() and not {".build", ".cache"} & set(p.relative_to(plain).parts) and p.suffix != ".ipynb"]

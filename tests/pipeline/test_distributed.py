@@ -13,7 +13,8 @@ pytest.importorskip("distributed")
 
 
 def _outputs(out: Path) -> dict[str, bytes]:
-    files = sorted(p for p in (out / "r").rglob("*") if p.is_file() and (p.suffix in (".csv", ".json") and ".cache" not in p.parts))
+    files = sorted(p for p in (out / "r").rglob("*")
+                   if p.is_file() and (p.suffix in (".csv", ".json") and ".cache" not in p.parts))
     return {str(p.relative_to(out)): p.read_bytes() for p in files if p.name not in ("status.json",
                                                                                      ) and "status" not in p.parts}
 

@@ -50,4 +50,5 @@ def test_every_dependency_is_pinned_in_the_lock_and_the_environment():
 def test_the_running_environment_is_the_locked_one():
     lock = _lock()
     for name in ("numpy", "scipy", "pandas", "matplotlib", "allantools", "papermill", "nbconvert"):
-        assert metadata.version(name) == lock[name], f"{name} {metadata.version(name)} installed, lock says {lock[name]}; run make setup"
+        assert metadata.version(name) == lock[name], (f"{name} {metadata.version(name)} installed, "
+                                                      f"lock says {lock[name]}; run make setup")

@@ -31,7 +31,8 @@ def test_one_line_per_run_to_build(tmp_path):
     manifest = tmp_path / "runs.toml"
     manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\n')
     lines = estimate(manifest, tmp_path / "reports")
-    assert len(lines) == 1 and lines[0].startswith("estimate r: ") and "× 6 channels, chapters 01 02 05: about" in lines[0]
+    assert (len(lines) == 1 and lines[0].startswith("estimate r: ")
+            and "× 6 channels, chapters 01 02 05: about" in lines[0])
     for chapter in ("01_static_bias", "02_allan_variance", "05_gyro_model"):
         (tmp_path / "reports" / "r").mkdir(parents=True, exist_ok=True)
         (tmp_path / "reports" / "r" / f"{chapter}.html").write_text("built")

@@ -1,4 +1,5 @@
-"""End to end: twenty short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter names it.
+"""End to end: twenty short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter
+names it.
 
 Forty chapters and the fleet chapter take about 320 s of CPU (about 3 min on an idle 2-core machine, far longer when
 the machine is shared), so the test is marked slow (and notebook, so `make test-fast` leaves it out).

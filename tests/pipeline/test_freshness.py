@@ -94,7 +94,8 @@ def test_the_merge_keeps_only_chapters_of_the_current_input_and_marks_the_run_fo
     assert metrics["chapters"][CHAPTERS[0]] == "stale" and metrics["source"]["sha256"] == current
     assert "bias_deg_s" not in metrics["devices"]["imu"]["gyro"]["x"], "the old bytes' bias is not beside the new std"
     assert not done_stamp(out, "a", CHAPTERS[0]).exists(), "the stale chapter is built again"
-    assert not (out / "a" / f"{CHAPTERS[0]}.html").exists() and (out / "a" / "stale" / CHAPTERS[0] / f"{CHAPTERS[0]}.html").is_file()
+    assert (not (out / "a" / f"{CHAPTERS[0]}.html").exists()
+            and (out / "a" / "stale" / CHAPTERS[0] / f"{CHAPTERS[0]}.html").is_file())
     assert read_status(out / "a", CHAPTERS[0])["status"] == "stale"
     assert freshness.inconsistent_runs(out) == ["a"] and read_status(out / "a", "metrics")["status"] == "stale"
     page = write_index(load_manifest(manifest), out).read_text()
@@ -125,7 +126,8 @@ def test_an_unreadable_layout_fails_only_its_runs_merge(three, monkeypatch, caps
     monkeypatch.setattr(report, "sha256_file", unreadable)
     results = {run: freshness.merge(manifest, out, run) for run in "abc"}
     assert results == {"a": True, "b": False, "c": True}
-    line = [err_line for err_line in capsys.readouterr().err.splitlines() if err_line.startswith("FAILED b/metrics.json")]
+    line = [err_line for err_line in capsys.readouterr().err.splitlines()
+            if err_line.startswith("FAILED b/metrics.json")]
     assert len(line) == 1 and "Permission denied" in line[0] and "make the file readable" in line[0]
     assert not done_stamp(out, "b", "metrics").exists(), "the merge is tried again by the next build"
     assert done_stamp(out, "a", "metrics").exists() and done_stamp(out, "c", "metrics").exists()

@@ -105,7 +105,8 @@ def test_make_report_chooses_its_jobs(tmp_path):
     result, called = _report(tmp_path, "-j1")
     assert "-j1" in called[0].split() and not [a for a in called[1:] if a.startswith("-j")]
     result, called = _report(tmp_path, "-j3")
-    assert "-j3" in called[0].split() and "--jobserver-auth" in called[0] and not [a for a in called[1:] if a.startswith("-j")]
+    assert ("-j3" in called[0].split() and "--jobserver-auth" in called[0]
+            and not [a for a in called[1:] if a.startswith("-j")])
 
 
 @pytest.mark.slow
@@ -118,7 +119,8 @@ def test_make_report_with_an_invalid_jobs_fails_in_one_line(tmp_path):
     assert "Traceback" not in result.stdout + result.stderr
     hostile = "$(shell touch pwned-jobs) `touch pwned-tick`"
     result, called = _report(tmp_path, f"JOBS={hostile}")
-    assert result.returncode != 0 and called == [] and f"error: JOBS={hostile!r} is not a positive whole number" in result.stderr
+    assert (result.returncode != 0 and called == []
+            and f"error: JOBS={hostile!r} is not a positive whole number" in result.stderr)
     # the text reached the build verbatim, unexpanded
     assert not list(ROOT.glob("pwned*")) and not list(tmp_path.glob("pwned*"))
     help_text = subprocess.run(["make", "--no-print-directory", "-C", str(ROOT), "help", f"JOBS={hostile}"],

@@ -82,10 +82,12 @@ def test_a_failed_rebuild_withdraws_the_last_good_report_and_the_index_says_fail
     csv.write_text("\n".join(lines[:50] + [lines[50].replace(",", ",x", 1)] + lines[51:]) + "\n")
     assert not run_chapter(manifest, out, "r", "01_static_bias")
     # Nothing of the old recording stays in place as if current: it is kept, withdrawn, under stale/.
-    assert not (out / "r" / "01_static_bias.html").exists() and not (out / "r" / "metrics" / "01_static_bias.json").exists()
+    assert (not (out / "r" / "01_static_bias.html").exists()
+            and not (out / "r" / "metrics" / "01_static_bias.json").exists())
     assert not any((out / "r" / "tables").glob("01_static_bias_*"))
     stale = out / "r" / "stale" / "01_static_bias"
-    assert (stale / "01_static_bias.html").read_bytes() == page and (stale / "metrics" / "01_static_bias.json").read_bytes() == metrics
+    assert ((stale / "01_static_bias.html").read_bytes() == page
+            and (stale / "metrics" / "01_static_bias.json").read_bytes() == metrics)
     assert sorted(p.name for p in (stale / "tables").iterdir()) == tables
     index = write_index(load_manifest(manifest), out).read_text()
     assert "✘ failed" in index and "line 51, column 2" in index, "the index shows the failure, not the stale success"

@@ -1,4 +1,6 @@
-"""The thesis's Simulink run redone and the test of its reported mean (imuchar_helpers.thesis.model, .mean, .simulink)."""
+"""The thesis's Simulink run redone and the test of its reported mean (imuchar_helpers.thesis.model, .mean,
+.simulink).
+"""
 
 from __future__ import annotations
 
