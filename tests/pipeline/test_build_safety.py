@@ -45,7 +45,7 @@ def _project(folder: Path, entries: str, n: int = 400) -> Path:
 
 
 def _env() -> dict:
-    """This process's environment without a calling make's flags (the tests run the same under make test)."""
+    """The environment of this process without a calling make's flags (the tests run the same under make test)."""
     return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES")}
 
 
@@ -104,7 +104,8 @@ def test_any_exception_in_a_chapter_is_one_line_with_a_log_and_the_status_failed
     monkeypatch.setattr(execute, "_execute", boom)
     assert execute.run_chapter(manifest, out, "r", "01_static_bias") is False
     (line,) = capsys.readouterr().err.splitlines()
-    assert line.startswith("FAILED r/01_static_bias: TypeError: unsupported operand") and "the full traceback is in" in line
+    assert (line.startswith("FAILED r/01_static_bias: TypeError: unsupported operand")
+            and "the full traceback is in" in line)
     log = out / ".build" / "logs" / "r" / "01_static_bias.log"
     assert "Traceback (most recent call last)" in log.read_text() and str(log.name) in line
     assert read_status(out / "r", "01_static_bias")["status"] == "failed"
@@ -151,8 +152,9 @@ def test_a_hostile_run_id_runs_nothing_and_prints_one_line(tmp_path, run_id):
     manifest = _project(tmp_path, _run_entry(run_id))
     result = _make(manifest, tmp_path / "out", cwd=tmp_path)
     assert result.returncode != 0
-    lines = [l for l in result.stderr.splitlines() if not re.match(r"make(\[\d+\])?: \*\*\*", l)]
-    assert len(lines) == 1 and lines[0].startswith("error: ") and repr(run_id) in lines[0] and "not allowed" in lines[0], result.stderr
+    lines = [line for line in result.stderr.splitlines() if not re.match(r"make(\[\d+\])?: \*\*\*", line)]
+    assert (len(lines) == 1 and lines[0].startswith("error: ") and repr(run_id) in lines[0]
+            and "not allowed" in lines[0]), result.stderr
     assert _pwned(tmp_path, ROOT) == [], "nothing was executed"
     assert "Traceback" not in result.stdout + result.stderr
 
@@ -189,7 +191,7 @@ def test_one_good_run_and_three_broken_ones(tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stdout + result.stderr
     assert (out / "good" / "01_static_bias.html").is_file()
-    failed = {l.split()[1].rstrip(":"): l for l in result.stderr.splitlines() if l.startswith("FAILED ")}
+    failed = {line.split()[1].rstrip(":"): line for line in result.stderr.splitlines() if line.startswith("FAILED ")}
     assert set(failed) == {"truncated/01_static_bias", "latin1/01_static_bias", "tab/01_static_bias"}, result.stderr
     index = (out / "index.html").read_text()
     assert index.count("✘ failed") == 3
@@ -245,7 +247,8 @@ def test_killing_make_stops_the_whole_build(tmp_path):
     out = tmp_path / "out"
     process = subprocess.Popen(["make", "--no-print-directory", "-C", str(ROOT), "report", f"RUNS={manifest}",
                                 f"OUT={out}"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=_env())
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               env=_env())
     deadline = time.time() + 120
     while not (out / ".build" / "logs" / "r" / "01_static_bias.log").exists() and time.time() < deadline:
         time.sleep(0.2)
@@ -281,7 +284,8 @@ def test_a_script_title_is_text_in_the_chapter_page(tmp_path, monkeypatch):
     assert "<img src=x" not in page and "&lt;img src=x onerror=alert(1)&gt; *bold* [link](javascript:alert(2))" in page
     assert 'href="javascript' not in page
     (warning,) = json.loads((tmp_path / "out" / "r" / "metrics" / "01_static_bias.json").read_text())["input_warnings"]
-    assert warning.startswith(f"{csv} line 402: truncated last line dropped"), "paths as the build names them, not from notebooks/"
+    assert warning.startswith(f"{csv} line 402: truncated last line dropped"), \
+        "paths as the build names them, not from notebooks/"
 
 
 def test_a_report_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypatch, capsys):
