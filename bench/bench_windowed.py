@@ -101,7 +101,6 @@ def main(argv=None) -> int:
         print(f"{minutes:>6g} m {r['n']:>11,} | {cell('mean_old')} {cell('mean_new')} {ratio_mean} {diff} | "
               f"{cell('quiet_old')} {cell('quiet_new')} {ratio_quiet} | {cell('segments')} "
               f"{cell('running_std', '8.3f')}")
-    sizes = [r["n"] for r in rows.values()]
     print("scaling exponents (time ∝ N^k):")
     for key, name in (("mean_old", "running mean, convolution"), ("mean_new", "running mean, prefix sums"),
                       ("quiet_old", "quiet level, mask per block"), ("quiet_new", "quiet level, slice per block"),

@@ -135,6 +135,25 @@ class Tally:
     resolved: int = 0
 
 
+def _rows(tallies: dict, peer_ratios: dict, limit: dict, seeds: int) -> list[dict]:
+    """One row per tallied term: the share resolved, the bias, spread and coverage, beside the peer's and the limit."""
+    rows = []
+    for name, tally in tallies.items():
+        ratio = np.array(tally.ratio)
+        peer = np.array(peer_ratios.get(name, []))
+        rows.append({
+            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
+            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
+            "term": name,
+            "resolved": tally.resolved / seeds,
+            "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
+            "spread": float(ratio.std(ddof=1)) if ratio.size > 1 else math.nan,
+            "limit": limit.get(name, math.nan),
+            "coverage": float(np.mean(tally.covered)) if tally.covered else math.nan,
+        })
+    return rows
+
+
 def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     n = int(round(hours * 3600 * fs))
     # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
@@ -186,20 +205,7 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         within.append(checks)
         bounds_hold.append([hit for _, hit in checks.values()])
     limit = case.precision_limit(n, fs)
-    rows = []
-    for name, tally in tallies.items():
-        ratio = np.array(tally.ratio)
-        peer = np.array(peer_ratios.get(name, []))
-        rows.append({
-            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
-            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
-            "term": name,
-            "resolved": tally.resolved / seeds,
-            "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
-            "spread": float(ratio.std(ddof=1)) if ratio.size > 1 else math.nan,
-            "limit": limit.get(name, math.nan),
-            "coverage": float(np.mean(tally.covered)) if tally.covered else math.nan,
-        })
+    rows = _rows(tallies, peer_ratios, limit, seeds)
 
     def share(name, limit):
         return float(np.mean([c.get(name, (False, False))[0] is not False and c[name][0] <= limit for c in within]))

@@ -68,10 +68,12 @@ class CleanedRun:
 
     @property
     def beyond(self) -> int:
+        """Samples beyond the threshold over every channel."""
         return sum(r.beyond for r in self.reports.values())
 
     @property
     def isolated(self) -> int:
+        """Isolated outliers over every channel (replaced or not)."""
         return sum(r.count for r in self.reports.values())
 
     def table(self) -> pd.DataFrame:

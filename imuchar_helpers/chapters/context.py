@@ -125,6 +125,7 @@ class ChapterContext:
 
     @property
     def devices(self) -> tuple[str, ...]:
+        """The run's devices, in layout order."""
         return self.data.devices
 
     def ros_topic(self, device: str | None = None) -> str | None:

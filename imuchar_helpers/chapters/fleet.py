@@ -66,6 +66,7 @@ class Lot:
 
     @property
     def units(self) -> tuple[str, ...]:
+        """The units' run ids, in manifest order."""
         return tuple(run.id for run in self.runs)
 
     @property
@@ -75,6 +76,7 @@ class Lot:
 
     @property
     def devices(self) -> tuple[str, ...]:
+        """Every device any unit's metrics name, in order of first appearance."""
         seen: dict[str, None] = {}
         for unit in self.units:
             for device in self.metrics[unit].devices:
@@ -168,6 +170,7 @@ def analyse_lot(lot: Lot, *, coverage: float = 0.95, confidence: float = 0.90, a
 
 
 def term_of(key: str) -> FleetTerm:
+    """The :data:`FLEET_TERMS` entry whose key is ``key``."""
     return next(t for terms in FLEET_TERMS.values() for t in terms if t.key == key)
 
 
@@ -375,10 +378,10 @@ def lot_verdict(lot: Lot, units: pd.DataFrame, rows: pd.DataFrame) -> LotVerdict
 
 
 def markdown_text(text: str) -> str:
-    """User text (a lot's name, unit ids) safe inside Markdown: no emphasis, code, links, maths or HTML from it.
+    r"""User text (a lot's name, unit ids) safe inside Markdown: no emphasis, code, links, maths or HTML from it.
 
     Only the characters that start markup anywhere in a line are escaped (parentheses stay as they are, since
-    ``\\(`` opens inline maths in JupyterLab and nbconvert's MathJax); ``<``, ``>`` and ``&`` become entities.
+    ``\(`` opens inline maths in JupyterLab and nbconvert's MathJax); ``<``, ``>`` and ``&`` become entities.
     """
     import html
     import re

@@ -238,6 +238,7 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command line of ``make quick``: write a recording's manifest; 0, or 2 after a one-line error on stderr."""
     parser = argparse.ArgumentParser(prog="python -m imuchar_helpers.chapters.quick",
                                      description="Guess a recording's layout and write a manifest of its static "
                                                  "chapters.")

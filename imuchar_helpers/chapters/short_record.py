@@ -38,6 +38,7 @@ _WORDS = {"B": "bias instability B", "K": "random walk K", "R": "ramp R"}
 
 
 def is_short(duration_s: float) -> bool:
+    """Whether a record of ``duration_s`` is shorter than ``SHORT_RECORD_S``."""
     return duration_s < SHORT_RECORD_S
 
 
@@ -70,6 +71,7 @@ def record_to_resolve_s(symbol: str, value: float, *, N: float, fs: float, durat
 
 
 def length_text(seconds: float) -> str:
+    """A duration in hours (from 2 h), minutes (from 2 min) or seconds, to 3 significant digits."""
     return f"{seconds / 3600:.3g} h" if seconds >= 7200 else f"{seconds / 60:.3g} min" if seconds >= 120 else f"{seconds:.3g} s"
 
 

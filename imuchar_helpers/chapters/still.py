@@ -49,6 +49,7 @@ class StillSelection:
 
     @property
     def longest_s(self) -> tuple[float, float]:
+        """The longest span, s from the record's first sample."""
         return max(self.spans_s, key=lambda s: s[1] - s[0])
 
     @property
@@ -65,9 +66,11 @@ class StillSelection:
 
     @property
     def used_s(self) -> float:
+        """The seconds the spans cover."""
         return float(sum(b - a for a, b in self.spans_s))
 
     def to_dict(self) -> dict:
+        """The selection for the metrics: mode, spans, seconds used, duration and the detector's result."""
         return {"mode": self.mode, "spans_s": [[a, b] for a, b in self.spans_s], "used_s": self.used_s,
                 "duration_s": self.duration_s, "detector": self.stillness.to_dict()}
 

@@ -315,6 +315,7 @@ def angle_sentence(stats: pd.DataFrame, axis: str) -> str:
 
 
 def tests_sentence(tests: Mapping[str, VibrationTest]) -> str:
+    """One sentence on the tests: how many runs and how long, and the quiescent stitch's length and pieces."""
     quiet = tests[QUIESCENT_LABEL]
     runs = [t for t in tests.values() if t.kind == EXCITATION]
     return (f"{len(runs)} run(s) of "

@@ -69,6 +69,7 @@ class SensorAllan:
 
     @property
     def adequate(self) -> tuple[bool, ...]:
+        """Whether the selected model fits each axis's Allan deviation (its fit quality's verdict), in axis order."""
         return tuple(bool(m.fit_quality.adequate) for m in self.model)
 
 
@@ -236,10 +237,12 @@ def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5,
 
 
 def results_by_device(analyses: dict, sensor: str) -> dict[str, AllanResult]:
+    """``{device: AllanResult}``: every device's Allan deviation of ``sensor``."""
     return {device: a.result for (device, s), a in analyses.items() if s == sensor}
 
 
 def terms_by_device(analyses: dict, sensor: str, method: str = "slope") -> dict:
+    """``{device: terms}``: every device's ``method`` attribute (``"slope"`` by default) of its ``sensor`` analysis."""
     return {device: getattr(a, method) for (device, s), a in analyses.items() if s == sensor}
 
 

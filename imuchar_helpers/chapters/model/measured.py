@@ -205,6 +205,7 @@ class DeviceModel:
 
     @property
     def sources(self) -> tuple:
+        """The parameter sets present, in :data:`SOURCES` order."""
         return tuple(s for s in SOURCES if s in self.params)
 
 

@@ -65,6 +65,7 @@ class VibrationTest:
 
     @property
     def duration_s(self) -> float:
+        """The test's length, s, first sample to last."""
         return float(self.time_s[-1] - self.time_s[0])
 
     def values(self, device: str, sensor: str) -> pd.DataFrame:

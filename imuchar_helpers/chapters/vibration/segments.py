@@ -51,10 +51,12 @@ class RecordSegmentation:
 
     @property
     def excitation(self) -> tuple[Segment, ...]:
+        """The excitation runs the search found."""
         return self.result.excitation
 
     @property
     def quiescent(self) -> tuple[Segment, ...]:
+        """The quiescent segments the search found."""
         return self.result.quiescent
 
 
