@@ -222,8 +222,8 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     if case.gm_sigma:
         done["GM found (τc within 50 %) or adequate = false"] = gm_ok / seeds
     # The best share within 35 % that any unbiased estimator reaches: ln(K̂/K) normal with the Whittle bound's sd.
-    best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"]) - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) \
-        if case.K else math.nan
+    best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"])
+                   - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) if case.K else math.nan
     return {"case": case, "rows": rows, "done": done, "best_k_within": best_k, "selected": selected.most_common(3),
             "fit_s": float(np.median(fit_seconds)),
             "fit_s_max": float(np.max(fit_seconds))}
@@ -258,7 +258,9 @@ def check(outcomes: list[dict]) -> list[str]:
 
 
 def _peer(rate: np.ndarray, fs: float) -> dict[str, float]:
-    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms) when installed."""
+    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms),
+    when installed.
+    """
     try:
         import allan_variance
     except ImportError:

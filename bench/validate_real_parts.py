@@ -70,9 +70,11 @@ def analyse(name: str, rate: np.ndarray, fs: float, channel: str, unit_scale: fl
     slope_n, slope_b = slope["N"].value, slope["B"].value
     return {
         "record": name, "channel": channel, "range": model.tau_range_s, "trust": model.trust.level,
-        "misfit": model.trust.band_misfit, "model": "+".join(list(model.terms) + [f"GM{k + 1}" for k in range(len(model.gauss_markov))]
-                                                             + (["LP"] if model.output_filter else [])),
-        "N": n, "line": line_1s, "N_err": None if n is None else n / line_1s - 1.0, "B": b, "B_ratio": None if b is None else b / b_limit,
+        "misfit": model.trust.band_misfit,
+        "model": "+".join(list(model.terms) + [f"GM{k + 1}" for k in range(len(model.gauss_markov))]
+                          + (["LP"] if model.output_filter else [])),
+        "N": n, "line": line_1s, "N_err": None if n is None else n / line_1s - 1.0, "B": b,
+        "B_ratio": None if b is None else b / b_limit,
         "slope_N_err": None if slope_n is None else slope_n / line_1s - 1.0,
         "slope_B_ratio": None if slope_b is None else slope_b / b_limit,
         "peer_N_err": None if peer is None else peer["N"] / line_1s - 1.0,

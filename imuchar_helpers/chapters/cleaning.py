@@ -81,8 +81,8 @@ class CleanedRun:
         rows = []
         for (device, sensor, axis), r in self.reports.items():
             rows.append({"device": device, "sensor": sensor, "axis": axis, f"beyond {r.threshold:g} σ": r.beyond,
-                         "isolated": r.count, "replaced": r.count if self.robust else 0, "left in (excursions)": r.left_in,
-                         "excursions": r.excursions, "robust σ": r.scale,
+                         "isolated": r.count, "replaced": r.count if self.robust else 0,
+                         "left in (excursions)": r.left_in, "excursions": r.excursions, "robust σ": r.scale,
                          "first isolated at sample": int(r.indices[0]) if r.count else None})
         return pd.DataFrame(rows).set_index(["device", "sensor", "axis"])
 

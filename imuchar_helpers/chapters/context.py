@@ -77,7 +77,9 @@ def md_text(value) -> str:
 
 
 def axes_in(channels, device: str, sensor: str) -> tuple[str, ...]:
-    """The axes of ``device``'s ``sensor`` in a (device, sensor, axis) frame (one to three), x, y, z first; () if absent."""
+    """The axes of ``device``'s ``sensor`` in a (device, sensor, axis) frame (one to three), x, y, z first;
+    () if absent.
+    """
     if (device, sensor) not in {c[:2] for c in channels.columns}:
         return ()
     present = list(channels[device][sensor].columns)

@@ -177,7 +177,8 @@ def kalibr_imu_yaml(gyro_terms, accel_terms, update_rate_hz: float, *, rostopic:
         elif pick["any_bound"]:
             note += "; other axes unresolved, their upper bounds are smaller"
         body.append(f"{name}: {_yaml_float(pick['value'])}  # [{unit}] {note}")
-    body.append(f"rostopic: {rostopic if re.fullmatch(r'[A-Za-z0-9_/~]+', str(rostopic)) else json.dumps(str(rostopic))}")
+    body.append(f"rostopic: "
+                f"{rostopic if re.fullmatch(r'[A-Za-z0-9_/~]+', str(rostopic)) else json.dumps(str(rostopic))}")
     body.append(f"update_rate: {rate:.6g}  # [Hz] nominal" + (f" (the rate the median step rounds to); measured mean "
                                                             f"{measured_rate_hz:.6g} Hz" if measured_rate_hz else ""))
 
@@ -204,7 +205,9 @@ _MATLAB = {
 
 def _matlab_params(terms, kind: str, *, constant_bias, resolution, measurement_range, axes_misalignment_pct,
                    where: str) -> dict:
-    """Shared body of :func:`matlab_gyroparams` and :func:`matlab_accelparams` (inputs already in the caller's units)."""
+    """Shared body of :func:`matlab_gyroparams` and :func:`matlab_accelparams`
+    (inputs already in the caller's units).
+    """
     _, _, to_si_rate, _ = _MATLAB[kind]
     items = _per_axis(terms, kind, where)
     if len(items) == 1:
@@ -337,7 +340,8 @@ def export_resolution(sensor: str, datasheet, measured_lsbs) -> tuple[float | No
     """
     if datasheet is not None:
         value = datasheet.gyro_resolution_deg_s if sensor == "gyro" else (
-            None if datasheet.accel_resolution_mg is None else datasheet.accel_resolution_mg * STANDARD_GRAVITY_M_S2 * 1e-3)
+            None if datasheet.accel_resolution_mg is None
+            else datasheet.accel_resolution_mg * STANDARD_GRAVITY_M_S2 * 1e-3)
         if value is not None:
             return float(value), f"the datasheet's LSB ({datasheet.path or datasheet.name})"
     measured = [float(v) for v in measured_lsbs if v is not None]

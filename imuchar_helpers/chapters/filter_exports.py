@@ -113,7 +113,9 @@ def sensor_noise(analysis, variant: str = "best") -> SensorNoise:
 
 
 def _noise_or_reason(analysis, variant: str) -> tuple[SensorNoise | None, str]:
-    """(the sensor's terms, "") or (None, why not): a sensor whose white noise is neither resolved nor bounded is left out."""
+    """(the sensor's terms, "") or (None, why not): a sensor whose white noise is neither resolved nor bounded
+    is left out.
+    """
     if analysis is None:
         return None, ""
     try:
@@ -123,7 +125,9 @@ def _noise_or_reason(analysis, variant: str) -> tuple[SensorNoise | None, str]:
 
 
 def _rates(sensor_rate: float, filter_rate_hz: float) -> dict[str, float]:
-    """The rate each program discretises at: ``filter_rate_hz`` when set, else the sensor's (the autopilots' own steps)."""
+    """The rate each program discretises at: ``filter_rate_hz`` when set, else the sensor's
+    (the autopilots' own steps).
+    """
     chosen = float(filter_rate_hz) if filter_rate_hz else None
     out = {p: chosen or sensor_rate for p in PROGRAMS}
     if chosen is None:
@@ -140,8 +144,10 @@ def device_fields(gyro, accel, *, variant: str = "best", filter_rate_hz: float =
     sensor_rate = float(present[0].fs_hz)
     g, _ = _noise_or_reason(gyro, variant)
     a, _ = _noise_or_reason(accel, variant)
-    g_max = None if datasheet is None or datasheet.gyro_range_deg_s is None else datasheet.gyro_range_deg_s * DEG_TO_RAD
-    a_max = None if datasheet is None or datasheet.accel_range_g is None else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2
+    g_max = (None if datasheet is None or datasheet.gyro_range_deg_s is None
+             else datasheet.gyro_range_deg_s * DEG_TO_RAD)
+    a_max = (None if datasheet is None or datasheet.accel_range_g is None
+             else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2)
     rates = _rates(sensor_rate, filter_rate_hz)
     return {p: program_fields(p, g, a, rates[p], g_max=g_max, a_max=a_max) for p in PROGRAMS}
 
@@ -329,7 +335,8 @@ def _axes_lines(*analyses) -> list[str]:
 
 def device_filter_exports(device: str, gyro, accel, *, headers: dict, filter_rate_hz: float = 0.0,
                           datasheet=None) -> dict[str, str]:
-    """Every filter export of one device, best fit and overbound: ``{"exports/<device>_<program><variant>.<ext>": text}``.
+    """Every filter export of one device, best fit and overbound:
+    ``{"exports/<device>_<program><variant>.<ext>": text}``.
 
     Parameters
     ----------
@@ -395,7 +402,8 @@ def notes_markdown(filter_rate_hz: float = 0.0) -> str:
     lines = [f"Every value is the worst axis of its sensor; the rate assumed is {rate}. **Best fit** is the sensor as "
              "measured: use it to simulate the IMU or to compare units. **Overbound** is at or above the measured "
              "Allan deviation's upper bound at every τ: use it in a filter, which must never believe the sensor is "
-             "better than it is (its inflation per term is in the overbound table above and in each file's header).", ""]
+             "better than it is (its inflation per term is in the overbound table above and in each file's header).",
+             ""]
     lines += [f"- **{PROGRAMS[p]}**: {NOTES[p]}" for p in PROGRAMS]
     return "\n".join(lines)
 

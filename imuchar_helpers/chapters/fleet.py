@@ -195,8 +195,8 @@ def _cell(entry) -> str:
 UNIT_COLUMNS = ("unit", "device", "sensor", "axis", "term", "value", "lower", "upper", "reason", "outlier",
                 "outside_tolerance", "datasheet", "verdict")
 LOT_COLUMNS = ("device", "sensor", "axis", "term", "label", "coverage", "confidence", "units", "median", "robust_sd",
-               "robust_sd_pct", "scale", "k_factor", "interval_units", "tolerance_lower", "tolerance_upper", "outliers", "outside_tolerance",
-               "datasheet", "upper_tolerance_vs_datasheet")
+               "robust_sd_pct", "scale", "k_factor", "interval_units", "tolerance_lower", "tolerance_upper", "outliers",
+               "outside_tolerance", "datasheet", "upper_tolerance_vs_datasheet")
 
 
 def unit_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
@@ -219,7 +219,9 @@ def unit_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
 
 
 def units_table(lot: Lot, analysis: dict, device: str, sensor: str, axis: str) -> pd.DataFrame:
-    """Every unit's terms of one axis side by side (value [lower, upper]), outliers marked ⚑ and units outside the interval ○."""
+    """Every unit's terms of one axis side by side (value [lower, upper]), outliers marked ⚑
+    and units outside the interval ○.
+    """
     rows = []
     for unit in lot.units:
         row = {"unit": unit}
@@ -234,7 +236,9 @@ def units_table(lot: Lot, analysis: dict, device: str, sensor: str, axis: str) -
 
 
 def lot_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
-    """One row per device, sensor, axis and term: the lot's median and spread, tolerance interval, outliers, datasheet."""
+    """One row per device, sensor, axis and term: the lot's median and spread, tolerance interval, outliers,
+    datasheet.
+    """
     rows = []
     for (device, sensor, axis, key), stats in analysis.items():
         term = term_of(key)
@@ -245,7 +249,8 @@ def lot_rows(lot: Lot, analysis: dict) -> pd.DataFrame:
                      "coverage": ti.coverage if ti else None, "confidence": ti.confidence if ti else None,
                      "units": stats.n_values, "median": stats.median, "robust_sd": stats.robust_sd,
                      "robust_sd_pct": None if stats.robust_sd_log is None else 100.0 * stats.robust_sd_log,
-                     "scale": stats.scale, "k_factor": ti.k_factor if ti else None, "interval_units": ti.n if ti else None,
+                     "scale": stats.scale, "k_factor": ti.k_factor if ti else None,
+                     "interval_units": ti.n if ti else None,
                      "tolerance_lower": ti.lower if ti else None, "tolerance_upper": ti.upper if ti else None,
                      "outliers": " ".join(stats.outliers), "outside_tolerance": " ".join(stats.outside),
                      "datasheet": sheet,
@@ -459,7 +464,9 @@ def figure_terms(analysis: dict, device: str, sensor: str) -> list[str]:
 
 
 def term_figure(lot: Lot, analysis: dict, device: str, sensor: str, key: str):
-    """The forest plot of one term (:func:`imuchar_helpers.plotting.fleet.plot_lot_term`), bounds and datasheet filled in."""
+    """The forest plot of one term (:func:`imuchar_helpers.plotting.fleet.plot_lot_term`),
+    bounds and datasheet filled in.
+    """
     from imuchar_helpers.plotting.fleet import plot_lot_term
 
     term = term_of(key)

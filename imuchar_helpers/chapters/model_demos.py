@@ -173,13 +173,16 @@ def with_simulink_dynamics(params: GyroParams) -> GyroParams:
 
 
 def rrw_for_demo(model: DeviceModel) -> tuple[float | None, str]:
-    """The RRW to show in the term demo (the model's first axis): the measured value of the device's first gyro axis, else the largest the data allow."""
+    """The RRW to show in the term demo (the model's first axis): the measured value of the device's first gyro axis,
+    else the largest the data allow.
+    """
     axis = model.axes[0]
     entry = model.measured_terms[axis]["rrw_deg_hr_rt_hr"]
     if entry.get("value") is not None:
         return float(entry["value"]), "the measured value"
     if entry.get("upper") is not None:
-        return float(entry["upper"]), f"the upper bound the measured {axis}-axis curve gives (RRW is not resolved there): the largest RRW the data allow"
+        return float(entry["upper"]), (f"the upper bound the measured {axis}-axis curve gives (RRW is not resolved "
+                                       "there): the largest RRW the data allow")
     return None, ""
 
 

@@ -38,7 +38,8 @@ def round_trip_summary(tables: Sequence[pd.DataFrame]) -> pd.DataFrame:
     summary["failed"] = summary["checks"] - summary["passed"]
     failed = table[~table["pass"]]
     summary["failures"] = [
-        ", ".join(f"{r.axis} {r.term}" for r in failed[(failed.device == d) & (failed.source == s) & (failed.estimator == e)].itertuples())
+        ", ".join(f"{r.axis} {r.term}"
+                  for r in failed[(failed.device == d) & (failed.source == s) & (failed.estimator == e)].itertuples())
         or "none"
         for d, s, e in summary.index
     ]
@@ -57,12 +58,14 @@ def round_trip_sentence(table: pd.DataFrame) -> str:
         f"{(1 - CONFIDENCE) * n:.1f} of {n} independent checks would fail by chance."
     )
     if unresolved:
-        text += f" {unresolved} of the passes are terms the estimator did not resolve, whose upper bound covers the input."
+        text += (f" {unresolved} of the passes are terms the estimator did not resolve, "
+                 "whose upper bound covers the input.")
     failed = table[~table["pass"]]
     if len(failed):
         items = "; ".join(
             f"{r.device} {r.source} {r.axis} {r.term}: expected {r.expected:.4g}, recovered "
-            + (f"{r.recovered:.4g} [{r.lower:.4g}, {r.upper:.4g}]" if not np.isnan(r.recovered) else f"none (≤ {r.upper:.4g})")
+            + (f"{r.recovered:.4g} [{r.lower:.4g}, {r.upper:.4g}]" if not np.isnan(r.recovered)
+               else f"none (≤ {r.upper:.4g})")
             + f" {r.unit} ({r.verdict})"
             for r in failed.itertuples()
         )
@@ -131,10 +134,12 @@ def published_model_table(models: Sequence[DeviceModel]) -> pd.DataFrame:
                 simulated = float(getattr(p, key)[i])
                 value = None if term is None else term.value
                 status = "simulated" if value is not None else (
-                    next((t.split(": ", 1)[1] for t in model.left_out if t.startswith(f"{axis} ") and f"({symbol})" in t),
+                    next((t.split(": ", 1)[1] for t in model.left_out
+                          if t.startswith(f"{axis} ") and f"({symbol})" in t),
                          "not in the selected model: left out"))
                 rows.append({"device": model.device, "axis": axis, "term": f"{name} ({symbol})", "unit": unit,
-                             "published": np.nan if value is None else float(value), "simulated": simulated, "status": status})
+                             "published": np.nan if value is None else float(value), "simulated": simulated,
+                             "status": status})
             for k, (sigma, tau_c) in enumerate(p.gauss_markov[i], start=1):
                 rows.append({"device": model.device, "axis": axis, "term": f"Gauss-Markov {k} σ", "unit": "deg/h",
                              "published": 3600.0 * sigma, "simulated": 3600.0 * sigma, "status": "simulated"})
@@ -156,7 +161,8 @@ AGREEMENT_NOTE = (
 def model_agreement_table(models: Sequence[DeviceModel], simulations: Mapping) -> pd.DataFrame:
     """:func:`~imuchar_helpers.chapters.model.published_agreement` as a table, one row per device and axis."""
     rows = [{"device": r["device"], "axis": r["axis"], "τ from [s]": r["tau_s"][0], "τ to [s]": r["tau_s"][1],
-             "points": r["points"], "inside the sim's band": r["inside_band"], "largest |sim/model − 1|": r["largest_rel_error"],
+             "points": r["points"], "inside the sim's band": r["inside_band"],
+             "largest |sim/model − 1|": r["largest_rel_error"],
              "median |sim/model − 1|": r["median_rel_error"], "Gauss-Markov terms": r["gauss_markov_terms"]}
             for r in published_agreement(models, simulations)]
     return pd.DataFrame(rows).set_index(["device", "axis"]) if rows else pd.DataFrame()
@@ -209,7 +215,9 @@ def std_comparison_table(models: Sequence[DeviceModel], simulations: Mapping, da
 
 
 def overlay_sentence(model: DeviceModel, simulations: Mapping) -> str:
-    """Where the simulated curves sit against the measured one: median ratio σ_sim/σ_measured below and above τ = 10 s."""
+    """Where the simulated curves sit against the measured one: median ratio σ_sim/σ_measured
+    below and above τ = 10 s.
+    """
     parts = []
     measured = model.adev
     for source, sim in simulations.items():
@@ -226,7 +234,8 @@ def overlay_sentence(model: DeviceModel, simulations: Mapping) -> str:
             if mask.any():
                 texts.append(f"{np.median(ratio[mask]):.2f}× on {name}")
         parts.append(f"the **{source}** simulation lies at {' and '.join(texts)}")
-    return f"**{model.device}**, σ_simulated / σ_measured (median over the axes and the τ of each range): " + "; ".join(parts) + "."
+    return (f"**{model.device}**, σ_simulated / σ_measured (median over the axes and the τ of each range): "
+            + "; ".join(parts) + ".")
 
 
 def sources_sentence(models: Sequence[DeviceModel], metrics: RunMetrics | Mapping | None) -> str:
@@ -240,15 +249,18 @@ def sources_sentence(models: Sequence[DeviceModel], metrics: RunMetrics | Mappin
         )
     for model in models:
         if model.datasheet is not None:
-            sheet = f"datasheet `{Path(model.datasheet.path).name}` ({model.datasheet.model}; source: {model.datasheet.source})"
+            sheet = (f"datasheet `{Path(model.datasheet.path).name}` "
+                     f"({model.datasheet.model}; source: {model.datasheet.source})")
         else:
             sheet = "**no datasheet** in the run's manifest, so this device is simulated from its measured values only"
-        off = [f"{axis} {TERMS[key][1]}" for axis in model.axes for key in TERMS if model.measured_terms[axis][key].get("value") is None]
+        off = [f"{axis} {TERMS[key][1]}" for axis in model.axes for key in TERMS
+               if model.measured_terms[axis][key].get("value") is None]
         text = f"- **{model.device}**: {sheet}. Measured noise terms from {model.measured_from}."
         if model.grid_note:
             text += f" For the measured Allan curve shown below, {model.grid_note}."
         if off:
-            text += (" Switched off in the measured set because the Allan analysis did not resolve them: " + ", ".join(off)
+            text += (" Switched off in the measured set because the Allan analysis did not resolve them: "
+                     + ", ".join(off)
                      + " (the reasons are in the model's notes, metrics `model` → device → `input` → `measured` → "
                        "`notes`).")
         lines.append(text)
@@ -256,7 +268,9 @@ def sources_sentence(models: Sequence[DeviceModel], metrics: RunMetrics | Mappin
 
 
 def overlay_results(model: DeviceModel, simulations: Mapping) -> dict:
-    """``{label: AllanResult}`` for :func:`imuchar_helpers.plotting.allan.plot_allan`: measured first, then each simulation."""
+    """``{label: AllanResult}`` for :func:`imuchar_helpers.plotting.allan.plot_allan`:
+    measured first, then each simulation.
+    """
     out = {f"{model.device} measured": model.adev}
     out.update({f"{model.device} sim from {source}": sim.adev for source, sim in simulations.items()})
     return out

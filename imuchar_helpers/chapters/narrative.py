@@ -16,7 +16,8 @@ def timing_sentence(timing: TimingDiagnostics) -> str:
         f"ms (jitter {100 * timing.jitter_fraction:.1f} % of the mean step)"
     )
     if timing.n_gaps:
-        text += f", with {timing.n_gaps} gap(s) longer than {timing.gap_threshold_s * 1e3:.0f} ms (the largest {timing.largest_gap_s:.3f} s)"
+        text += (f", with {timing.n_gaps} gap(s) longer than {timing.gap_threshold_s * 1e3:.0f} ms "
+                 f"(the largest {timing.largest_gap_s:.3f} s)")
     text += "."
     if timing.jitter_fraction > 0.05:
         text += (" Steps this irregular matter: integrals over time use the real timestamps, and methods that assume a "

@@ -72,7 +72,9 @@ def run_id_for(path: Path) -> str:
 
 
 def recording_path(path: Path) -> Path:
-    """What the manifest should name: a ROS 2 bag folder with one storage file is named by that file (so a rebuild sees it change)."""
+    """What the manifest should name: a ROS 2 bag folder with one storage file is named by that file
+    (so a rebuild sees it change).
+    """
     if path.is_dir():
         storage = sorted(p for p in path.iterdir() if p.suffix in (".mcap", ".db3"))
         if len(storage) == 1:
@@ -131,7 +133,8 @@ def earlier_runs(manifest: Path, *, replacing: set[str], echo=print) -> list[dic
         if not isinstance(entry, dict) or entry.get("id") in replacing:
             continue
         csv, layout = entry.get("csv"), entry.get("layout")
-        if isinstance(csv, str) and isinstance(layout, str) and Path(csv).exists() and (manifest.parent / layout).is_file():
+        if (isinstance(csv, str) and isinstance(layout, str) and Path(csv).exists()
+                and (manifest.parent / layout).is_file()):
             kept.append(entry)
     return kept
 
@@ -170,7 +173,8 @@ def _plan(path: Path, data, layout, *, still: str, echo) -> list[str]:
     def why(chapter: str) -> str:
         length = longest if chapter in ONE_SPAN_CHAPTERS else used
         need = MIN_DURATION_S[chapter][0]
-        return f"{chapter} needs {need:g} s{' of still record' if still == 'auto' else ''}" if length < need else f"{chapter} needs a gyro"
+        return (f"{chapter} needs {need:g} s{' of still record' if still == 'auto' else ''}" if length < need
+                else f"{chapter} needs a gyro")
 
     echo(f"# ---- {len(data):,} samples over {duration:.1f} s at {data.sample_rate_hz:.4g} Hz ({data.rate_source}); "
          f"chapters {', '.join(chapters)}" + (f"; not {', '.join(skipped)} (" + "; ".join(why(c) for c in skipped) + ")"
@@ -211,8 +215,9 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
             echo(f"# ---- device {device} (topic {comment_text(layout.device_topics[device])}) ----")
         data = _read(source, layout, subset, echo)
         chapters = _plan(path, data, layout, still=still, echo=echo)
-        entry = {"id": run_id if device is None else check_run_id(f"{run_id}-{re.sub(r'[^A-Za-z0-9_.-]', '_', device)}"[:100],
-                                                                    source="make quick"),
+        entry = {"id": (run_id if device is None
+                        else check_run_id(f"{run_id}-{re.sub(r'[^A-Za-z0-9_.-]', '_', device)}"[:100],
+                                          source="make quick")),
                  "title": f"{path.name} (make quick)" if device is None else f"{path.name}, {device} (make quick)",
                  "csv": source.as_posix(), "layout": layout_path.name, "kind": "static"}
         if subset:

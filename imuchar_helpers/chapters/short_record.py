@@ -43,7 +43,8 @@ def is_short(duration_s: float) -> bool:
 
 
 def record_to_resolve_s(symbol: str, value: float, *, N: float, fs: float, duration_s: float) -> float | None:
-    """The shortest record, s, on which a term ``symbol`` of ``value`` beside white noise ``N`` is resolved to ``PRECISION``.
+    """The shortest record, s, on which a term ``symbol`` of ``value`` beside white noise ``N``
+    is resolved to ``PRECISION``.
 
     None when even ``MAX_RECORD_S`` does not (or the term is zero).
 
@@ -72,7 +73,8 @@ def record_to_resolve_s(symbol: str, value: float, *, N: float, fs: float, durat
 
 def length_text(seconds: float) -> str:
     """A duration in hours (from 2 h), minutes (from 2 min) or seconds, to 3 significant digits."""
-    return f"{seconds / 3600:.3g} h" if seconds >= 7200 else f"{seconds / 60:.3g} min" if seconds >= 120 else f"{seconds:.3g} s"
+    return (f"{seconds / 3600:.3g} h" if seconds >= 7200
+            else f"{seconds / 60:.3g} min" if seconds >= 120 else f"{seconds:.3g} s")
 
 
 def crossing_tau_s(symbol: str, value: float, N: float) -> float:

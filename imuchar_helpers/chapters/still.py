@@ -100,10 +100,12 @@ def select_still(data: RunData, *, still, thresholds: StillThresholds, source: s
         for number, (a, b) in enumerate(still, start=1):
             if a >= duration:
                 raise ImucharError(f"{source}: span {number} of the run's 'still', [{a:g}, {b:g}] s, starts after the "
-                                   f"record ends ({duration:.1f} s from its first sample); give spans inside the record")
+                                   f"record ends ({duration:.1f} s from its first sample); "
+                                   "give spans inside the record")
             spans.append((float(a), float(min(b, duration))))
         spans = tuple(spans)
-        why = f"still = [...] in the manifest: the spans {spans_text(spans)} ({sum(b - a for a, b in spans):.1f} of {duration:.1f} s)"
+        why = (f"still = [...] in the manifest: the spans {spans_text(spans)} "
+               f"({sum(b - a for a, b in spans):.1f} of {duration:.1f} s)")
         mode = "spans"
     else:
         spans = ((0.0, duration),)
@@ -133,7 +135,9 @@ def _rows(data: RunData, spans) -> np.ndarray:
 
 
 def cut(data: RunData, spans) -> RunData:
-    """``data`` restricted to ``spans`` (s from its first sample): one span is a contiguous slice, several are pooled."""
+    """``data`` restricted to ``spans`` (s from its first sample): one span is a contiguous slice,
+    several are pooled.
+    """
     if len(spans) == 1:
         elapsed = data.time_s - data.time_s[0]
         a, b = spans[0]

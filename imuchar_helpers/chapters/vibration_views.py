@@ -200,7 +200,8 @@ def segmentation_sentence(segmentation: RecordSegmentation, time_s) -> str:
     """What was found, from which device, with which threshold."""
     r = segmentation.result
     t0 = float(np.asarray(time_s, float)[0])
-    runs = [f"**{s.label}** from {s.start_s - t0:.1f} s to {s.end_s - t0:.1f} s ({s.duration_s:.1f} s)" for s in r.excitation]
+    runs = [f"**{s.label}** from {s.start_s - t0:.1f} s to {s.end_s - t0:.1f} s ({s.duration_s:.1f} s)"
+            for s in r.excitation]
     quiet_total = sum(s.duration_s for s in r.quiescent)
     text = (
         f"The {segmentation.device} accelerometer on the {segmentation.axis} axis defines the segments: its running "
@@ -221,7 +222,8 @@ def segmentation_sentence(segmentation: RecordSegmentation, time_s) -> str:
         else:
             worst = max(max(abs(a.start_s - b.start_s), abs(a.end_s - b.end_s)) for a, b in zip(other.excitation,
                                                                                                 r.excitation))
-            text += f" The {name} accelerometer, searched the same way, puts every run edge within {worst:.2f} s of these."
+            text += (f" The {name} accelerometer, searched the same way, puts every run edge within {worst:.2f} s "
+                     "of these.")
     return text
 
 
@@ -273,7 +275,9 @@ def grms_sentence(seen: pd.DataFrame, synthetic: bool = False) -> str:
 
 
 def sensitivity_sentence(sens: Mapping[str, Mapping[str, SensitivityResult]], axis: str) -> str:
-    """Per device: the bias and noise sensitivity on the vibrated axis, and whether any axis is distinguishable from zero."""
+    """Per device: the bias and noise sensitivity on the vibrated axis,
+    and whether any axis is distinguishable from zero.
+    """
     if not sens:
         return ("_The manifest gives no `levels_grms` for this run, so there is no excitation level to regress on; "
                 "the vibration sensitivity is not computed._")

@@ -76,8 +76,8 @@ from imuchar_helpers.chapters.allan.views import (
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run  # the notebook's one cleaning of the run
 
 __all__ = [
-    "DATASHEET_FIELDS", "DISAGREE_MIN_RELATIVE", "DISAGREE_Z", "OVERBOUND_NOTE", "PLOT_UNIT", "RATE_UNIT", "SENSOR_WORD",
-    "TERMS", "TERM_WORD", "UNITS", "CleanedRun", "SensorAllan", "adequacy_notes",
+    "DATASHEET_FIELDS", "DISAGREE_MIN_RELATIVE", "DISAGREE_Z", "OVERBOUND_NOTE", "PLOT_UNIT", "RATE_UNIT",
+    "SENSOR_WORD", "TERMS", "TERM_WORD", "UNITS", "CleanedRun", "SensorAllan", "adequacy_notes",
     "analyse_run", "analyse_sensor", "axes_of", "cell_text", "clean_run", "coverage_markdown", "datasheet_table",
     "device_exports", "disagreement_markdown", "disagreements", "distrust", "dominant_symbols", "export_header",
     "fit_words", "inflation_text", "model_name", "model_table", "on_stated_rate", "overbound_table", "overbound_terms",

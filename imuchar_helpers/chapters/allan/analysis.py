@@ -36,7 +36,8 @@ from imuchar_helpers.terms import TermSet
 
 @dataclass(frozen=True)
 class SensorAllan:
-    """One device's sensor: its Allan deviation per axis, the selected model, its cross-checks and what was done to the data.
+    """One device's sensor: its Allan deviation per axis, the selected model, its cross-checks
+    and what was done to the data.
 
     Every per-axis field is a tuple in the order of ``axes``.
     """
@@ -101,8 +102,9 @@ def on_stated_rate(time_s: np.ndarray, fs_hz: float | None, sampling: str = "res
 
 
 def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, sensor: str, axes=None,
-                   sampling: str = "index", taus="dense", robust: bool = False, fs_hz: float | None = None, publish: str = "model",
-                   fit_tau_s=None, outliers: tuple[OutlierReport, ...] | None = None) -> SensorAllan:
+                   sampling: str = "index", taus="dense", robust: bool = False, fs_hz: float | None = None,
+                   publish: str = "model", fit_tau_s=None,
+                   outliers: tuple[OutlierReport, ...] | None = None) -> SensorAllan:
     """Allan deviation, selected noise model, overbound and cross-checks of one sensor's axes.
 
     Parameters
@@ -173,7 +175,8 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     selected = []
     for m, s, r in zip(model, slope, fit_one):
         why = publish_reason(m, publish)
-        selected.append(slope_published(m, s, why=why) if why else selected_terms(m, s, resolved=dominant_symbols(m, r)))
+        selected.append(slope_published(m, s, why=why) if why
+                        else selected_terms(m, s, resolved=dominant_symbols(m, r)))
     selected = tuple(selected)
     # A short record publishes N alone; B, K and R are bounds, with the record that would resolve them.
     selected = tuple(short_record_terms(t, duration_s=rate.shape[0] / fs, fs=fs) for t in selected)
@@ -205,8 +208,8 @@ def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust:
     cleaned = cleaned if cleaned is not None else clean_run(data, robust=robust)
     data, fs_hz = cleaned.data, stated_rate(cleaned.data)
     return {(device, sensor): analyse_sensor(data.time_s, data.values(device, sensor), device=device, sensor=sensor,
-                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus, robust=cleaned.robust,
-                                             fs_hz=fs_hz, publish=publish, fit_tau_s=fit_tau_s,
+                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus,
+                                             robust=cleaned.robust, fs_hz=fs_hz, publish=publish, fit_tau_s=fit_tau_s,
                                              outliers=cleaned.sensor_reports(device, sensor))
             for device in data.devices for sensor in data.sensors(device)}
 

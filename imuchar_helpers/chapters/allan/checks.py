@@ -38,7 +38,8 @@ def fit_words(model) -> str:
     if q.adequate:
         return f"fits (χ² = {q.chi2:.3g} on {q.dof} dof, p = {q.p_value:.2g})"
     ranges = tau_ranges_text(q.misfit_tau_s)
-    return f"does not fit (χ² = {q.chi2:.3g} on {q.dof} dof, p = {q.p_value:.2g}" + (f"; misfit at τ = {ranges})" if ranges else ")")
+    return (f"does not fit (χ² = {q.chi2:.3g} on {q.dof} dof, p = {q.p_value:.2g}"
+            + (f"; misfit at τ = {ranges})" if ranges else ")"))
 
 
 def _interval(term: Term) -> tuple[float, float] | None:
@@ -56,7 +57,8 @@ DISAGREE_MIN_RELATIVE = 0.05
 
 
 def values_differ(a: float, ia: tuple[float, float], b: float, ib: tuple[float, float]) -> bool:
-    """Whether two positive estimates with 68 % intervals ``ia``, ``ib`` differ (``DISAGREE_Z``, ``DISAGREE_MIN_RELATIVE``).
+    """Whether two positive estimates with 68 % intervals ``ia``, ``ib`` differ
+    (``DISAGREE_Z``, ``DISAGREE_MIN_RELATIVE``).
 
     >>> values_differ(0.157, (0.156, 0.157), 0.155, (0.155, 0.156))  # 1.3 %: intervals apart, but within the floor
     False

@@ -142,7 +142,8 @@ def _matlab_export(run_id: str, device: str, analysis: SensorAllan, *, constant_
     unresolved = [axis for axis, terms in zip(analysis.axes, analysis.selected) if not terms["N"].resolved]
     if unresolved:  # NoiseDensity has no upper-bound form in MATLAB's object: say so rather than write a guess
         name = "gyroparams" if analysis.sensor == "gyro" else "accelparams"
-        reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)]['N'].reason}" for axis in unresolved)
+        reasons = "; ".join(f"{axis}: {analysis.selected[analysis.axes.index(axis)]['N'].reason}"
+                            for axis in unresolved)
         return f"{device}_{name}.m: the white noise N is not resolved on axis {', '.join(unresolved)} ({reasons})"
     sensor = analysis.sensor
     resolution, where = _resolution_for(analysis, datasheet)
@@ -159,7 +160,8 @@ def _matlab_export(run_id: str, device: str, analysis: SensorAllan, *, constant_
                                    range_deg_s=rng)
     else:
         gravity = np.where(np.abs(bias) == np.abs(bias).max(), np.sign(bias) * STANDARD_GRAVITY_M_S2, 0.0)
-        rng = None if datasheet is None or datasheet.accel_range_g is None else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2
+        rng = (None if datasheet is None or datasheet.accel_range_g is None
+               else datasheet.accel_range_g * STANDARD_GRAVITY_M_S2)
         params = matlab_accelparams(analysis.selected, constant_bias_m_s2=bias - gravity, resolution_m_s2=resolution,
                                     range_m_s2=rng)
     name = "gyroparams" if sensor == "gyro" else "accelparams"

@@ -164,12 +164,14 @@ def sensor_metrics(analyses: dict) -> dict:
             entry["noise_model"] = analysis.model[i].to_metrics()
             entry["noise_model"]["distrust"] = distrust(analysis.model[i])
             why = publish_reason(analysis.model[i], analysis.publish)
-            entry["noise_model"]["published"] = {"source": "slope" if why else "model", "reason": why,
-                                                  "publish": analysis.publish,
-                                                  "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
+            entry["noise_model"]["published"] = {
+                "source": "slope" if why else "model", "reason": why, "publish": analysis.publish,
+                "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
             r = analysis.resolution[i]
             entry["resolution"] = {"lsb": plain(r.lsb) if r.lsb is not None else None, "unit": r.unit,
-                                   "levels": int(r.levels), "noise_to_lsb": None if r.noise_to_lsb is None else plain(r.noise_to_lsb), "warning": r.warning}
+                                   "levels": int(r.levels),
+                                   "noise_to_lsb": None if r.noise_to_lsb is None else plain(r.noise_to_lsb),
+                                   "warning": r.warning}
             entry["overbound"] = analysis.bound[i].to_metrics()
             entry["disagreements"] = notes.get((device, sensor, axis), [])
             entry["spikes"] = analysis.spikes[i].count

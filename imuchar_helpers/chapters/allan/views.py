@@ -1,4 +1,6 @@
-"""The Allan chapter's tables and sentences, as views of its analyses (:func:`~imuchar_helpers.chapters.allan.analyse_run`)."""
+"""The Allan chapter's tables and sentences, as views of its analyses
+(:func:`~imuchar_helpers.chapters.allan.analyse_run`).
+"""
 
 from __future__ import annotations
 
@@ -35,14 +37,18 @@ def _gm_cells(model, sensor: str) -> str:
 
 
 def _axis_frame(analyses: dict, sensor: str, make_row) -> pd.DataFrame:
-    """One row per device and axis of ``sensor``: ``make_row(analysis, i)`` after the device and axis, indexed by both."""
+    """One row per device and axis of ``sensor``: ``make_row(analysis, i)`` after the device and axis,
+    indexed by both.
+    """
     rows = [{"device": device, "axis": axis} | make_row(analysis, i)
             for (device, s), analysis in analyses.items() if s == sensor for i, axis in enumerate(analysis.axes)]
     return pd.DataFrame(rows).set_index(["device", "axis"]) if rows else pd.DataFrame()
 
 
 def model_table(analyses: dict, sensor: str) -> pd.DataFrame:
-    """The published model per device and axis: each term's value [lower, upper] (68 %), the Gauss-Markov terms and the fit."""
+    """The published model per device and axis: each term's value [lower, upper] (68 %),
+    the Gauss-Markov terms and the fit.
+    """
     shown = _shown_terms(analyses, sensor)
 
     def row(analysis, i):
@@ -54,7 +60,9 @@ def model_table(analyses: dict, sensor: str) -> pd.DataFrame:
 
 
 def slope_table(analyses: dict, sensor: str) -> pd.DataFrame:
-    """The slope method (IEEE 952's graphical cross-check) per device and axis, beside whether it agrees with the model."""
+    """The slope method (IEEE 952's graphical cross-check) per device and axis,
+    beside whether it agrees with the model.
+    """
     found = disagreements(analyses)
     shown = [(key, label) for key, symbol,
              label in TERMS[sensor] if symbol in _ALWAYS and key != "bias_instability_m_s2"]
@@ -206,7 +214,9 @@ def _range_text(values, unit: str) -> str:
 
 
 def summary_markdown(analyses: dict, datasheets: dict) -> str:
-    """A few sentences per device and sensor, every number from the analyses: the published terms and whether the model fits."""
+    """A few sentences per device and sensor, every number from the analyses:
+    the published terms and whether the model fits.
+    """
     lines = []
     for (device, sensor), analysis in analyses.items():
         reports = [report_terms(t) for t in analysis.selected]
@@ -218,7 +228,8 @@ def summary_markdown(analyses: dict, datasheets: dict) -> str:
             values = [r[key].value for r in reports]
             name, unit = label.split(" [")
             resolved = sum(v is not None for v in values)
-            parts.append(f"{name} {_range_text(values, unit.rstrip(']'))}" + (f" ({resolved} of {n_axes} axes)" if resolved < n_axes else ""))
+            parts.append(f"{name} {_range_text(values, unit.rstrip(']'))}"
+                         + (f" ({resolved} of {n_axes} axes)" if resolved < n_axes else ""))
         fits = [m.fit_quality.adequate for m in analysis.model]
         if all(fits):
             fit_text = "the selected model fits the measured curve on every axis"
@@ -235,8 +246,9 @@ def summary_markdown(analyses: dict, datasheets: dict) -> str:
             for s, key, field in DATASHEET_FIELDS:
                 datasheet = getattr(sheet, field, None)
                 if s == sensor and datasheet is not None:
-                    verdicts.append(f"{key.split('_')[0].upper() if key.startswith(('arw', 'vrw', 'rrw')) else 'bias instability'} "
-                                    f"{verdict(reports[0][key].to_json(), datasheet)}")
+                    verdicts.append(
+                        f"{key.split('_')[0].upper() if key.startswith(('arw', 'vrw', 'rrw')) else 'bias instability'} "
+                        f"{verdict(reports[0][key].to_json(), datasheet)}")
             if verdicts:
                 text += f". Against the datasheet ({analysis.axes[0]} axis): " + ", ".join(verdicts)
         lines.append(text + ".")
@@ -284,9 +296,12 @@ def disagreement_markdown(analyses: dict) -> str:
     found = disagreements(analyses)
     if not found:
         return "The slope method agrees with the published model within their bounds on every term it resolves."
-    return "Where the slope method and the published model disagree beyond their bounds:\n\n" + "\n".join(f"- {d['text']}" for d in found)
+    return ("Where the slope method and the published model disagree beyond their bounds:\n\n"
+            + "\n".join(f"- {d['text']}" for d in found))
 
 
 def coverage_markdown() -> str:
-    """The estimator's methods note with its Monte Carlo bias and coverage table (the one ``make validate`` last wrote)."""
+    """The estimator's methods note with its Monte Carlo bias and coverage table
+    (the one ``make validate`` last wrote).
+    """
     return methods_note()

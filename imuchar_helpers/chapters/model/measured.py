@@ -205,7 +205,7 @@ class DeviceModel:
 
     @property
     def sources(self) -> tuple:
-        """The parameter sets present, in :data:`SOURCES` order."""
+        """The parameter sets present (``"datasheet"``, ``"measured"``), in that order."""
         return tuple(s for s in SOURCES if s in self.params)
 
 
