@@ -136,7 +136,9 @@ class Tally:
 
 
 def _rows(tallies: dict, peer_ratios: dict, limit: dict, seeds: int) -> list[dict]:
-    """One row per tallied term: the share resolved, the bias, spread and coverage, beside the peer's and the limit."""
+    """One row per tallied term: share resolved, bias, spread and coverage, beside the peer's bias and spread
+    and the Whittle bound.
+    """
     rows = []
     for name, tally in tallies.items():
         ratio = np.array(tally.ratio)
