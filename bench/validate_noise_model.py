@@ -135,6 +135,27 @@ class Tally:
     resolved: int = 0
 
 
+def _rows(tallies: dict, peer_ratios: dict, limit: dict, seeds: int) -> list[dict]:
+    """One row per tallied term: share resolved, bias, spread and coverage, beside the peer's bias and spread
+    and the Whittle bound.
+    """
+    rows = []
+    for name, tally in tallies.items():
+        ratio = np.array(tally.ratio)
+        peer = np.array(peer_ratios.get(name, []))
+        rows.append({
+            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
+            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
+            "term": name,
+            "resolved": tally.resolved / seeds,
+            "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
+            "spread": float(ratio.std(ddof=1)) if ratio.size > 1 else math.nan,
+            "limit": limit.get(name, math.nan),
+            "coverage": float(np.mean(tally.covered)) if tally.covered else math.nan,
+        })
+    return rows
+
+
 def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     n = int(round(hours * 3600 * fs))
     # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
@@ -186,20 +207,7 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         within.append(checks)
         bounds_hold.append([hit for _, hit in checks.values()])
     limit = case.precision_limit(n, fs)
-    rows = []
-    for name, tally in tallies.items():
-        ratio = np.array(tally.ratio)
-        peer = np.array(peer_ratios.get(name, []))
-        rows.append({
-            "peer_bias": float(peer.mean() - 1.0) if peer.size else math.nan,
-            "peer_spread": float(peer.std(ddof=1)) if peer.size > 1 else math.nan,
-            "term": name,
-            "resolved": tally.resolved / seeds,
-            "bias": float(ratio.mean() - 1.0) if ratio.size else math.nan,
-            "spread": float(ratio.std(ddof=1)) if ratio.size > 1 else math.nan,
-            "limit": limit.get(name, math.nan),
-            "coverage": float(np.mean(tally.covered)) if tally.covered else math.nan,
-        })
+    rows = _rows(tallies, peer_ratios, limit, seeds)
 
     def share(name, limit):
         return float(np.mean([c.get(name, (False, False))[0] is not False and c[name][0] <= limit for c in within]))
@@ -216,8 +224,8 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
     if case.gm_sigma:
         done["GM found (τc within 50 %) or adequate = false"] = gm_ok / seeds
     # The best share within 35 % that any unbiased estimator reaches: ln(K̂/K) normal with the Whittle bound's sd.
-    best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"]) - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) \
-        if case.K else math.nan
+    best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"])
+                   - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) if case.K else math.nan
     return {"case": case, "rows": rows, "done": done, "best_k_within": best_k, "selected": selected.most_common(3),
             "fit_s": float(np.median(fit_seconds)),
             "fit_s_max": float(np.max(fit_seconds))}
@@ -252,7 +260,9 @@ def check(outcomes: list[dict]) -> list[str]:
 
 
 def _peer(rate: np.ndarray, fs: float) -> dict[str, float]:
-    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms) when installed."""
+    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the five IEEE 952 terms),
+    when installed.
+    """
     try:
         import allan_variance
     except ImportError:

@@ -38,11 +38,13 @@ _WORDS = {"B": "bias instability B", "K": "random walk K", "R": "ramp R"}
 
 
 def is_short(duration_s: float) -> bool:
+    """Whether a record of ``duration_s`` is shorter than ``SHORT_RECORD_S``."""
     return duration_s < SHORT_RECORD_S
 
 
 def record_to_resolve_s(symbol: str, value: float, *, N: float, fs: float, duration_s: float) -> float | None:
-    """The shortest record, s, on which a term ``symbol`` of ``value`` beside white noise ``N`` is resolved to ``PRECISION``.
+    """The shortest record, s, on which a term ``symbol`` of ``value`` beside white noise ``N``
+    is resolved to ``PRECISION``.
 
     None when even ``MAX_RECORD_S`` does not (or the term is zero).
 
@@ -70,7 +72,9 @@ def record_to_resolve_s(symbol: str, value: float, *, N: float, fs: float, durat
 
 
 def length_text(seconds: float) -> str:
-    return f"{seconds / 3600:.3g} h" if seconds >= 7200 else f"{seconds / 60:.3g} min" if seconds >= 120 else f"{seconds:.3g} s"
+    """A duration in hours (from 2 h), minutes (from 2 min) or seconds, to 3 significant digits."""
+    return (f"{seconds / 3600:.3g} h" if seconds >= 7200
+            else f"{seconds / 60:.3g} min" if seconds >= 120 else f"{seconds:.3g} s")
 
 
 def crossing_tau_s(symbol: str, value: float, N: float) -> float:
