@@ -1,4 +1,4 @@
-"""Statistics across a lot of units: robust centre and spread, outlier screening, normal tolerance intervals.
+r"""Statistics across a lot of units: robust centre and spread, outlier screening, normal tolerance intervals.
 
 A lot is tens of units of one part number, each measured once. For every noise
 term (per sensor and axis) the lot is summarised by
@@ -18,7 +18,7 @@ term (per sensor and axis) the lot is summarised by
 
   .. math::
 
-      \\gamma = 2\\int_0^\\infty P\\left(\\chi^2_\\nu > \\frac{\\nu\\, r(u/\\sqrt n)^2}{k^2}\\right) \\varphi(u)\\, du,
+      \gamma = 2\int_0^\infty P\left(\chi^2_\nu > \frac{\nu\, r(u/\sqrt n)^2}{k^2}\right) \varphi(u)\, du,
 
   solved for ``k``; Howe's (1969) and Guenther's (1977) closed-form
   approximations are given for comparison (the NIST/SEMATECH e-Handbook,
@@ -173,12 +173,14 @@ def tolerance_factor(n: int, *, coverage: float = 0.95, confidence: float = 0.90
     low, high = 0.5 * howe, 2.0 * howe
     while _exact_confidence(high, r2_nu, nu) < confidence:
         high *= 2.0
-    return float(scipy.optimize.brentq(lambda k: _exact_confidence(k, r2_nu, nu) - confidence, low, high, xtol=1e-12, rtol=1e-12))
+    return float(scipy.optimize.brentq(lambda k: _exact_confidence(k, r2_nu, nu) - confidence, low, high, xtol=1e-12,
+                                       rtol=1e-12))
 
 
 def interval_content(lower, upper, *, mean: float = 0.0, sigma: float = 1.0) -> np.ndarray:
     """The fraction of a normal population N(mean, sigma²) inside [lower, upper] (arrays broadcast)."""
-    return scipy.special.ndtr((np.asarray(upper) - mean) / sigma) - scipy.special.ndtr((np.asarray(lower) - mean) / sigma)
+    upper_z, lower_z = (np.asarray(upper) - mean) / sigma, (np.asarray(lower) - mean) / sigma
+    return scipy.special.ndtr(upper_z) - scipy.special.ndtr(lower_z)
 
 
 @dataclass(frozen=True)
@@ -249,7 +251,8 @@ class OutlierScreen:
 
 
 def outlier_screen(values, *, alpha: float = 0.05) -> OutlierScreen:
-    """Flag the values that lie too far from the median, in units of σ̂, for a lot of this size (see the module docstring).
+    """Flag the values that lie too far from the median, in units of σ̂, for a lot of this size (see the module
+    docstring).
 
     Parameters
     ----------
@@ -300,6 +303,7 @@ class ToleranceInterval:
     scale: str
 
     def contains(self, value: float) -> bool:
+        """Whether ``value`` lies inside the interval (its ends included)."""
         return self.lower <= value <= self.upper
 
 
@@ -315,7 +319,9 @@ def _to_scale(values: np.ndarray, scale: str) -> np.ndarray:
 
 def tolerance_interval(values, *, coverage: float = 0.95, confidence: float = 0.90, method: str = "exact",
                        scale: str = "linear") -> ToleranceInterval:
-    """x̄ ± k·s of ``values`` (or exp of it over their logs with ``scale="log"``), with k from :func:`tolerance_factor`."""
+    """x̄ ± k·s of ``values`` (or exp of it over their logs with ``scale="log"``), with k from
+    :func:`tolerance_factor`.
+    """
     x = _to_scale(np.asarray(values, dtype=float), scale)
     k = tolerance_factor(x.size, coverage=coverage, confidence=confidence, method=method)
     mean, sd = float(x.mean()), float(x.std(ddof=1))
@@ -366,6 +372,7 @@ class LotTerm:
 
     @property
     def n_values(self) -> int:
+        """How many units have a value (None where a unit's term was not resolved)."""
         return sum(v is not None for v in self.values)
 
 

@@ -1,12 +1,12 @@
-"""IEEE Std 952 noise terms read from an Allan deviation curve.
+r"""IEEE Std 952 noise terms read from an Allan deviation curve.
 
 The model (IEEE Std 952-1997 Annex C, eq. C.2 and Table C.1) adds five
 independent processes in variance:
 
 .. math::
 
-    \\sigma^2(\\tau) = \\frac{3Q^2}{\\tau^2} + \\frac{N^2}{\\tau}
-        + \\frac{2\\ln 2}{\\pi} B^2 + \\frac{K^2\\tau}{3} + \\frac{R^2\\tau^2}{2}
+    \sigma^2(\tau) = \frac{3Q^2}{\tau^2} + \frac{N^2}{\tau}
+        + \frac{2\ln 2}{\pi} B^2 + \frac{K^2\tau}{3} + \frac{R^2\tau^2}{2}
 
 ========  ======================  ==========  ======================  =====================
 symbol    process                 σ slope     read off at             raw unit (rate U)

@@ -153,6 +153,7 @@ def envelope_upper(one: AllanResult, symbol: str) -> float:
 
 
 def term_label(symbol: str) -> str:
+    """A term's name in a table or legend, with its log-log slope (e.g. "white noise N (−½ slope)")."""
     return {
         "Q": "quantization (−1 slope)",
         "N": "white noise N (−½ slope)",
