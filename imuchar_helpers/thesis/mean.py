@@ -20,6 +20,7 @@ from imuchar_helpers.analysis.gyro_model import (
     SIMULINK_DAMPING,
     SIMULINK_NATURAL_FREQUENCY_HZ,
     GyroModel,
+    sample_count,
 )
 from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.thesis.simulink import (
@@ -147,15 +148,6 @@ def _walk_mean_factor(n: int) -> float:
 
 def _random_verdict(z: float) -> str:
     return "consistent" if z <= 2 else ("unlikely" if z <= 4 else "ruled out")
-
-
-def _n_samples(duration_s: float, fs: float) -> int:
-    """Samples in a record of ``duration_s`` at ``fs`` (at least 2), as the gyro simulator counts them."""
-    duration_s = positive_number(duration_s, "duration_s")
-    n = int(round(duration_s * fs))
-    if n < 2:
-        raise ImucharError(f"duration_s={duration_s} at fs={fs} Hz gives {n} samples; simulate at least 2")
-    return n
 
 
 def _flicker_mean_factor(n: int) -> float:
@@ -359,7 +351,7 @@ def explain_thesis_mean(
     if not math.isfinite(observed) or observed == 0:
         raise ImucharError(f"observed_mean_deg_s must be a finite non-zero mean, got {observed_mean_deg_s!r}")
     fs = positive_number(fs, "fs")
-    n = _n_samples(duration_s, fs)
+    n = sample_count(duration_s, fs)
     setting = _Setting(observed=observed, n=n, duration=n / fs, fs=fs, arw_deg_rt_hr=arw_deg_rt_hr,
                        bias_instability_deg_hr=bias_instability_deg_hr, gain=float(sensitivity_gain),
                        range_deg_s=range_deg_s)
