@@ -24,9 +24,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
-__all__ = ["JsonRecord", "FitQuality", "GaussMarkovMetric", "CandidateMetric", "TrustMetric", "PublishedMetric",
-           "ResolutionMetric", "AllanSettings", "Segment", "VibrationStat", "Sensitivity", "frozen_json", "plain_json",
-           "records_of"]
+__all__ = ["JsonRecord", "FitQuality", "GaussMarkovMetric", "PeriodicLineMetric", "CandidateMetric", "TrustMetric",
+           "PublishedMetric", "ResolutionMetric", "AllanSettings", "Segment", "VibrationStat", "Sensitivity",
+           "frozen_json", "plain_json", "records_of"]
 
 
 def frozen_json(value: Any) -> Any:
@@ -77,6 +77,17 @@ class JsonRecord:
 def records_of(cls):
     """A parser of an array of ``cls`` objects (a ``_parsers`` entry)."""
     return lambda items: tuple(cls.from_json(item) for item in items)
+
+
+@dataclass(frozen=True)
+class PeriodicLineMetric(JsonRecord):
+    """A periodic line of a noise model: its frequency, Hz, and the amplitude of the sinusoid of the same power."""
+
+    freq_hz: float | None = None
+    amplitude: float | None = None
+    lower: float | None = None
+    upper: float | None = None
+    unit: str | None = None
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,7 @@ from imuchar_helpers.metric_records import (
     FitQuality,
     GaussMarkovMetric,
     JsonRecord,
+    PeriodicLineMetric,
     PublishedMetric,
     ResolutionMetric,
     Segment,
@@ -246,6 +247,7 @@ class NoiseModelMetric(JsonRecord):
     terms: Mapping[str, Term] = field(default_factory=dict)
     gauss_markov: tuple[GaussMarkovMetric, ...] = ()
     output_filter: tuple[GaussMarkovMetric, ...] = ()
+    periodic_lines: tuple[PeriodicLineMetric, ...] = ()
     fit_quality: FitQuality | None = None
     candidates: tuple[CandidateMetric, ...] = ()
     selected_by: str | None = None
@@ -254,7 +256,8 @@ class NoiseModelMetric(JsonRecord):
     published: PublishedMetric | None = None
     distrust: tuple[str, ...] = ()
     _parsers = {"terms": _terms, "gauss_markov": records_of(GaussMarkovMetric),
-                "output_filter": records_of(GaussMarkovMetric), "fit_quality": FitQuality.from_json,
+                "output_filter": records_of(GaussMarkovMetric), "periodic_lines": records_of(PeriodicLineMetric),
+                "fit_quality": FitQuality.from_json,
                 "candidates": records_of(CandidateMetric), "trust": TrustMetric.from_json,
                 "published": PublishedMetric.from_json}
 

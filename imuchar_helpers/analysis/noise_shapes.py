@@ -156,3 +156,15 @@ def gm_dshape_dlog_tc(tau: np.ndarray, tau_c: float, tau0: float | None = None) 
     """∂ shape/∂ ln τc, by a central difference on the log scale."""
     h = 1e-4
     return (gm_shape(tau, tau_c * math.exp(h), tau0) - gm_shape(tau, tau_c * math.exp(-h), tau0)) / (2 * h)
+
+
+def line_shape(tau: np.ndarray, freq_hz: float, tau0: float) -> np.ndarray:
+    """σ²_A/P of a periodic line of power P (a sinusoid of amplitude √(2P)) at ``freq_hz``, sampled every ``tau0``.
+
+    The mean of m = τ/τ0 samples passes a line at f with gain sin(πfmτ0)/(m sin(πfτ0)), and the difference of two
+    adjacent means with 2 sin(πfmτ0); so σ²_A(τ) = 2P sin⁴(πfτ)/(m sin(πfτ0))², IEEE 952's sinusoidal term
+    (Std 952-1997, Annex C: Ω0² sin⁴(πf0τ)/(πf0τ)²) in its sampled form, to which it tends for f ≪ 1/τ0.
+    """
+    tau = np.asarray(tau, dtype=float)
+    m = tau / tau0
+    return 2.0 * np.sin(np.pi * freq_hz * tau) ** 4 / (m * math.sin(math.pi * freq_hz * tau0)) ** 2

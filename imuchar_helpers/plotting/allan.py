@@ -407,7 +407,13 @@ def _draw_model_curves(ax, one: AllanResult, model, bound, kind: str, resolved) 
     fitted = (tau >= model.tau_range_s[0]) & (tau <= model.tau_range_s[1])
     ax.fill_between(one.tau_s, one.lower, one.upper, color="0.55", alpha=0.3, lw=0)
     ax.loglog(one.tau_s, one.adev, color="black", lw=1.6, marker=".", ms=3, label="measured σ(τ)")
+    lines = tuple(getattr(model, "lines", ()))
     for name, curve in model.components(tau).items():
+        if name.startswith("SIN"):
+            line = lines[int(name[3:]) - 1]
+            ax.loglog(tau, curve, ls=":", lw=1.3, color="#8c564b",
+                      label=f"periodic line {line.freq_hz:.3g} Hz (not noise)")
+            continue
         if not name.startswith("GM"):
             term = model.terms.get(name)
             if term is None or term.value is None or (resolved is not None and name not in resolved):

@@ -26,7 +26,10 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
     variance relative to the bound, Σ_τ σ²_ob(τ)/σ²_upper(τ), is taken (a
     linear program, ``scipy.optimize.linprog``). Bias instability, quantization
     and ramp are not kept as terms (a filter takes white noise, random walk
-    and Gauss-Markov states): their share is covered by the inflation.
+    and Gauss-Markov states): their share is covered by the inflation. The
+    model's periodic lines (``model.lines``) are kept as fitted and not
+    inflated: they are the bench's disturbance, not a noise a filter carries,
+    and only the part of the bound they leave is to be covered.
 
     Parameters
     ----------
@@ -42,7 +45,12 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
     full, _ = one_channel(result, None)
     lo, hi = model.tau_range_s
     keep = (full.tau_s >= lo * (1 - 1e-9)) & (full.tau_s <= hi * (1 + 1e-9))
-    tau, target = full.tau_s[keep], full.upper[keep] ** 2
+    tau, bound2 = full.tau_s[keep], full.upper[keep] ** 2
+    lines = tuple(getattr(model, "lines", ()))
+    line_avar = sum((line.avar(tau) for line in lines), np.zeros_like(tau))
+    # What the noise terms must cover: the bound less the lines' share (at least a tenth of the bound, so that the
+    # programme stays well scaled where a line's hump alone reaches it).
+    target = np.maximum(bound2 - line_avar, 0.1 * bound2)
     names = ["N", "K"] + [f"GM{k + 1}" for k in range(len(model.gauss_markov))]
     base = [model.terms["N"].value ** 2 if "N" in model.terms else 0.0,
             model.terms["K"].value ** 2 if "K" in model.terms else 0.0]
@@ -81,8 +89,8 @@ def overbound(result: AllanResult, model: NoiseModel) -> Overbound:
         gms.append(Term(sigma, sigma, sigma, gm.unit, tau_c_s=gm.tau_c_s, tau_c_lower_s=gm.tau_c_s,
                         tau_c_upper_s=gm.tau_c_s))
         inflation[f"GM{k + 1}"] = sigma / gm.value
-    ob_adev = np.sqrt(np.maximum(a @ v, 0.0) * target)
-    tightness = float(np.max(ob_adev / np.sqrt(target)))
+    ob_adev = np.sqrt(np.maximum(a @ v, 0.0) * target + line_avar)
+    tightness = float(np.max(ob_adev / np.sqrt(bound2)))
     tau_range_s = (float(tau[0]), float(tau[-1]))
     return Overbound(TermSet(terms, "overbound", model.rate_unit, tau_range_s), tuple(gms), inflation, tau_range_s,
-                     full.confidence, model.rate_unit, tightness)
+                     full.confidence, model.rate_unit, tightness, lines)

@@ -67,8 +67,13 @@ def log_bias_table(ms: np.ndarray, n_phase: int, overlapping: bool, edf_table: n
 
 
 def model_alpha(parts: dict[str, np.ndarray], tau: np.ndarray) -> np.ndarray:
-    """Continuous noise exponent α per τ from the model's local variance slope s = d ln σ²/d ln τ."""
-    total = sum(parts.values())
+    """Continuous noise exponent α per τ from the model's local variance slope s = d ln σ²/d ln τ.
+
+    Periodic lines (``SIN1``, ...) are left out: they are deterministic, and their ripple would make the slope
+    swing between its limits.
+    """
+    stochastic = [part for name, part in parts.items() if not name.startswith("SIN")]
+    total = sum(stochastic) if stochastic else sum(parts.values())
     log_tau = np.log(tau)
     if tau.size > 1:
         s = np.gradient(np.log(total), log_tau)

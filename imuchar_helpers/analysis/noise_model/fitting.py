@@ -8,7 +8,13 @@ from __future__ import annotations
 import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
-from imuchar_helpers.analysis.noise_model.intervals import final_fit, gauss_markov_terms, power_law_terms, white_level
+from imuchar_helpers.analysis.noise_model.intervals import (
+    final_fit,
+    gauss_markov_terms,
+    line_terms,
+    power_law_terms,
+    white_level,
+)
 from imuchar_helpers.analysis.noise_model.limits import clip_to_curve, fitted_range, white_level_shape, with_trust
 from imuchar_helpers.analysis.noise_model.problem import fit_problems
 from imuchar_helpers.analysis.noise_model.quality import quality_on_range
@@ -33,6 +39,7 @@ def fit_selected_model(
     max_gauss_markov: int = 2,
     rate_unit: str = "deg/s",
     tau_range_s="auto",
+    lines=(),
 ) -> NoiseModel:
     """Fit and select the noise model of one channel's Allan curve (see the module docstring).
 
@@ -59,6 +66,10 @@ def fit_selected_model(
     tau_range_s : "auto", None or (low, high)
         τ range fitted (:func:`imuchar_helpers.analysis.noise_terms.analysis_range`;
         "auto" leaves out a leading filter hump, which no term models).
+    lines : sequence of float or of PeriodicLine, optional
+        Frequencies (Hz) of periodic lines found in the spectrum
+        (:func:`imuchar_helpers.analysis.periodic_lines.find_periodic_lines`): each is a term of known
+        frequency and fitted power in every candidate (``NoiseModel.lines``). Default: none.
 
     Returns
     -------
@@ -80,7 +91,8 @@ def fit_selected_model(
     full, _ = one_channel(result, None)
     one, range_note = analysis_range(full, tau_range_s=tau_range_s)
     specs = parse_candidates(candidates, int(max_gauss_markov))
-    problem, every = fit_problems(one, fs)
+    freqs = line_frequencies(lines, fs)
+    problem, every = fit_problems(one, fs, freqs)
     units = term_units(rate_unit)
     common = common_covariance(problem, int(max_gauss_markov))
     scored = score_candidates(problem, specs, common)
@@ -90,6 +102,7 @@ def fit_selected_model(
     tau0 = 1.0 / fs
     model_terms = power_law_terms(final, terms, units)
     gm_terms, filter_terms, short = gauss_markov_terms(final, len(terms), n_gm, units, tau0, float(one.tau_s[0]))
+    fitted_lines = line_terms(final, len(terms), n_gm, freqs, rate_unit, tau0)
     white_fitted = None
     if short:
         white_fitted, model_terms["N"] = white_level(final, terms, n_gm, short, units, tau0)
@@ -114,5 +127,21 @@ def fit_selected_model(
         selected_by=selected_by,
         tau_range_s=tau_range_s,
         rate_unit=rate_unit,
+        lines=tuple(fitted_lines),
     )
     return with_trust(draft, fitted_one, quality, problem.discrepancy, clipped, shape)
+
+
+def line_frequencies(lines, fs: float) -> tuple[float, ...]:
+    """The periodic lines' frequencies (Hz) from floats or periodic lines (their ``freq_hz``), each in (0, fs/2)."""
+    out = []
+    for line in lines or ():
+        freq = getattr(line, "freq_hz", line)
+        try:
+            freq = float(freq)
+        except (TypeError, ValueError):
+            raise ImucharError(f"fit_selected_model: lines = {lines!r}; give frequencies in Hz") from None
+        if not 0.0 < freq < 0.5 * fs:
+            raise ImucharError(f"fit_selected_model: a line at {freq!r} Hz is not between 0 and fs/2 = {0.5 * fs:g} Hz")
+        out.append(freq)
+    return tuple(out)

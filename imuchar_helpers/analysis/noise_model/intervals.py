@@ -14,6 +14,7 @@ import scipy.stats
 
 from imuchar_helpers.analysis.noise_model.covariance import Covariance, whitener
 from imuchar_helpers.analysis.noise_model.problem import Fit, Problem, nonzero_fit
+from imuchar_helpers.analysis.noise_model.results import LineTerm
 from imuchar_helpers.analysis.noise_shapes import ar1_white_level
 from imuchar_helpers.terms import Term
 
@@ -62,7 +63,7 @@ def final_fit(problem: Problem, fit: Fit, terms: tuple, n_gm: int, confidence: f
         cov = problem.covariance(nonzero_fit(fit))
         fit, jac, theta = problem.refine(fit, cov)
     chi2 = fit.chi2
-    n_par = len(terms) + 2 * n_gm
+    n_par = len(terms) + 2 * n_gm + len(problem.line_freqs)
     dof = max(n - n_par, 1)
     # Parameter covariance on θ = (ln Q², ln N², ..., ln s², ln τc): (J'J)⁻¹ of the whitened log residual.
     # Quasi-likelihood scale (McCullagh & Nelder 1989 sec. 9.2): a χ² above its dof widens the intervals.
@@ -115,6 +116,21 @@ def gauss_markov_terms(final: FinalFit, n_t: int, n_gm: int, units: dict, tau0: 
         if is_filter:
             short.append(g)
     return gm_terms, filter_terms, short
+
+
+def line_terms(final: FinalFit, n_t: int, n_gm: int, freqs: tuple, unit: str, tau0: float) -> list:
+    """The periodic lines of the fit, each as a :class:`~imuchar_helpers.analysis.noise_model.results.LineTerm`.
+
+    The amplitude √(2P) with its interval from the GLS's sd of ln P (the line's θ follows the Gauss-Markov ones).
+    """
+    fit, sd, z = final.fit, final.sd, final.z
+    out = []
+    for k, (freq, power) in enumerate(zip(freqs, fit.lines)):
+        if f"SIN{k}" in fit.at_floor or power <= 0:
+            continue
+        amplitude, half = math.sqrt(2.0 * power), 0.5 * z * sd[n_t + 2 * n_gm + k]
+        out.append(LineTerm(freq, amplitude, amplitude * exp_or_inf(-half), amplitude * exp_or_inf(half), unit, tau0))
+    return out
 
 
 def white_level(final: FinalFit, terms: tuple, n_gm: int, short: list, units: dict,

@@ -26,7 +26,7 @@ from imuchar_helpers.analysis.noise_model.covariance import (
     record_length,
     whitener,
 )
-from imuchar_helpers.analysis.noise_shapes import gm_dshape_dlog_tc, gm_shape
+from imuchar_helpers.analysis.noise_shapes import gm_dshape_dlog_tc, gm_shape, line_shape
 from imuchar_helpers.analysis.noise_terms import SHAPES, TERM_NAMES, subset
 
 #: Correlation-time grid of the GM profile, points per decade.
@@ -70,19 +70,27 @@ def thin_indices(tau: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Fit:
-    """One candidate's fit: its terms, their variance coefficients, its Gauss-Markov (s², τc) pairs and χ²."""
+    """One candidate's fit: its terms, their variance coefficients, its Gauss-Markov (s², τc) pairs and χ².
+
+    ``lines`` holds the power of each of the problem's periodic lines (the same in every candidate).
+    """
 
     terms: tuple
     coefficients: dict  # variance coefficients (Q², N², ...)
     gms: list  # [(variance s², τc)]
     chi2: float
     at_floor: set = field(default_factory=set)
+    lines: list = field(default_factory=list)  # [power P] of each periodic line, in the problem's order
 
 
 class Problem:
-    """One channel's fit data: τ, measured AVAR, EDF tables, spectral grid."""
+    """One channel's fit data: τ, measured AVAR, EDF tables, spectral grid, the periodic lines' frequencies.
 
-    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None):
+    Each periodic line (``lines``, Hz: :mod:`imuchar_helpers.analysis.periodic_lines`) is a column of known shape
+    and free power in every candidate: it is found in the spectrum, so the selection does not test it.
+    """
+
+    def __init__(self, one: AllanResult, fs: float, *, spectral: bool = True, edf_table=None, lines=()):
         self.tau = one.tau_s.astype(float)
         self.avar = one.avar.astype(float)
         self.n_terms = one.n_terms
@@ -94,6 +102,8 @@ class Problem:
         self.spectral = Spectral(self.tau, fs, one.n_terms) if spectral else None
         self.columns = {name: SHAPES[name](self.tau) for name in TERM_NAMES}
         self.tau0 = 1.0 / fs
+        self.line_freqs = tuple(float(f) for f in lines)
+        self.line_columns = [line_shape(self.tau, f, self.tau0) for f in self.line_freqs]
         record_s = self.n_phase / fs
         grid_lo, grid_hi = GM_TAU_C_MIN_SHARE * self.tau0, record_s * GM_TAU_C_MAX_SHARE
         if grid_hi > grid_lo:
@@ -118,6 +128,8 @@ class Problem:
         parts = {name: fit.coefficients[name] * self.columns[name] for name in fit.terms}
         for k, (variance, tau_c) in enumerate(fit.gms):
             parts[f"GM{k + 1}"] = variance * gm_shape(self.tau, tau_c, self.tau0)
+        for k, power in enumerate(fit.lines):
+            parts[f"SIN{k + 1}"] = power * self.line_columns[k]
         return parts
 
     def covariance(self, fit: Fit):
@@ -148,7 +160,7 @@ class Problem:
 
     def refine(self, start: Fit, cov: "Covariance") -> tuple[Fit, np.ndarray, np.ndarray]:
         """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""
-        terms, n_t, n_g = start.terms, len(start.terms), len(start.gms)
+        terms, n_t, n_g, n_l = start.terms, len(start.terms), len(start.gms), len(self.line_columns)
         ceiling = {t: float(np.min(self.avar / self.columns[t])) for t in terms}
         theta0, lower, upper = [], [], []
         for t in terms:
@@ -169,6 +181,12 @@ class Problem:
             theta0.append(min(max(math.log(tau_c), lo_tc), hi_tc))
             lower.append(lo_tc)
             upper.append(hi_tc)
+        start_lines = list(start.lines) + [0.0] * (n_l - len(start.lines))
+        for power, column in zip(start_lines, self.line_columns):
+            cap = float(np.min(self.avar / np.maximum(column, 1e-300)))
+            theta0.append(math.log(max(power, 1e-3 * cap)))
+            lower.append(math.log(1e-10 * cap))
+            upper.append(math.log(1e3 * cap))
         theta0 = np.clip(theta0, np.array(lower) + 1e-9, np.array(upper) - 1e-9)
         y = np.log(self.avar) - cov.bias_log
         solve = lambda v: cov.chol_log @ v  # noqa: E731
@@ -176,10 +194,12 @@ class Problem:
         def pieces(theta):
             c = np.exp(theta[:n_t])
             gv = np.exp(theta[n_t:n_t + n_g])
-            gt = np.exp(theta[n_t + n_g:])
+            gt = np.exp(theta[n_t + n_g:n_t + 2 * n_g])
+            lp = np.exp(theta[n_t + 2 * n_g:])
             cols = [c[k] * self.columns[t] for k, t in enumerate(terms)]
             gshape = [gm_shape(self.tau, tc, self.tau0) for tc in gt]
             cols += [gv[g] * gshape[g] for g in range(n_g)]
+            cols += [lp[k] * self.line_columns[k] for k in range(n_l)]
             model = np.maximum(np.sum(cols, axis=0), np.finfo(float).tiny)
             return cols, gv, gt, model
 
@@ -188,8 +208,9 @@ class Problem:
 
         def jacobian(theta):
             cols, gv, gt, model = pieces(theta)
-            d = [col / model for col in cols]
+            d = [col / model for col in cols[:n_t + n_g]]
             d += [gv[g] * gm_dshape_dlog_tc(self.tau, gt[g], self.tau0) / model for g in range(n_g)]
+            d += [col / model for col in cols[n_t + n_g:]]
             return -solve(np.column_stack(d))
 
         result = scipy.optimize.least_squares(residual, theta0, jac=jacobian, bounds=(lower, upper), method="trf",
@@ -197,22 +218,25 @@ class Problem:
         theta = result.x
         c = np.exp(theta[:n_t])
         gms = [(float(np.exp(theta[n_t + g])), float(np.exp(theta[n_t + n_g + g]))) for g in range(n_g)]
+        lines = [float(np.exp(theta[n_t + 2 * n_g + k])) for k in range(n_l)]
         chi2 = float(result.fun @ result.fun)
-        fit = Fit(terms, dict(zip(terms, map(float, c))), gms, chi2)
+        fit = Fit(terms, dict(zip(terms, map(float, c))), gms, chi2, lines=lines)
         # Terms at their lower bound are absent (their contribution is negligible everywhere).
         fit.at_floor = {t for k, t in enumerate(terms) if theta[k] <= lower[k] + 1e-6}
         fit.at_floor |= {f"GM{g}" for g in range(n_g) if theta[n_t + g] <= lower[n_t + g] + 1e-6}
+        fit.at_floor |= {f"SIN{k}" for k in range(n_l) if theta[n_t + 2 * n_g + k] <= lower[n_t + 2 * n_g + k] + 1e-6}
         return fit, jacobian(theta), theta
 
     def fit(self, terms: tuple, n_gm: int, chol) -> Fit:
         """Best fit of a candidate for a fixed covariance (Cholesky factor ``chol``)."""
         y = chol @ self.avar
-        base = [chol @ self.columns[name] for name in terms]
+        n_t, n_l = len(terms), len(self.line_columns)
+        base = [chol @ self.columns[name] for name in terms] + [chol @ column for column in self.line_columns]
         if n_gm == 0:
             c, chi2 = nnls(np.column_stack(base), y)
-            return Fit(terms, dict(zip(terms, c)), [], chi2)
+            return Fit(terms, dict(zip(terms, c[:n_t])), [], chi2, lines=[float(p) for p in c[n_t:]])
         if self.tc_grid.size == 0:
-            return Fit(terms, {name: 0.0 for name in terms}, [], math.inf)
+            return Fit(terms, {name: 0.0 for name in terms}, [], math.inf, lines=[0.0] * n_l)
         gm_cols = {tc: chol @ gm_shape(self.tau, tc, self.tau0) for tc in self.tc_grid}
 
         def objective(tcs):
@@ -229,12 +253,12 @@ class Problem:
             if chi2 < best[0]:
                 best = (chi2, tcs)
         if best[1] is None:
-            return Fit(terms, {name: 0.0 for name in terms}, [], math.inf)
+            return Fit(terms, {name: 0.0 for name in terms}, [], math.inf, lines=[0.0] * n_l)
         tcs = list(best[1])  # the log-scale GLS (refine) then frees every τc
         c, chi2 = objective(tcs)
-        coefficients = dict(zip(terms, c[: len(terms)]))
-        gms = [(float(v), float(tc)) for v, tc in zip(c[len(terms):], tcs)]
-        return Fit(terms, coefficients, gms, chi2)
+        coefficients = dict(zip(terms, c[:n_t]))
+        gms = [(float(v), float(tc)) for v, tc in zip(c[n_t + n_l:], tcs)]
+        return Fit(terms, coefficients, gms, chi2, lines=[float(p) for p in c[n_t:n_t + n_l]])
 
 
 def nnls(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
@@ -275,10 +299,10 @@ def nonzero_fit(fit: Fit) -> Fit:
     gms = [(v, tc) for g, (v, tc) in enumerate(fit.gms) if v > 0 and f"GM{g}" not in fit.at_floor]
     if not terms and not gms:
         terms, coefficients = ("N",), {"N": 1e-300}
-    return Fit(terms, coefficients, gms, fit.chi2)
+    return Fit(terms, coefficients, gms, fit.chi2, lines=list(fit.lines))
 
 
-def fit_problems(one: AllanResult, fs: float) -> tuple[Problem, Problem]:
+def fit_problems(one: AllanResult, fs: float, lines=()) -> tuple[Problem, Problem]:
     """``(problem, every)``: the thinned τ fitted, and every τ of the range (for the residuals only).
 
     Fitted: the thinned τ whose EDF is at least ``MIN_FIT_EDF`` (at least three points). Every τ of the range gets
@@ -287,8 +311,8 @@ def fit_problems(one: AllanResult, fs: float) -> tuple[Problem, Problem]:
     thin = thin_indices(one.tau_s)
     table = greenhall_edf_table(one.m[thin], record_length(one), one.overlapping)
     fitted = (one.edf[thin] >= MIN_FIT_EDF) | (np.arange(thin.size) < 3)
-    problem = Problem(subset(one, thin[fitted]), fs, edf_table=table[:, fitted])
+    problem = Problem(subset(one, thin[fitted]), fs, edf_table=table[:, fitted], lines=lines)
     log_tau = np.log(one.tau_s)
     every_table = np.exp(np.array([np.interp(log_tau, log_tau[thin], np.log(row)) for row in table]))
-    every = Problem(one, fs, spectral=False, edf_table=every_table)
+    every = Problem(one, fs, spectral=False, edf_table=every_table, lines=lines)
     return problem, every

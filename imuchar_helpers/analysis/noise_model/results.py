@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from imuchar_helpers.analysis.noise_shapes import gm_shape
+from imuchar_helpers.analysis.noise_shapes import gm_shape, line_shape
 from imuchar_helpers.analysis.noise_terms import SHAPES, TERM_NAMES, UNIT_SYSTEMS
 from imuchar_helpers.terms import Term, TermSet, plain
 
@@ -19,6 +19,32 @@ from imuchar_helpers.terms import Term, TermSet, plain
 def gm_avar(term: Term, tau_s) -> np.ndarray:
     """A Gauss-Markov term's Allan variance at ``tau_s`` (the sampled AR(1) form where ``tau0_s`` is set)."""
     return float(term.value) ** 2 * gm_shape(np.asarray(tau_s, dtype=float), float(term.tau_c_s), term.tau0_s)
+
+
+@dataclass(frozen=True)
+class LineTerm:
+    """A periodic line of the model: its frequency (Hz) and amplitude (the rate's unit) with the amplitude's interval.
+
+    Found in the spectrum (:mod:`imuchar_helpers.analysis.periodic_lines`), its power fitted with the noise terms.
+    It is a disturbance of the record's environment or of the part's own electronics, not a noise a navigation
+    filter models, so no export carries it; it is drawn and listed so that the terms beside it are read without it.
+    """
+
+    freq_hz: float
+    value: float  # amplitude A of the sinusoid of the same power (power A²/2)
+    lower: float
+    upper: float
+    unit: str
+    tau0_s: float
+
+    def avar(self, tau_s) -> np.ndarray:
+        """The line's Allan variance at ``tau_s`` (the sampled form, :func:`~.noise_shapes.line_shape`)."""
+        return 0.5 * self.value**2 * line_shape(np.asarray(tau_s, dtype=float), self.freq_hz, self.tau0_s)
+
+    def to_json(self) -> dict:
+        """The line as plain JSON types (``amplitude``, ``lower``, ``upper`` in ``unit``)."""
+        return {"freq_hz": plain(self.freq_hz), "amplitude": plain(self.value), "lower": plain(self.lower),
+                "upper": plain(self.upper), "unit": self.unit}
 
 
 @dataclass(frozen=True)
@@ -104,6 +130,7 @@ class NoiseModel:
     output_filter: tuple = ()
     white_fitted: float | None = None
     trust: object = None  # a noise_limits.Trust once the model-free limits are applied
+    lines: tuple = ()  # LineTerm: the periodic lines fitted beside the noise terms
 
     def components(self, tau) -> dict[str, np.ndarray]:
         """Each term's own Allan deviation at ``tau`` (s): "Q".."R", "GM1", "GM2", ... and "LP1", ...
@@ -120,6 +147,8 @@ class NoiseModel:
             out[f"GM{k}"] = np.sqrt(gm_avar(gm, tau))
         for k, gm in enumerate(getattr(self, "output_filter", ()), start=1):
             out[f"LP{k}"] = np.sqrt(gm_avar(gm, tau))
+        for k, line in enumerate(getattr(self, "lines", ()), start=1):
+            out[f"SIN{k}"] = np.sqrt(line.avar(tau))
         return out
 
     def adev(self, tau) -> np.ndarray:
@@ -138,6 +167,7 @@ class NoiseModel:
             "tau_range_s": [plain(self.tau_range_s[0]), plain(self.tau_range_s[1])],
             "output_filter": [gm.to_json() for gm in self.output_filter],
             **({"trust": self.trust.to_dict()} if self.trust is not None else {}),
+            **({"periodic_lines": [line.to_json() for line in self.lines]} if self.lines else {}),
         }
 
 
@@ -167,6 +197,7 @@ class Overbound:
     confidence: float
     rate_unit: str = "deg/s"
     tightness: float | None = None  # the largest ratio of its ADEV to the measured upper bound over the range
+    lines: tuple = ()  # the model's periodic lines, kept as they are (no filter state models them)
 
     def components(self, tau) -> dict[str, np.ndarray]:
         """Each overbound term's own Allan deviation at ``tau`` (s)."""

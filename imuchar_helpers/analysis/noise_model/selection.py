@@ -95,7 +95,7 @@ def common_covariance(problem: Problem, max_gauss_markov: int) -> Covariance:
     for _ in range(2):
         cov = problem.covariance(nonzero_fit(pilot))
         eps2 = discrepancy_variance(problem.log_residual(pilot, cov), cov.log_cov,
-                                    problem.tau.size - len(pilot_terms) - 2 * pilot_gm)
+                                    problem.tau.size - len(pilot_terms) - 2 * pilot_gm - len(problem.line_freqs))
         if eps2 <= problem.discrepancy * 1.05:
             break
         problem.discrepancy = eps2
@@ -109,7 +109,7 @@ def score_candidates(problem: Problem, specs: list, common: Covariance) -> list[
     n = problem.tau.size
     scored = []
     for terms, n_gm in specs:
-        k = len(terms) + 2 * n_gm
+        k = len(terms) + 2 * n_gm + len(problem.line_freqs)
         if k >= n:  # no degree of freedom left for the test of fit
             continue
         fit, _, _ = problem.refine(problem.fit(terms, n_gm, common.chol), common)

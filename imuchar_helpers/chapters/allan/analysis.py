@@ -18,6 +18,7 @@ import pandas as pd
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, uniform_rate
 from imuchar_helpers.analysis.noise_model import detect_resolution, fit_selected_model, overbound, residuals_on
 from imuchar_helpers.analysis.noise_terms import fit_noise_model, slope_method
+from imuchar_helpers.analysis.periodic_lines import find_periodic_lines
 from imuchar_helpers.analysis.quality import OutlierReport, detect_outliers, replace_outliers
 from imuchar_helpers.chapters.allan.names import RATE_UNIT, UNITS
 from imuchar_helpers.chapters.allan.terms import (
@@ -168,7 +169,10 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     one, fit_one = channels(result), channels(dense)
     slope = tuple(slope_method(r, rate_unit=units) for r in one)
     fit = tuple(fit_noise_model(r, rate_unit=units) for r in one)
-    model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor], tau_range_s=fit_range) for r in fit_one)
+    columns = rate if rate.ndim == 2 else rate[:, None]
+    lines = tuple(find_periodic_lines(columns[:, i], fs) for i in range(n_axes))
+    model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor], tau_range_s=fit_range, lines=found)
+                  for r, found in zip(fit_one, lines))
     if dense is not result:
         model = tuple(residuals_on(m, r) for m, r in zip(model, one))
     bound = tuple(overbound(r, m) for r, m in zip(fit_one, model))

@@ -127,6 +127,6 @@ def distrust(model) -> list[str]:
     if model.fit_quality.adequate:
         return []
     names: list[str] = []
-    for start, end in model.fit_quality.misfit_tau_s:
-        names += [n for n in _dominant_terms(model, start, end) if n not in names]
+    for start, end in model.fit_quality.misfit_tau_s:  # a periodic line is no term a filter or export carries
+        names += [n for n in _dominant_terms(model, start, end) if n not in names and not n.startswith("SIN")]
     return names

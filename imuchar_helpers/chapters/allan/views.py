@@ -51,12 +51,37 @@ def model_table(analyses: dict, sensor: str) -> pd.DataFrame:
     """
     shown = _shown_terms(analyses, sensor)
 
+    with_lines = any(m.lines for (_, s), a in analyses.items() if s == sensor for m in a.model)
+
     def row(analysis, i):
         report = report_terms(analysis.selected[i])
+        lines = {"periodic lines": line_cells(analysis.model[i], sensor)} if with_lines else {}
         return {label: cell_text(report[key]) for key, _, label in shown} | {
-            "Gauss-Markov": _gm_cells(analysis.model[i], sensor), "fit": fit_words(analysis.model[i])}
+            "Gauss-Markov": _gm_cells(analysis.model[i], sensor)} | lines | {"fit": fit_words(analysis.model[i])}
 
     return _axis_frame(analyses, sensor, row)
+
+
+def line_cells(model, sensor: str) -> str:
+    """A model's periodic lines: frequency and amplitude [68 % interval], in deg/h (gyro) or mg (accelerometer)."""
+    scale, unit = _GM_REPORT[sensor]
+    return "; ".join(f"{line.freq_hz:.4g} Hz, {line.value * scale:.3g} [{line.lower * scale:.3g}, "
+                     f"{line.upper * scale:.3g}] {unit}" for line in model.lines) or "none"
+
+
+def lines_notes(analyses: dict) -> list[str]:
+    """One sentence per axis whose model carries periodic lines: where they are and why they are not noise terms."""
+    notes = []
+    for (device, sensor), analysis in analyses.items():
+        for i, axis in enumerate(analysis.axes):
+            model = analysis.model[i]
+            if model.lines:
+                notes.append(f"{device} {SENSOR_WORD[sensor]} {axis}: {line_cells(model, sensor)} (amplitude of the "
+                             "sinusoid of the same power). Found in the spectrum and fitted beside the noise terms, so "
+                             "that N, B and the Gauss-Markov terms are read without the line's hump near τ ≈ 0.37/f. "
+                             "A line is a disturbance of the bench or of the part's electronics, not a noise a filter "
+                             "models: no export carries it, and the overbound leaves it as fitted.")
+    return notes
 
 
 def slope_table(analyses: dict, sensor: str) -> pd.DataFrame:
@@ -284,6 +309,7 @@ def warnings_markdown(analyses: dict) -> str:
     """Blockquotes for every axis whose model does not fit and every resolution warning ('' when there are none)."""
     lines = [f"> **The model does not fit.** {note}" for note in adequacy_notes(analyses)]
     lines += [f"> **Published from the slope method.** {note}" for note in publish_notes(analyses)]
+    lines += [f"> **Periodic line.** {note}" for note in lines_notes(analyses)]
     for (device, sensor), analysis in analyses.items():
         for axis, r in zip(analysis.axes, analysis.resolution):
             if r.warning:
