@@ -28,4 +28,5 @@ dependencies:
   - ruff=0.17.5
   - hypothesis=6.170.40
   - pip:
+      - allan-variance==1.0  # the peer estimator of the tests and make validate (PyPI only)
       - -e .

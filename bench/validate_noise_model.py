@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import collections
 import math
+import multiprocessing
 import sys
 import time
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ import scipy.stats
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise import flicker_noise, gauss_markov_noise, random_walk_noise, white_noise
 from imuchar_helpers.analysis.noise_model import fit_selected_model, precision_limit
+from imuchar_helpers.analysis.periodic_lines import find_periodic_lines
 from imuchar_helpers.units import DEG_S_RT_S_TO_DEG_H_RT_H
 
 DEG_H = 1.0 / 3600.0  # deg/h in deg/s
@@ -51,6 +53,8 @@ class Case:
     gm_tau_c: float = 0.0
     chain: str = ""  # the sensor's output chain: "" (independent samples), "bartlett8" or "butter4"
     lsb: float = 0.0  # the output register's LSB, deg/s (0: not quantized)
+    line_amp: float = 0.0  # a periodic line's amplitude at the output, deg/s (0: none)
+    line_freq: float = 0.0  # its frequency, Hz
 
     def describe(self) -> str:
         parts = []
@@ -63,6 +67,8 @@ class Case:
             parts.append(f"K {self.K * DEG_S_RT_S_TO_DEG_H_RT_H:.3g} deg/h/√h")
         if self.gm_sigma:
             parts.append(f"GM σ {self.gm_sigma / DEG_H:.3g} deg/h, τc {self.gm_tau_c:g} s")
+        if self.line_amp:
+            parts.append(f"a line of {self.line_amp:.3g} deg/s at {self.line_freq:g} Hz")
         return ", ".join(parts)
 
     def precision_limit(self, n: int, fs: float) -> dict[str, float]:
@@ -85,6 +91,8 @@ class Case:
             rate += random_walk_noise(n, fs, self.K, rng=rng)
         if self.gm_sigma:
             rate += gauss_markov_noise(n, fs, self.gm_sigma, self.gm_tau_c, rng=rng)
+        if self.line_amp:  # a bench's periodic disturbance, of random phase
+            rate += self.line_amp * np.sin(2 * np.pi * self.line_freq * np.arange(n) / fs + rng.uniform(0, 2 * np.pi))
         return rate
 
 
@@ -99,8 +107,8 @@ def output_chain(case: "Case", n: int, fs: float, seed: int) -> np.ndarray:
     import scipy.signal
 
     factor = 8 if case.chain == "bartlett8" else 4
-    fast = Case(case.name, Q=case.Q, N=case.N, B=case.B, K=case.K, gm_sigma=case.gm_sigma,
-                gm_tau_c=case.gm_tau_c).record(n * factor + 64, fs * factor, seed)
+    fast = Case(case.name, Q=case.Q, N=case.N, B=case.B, K=case.K, gm_sigma=case.gm_sigma, gm_tau_c=case.gm_tau_c,
+                line_amp=case.line_amp, line_freq=case.line_freq).record(n * factor + 64, fs * factor, seed)
     if case.chain == "bartlett8":
         h = scipy.signal.windows.bartlett(17)[1:-1]
         out = scipy.signal.lfilter(h / h.sum(), 1.0, fast)
@@ -125,6 +133,10 @@ CASES = (
          gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="bartlett8", lsb=0.1),
     Case("Butterworth ×4 chain, LSB 0.1", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
          gm_sigma=50.0 * DEG_H, gm_tau_c=20.0, chain="butter4", lsb=0.1),
+    # A periodic line on a quantized output chain (the ADIS16405 accelerometers' case: a line near 0.55 Hz whose
+    # amplitude is about twice N in √s, on an output a couple of LSB wide).
+    Case("Bartlett ×8 chain, LSB 0.1, line 0.55 Hz", N=1.5 / 60, B=30.0 * DEG_H, K=60.0 / DEG_S_RT_S_TO_DEG_H_RT_H,
+         chain="bartlett8", lsb=0.1, line_amp=0.05, line_freq=0.55),
 )
 
 
@@ -156,54 +168,107 @@ def _rows(tallies: dict, peer_ratios: dict, limit: dict, seeds: int) -> list[dic
     return rows
 
 
-def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
-    n = int(round(hours * 3600 * fs))
+def _truth(case: Case, fs: float) -> dict[str, float]:
     # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
     n_out = math.sqrt(case.N**2 + case.lsb**2 / (12.0 * fs)) if case.lsb else case.N
-    truth = {"Q": case.Q, "N": n_out, "B": case.B, "K": case.K}
+    return {"Q": case.Q, "N": n_out, "B": case.B, "K": case.K}
+
+
+def one_record(case: Case, seed: int, n: int, fs: float) -> dict:
+    """One seeded record through the chapter's path (lines from the spectrum, then the model): what the tallies need."""
+    rate = case.record(n, fs, seed)
+    truth = _truth(case, fs)
+    peer = {name: value / truth[name] for name, value in _peer(rate, fs).items() if truth.get(name)}
+    lines = find_periodic_lines(rate, fs)
+    result = allan_deviation(rate, fs, taus="dense", noise_model="auto")
+    start = time.perf_counter()
+    model = fit_selected_model(result, fs=fs, lines=lines)
+    seconds = time.perf_counter() - start
+    terms = {name: (term.value, term.lower, term.upper) for name, term in model.terms.items()}
+    gm = min(model.gauss_markov, key=lambda g: abs(math.log(g.tau_c_s / case.gm_tau_c)), default=None) \
+        if case.gm_sigma else None
+    gm = None if gm is None else (gm.value, gm.lower, gm.upper, gm.tau_c_s, gm.tau_c_lower_s, gm.tau_c_upper_s)
+    line = None
+    if case.line_amp:
+        fitted = min(model.lines, key=lambda x: abs(x.freq_hz - case.line_freq), default=None)
+        if fitted is not None and abs(fitted.freq_hz - case.line_freq) < 0.01:
+            line = (fitted.value, fitted.lower, fitted.upper)
+    return {"peer": peer, "seconds": seconds, "adequate": bool(model.fit_quality.adequate),
+            "selected": next(c.name for c in model.candidates if c.selected), "terms": terms, "gm": gm,
+            "lines_found": len(lines), "line": line}
+
+
+def _job(task):
+    case, seed, n, fs = task
+    return one_record(case, seed, n, fs)
+
+
+def records(case: Case, seeds: int, n: int, fs: float, jobs: int) -> list[dict]:
+    """:func:`one_record` for every seed, in seed order, on ``jobs`` processes."""
+    tasks = [(case, seed, n, fs) for seed in range(seeds)]
+    if jobs <= 1:
+        return [_job(t) for t in tasks]
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        return pool.map(_job, tasks, chunksize=1)
+
+
+def _tally_record(rec: dict, case: Case, truth: dict, tallies: dict) -> tuple[dict, bool]:
+    """Add one record's estimates to ``tallies``; its (|error|, covered) per true term, and whether its GM was found."""
+    gm_found = False
+    checks = {}
+    for name, value in truth.items():
+        if not value:
+            continue
+        tally = tallies[name]
+        if name not in rec["terms"]:
+            checks[name] = (False, False)
+            continue
+        est, lo, hi = rec["terms"][name]
+        tally.resolved += 1
+        tally.ratio.append(est / value)
+        hit = lo <= value <= hi
+        tally.covered.append(hit)
+        checks[name] = (abs(est / value - 1.0), hit)
+    if case.line_amp and rec["line"] is not None:
+        est, lo, hi = rec["line"]
+        tallies["line A"].resolved += 1
+        tallies["line A"].ratio.append(est / case.line_amp)
+        tallies["line A"].covered.append(lo <= case.line_amp <= hi)
+    if case.gm_sigma:
+        gm = rec["gm"]
+        if gm is not None and abs(math.log(gm[3] / case.gm_tau_c)) < math.log(3.0):
+            for key, (est, lo, hi), true in (("GM σ", gm[:3], case.gm_sigma),
+                                             ("GM τc", gm[3:], case.gm_tau_c)):
+                tallies[key].resolved += 1
+                tallies[key].ratio.append(est / true)
+                tallies[key].covered.append(lo <= true <= hi)
+        found = gm is not None and abs(gm[3] / case.gm_tau_c - 1.0) <= 0.5
+        gm_found = found or not rec["adequate"]
+    return checks, gm_found
+
+
+def run_case(case: Case, seeds: int, hours: float, fs: float, jobs: int = 1) -> dict:
+    n = int(round(hours * 3600 * fs))
+    truth = _truth(case, fs)
     tallies = {name: Tally() for name, value in truth.items() if value}
     if case.gm_sigma:
         tallies["GM σ"] = Tally()
         tallies["GM τc"] = Tally()
+    if case.line_amp:
+        tallies["line A"] = Tally()
     fit_seconds, within, n_adequate, gm_ok, bounds_hold = [], [], 0, 0, []
     selected = collections.Counter()
     peer_ratios = collections.defaultdict(list)
-    for seed in range(seeds):
-        rate = case.record(n, fs, seed)
-        for name, value in _peer(rate, fs).items():
-            if truth.get(name):
-                peer_ratios[name].append(value / truth[name])
-        result = allan_deviation(rate, fs, taus="dense", noise_model="auto")
-        start = time.perf_counter()
-        model = fit_selected_model(result, fs=fs)
-        fit_seconds.append(time.perf_counter() - start)
-        n_adequate += model.fit_quality.adequate
-        selected[next(c.name for c in model.candidates if c.selected)] += 1
-        checks = {}
-        for name, value in truth.items():
-            if not value:
-                continue
-            tally = tallies[name]
-            term = model.terms.get(name)
-            if term is None:
-                checks[name] = (False, False)
-                continue
-            tally.resolved += 1
-            tally.ratio.append(term.value / value)
-            hit = term.lower <= value <= term.upper
-            tally.covered.append(hit)
-            checks[name] = (abs(term.value / value - 1.0), hit)
-        if case.gm_sigma:
-            gm = min(model.gauss_markov, key=lambda g: abs(math.log(g.tau_c_s / case.gm_tau_c)), default=None)
-            if gm is not None and abs(math.log(gm.tau_c_s / case.gm_tau_c)) < math.log(3.0):
-                for key, est, lo, hi, true in (("GM σ", gm.value, gm.lower, gm.upper, case.gm_sigma),
-                                               ("GM τc", gm.tau_c_s, gm.tau_c_lower_s, gm.tau_c_upper_s,
-                                                case.gm_tau_c)):
-                    tallies[key].resolved += 1
-                    tallies[key].ratio.append(est / true)
-                    tallies[key].covered.append(lo <= true <= hi)
-            found = gm is not None and abs(gm.tau_c_s / case.gm_tau_c - 1.0) <= 0.5
-            gm_ok += found or not model.fit_quality.adequate
+    false_lines = 0
+    for rec in records(case, seeds, n, fs, jobs):
+        for name, ratio in rec["peer"].items():
+            peer_ratios[name].append(ratio)
+        fit_seconds.append(rec["seconds"])
+        n_adequate += rec["adequate"]
+        selected[rec["selected"]] += 1
+        false_lines += bool(rec["lines_found"]) and not case.line_amp
+        checks, gm_found = _tally_record(rec, case, truth, tallies)
+        gm_ok += gm_found
         within.append(checks)
         bounds_hold.append([hit for _, hit in checks.values()])
     limit = case.precision_limit(n, fs)
@@ -223,12 +288,21 @@ def run_case(case: Case, seeds: int, hours: float, fs: float) -> dict:
         done["K resolved and within 35 %"] = share("K", 0.35)
     if case.gm_sigma:
         done["GM found (τc within 50 %) or adequate = false"] = gm_ok / seeds
+    if case.line_amp:
+        done["line found and its amplitude within 10 %"] = share_of(tallies["line A"], 0.10, seeds)
+    else:
+        done["no line found (false alarm)"] = 1.0 - false_lines / seeds
     # The best share within 35 % that any unbiased estimator reaches: ln(K̂/K) normal with the Whittle bound's sd.
     best_k = float(scipy.stats.norm.cdf(math.log(1.35) / limit["K"])
                    - scipy.stats.norm.cdf(math.log(0.65) / limit["K"])) if case.K else math.nan
     return {"case": case, "rows": rows, "done": done, "best_k_within": best_k, "selected": selected.most_common(3),
             "fit_s": float(np.median(fit_seconds)),
             "fit_s_max": float(np.max(fit_seconds))}
+
+
+def share_of(tally: Tally, limit: float, seeds: int) -> float:
+    """The share of all ``seeds`` records whose estimate was found and lies within ``limit`` of the truth."""
+    return sum(abs(r - 1.0) <= limit for r in tally.ratio) / seeds
 
 
 def k_target(best: float) -> float:
@@ -253,7 +327,8 @@ def check(outcomes: list[dict]) -> list[str]:
         for key, floor in (("N within 5 %", 0.95), ("B within 15 %", 0.9),
                            ("K resolved and within 35 %", k_target(outcome["best_k_within"])),
                            ("bounds hold the truth (all terms)", 0.5),
-                           ("GM found (τc within 50 %) or adequate = false", 0.95)):
+                           ("GM found (τc within 50 %) or adequate = false", 0.95),
+                           ("line found and its amplitude within 10 %", 0.9), ("no line found (false alarm)", 0.99)):
             if key in done and done[key] < floor:
                 failures.append(f"{name}: {key} in {done[key]:.0%} of records (target ≥ {floor:.0%})")
     return failures
@@ -367,12 +442,13 @@ def main(argv=None) -> int:
                                                                                                 "write ('' for none)")
     parser.add_argument("--readme", default="docs/methods/validation.md", help="page whose marked table is updated ('' "
                                                                                "for none)")
+    parser.add_argument("--jobs", type=int, default=2, help="processes (default 2: one per core of a 2-core machine)")
     args = parser.parse_args(argv)
     chosen = CASES if args.cases == "all" else tuple(CASES[int(i) - 1] for i in args.cases.split(","))
     outcomes = []
     for case in chosen:
         start = time.perf_counter()
-        outcome = run_case(case, args.seeds, args.hours, args.fs)
+        outcome = run_case(case, args.seeds, args.hours, args.fs, args.jobs)
         outcomes.append(outcome)
         print(f"{case.name} ({case.describe()}): {time.perf_counter() - start:.0f} s", flush=True)
         for row in outcome["rows"]:

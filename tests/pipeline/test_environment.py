@@ -23,7 +23,7 @@ def _lock() -> dict[str, str]:
 def _environment_pins() -> dict[str, str]:
     pins = {}
     for line in (ROOT / "environment.yml").read_text().splitlines():
-        match = re.match(r"^\s*-\s*([A-Za-z0-9_.-]+)=([^=\s]+)\s*$", line)
+        match = re.match(r"^\s*-\s*([A-Za-z0-9_.-]+)==?([^=\s#]+)\s*(#.*)?$", line)  # conda's = and pip's ==
         if match and match.group(1) != "python":
             pins[match.group(1).lower()] = match.group(2)
     return pins

@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
@@ -26,7 +28,8 @@ from imuchar_helpers.analysis.noise_model.selection import (
     score_candidates,
 )
 from imuchar_helpers.analysis.noise_model.views import selection_sentence
-from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel
+from imuchar_helpers.analysis.noise_shapes import line_shape
+from imuchar_helpers.analysis.noise_terms import analysis_range, one_channel, subset
 from imuchar_helpers.errors import ImucharError, positive_number
 from imuchar_helpers.terms import TermSet
 
@@ -89,9 +92,9 @@ def fit_selected_model(
     if not (isinstance(max_gauss_markov, (int, np.integer)) and 0 <= int(max_gauss_markov) <= 3):
         raise ImucharError(f"fit_selected_model: max_gauss_markov must be 0, 1, 2 or 3, got {max_gauss_markov!r}")
     full, _ = one_channel(result, None)
-    one, range_note = analysis_range(full, tau_range_s=tau_range_s)
-    specs = parse_candidates(candidates, int(max_gauss_markov))
     freqs = line_frequencies(lines, fs)
+    one, range_note = fitted_part(full, lines, fs, tau_range_s)
+    specs = parse_candidates(candidates, int(max_gauss_markov))
     problem, every = fit_problems(one, fs, freqs)
     units = term_units(rate_unit)
     common = common_covariance(problem, int(max_gauss_markov))
@@ -145,3 +148,20 @@ def line_frequencies(lines, fs: float) -> tuple[float, ...]:
             raise ImucharError(f"fit_selected_model: a line at {freq!r} Hz is not between 0 and fs/2 = {0.5 * fs:g} Hz")
         out.append(freq)
     return tuple(out)
+
+
+def fitted_part(full: AllanResult, lines, fs: float, tau_range_s) -> tuple[AllanResult, str | None]:
+    """The τ the model is fitted on (:func:`analysis_range`), found on the curve without the lines' humps.
+
+    A line's hump near τ ≈ 0.37/f bends the curve's local slope, which the lower edge of the range is read from;
+    the edge is therefore found on σ² less each line's Allan variance at its spectrum's power (lines given as
+    :class:`~imuchar_helpers.analysis.periodic_lines.PeriodicLine`; frequencies alone leave the curve as it is).
+    """
+    lines = [line for line in lines or () if getattr(line, "power", None)]
+    if not lines or tau_range_s is None or not isinstance(tau_range_s, str):
+        return analysis_range(full, tau_range_s=tau_range_s)
+    share = sum(line.power * line_shape(full.tau_s, line.freq_hz, 1.0 / fs) for line in lines)
+    scale = np.sqrt(np.maximum(1.0 - share / full.avar, 0.05))
+    clean = dataclasses.replace(full, adev=full.adev * scale, lower=full.lower * scale, upper=full.upper * scale)
+    part, note = analysis_range(clean, tau_range_s=tau_range_s)
+    return subset(full, np.searchsorted(full.tau_s, part.tau_s)), note

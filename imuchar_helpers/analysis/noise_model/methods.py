@@ -45,6 +45,13 @@ def methods_note() -> str:
         "limits (B ≤ floor/0.6643; N, K, R no higher than σ(τ) allows); where the model leaves the measured band "
         "by more than 25 %, the slope method's readings are published, labelled so, with no verdict from the model "
         "(`noise_model.trust` and `noise_model.published` in metrics.json).\n\n"
+        "**Periodic lines.** A line in the spectrum (a bench or table mode, a pump, the mains) makes a hump in the "
+        "Allan deviation near τ ≈ 0.37/f that no noise term makes. Lines are found in a Welch spectrum (a bin "
+        "against the median of its neighbours, at a false-alarm level of 10⁻³ over all bins) and each is fitted "
+        "beside the noise terms with its known frequency (IEEE 952's sinusoidal term, sampled form), so that N, B "
+        "and the Gauss-Markov terms are read without it. A line is no noise a filter models: it is drawn and "
+        "tabled, written under `noise_model.periodic_lines`, left as fitted by the overbound and carried by no "
+        "export.\n\n"
     )
     real = ""
     if REAL_PARTS_PATH.exists():

@@ -158,9 +158,11 @@ class Problem:
         model = np.maximum(sum(self.parts(fit).values()), np.finfo(float).tiny)
         return np.log(self.avar) - cov.bias_log - np.log(model)
 
-    def refine(self, start: Fit, cov: "Covariance") -> tuple[Fit, np.ndarray, np.ndarray]:
-        """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""
-        terms, n_t, n_g, n_l = start.terms, len(start.terms), len(start.gms), len(self.line_columns)
+    def start_point(self, start: Fit) -> tuple[list, list, list]:
+        """θ at ``start`` and its bounds: ln of each variance (terms, GM s², lines' P) within 1e-10..1e3 of the
+        largest the curve allows alone, and ln τc within the GM range.
+        """
+        terms, n_l = start.terms, len(self.line_columns)
         ceiling = {t: float(np.min(self.avar / self.columns[t])) for t in terms}
         theta0, lower, upper = [], [], []
         for t in terms:
@@ -187,6 +189,12 @@ class Problem:
             theta0.append(math.log(max(power, 1e-3 * cap)))
             lower.append(math.log(1e-10 * cap))
             upper.append(math.log(1e3 * cap))
+        return theta0, lower, upper
+
+    def refine(self, start: Fit, cov: "Covariance") -> tuple[Fit, np.ndarray, np.ndarray]:
+        """GLS on ln σ² from ``start``: (fit with χ² on the log scale, Jacobian of the whitened residual, θ)."""
+        terms, n_t, n_g, n_l = start.terms, len(start.terms), len(start.gms), len(self.line_columns)
+        theta0, lower, upper = self.start_point(start)
         theta0 = np.clip(theta0, np.array(lower) + 1e-9, np.array(upper) - 1e-9)
         y = np.log(self.avar) - cov.bias_log
         solve = lambda v: cov.chol_log @ v  # noqa: E731
