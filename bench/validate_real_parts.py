@@ -28,6 +28,7 @@ import numpy as np
 from imuchar_helpers.analysis.allan import allan_deviation
 from imuchar_helpers.analysis.noise_model import fit_selected_model, overbound
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR, slope_method
+from imuchar_helpers.analysis.periodic_lines import find_periodic_lines
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
@@ -57,7 +58,9 @@ def _ratio(x):
 def analyse(name: str, rate: np.ndarray, fs: float, channel: str, unit_scale: float) -> dict:
     result = allan_deviation(rate, fs, taus="dense", noise_model="auto")
     start = time.perf_counter()
-    model = fit_selected_model(result, fs=fs)
+    lines = find_periodic_lines(rate, fs)  # the chapter's path: the spectrum's lines, then the model
+    model = fit_selected_model(result, fs=fs, lines=lines,
+                               rate_unit="deg/s" if channel.startswith("gyro") else "m/s²")
     seconds = time.perf_counter() - start
     bound = overbound(result, model)
     slope = slope_method(result, rate_unit="deg/s" if channel.startswith("gyro") else "m/s²")
@@ -72,7 +75,8 @@ def analyse(name: str, rate: np.ndarray, fs: float, channel: str, unit_scale: fl
         "record": name, "channel": channel, "range": model.tau_range_s, "trust": model.trust.level,
         "misfit": model.trust.band_misfit,
         "model": "+".join(list(model.terms) + [f"GM{k + 1}" for k in range(len(model.gauss_markov))]
-                          + (["LP"] if model.output_filter else [])),
+                          + (["LP"] if model.output_filter else []) + [f"SIN{k + 1}" for k in range(len(model.lines))]),
+        "lines": ", ".join(f"{line.freq_hz:.3g} Hz" for line in model.lines) or "—",
         "N": n, "line": line_1s, "N_err": None if n is None else n / line_1s - 1.0, "B": b,
         "B_ratio": None if b is None else b / b_limit,
         "slope_N_err": None if slope_n is None else slope_n / line_1s - 1.0,
@@ -111,16 +115,18 @@ def markdown(rows: list[dict], peer: bool) -> str:
         "misfit: beyond, and the chapter then publishes the slope method's readings); the model's largest misfit "
         "outside the band; N against the −½ line at τ = 1 s; B over the floor's limit (floor/0.6643, ≤ 1 allowed); "
         "the overbound's N over the published N and its tightness (largest overbound ADEV over the measured upper "
-        "bound). Gyros in deg/s, accelerometers in m/s² (the ADIS accelerometers sit near one LSB and have no clean "
+        "bound). SIN terms are periodic lines found in the spectrum (frequencies in the lines column). "
+        "Gyros in deg/s, accelerometers in m/s² (the ADIS accelerometers sit near one LSB and have no clean "
         "−½ line)." + ("" if peer else " The peer columns are empty: `allan-variance` is not installed here."),
         "",
-        "| record | channel | model | fitted τ, s | trust | misfit | N vs line | B / limit | slope N | slope B / limit "
-        "| peer N | peer B / limit | overbound N × | tightness |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| record | channel | model | lines | fitted τ, s | trust | misfit | N vs line | B / limit | slope N "
+        "| slope B / limit | peer N | peer B / limit | overbound N × | tightness |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['record']} | {r['channel']} | {r['model']} | {r['range'][0]:.3g}–{r['range'][1]:.4g} | {r['trust']} "
+            f"| {r['record']} | {r['channel']} | {r['model']} | {r['lines']} | {r['range'][0]:.3g}–{r['range'][1]:.4g} "
+            f"| {r['trust']} "
             f"| {100 * r['misfit']:.0f}% | {_pct(r['N_err'])} | {_ratio(r['B_ratio'])} | {_pct(r['slope_N_err'])} "
             f"| {_ratio(r['slope_B_ratio'])} | {_pct(r['peer_N_err'])} | {_ratio(r['peer_B_ratio'])} "
             f"| {_ratio(r['ob_N'])} | {_ratio(r['tightness'])} |")

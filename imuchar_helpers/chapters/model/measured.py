@@ -335,6 +335,10 @@ def _left_out(axes, published: Mapping, noise_models: Mapping) -> tuple:
                 out.append(f"{axis} {name} (K): not in the selected model; the exports write its upper bound "
                            f"{term.upper:.4g} {unit} as a conservative RandomWalk (shown in the gyroparams table), "
                            f"the simulation leaves it out because the published model has none")
+        for line in (noise_models[axis].periodic_lines if axis in noise_models else ()):
+            out.append(f"{axis} periodic line at {line.freq_hz:.4g} Hz (amplitude {line.amplitude:.3g} "
+                       f"{line.unit or ''}): in chapter 2's model, left out of the simulation and of the exports "
+                       "(a line is the bench's disturbance, not the gyro's noise)")
     return tuple(out)
 
 
