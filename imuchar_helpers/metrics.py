@@ -24,7 +24,7 @@ Layout of the document (optional parts in brackets)::
                                               ResolutionMetric, OverboundMetric)
         [disagreements]                       (where the estimators disagree, in words)
     [allan] [segments] [segmentation] [nyquist_hz] [vibration] [sensitivity]
-    [model] [clocks] [still] [a plug-in's keys]
+    [model] [clocks] [clock_parts] [still] [a plug-in's keys]
 
 A new key is added in three places: the writer, the schema and, when a reader
 needs it, a field here; ``tests/test_metrics.py`` validates every built
@@ -380,6 +380,8 @@ class RunMetrics:
     sensitivity: Mapping[str, Mapping[str, Sensitivity]] = field(default_factory=dict)
     model: Mapping | None = None
     clocks: Mapping | None = None
+    #: A run whose devices are on several clocks: per clock, its devices, rate and timing (chapter 1).
+    clock_parts: tuple | list | None = None
     #: A static run's still part: its mode, the spans used and the still detector's evidence (chapters/still.py).
     still: Mapping | None = None
     #: Per chapter, the options it ran with and those the manifest set (``{"values": ..., "from_manifest": [...]}``).

@@ -27,6 +27,7 @@ from imuchar_helpers.analysis.quality import (
     replace_outliers,
 )
 from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.records import RunParts
 
 __all__ = ["CleanedRun", "clean_run", "ROBUST_RULE"]
 
@@ -45,7 +46,7 @@ class CleanedRun:
 
     Attributes
     ----------
-    data : RunData
+    data : RunData or RunParts
         The run with every isolated outlier replaced (``robust``), or the run as read.
     reports : mapping
         ``(device, sensor, axis)`` -> :class:`~imuchar_helpers.analysis.quality.OutlierReport`.
@@ -110,11 +111,16 @@ class CleanedRun:
                                              "robust_sigma": float(r.scale)} for key, r in self.reports.items()}}
 
 
-def clean_run(data: RunData, *, robust: bool) -> CleanedRun:
+def clean_run(data: RunData | RunParts, *, robust: bool) -> CleanedRun:
     """Find the outliers of every channel and, with ``robust``, the run with the isolated ones replaced.
 
     Without ``robust``, or when no channel has an isolated outlier, ``data`` is returned as it is (not copied).
+    A run on several clocks is cleaned one clock at a time.
     """
+    if len(data.parts) > 1:
+        cleaned = [clean_run(part, robust=robust) for part in data.parts]
+        return CleanedRun(data.replace_parts(c.data for c in cleaned),
+                          {key: r for c in cleaned for key, r in c.reports.items()}, bool(robust))
     reports = {}
     for column in data.channels.columns:
         with progress.step(f"outliers of {' '.join(column)}", samples=len(data)):

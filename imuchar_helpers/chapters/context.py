@@ -16,6 +16,7 @@ other run.
 
 from __future__ import annotations
 
+import functools
 import html
 import os
 import re
@@ -40,7 +41,8 @@ from imuchar_helpers.io.layout import Layout, load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest
 from imuchar_helpers.io.outputs import ChapterOutputs
 from imuchar_helpers.io.reading import RunData
-from imuchar_helpers.io.recording import read_recording
+from imuchar_helpers.io.recording import read_parts, read_recording
+from imuchar_helpers.io.records import RunParts
 from imuchar_helpers.plugins import chapter_note, synthetic_note
 from imuchar_helpers.units import AXES
 
@@ -101,29 +103,52 @@ def formatted(frame, fmt=None):
 
 @dataclass
 class ChapterContext:
-    """A chapter's run: its manifest entry, layout, data and output writer."""
+    """A chapter's run: its manifest entry, layout, data and output writer.
+
+    ``data`` is one :class:`RunData`, or for a run whose devices are on several clocks (a bag's IMU topics) a
+    :class:`RunParts`, one record per clock; ``data.data_for(device)`` is a device's own record either way.
+    ``still`` is a one-clock static run's still part, ``stills`` a several-clock run's, one per part.
+    """
 
     chapter: str
     run: Run
     layout: Layout
-    data: RunData
+    data: RunData | RunParts
     out: ChapterOutputs
     read_warnings: tuple[str, ...]
     still: StillSelection | None = None
+    stills: tuple[StillSelection | None, ...] = ()
+
+    def still_for(self, device: str) -> StillSelection | None:
+        """The still part of ``device``'s clock."""
+        if not self.stills:
+            return self.still
+        return next(selection for part, selection in zip(self.data.parts, self.stills) if device in part.devices)
+
+    def data_for(self, device: str) -> RunData:
+        """``device``'s own record, on its own clock (the run's one record when it has one clock)."""
+        return self.data.data_for(device)
 
     @property
-    def still_data(self) -> RunData:
-        """The part of the record the statistics use: the still spans of a static run's ``still`` (else all of it)."""
-        if self.still is None or self.still.whole or self.chapter in ONE_SPAN_CHAPTERS:
-            return self.data  # chapters 2 and 5 are already cut to the longest span
-        return cut(self.data, self.still.spans_s)
+    def still_data(self) -> RunData | RunParts:
+        """The part of the record the statistics use: the still spans of a static run's ``still`` (else all of it),
+        per clock.
+        """
+        if self.stills:
+            return self.data.replace_parts(_still_part(part, selection, self.chapter)
+                                           for part, selection in zip(self.data.parts, self.stills))
+        return _still_part(self.data, self.still, self.chapter)
 
     @property
     def excluded_s(self) -> tuple[tuple[float, float], ...]:
-        """The spans of the record left out of the statistics (to shade in figures), s from its first sample."""
-        if self.still is None or self.still.whole or self.chapter in ONE_SPAN_CHAPTERS:
-            return ()
-        return self.still.excluded_s
+        """The spans of the record left out of the statistics (to shade in figures), s from its first sample
+        (of a one-clock run; :meth:`excluded_for` gives any device's).
+        """
+        return _excluded(self.still, self.chapter)
+
+    def excluded_for(self, device: str) -> tuple[tuple[float, float], ...]:
+        """:attr:`excluded_s` of ``device``'s clock, s from its first sample."""
+        return _excluded(self.still_for(device), self.chapter)
 
     @property
     def devices(self) -> tuple[str, ...]:
@@ -148,13 +173,14 @@ class ChapterContext:
 
     @property
     def nominal_rate_hz(self) -> float:
-        """The record's nominal rate (the layout's stated rate, else the round number the median step gives)."""
-        from imuchar_helpers.analysis.timing import nominal_rate_hz
-        from imuchar_helpers.io.reading import RATE_OVERRIDE
+        """The record's nominal rate (the layout's stated rate, else the round number the median step gives) of a
+        one-clock run (:meth:`nominal_rate_for` gives any device's).
+        """
+        return _nominal_rate(self.data)
 
-        if self.data.rate_source == RATE_OVERRIDE:
-            return float(self.data.sample_rate_hz)
-        return nominal_rate_hz(self.data.time_s)
+    def nominal_rate_for(self, device: str) -> float:
+        """:attr:`nominal_rate_hz` of ``device``'s own record."""
+        return _nominal_rate(self.data.data_for(device))
 
     def plugin_part(self, name: str, key: str) -> bool:
         """On a run that turns plug-in ``name`` on, show its text ``key`` of this chapter and return True; on any other
@@ -206,20 +232,48 @@ class ChapterContext:
         from IPython.display import Markdown
 
         about = "a reconstruction in part" if self.layout.reconstructed else self.layout.description.strip()
+        rates = [f"{part.sample_rate_hz:.4g} Hz ({md_text(part.rate_source)})" for part in self.data.parts]
+        rate = (f"sampling rate {rates[0]}" if len(rates) == 1 else "each on its own clock: " + "; ".join(
+            f"{md_text(', '.join(part.devices))} at {text}" for part, text in zip(self.data.parts, rates)))
         lines = [f"**Run** {md_text(self.run.id)}: {md_text(self.run.title)}  ",
                  f"**Data** {md_text(self.run.csv.name)} through layout {md_text(self.layout.name)}"
                  f"{f' ({md_text(about)})' if about else ''}  ",
-                 f"**Devices** {self.sensor_description()}; sampling rate {self.data.sample_rate_hz:.4g} Hz "
-                 f"({md_text(self.data.rate_source)})"]
+                 f"**Devices** {self.sensor_description()}; {rate}"]
         if self.run.synthetic:
             lines.insert(0, f"> {synthetic_note(self.run) or SYNTHETIC_NOTE}\n")
         if self.run.notes:
             lines.append(f"\n{md_text(self.run.notes)}")
-        if self.still is not None and (part := selection_markdown(self.still, self.chapter)):
-            lines.append(f"\n{md_text_keep_bold(part)}")
+        for part, selection in zip(self.data.parts, self.stills or (self.still,)):
+            if selection is not None and (text := selection_markdown(selection, self.chapter)):
+                label = f"{', '.join(part.devices)}: " if self.stills else ""
+                lines.append(f"\n{md_text_keep_bold(text.replace('**Still part.** ', f'**Still part.** {label}'))}")
         for warning in self.read_warnings:
             lines.append(f"\n> **Check the input:** {md_text(warning)}")
         return Markdown("\n".join(lines))
+
+
+def _still_part(data: RunData, selection: StillSelection | None, chapter: str) -> RunData:
+    """``data`` cut to ``selection``'s spans (as it is where the whole record is used, or the chapter is already cut
+    to the longest span).
+    """
+    if selection is None or selection.whole or chapter in ONE_SPAN_CHAPTERS:
+        return data  # chapters 2 and 5 are already cut to the longest span
+    return cut(data, selection.spans_s)
+
+
+def _excluded(selection: StillSelection | None, chapter: str) -> tuple[tuple[float, float], ...]:
+    if selection is None or selection.whole or chapter in ONE_SPAN_CHAPTERS:
+        return ()
+    return selection.excluded_s
+
+
+def _nominal_rate(data: RunData) -> float:
+    from imuchar_helpers.analysis.timing import nominal_rate_hz
+    from imuchar_helpers.io.reading import RATE_OVERRIDE
+
+    if data.rate_source == RATE_OVERRIDE:
+        return float(data.sample_rate_hz)
+    return nominal_rate_hz(data.time_s)
 
 
 def md_text_keep_bold(text: str) -> str:
@@ -232,20 +286,25 @@ def md_text_keep_bold(text: str) -> str:
 
 
 def load_chapter_run(manifest: str | Path, run_id: str, chapter: str, *,
-                     cache_dir: str | Path | None = None) -> tuple[Run, Layout, RunData, tuple[str, ...]]:
+                     cache_dir: str | Path | None = None) -> tuple[Run, Layout, RunData | RunParts, tuple[str, ...]]:
     """:func:`load_chapter_still` without the still part's selection."""
     return load_chapter_still(manifest, run_id, chapter, cache_dir=cache_dir)[:4]
 
 
 def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache_dir: str | Path | None = None
-                       ) -> tuple[Run, Layout, RunData, tuple[str, ...], StillSelection | None]:
-    """Find, read and check run ``run_id`` for ``chapter``: (run, layout, data, warnings).
+                       ) -> tuple[Run, Layout, RunData | RunParts, tuple[str, ...], StillSelection | tuple | None]:
+    """Find, read and check run ``run_id`` for ``chapter``: (run, layout, data, warnings, still part).
 
     With ``cache_dir`` (or ``$IMUCHAR_CACHE``, which the build sets to ``OUT/.cache``) the run is read
     once into a memory-mapped cache there and opened from it afterwards (:mod:`imuchar_helpers.io.cache`).
+    A run whose devices are on several clocks (a bag's devices on their own topics) is read one clock at a
+    time (:func:`imuchar_helpers.io.recording.read_parts`: a :class:`RunParts`, one cache entry per clock), and
+    everything below is done per clock, on its own stamps.
 
     A static run's still part is chosen by its ``still`` (:mod:`imuchar_helpers.chapters.still`): the
     motion is warned about in every chapter, and chapters 2 and 5 get the record cut to its longest still span.
+    The still part is one :class:`StillSelection` (None for a run of another kind), a tuple of one per clock
+    (in the order of ``data.parts``) for a run on several.
 
     Raises
     ------
@@ -259,13 +318,30 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
     with warnings.catch_warnings(record=True) as caught, progress.step(f"read {run.csv.name}"):
         warnings.simplefilter("always", ImucharWarning)
         root = cache_dir or os.environ.get(CACHE_ENV)
-        data = cached_run(run.csv, layout, devices=run.devices, root=root) if root else read_recording(run.csv, layout,
-                                                                                                       devices=run.devices)
+        read = functools.partial(cached_run, root=root) if root else read_recording
+        data = read_parts(run.csv, layout, devices=run.devices, read=read)
     repairs = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
-    selection, part = None, ""
+    several = len(data.parts) > 1
+    parts, selections = [], []
+    for part in data.parts:
+        source = f"{run.csv} ({', '.join(part.devices)})" if several else str(run.csv)
+        part, selection, found = _checked_part(run, layout, part, chapter, source=source)
+        parts.append(part)
+        selections.append(selection)
+        repairs += found
+    data = RunParts(tuple(parts)) if several else parts[0]
+    return run, layout, data, tuple(repairs), tuple(selections) if several else selections[0]
+
+
+def _checked_part(run: Run, layout: Layout, data: RunData, chapter: str, *, source: str
+                  ) -> tuple[RunData, StillSelection | None, list[str]]:
+    """One clock of a run: its still part chosen (and cut, for chapters 2 and 5), its length checked against the
+    chapter's need, and its input warnings.
+    """
+    selection, part, repairs = None, "", []
     if run.kind == "static" and len(data) >= 2:
         thresholds = StillThresholds.from_overrides(layout.stillness or {}, run.stillness)
-        selection = select_still(data, still=run.still, thresholds=thresholds, source=str(run.csv))
+        selection = select_still(data, still=run.still, thresholds=thresholds, source=source)
         if chapter in ONE_SPAN_CHAPTERS and not selection.whole:
             a, b = selection.longest_s
             data = cut(data, ((a, b),))
@@ -274,20 +350,20 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
     need, why = MIN_DURATION_S.get(chapter, (0.0, ""))
     if duration < need or len(data) < 10:
         raise ImucharError(
-            f"{run.csv}: the record{part} lasts {duration:.1f} s ({len(data)} samples) but {chapter} needs at least "
+            f"{source}: the record{part} lasts {duration:.1f} s ({len(data)} samples) but {chapter} needs at least "
             f"{need:g} s and 10 samples: {why}; record a longer run"
             + ("; or widen the still part (still = [[start_s, end_s]], or the [stillness] thresholds)" if part else "")
         )
     with progress.step("input checks (constant, saturated, units, motion)", samples=data.channels.size):
-        check_not_constant(data.channels, source=str(run.csv))
-        repairs += saturation_warnings(data.channels, source=str(run.csv))
+        check_not_constant(data.channels, source=source)
+        repairs += saturation_warnings(data.channels, source=source)
         declared = {(device, sensor): spec.unit for device, sensors in layout.devices.items() for sensor,
                     spec in sensors.items()}
-        repairs += unit_warnings(data.channels, data.sample_rate_hz, source=str(run.csv), static=run.kind == "static",
+        repairs += unit_warnings(data.channels, data.sample_rate_hz, source=source, static=run.kind == "static",
                                  declared=declared)
         if selection is not None:
-            repairs += still_warnings(selection, source=str(run.csv))
-    return run, layout, data, tuple(repairs), selection
+            repairs += still_warnings(selection, source=source)
+    return data, selection, repairs
 
 
 def open_chapter(manifest: str | Path, run_id: str, out_dir: str | Path, chapter: str) -> ChapterContext:
@@ -297,7 +373,22 @@ def open_chapter(manifest: str | Path, run_id: str, out_dir: str | Path, chapter
     out = ChapterOutputs(out_dir, chapter)
     # The digest of the bytes this chapter analysed (not of the file as it is when the run's metrics are merged).
     out.metrics({"source": {"sha256": data.sha256}, **({"input_warnings": list(repairs)} if repairs else {})})
-    if selection is not None and (selection.mode != "all" or selection.stillness.moves):
-        out.metrics({"still": selection.to_dict()})
-    return ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs,
-                          still=selection)
+    several = isinstance(selection, tuple)
+    ctx = ChapterContext(chapter=chapter, run=run, layout=layout, data=data, out=out, read_warnings=repairs,
+                         still=None if several else selection, stills=selection if several else ())
+    if (still := still_metrics(ctx)) is not None:
+        out.metrics({"still": still})
+    return ctx
+
+
+def still_metrics(ctx: ChapterContext) -> dict | None:
+    """The ``still`` metrics of a static run that moves or is cut (None otherwise): the selection's; for a run on
+    several clocks, the first clock's, with every device's own under ``by_device``.
+    """
+    selections = ctx.stills or (ctx.still,)
+    if not any(s is not None and (s.mode != "all" or s.stillness.moves) for s in selections):
+        return None
+    first = selections[0].to_dict()
+    if not ctx.stills:
+        return first
+    return first | {"by_device": {device: ctx.still_for(device).to_dict() for device in ctx.devices}}

@@ -190,7 +190,7 @@ def term_demo(model: DeviceModel, settings: ChapterSettings) -> TermDemo:
     """:func:`term_by_term` for a device: its datasheet set (else the measured one), RRW from :func:`rrw_for_demo`."""
     source = "datasheet" if "datasheet" in model.params else "measured"
     rrw, why = rrw_for_demo(model)
-    demo = term_by_term(model.params[source], settings.duration_s, settings.fs_hz,
+    demo = term_by_term(model.params[source], *settings.for_device(model.device),
                         seed=derived_seed(settings.seed, model.device,
                                           "terms"), device=f"{model.device} ({source} set)",
                         rrw_deg_hr_rt_hr=rrw, rrw_note=why)

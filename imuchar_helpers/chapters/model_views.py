@@ -201,9 +201,10 @@ def std_comparison_table(models: Sequence[DeviceModel], simulations: Mapping, da
     the ARW a purely white record of that std would have, 60·σ/√fs deg/√h.
     """
     rows = []
-    fs = float(data.sample_rate_hz)
     for model in models:
-        gyro = data.channels[model.device]["gyro"]
+        own = data.data_for(model.device)  # the device's own clock
+        fs = float(own.sample_rate_hz)
+        gyro = own.channels[model.device]["gyro"]
         measured = np.array([block_mean_std(gyro[axis].to_numpy(float))[1] for axis in model.axes])
         for i, axis in enumerate(model.axes):
             row = {"device": model.device, "axis": axis, "measured std (deg/s)": float(measured[i]),

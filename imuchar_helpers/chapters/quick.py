@@ -5,11 +5,12 @@ recording through that layout to learn its length and where it lies still, and
 writes under the quick folder (default ``reports/quick``):
 
 * ``<run>.layout.toml``, the layout, to copy and edit for the next run;
-* ``runs.toml``, the manifest: this recording's run (one per device for a bag with
-  several IMU topics, each on its own clock) beside the earlier quick runs whose files
-  remain, so the front page keeps them. Its ``chapters`` are the static chapters the
-  still part's length allows (:data:`imuchar_helpers.chapters.context.MIN_DURATION_S`);
-  a robot's log (a bag or a ULog) gets ``still = "auto"``: the chapters use its still spans.
+* ``runs.toml``, the manifest: this recording's run beside the earlier quick runs whose files
+  remain, so the front page keeps them. A bag with several IMU topics is one run with one device
+  per topic, side by side, each read on its own clock (:class:`~imuchar_helpers.io.records.RunParts`).
+  Its ``chapters`` are the static chapters the still part's length allows (on every clock:
+  :data:`imuchar_helpers.chapters.context.MIN_DURATION_S`); a robot's log (a bag or a ULog) gets
+  ``still = "auto"``: the chapters use its still spans, each clock's own.
 
 ``make quick`` then builds it with the report build on ``RUNS=<quick>/runs.toml OUT=<quick>``
 (without the SYNTHETIC replica, which a user's file does not need). A table without a time
@@ -40,7 +41,7 @@ from imuchar_helpers.io.layout_guess import LayoutGuess, guess
 from imuchar_helpers.io.manifest import CHAPTERS_BY_KIND, LOTS_FOLDER, RESERVED_IDS, check_run_id
 from imuchar_helpers.io.out_folder import check_out, mark_out
 from imuchar_helpers.io.outputs import atomic_write_text
-from imuchar_helpers.io.recording import read_recording
+from imuchar_helpers.io.recording import read_parts
 
 #: A run id made from a file name is at most this long (room for a "-<device>" suffix within the 100 allowed).
 RUN_ID_LENGTH = 60
@@ -142,7 +143,7 @@ def earlier_runs(manifest: Path, *, replacing: set[str], echo=print) -> list[dic
 def _read(source: Path, layout, devices, echo):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ImucharWarning)
-        data = read_recording(source, layout, devices=devices)
+        data = read_parts(source, layout, devices=devices)
     for warning in caught:
         if issubclass(warning.category, ImucharWarning):
             echo(f"check: {warning.message}")
@@ -208,24 +209,23 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     layout = load_layout(layout_path)
     source = recording_path(path).resolve()
     still = "auto" if layout.format in LOG_FORMATS else "all"
-    devices = [(device, [device]) for device, _ in result.device_topics] or [(None, None)]
-    entries = []
-    for device, subset in devices:
-        if device is not None:
-            echo(f"# ---- device {device} (topic {comment_text(layout.device_topics[device])}) ----")
-        data = _read(source, layout, subset, echo)
-        chapters = _plan(path, data, layout, still=still, echo=echo)
-        entry = {"id": (run_id if device is None
-                        else check_run_id(f"{run_id}-{re.sub(r'[^A-Za-z0-9_.-]', '_', device)}"[:100],
-                                          source="make quick")),
-                 "title": f"{path.name} (make quick)" if device is None else f"{path.name}, {device} (make quick)",
-                 "csv": source.as_posix(), "layout": layout_path.name, "kind": "static"}
-        if subset:
-            entry["devices"] = subset
-        if still != "all":
-            entry["still"] = still
-        entry["chapters"] = chapters
-        entries.append(entry)
+    data = _read(source, layout, None, echo)
+    plans = []
+    for part in data.parts:  # each clock on its own (a bag's IMU topics): its own still spans and length
+        if len(data.parts) > 1:
+            topics = ", ".join(comment_text(layout.device_topics.get(d, layout.topic) or "") for d in part.devices)
+            echo(f"# ---- device {', '.join(part.devices)} (topic {topics}, its own clock) ----")
+        plans.append(_plan(path, part, layout, still=still, echo=echo))
+    chapters = [c for c in plans[0] if all(c in plan for plan in plans)]  # what every clock allows
+    if len(plans) > 1:
+        echo(f"# ---- one run, devices {', '.join(data.devices)} side by side; chapters {', '.join(chapters)} "
+             "(those every device's record allows)")
+    entry = {"id": run_id, "title": f"{path.name} (make quick)", "csv": source.as_posix(),
+             "layout": layout_path.name, "kind": "static"}
+    if still != "all":
+        entry["still"] = still
+    entry["chapters"] = chapters
+    entries = [entry]
     manifest = out / "runs.toml"
     kept = earlier_runs(manifest, replacing={e["id"] for e in entries}, echo=echo)
     lines = ["# Written by make quick: each recording's run(s), the static chapters their still part allows. Edit and "

@@ -35,7 +35,10 @@ Other formats use the same tables (the readers are in :mod:`imuchar_helpers.io.r
 * ``format = "rosbag"`` (ROS 1 ``.bag``; ROS 2 bag folder, ``.db3`` or ``.mcap``): ``topic = "/imu/data"``
   (optional when the bag has one ``sensor_msgs/Imu`` topic); columns are field paths,
   ``["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]``; time is the header stamp,
-  or the bag's receive time with ``[time] source = "receive"``.
+  or the bag's receive time with ``[time] source = "receive"``. Several IMUs in one bag: ``topic`` in
+  ``[devices.<name>]`` gives a device its own topic (the layout's ``topic`` is the others'); each topic is read on
+  its own clock (:meth:`Layout.clock_groups`), and one run holds them all
+  (:class:`~imuchar_helpers.io.records.RunParts`).
 * ``format = "ulog"`` (PX4 ``.ulg``): ``topic = "sensor_combined"`` (the default), ``instance = 0``
   for multi-instance topics; columns ``["gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"]``; time is the
   ``timestamp`` field in µs (``[time] column = "timestamp_sample"`` picks another field).
@@ -122,6 +125,16 @@ class Layout:
     ros_topic: str | None = None
     #: A rosbag layout's per-device topics (``topic`` in ``[devices.<name>]``): several IMUs in one bag.
     device_topics: dict = field(default_factory=dict)
+
+    def clock_groups(self, devices=None) -> tuple[tuple[str, ...], ...]:
+        """``devices`` (default: all) grouped by clock: one group per topic a bag's devices are read from (a device's
+        own ``topic``, else the layout's), in the order they first appear; one group in every other layout.
+        """
+        chosen = tuple(devices) if devices is not None else tuple(self.devices)
+        groups: dict = {}
+        for device in chosen:
+            groups.setdefault(self.device_topics.get(device, self.topic), []).append(device)
+        return tuple(tuple(group) for group in groups.values()) if len(groups) > 1 else (chosen,)
 
     @property
     def time_unit_to_s(self) -> float | None:
@@ -217,9 +230,7 @@ def load_layout(path: str | Path) -> Layout:
     header, rate, delimiter, comment = _layout_table(meta, source=path)
     fmt, topic, instance = _format_keys(meta, source=path)
     time_column, time_unit, time_source = _time_table(doc, fmt, rate, source=path)
-    devices, device_topics = _devices(doc.get("devices"), fmt, source=path)
-    if device_topics:  # a device's topic is the layout's topic too (the last one given)
-        topic = list(device_topics.values())[-1]
+    devices, device_topics = _devices(doc.get("devices"), fmt, source=path)  # [layout] topic stays as written
     _check_unique(time_column, devices, source=path, device_topics=device_topics)
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):

@@ -5,7 +5,8 @@ The layout's ``format`` picks the reader: ``"csv"`` (:func:`imuchar_helpers.io.r
 ``"lvm"`` (:func:`imuchar_helpers.io.lvm.read_lvm`, below) and ``"parquet"``
 (:mod:`imuchar_helpers.io.parquet`). Every reader returns the same
 :class:`~imuchar_helpers.io.reading.RunData`: gyros in deg/s, accelerometers in m/s²,
-only the axes the layout maps.
+only the axes the layout maps. A run whose devices are on several clocks (a bag's devices on their own topics) is
+read one clock at a time by :func:`read_parts` into a :class:`~imuchar_helpers.io.records.RunParts`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from imuchar_helpers.io.layout import Layout
 from imuchar_helpers.io.lvm import read_lvm
 from imuchar_helpers.io.parquet import read_parquet
 from imuchar_helpers.io.reading import RunData, read_run
-from imuchar_helpers.io.records import assemble, chosen_devices, wanted_columns
+from imuchar_helpers.io.records import RunParts, assemble, chosen_devices, wanted_columns
 from imuchar_helpers.io.rosbag import read_rosbag
 from imuchar_helpers.io.ulog import read_ulog
 
@@ -62,6 +63,22 @@ def read_recording(path: str | Path, layout: Layout, *, devices: Sequence[str] |
     if layout.format == "lvm":
         return read_lvm_run(path, layout, devices=devices)
     raise ImucharError(f"{layout.path}: format {layout.format!r} has no reader")  # load_layout allows only FORMATS
+
+
+def read_parts(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None,
+               read=None) -> RunData | RunParts:
+    """``devices`` (default: all the layout's) read one clock at a time (:meth:`Layout.clock_groups`).
+
+    One clock (every format but a bag whose devices name topics of their own): the :class:`RunData` that
+    :func:`read_recording` gives for ``devices``, unchanged. Several: a :class:`RunParts` of one record per
+    clock, each read on its own stamps through ``read(path, layout, devices=group)`` (default
+    :func:`read_recording`; the chapters pass the cache's reader, which keeps one entry per group).
+    """
+    read = read or read_recording
+    groups = layout.clock_groups(devices)
+    if len(groups) == 1:
+        return read(path, layout, devices=devices)
+    return RunParts(tuple(read(path, layout, devices=list(group)) for group in groups))
 
 
 def read_lvm_run(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None) -> RunData:
@@ -109,4 +126,4 @@ def read_lvm_run(path: str | Path, layout: Layout, *, devices: Sequence[str] | N
     return run
 
 
-__all__ = ["read_recording", "read_lvm_run", "RunData"]
+__all__ = ["read_recording", "read_parts", "read_lvm_run", "RunData", "RunParts"]

@@ -1,4 +1,5 @@
-"""What every non-CSV reader shares: devices chosen, field paths, time put in order, a RunData assembled.
+"""What every non-CSV reader shares: devices chosen, field paths, time put in order, a RunData assembled; and
+:class:`RunParts`, a run whose devices are on several clocks (a bag's IMU topics), one :class:`RunData` per clock.
 
 The CSV reader (:mod:`imuchar_helpers.io.reading`) finds its lines itself;
 the bag, ULog, LVM and Parquet readers hand their columns here, and every
@@ -18,6 +19,7 @@ from __future__ import annotations
 import re
 import warnings
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -163,3 +165,71 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
                    warnings=tuple(repairs), time_source=time_source,
                    clocks={name: np.ascontiguousarray(np.asarray(clock, dtype=float)[order]) for name,
                            clock in (clocks or {}).items()})
+
+
+@dataclass(frozen=True, eq=False)
+class RunParts:
+    """A run whose devices are on several clocks: one :class:`RunData` per clock, each with its own stamps.
+
+    A bag whose devices are on different topics (``topic`` in ``[devices.<name>]``) is read one topic at a time
+    (:func:`imuchar_helpers.io.recording.read_parts`); the devices of one topic share its clock and its part. The
+    samples are never resampled onto a common time base (that would change the noise the Allan deviation
+    measures): whatever is computed per device reads :meth:`data_for` that device, and whatever needs one time base
+    (timing, stillness, cutting, cleaning) runs once per part. It offers the device accessors of :class:`RunData`
+    (``devices``, ``sensors``, ``axes``, ``values``, ``unit``, ``parts``, ``data_for``), and no ``time_s``,
+    ``channels`` or ``sample_rate_hz``: code that needs one time base fails loudly rather than mixing clocks.
+    """
+
+    parts: tuple[RunData, ...]
+
+    def __post_init__(self):
+        if len(self.parts) < 2:
+            raise ValueError("RunParts holds two or more clocks; a run on one clock is its RunData")
+
+    @property
+    def devices(self) -> tuple[str, ...]:
+        """Every part's devices, in part order (the layout's order within each)."""
+        return tuple(device for part in self.parts for device in part.devices)
+
+    def data_for(self, device: str) -> RunData:
+        """The part holding ``device``: its samples on its own clock."""
+        for part in self.parts:
+            if device in part.devices:
+                return part
+        raise KeyError(device)
+
+    def sensors(self, device: str) -> tuple[str, ...]:
+        """The sensors of ``device`` (see :meth:`RunData.sensors`)."""
+        return self.data_for(device).sensors(device)
+
+    def axes(self, device: str, sensor: str) -> tuple[str, ...]:
+        """The axes of ``device``'s ``sensor`` (see :meth:`RunData.axes`)."""
+        return self.data_for(device).axes(device, sensor)
+
+    def values(self, device: str, sensor: str) -> np.ndarray:
+        """``device``'s ``sensor`` on its own clock (see :meth:`RunData.values`)."""
+        return self.data_for(device).values(device, sensor)
+
+    @staticmethod
+    def unit(sensor: str) -> str:
+        """The SI unit of ``sensor``'s channels."""
+        return RunData.unit(sensor)
+
+    @property
+    def source(self) -> Path:
+        """The recording."""
+        return self.parts[0].source
+
+    @property
+    def sha256(self) -> str | None:
+        """The recording's digest (every part reads the same bytes)."""
+        return self.parts[0].sha256
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Every part's repairs."""
+        return tuple(w for part in self.parts for w in part.warnings)
+
+    def replace_parts(self, parts) -> RunParts:
+        """The same run with each part replaced (cut, cleaned), in the same order."""
+        return RunParts(tuple(parts))

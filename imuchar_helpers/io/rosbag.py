@@ -31,6 +31,9 @@ Decisions (tested in ``tests/io/test_rosbag.py``):
   an error that asks for ``[time] source = "receive"``;
 * several Imu topics and no ``topic``: an error listing them with their counts
   and rates; the reader never picks one silently;
+* devices on different topics (``topic`` in ``[devices.<name>]``) are read one topic
+  at a time, each on its own clock (:func:`imuchar_helpers.io.recording.read_parts`);
+  this reader reads the devices of one topic and refuses devices on several;
 * several publishers on the topic (ROS 1 connections from different nodes,
   distinct ``header.frame_id``, or header stamps that go back in more than
   :data:`MAX_INTERLEAVED` of the messages as received: two stamp sequences
@@ -207,9 +210,9 @@ def run_topic(path: Path, layout: Layout, devices: Sequence[str]) -> str | None:
     topics = {layout.device_topics.get(device, layout.topic) for device in devices}
     if len(topics) > 1:
         listed = ", ".join(f"{d} on {layout.device_topics.get(d, layout.topic)}" for d in devices)
-        raise ImucharError(f"{path}: the devices of one run are on different topics ({listed}), each with its own "
-                           "clock; give each its own run (devices = [\"...\"] in the manifest), as make quick writes "
-                           "them")
+        raise ImucharError(f"{path}: the devices of one record are on different topics ({listed}), each with its "
+                           "own clock; read them one topic at a time (imuchar_helpers.io.recording.read_parts, as the "
+                           "chapters do), or give each its own run (devices = [\"...\"] in the manifest)")
     return topics.pop() if topics else layout.topic
 
 

@@ -228,28 +228,127 @@ def _two_topic_bag(folder: Path) -> Path:
                                           "/odom/imu": messages(2000, fs=50.0, seed=2, t0=1_700_000_000_003_000_000)})
 
 
-def test_a_bag_with_two_imu_topics_gives_one_device_and_one_run_each(tmp_path):
+def test_a_bag_with_two_imu_topics_is_one_run_with_both_devices_each_on_its_own_clock(tmp_path):
     pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters import static as st
     from imuchar_helpers.chapters.quick import prepare
     from imuchar_helpers.io.layout import load_layout
     from imuchar_helpers.io.manifest import load_manifest
-    from imuchar_helpers.io.recording import read_recording
+    from imuchar_helpers.io.recording import read_parts, read_recording
+    from imuchar_helpers.io.records import RunParts
 
     bag = _two_topic_bag(tmp_path)
     manifest = prepare(bag, tmp_path / "quick", echo=lambda line: None)
-    runs = load_manifest(manifest)
-    assert [(r.id, r.devices, r.still) for r in runs] == [("two-imu", ("imu",), "auto"), ("two-odom", ("odom",),
-                                                                                          "auto")]
-    layout = load_layout(runs[0].layout)
-    assert layout.device_topics == {"imu": "/imu/data", "odom": "/odom/imu"}
-    assert len(read_recording(bag, layout, devices=["imu"])) == 4000
-    assert len(read_recording(bag, layout, devices=["odom"])) == 2000
-    with pytest.raises(ImucharError, match=r"different topics \(imu on /imu/data, odom on /odom/imu\).*own run"):
+    (run,) = load_manifest(manifest)  # one run, both devices
+    assert (run.id, run.devices, run.still) == ("two", None, "auto")
+    assert run.chapters == ("01_static_bias", "02_allan_variance")  # 40 s on both clocks
+    layout = load_layout(run.layout)
+    assert layout.device_topics == {"imu": "/imu/data", "odom": "/odom/imu"} and layout.topic is None
+    assert layout.clock_groups() == (("imu",), ("odom",))
+    data = read_parts(bag, layout)
+    assert isinstance(data, RunParts) and data.devices == ("imu", "odom")
+    imu, odom = data.data_for("imu"), data.data_for("odom")
+    assert (len(imu), len(odom)) == (4000, 2000)
+    assert imu.sample_rate_hz == pytest.approx(100.0, rel=1e-9) and odom.sample_rate_hz == pytest.approx(50.0, rel=1e-9)
+    # each device keeps its own header stamps: never resampled onto the other's
+    np.testing.assert_allclose(odom.time_s - odom.time_s[0], np.arange(2000) / 50.0, rtol=0, atol=1e-6)
+    assert odom.time_s[0] - imu.time_s[0] == pytest.approx(0.003, abs=1e-6)
+    with pytest.raises(ImucharError, match=r"different topics \(imu on /imu/data, odom on /odom/imu\).*read_parts"):
         read_recording(bag, layout)
-    for run in runs:  # each run's chapter opens its own device on its own clock
-        _, _, data, _, _ = load_chapter_still(manifest, run.id, "01_static_bias")
-        assert data.devices == run.devices
-        assert data.sample_rate_hz == pytest.approx(100.0 if run.id == "two-imu" else 50.0, rel=1e-3)
+    cache = tmp_path / "cache"
+    _, _, data, warnings, stills = load_chapter_still(manifest, "two", "01_static_bias", cache_dir=cache)
+    assert isinstance(data, RunParts) and len(stills) == 2 and all(s.mode == "auto" for s in stills)
+    assert [round(p.sample_rate_hz) for p in data.parts] == [100, 50]
+    assert len([m for m in cache.rglob("meta.json")]) == 2  # one cache entry per clock
+    again = load_chapter_still(manifest, "two", "01_static_bias", cache_dir=cache)[2]
+    np.testing.assert_array_equal(again.data_for("odom").time_s, data.data_for("odom").time_s)
+    timings = st.timing_parts(data)
+    metrics = st.timing_metrics(timings)
+    assert [p["devices"] for p in metrics["clock_parts"]] == [["imu"], ["odom"]]
+    assert metrics["clock_parts"][1]["timing"]["n_samples"] == 2000 and metrics["sample_rate_hz"] == imu.sample_rate_hz
+    table, devices, shown = st.bias_std_part(data)
+    assert list(shown.columns) == ["imu", "odom"]  # chapter 1's devices side by side
+    assert table.loc[("imu", "gyro", "x"), "n"] == 4000 and table.loc[("odom", "gyro", "x"), "n"] == 2000
+    names = [name for name, *_ in st.clock_parts(data)]
+    assert names == ["receive time (imu)", "receive time (odom)"]
+
+
+def test_the_devices_of_a_two_topic_bag_are_analysed_side_by_side_in_chapter_two(tmp_path):
+    pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters import allan as ar
+    from imuchar_helpers.chapters.quick import prepare
+    from imuchar_helpers.io.records import RunParts
+
+    manifest = prepare(_two_topic_bag(tmp_path), tmp_path / "quick", echo=lambda line: None)
+    _, _, data, _, _ = load_chapter_still(manifest, "two", "02_allan_variance")
+    assert isinstance(data, RunParts)
+    cleaning = ar.clean_run(data, robust=True)
+    assert isinstance(cleaning.data, RunParts) and set(k[0] for k in cleaning.reports) == {"imu", "odom"}
+    analyses = ar.analyse_run(data, taus="octave")
+    assert analyses[("imu", "gyro")].fs_hz == pytest.approx(100.0, rel=1e-6)
+    assert analyses[("odom", "gyro")].fs_hz == pytest.approx(50.0, rel=1e-6)
+    terms = ar.terms_table(analyses, "gyro")  # the devices side by side
+    assert set(terms.index.get_level_values(0)) == {"imu", "odom"}
+    check = ar.std_arw_check(analyses, data)
+    assert set(check["device"]) == {"imu", "odom"}
+
+
+def _turning_bag(folder: Path, seconds: int = 60) -> Path:
+    """Two IMUs: /imu/data (100 Hz) is turned by hand from 20 s to 30 s; /odom/imu (50 Hz) stays still."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
+    from test_rosbag import messages, write_bag
+
+    turned = []
+    for receive, stamp, gyro, accel in messages(100 * seconds, fs=100.0, seed=3):
+        t = (stamp - 1_700_000_000_000_000_000) / 1e9
+        z = gyro[2] + (0.5 * np.sin(np.pi * (t - 20.0) / 10.0) if 20.0 <= t < 30.0 else 0.0)
+        turned.append((receive, stamp, (gyro[0], gyro[1], z), accel))
+    return write_bag(folder / "turn.bag", {"/imu/data": turned, "/odom/imu": messages(50 * seconds, fs=50.0, seed=4)})
+
+
+def test_each_clock_of_a_run_gets_its_own_still_spans_cut_and_warning(tmp_path):
+    pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters.context import ChapterContext
+    from imuchar_helpers.chapters.quick import prepare
+
+    lines = []
+    manifest = prepare(_turning_bag(tmp_path), tmp_path / "quick", echo=lines.append)
+    assert any("device imu (topic /imu/data, its own clock)" in line for line in lines)
+    run, layout, data, warnings, (imu, odom) = load_chapter_still(manifest, "turn", "01_static_bias")
+    assert len(imu.spans_s) == 2 and odom.whole and not odom.stillness.moves
+    (a0, b0), (a1, b1) = imu.spans_s
+    assert abs(b0 - 20.0) <= 1.0 and abs(a1 - 30.0) <= 1.0
+    moving = [w for w in warnings if "the record moves in" in w]
+    assert len(moving) == 1 and "turn.bag (imu)" in moving[0]  # the warning names the device that moves
+    ctx = ChapterContext("01_static_bias", run, layout, data, None, warnings, stills=(imu, odom))
+    still = ctx.still_data
+    assert len(still.data_for("odom")) == 3000 and len(still.data_for("imu")) < 6000 - 900
+    assert ctx.excluded_for("odom") == () and abs(ctx.excluded_for("imu")[0][0] - 20.0) <= 1.0
+    assert ctx.still_for("odom") is odom
+    banner = ctx.banner().data
+    assert "each on its own clock: imu at 100 Hz" in banner and "odom at 50 Hz" in banner
+    assert "**Still part\\.** imu\\: still" in banner and "**Still part\\.** odom\\: still" in banner  # each its own
+    from imuchar_helpers.chapters.context import still_metrics
+
+    metrics = still_metrics(ctx)
+    assert set(metrics["by_device"]) == {"imu", "odom"} and metrics["by_device"]["odom"]["used_s"] == pytest.approx(
+        odom.duration_s)
+    # imu's longest still span (29.5 s) is too short for chapter 2, odom's 60 s is not: the run gets what both allow
+    assert run.chapters == ("01_static_bias",)
+    with pytest.raises(ImucharError, match=r"turn.bag \(imu\): the record \(its longest still span, 30.5–60.0 s\)"):
+        load_chapter_still(manifest, "turn", "02_allan_variance")
+
+
+def test_chapter_two_cuts_each_clock_to_its_own_longest_still_span(tmp_path):
+    pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters.quick import prepare
+
+    manifest = prepare(_turning_bag(tmp_path, 75), tmp_path / "quick", echo=lambda line: None)
+    _, _, data, _, (imu, _) = load_chapter_still(manifest, "turn", "01_static_bias")
+    _, _, cut, _, _ = load_chapter_still(manifest, "turn", "02_allan_variance")  # the longest span, per clock
+    a1 = imu.spans_s[-1][0]
+    assert abs(float(cut.data_for("imu").time_s[0] - data.data_for("imu").time_s[0]) - a1) < 0.02
+    assert len(cut.data_for("odom")) == 50 * 75 and len(cut.data_for("imu")) < 100 * (75 - 29)
 
 
 def test_quick_keeps_earlier_runs_and_quotes_every_name(tmp_path):

@@ -206,12 +206,17 @@ def analyse_run(data: RunData, *, sampling: str = "index", taus="dense", robust:
     cleaned here when ``robust``.
     """
     cleaned = cleaned if cleaned is not None else clean_run(data, robust=robust)
-    data, fs_hz = cleaned.data, stated_rate(cleaned.data)
-    return {(device, sensor): analyse_sensor(data.time_s, data.values(device, sensor), device=device, sensor=sensor,
-                                             axes=data.axes(device, sensor), sampling=sampling, taus=taus,
-                                             robust=cleaned.robust, fs_hz=fs_hz, publish=publish, fit_tau_s=fit_tau_s,
-                                             outliers=cleaned.sensor_reports(device, sensor))
-            for device in data.devices for sensor in data.sensors(device)}
+    data = cleaned.data
+    out = {}
+    for device in data.devices:
+        own = data.data_for(device)  # the device's own clock (a bag's devices on their own topics each have one)
+        for sensor in own.sensors(device):
+            out[(device, sensor)] = analyse_sensor(own.time_s, own.values(device, sensor), device=device,
+                                                   sensor=sensor, axes=own.axes(device, sensor), sampling=sampling,
+                                                   taus=taus, robust=cleaned.robust, fs_hz=stated_rate(own),
+                                                   publish=publish, fit_tau_s=fit_tau_s,
+                                                   outliers=cleaned.sensor_reports(device, sensor))
+    return out
 
 
 def sampling_effect(time_s: np.ndarray, values: np.ndarray, *, taus_s=(0.1, 0.5, 1.0, 10.0, 100.0),

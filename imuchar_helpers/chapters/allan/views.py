@@ -15,6 +15,7 @@ from imuchar_helpers.chapters.allan.checks import cell_text, disagreements, dist
 from imuchar_helpers.chapters.allan.names import SENSOR_WORD, TERM_WORD, TERMS
 from imuchar_helpers.chapters.allan.terms import inflation_text, publish_reason
 from imuchar_helpers.io.reading import RunData
+from imuchar_helpers.io.records import RunParts
 
 #: Terms every table shows; Q and R only where some axis resolves them.
 _ALWAYS = {"N", "B", "K"}
@@ -184,7 +185,7 @@ def datasheet_table(analyses: dict, datasheets: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def std_arw_check(analyses: dict, data: RunData) -> pd.DataFrame:
+def std_arw_check(analyses: dict, data: RunData | RunParts) -> pd.DataFrame:
     """A consistency check of the std against the ARW: for white rate noise sampled at fs, σ ≈ N·√fs.
 
     Returns per device and gyro axis the ARW implied by the sample std
@@ -198,9 +199,10 @@ def std_arw_check(analyses: dict, data: RunData) -> pd.DataFrame:
             continue
         gyro = data.values(device, "gyro")
         std = [block_mean_std(gyro[:, i])[1] for i in range(gyro.shape[1])]  # in blocks: no full-length temporary
+        fs = data.data_for(device).sample_rate_hz  # the device's own clock's
         for i, axis in enumerate(analysis.axes):
             arw = report_terms(analysis.selected[i])["arw_deg_rt_hr"].value
-            implied = 60.0 * std[i] / math.sqrt(data.sample_rate_hz)
+            implied = 60.0 * std[i] / math.sqrt(fs)
             rows.append({"device": device, "axis": axis, "std [deg/s]": std[i], "ARW implied by std [deg/√h]": implied,
                          "ARW from Allan [deg/√h]": arw, "implied / Allan": implied / arw if arw else None})
     return pd.DataFrame(rows)

@@ -241,12 +241,13 @@ def device_models(ctx, settings: ChapterSettings, metrics: RunMetrics | Mapping 
     if metrics is not None and metrics.allan and metrics.allan.robust:
         data = clean_run(data, robust=True).data  # the series the Allan chapter fitted its model to
     for device in settings.devices:
-        axes = data.axes(device, "gyro")
+        own = data.data_for(device)  # the device's own clock (a bag's devices on their own topics each have one)
+        axes = own.axes(device, "gyro")
         # a view of the memory-mapped cache (the channels' frame wraps it without a copy), never a second copy
-        rate = data.channels[device]["gyro"][list(axes)].to_numpy(float)
-        adev, grid_note = measured_adev(data.time_s, rate, data.sample_rate_hz, sampling=sampling,
-                                        rate_stated=stated_rate(data) is not None)
-        terms, published, noise_models, lsbs, origin = _device_terms(metrics, device, axes, adev, data.sample_rate_hz)
+        rate = own.channels[device]["gyro"][list(axes)].to_numpy(float)
+        adev, grid_note = measured_adev(own.time_s, rate, own.sample_rate_hz, sampling=sampling,
+                                        rate_stated=stated_rate(own) is not None)
+        terms, published, noise_models, lsbs, origin = _device_terms(metrics, device, axes, adev, own.sample_rate_hz)
         bias = rate.mean(axis=0)  # per column of the mapped cache: no full-length temporary
         del rate
         params = {}

@@ -76,7 +76,12 @@ class ChapterSettings:
     estimator : str
         Noise-term estimator of the round trip ("fit" or "slope").
     run_duration_s, run_fs_hz : float
-        The run's length (samples / rate, s) and rate (Hz), for comparison.
+        The run's length (samples / rate, s) and rate (Hz), for comparison (of its first device, on a run whose
+        devices are on several clocks).
+    device_clocks : tuple
+        On a run whose devices are on several clocks (a bag's IMU topics): ``(device, duration_s, fs_hz,
+        run_duration_s, run_fs_hz)`` per device, each simulated at its own record's length and rate where the
+        notebook leaves them 0; empty otherwise (every device then at ``duration_s`` and ``fs_hz``).
     """
 
     devices: tuple
@@ -86,9 +91,21 @@ class ChapterSettings:
     estimator: str
     run_duration_s: float
     run_fs_hz: float
+    device_clocks: tuple = ()
+
+    def for_device(self, device: str) -> tuple[float, float]:
+        """(duration_s, fs_hz) of ``device``'s simulations."""
+        for name, duration, fs, _, _ in self.device_clocks:
+            if name == device:
+                return duration, fs
+        return self.duration_s, self.fs_hz
 
     def sentence(self) -> str:
         """One Markdown sentence naming what will be simulated."""
+        if self.device_clocks:
+            return " ".join(ChapterSettings((device,), duration, fs, self.seed, self.estimator, run_duration,
+                                            run_fs).sentence()
+                            for device, duration, fs, run_duration, run_fs in self.device_clocks)
         same = (
             "the run's own length and rate, so simulated and measured curves have the same τ range and the same "
             "confidence"
@@ -145,10 +162,20 @@ def chapter_settings(data, devices: str, duration_s: float, fs_hz: float, seed: 
         raise ImucharError(f"estimator={estimator!r} is not known; use one of {', '.join(ESTIMATORS)}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ImucharError(f"seed={seed!r} must be a non-negative integer, e.g. 2015")
-    run_fs = float(data.sample_rate_hz)
-    run_duration = len(data) / run_fs
     if not (math.isfinite(duration_s) and duration_s >= 0) or not (math.isfinite(fs_hz) and fs_hz >= 0):
         raise ImucharError(f"duration_s={duration_s!r} and fs_hz={fs_hz!r} must be ≥ 0 (0 = the run's own value)")
+    several = len(getattr(data, "parts", (data,))) > 1  # a run on several clocks: each device on its own
+    clocks = tuple((device, *_simulated(data.data_for(device) if several else data, duration_s, fs_hz))
+                   for device in chosen)
+    _, duration, fs, run_duration, run_fs = clocks[0]
+    return ChapterSettings(chosen, duration, fs, int(seed), estimator, run_duration, run_fs,
+                           clocks if several else ())
+
+
+def _simulated(own, duration_s: float, fs_hz: float) -> tuple[float, float, float, float]:
+    """(duration, rate, the record's duration, its rate) of a simulation of a device of ``own``, checked."""
+    run_fs = float(own.sample_rate_hz)
+    run_duration = len(own) / run_fs
     fs = float(fs_hz) if fs_hz > 0 else run_fs
     duration = float(duration_s) if duration_s > 0 else run_duration
     if duration * fs < 1000:
@@ -156,4 +183,4 @@ def chapter_settings(data, devices: str, duration_s: float, fs_hz: float, seed: 
             f"duration_s={duration:g} s at {fs:g} Hz gives {duration * fs:.0f} samples; simulate at least 1000 for an "
             "Allan curve"
         )
-    return ChapterSettings(chosen, duration, fs, int(seed), estimator, run_duration, run_fs)
+    return duration, fs, run_duration, run_fs

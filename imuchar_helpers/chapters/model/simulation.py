@@ -125,7 +125,7 @@ def simulate_sources(model: DeviceModel, settings: ChapterSettings) -> dict:
     """Simulate each parameter set of ``model`` (seeds from :func:`derived_seed`); ``{source: Simulation}``."""
     return {
         source: simulate_and_recover(
-            model.params[source], settings.duration_s, settings.fs_hz,
+            model.params[source], *settings.for_device(model.device),
             seed=derived_seed(settings.seed, model.device, source), device=model.device, source=source, axes=model.axes,
         )
         for source in model.sources

@@ -49,7 +49,7 @@ def guess_rosbag(path: Path) -> LayoutGuess:
         'source = "header"  # the header stamp; "receive" takes the time the bag recorded each message',
     ]
     for info, device in zip(imu, names):
-        if len(imu) > 1:  # one device per IMU topic, each on its own clock (make quick builds one run per device)
+        if len(imu) > 1:  # one device per IMU topic, each on its own clock (make quick builds them in one run)
             out += [
                 "",
                 f"[devices.{device}]",

@@ -80,6 +80,17 @@ class RunData:
         """The SI unit of ``sensor``'s channels."""
         return SI_UNITS[sensor]
 
+    @property
+    def parts(self) -> tuple[RunData, ...]:
+        """The run's clocks, one record each: ``(self,)``, every device on this one time base (a run whose devices
+        are on several clocks is a :class:`imuchar_helpers.io.records.RunParts`).
+        """
+        return (self,)
+
+    def data_for(self, device: str) -> RunData:
+        """The record on ``device``'s own clock: this one (see :attr:`parts`)."""
+        return self
+
     def __len__(self) -> int:
         return self.time_s.size
 
