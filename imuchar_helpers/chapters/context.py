@@ -315,6 +315,12 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
     runs = load_manifest(manifest)
     run = find_run(runs, run_id, source=manifest)
     layout = load_layout(run.layout)
+    groups = layout.clock_groups(run.devices)
+    if len(groups) > 1 and run.kind != "static":
+        listed = "; ".join(", ".join(group) for group in groups)
+        raise ImucharError(f"{manifest}: run '{run.id}' is a {run.kind} run whose devices are on {len(groups)} clocks "
+                           f"(topics of their own: {listed}), but its segments are found on one time base; give the "
+                           "run the devices of one topic (devices = [\"...\"]), or one run per topic")
     with warnings.catch_warnings(record=True) as caught, progress.step(f"read {run.csv.name}"):
         warnings.simplefilter("always", ImucharWarning)
         root = cache_dir or os.environ.get(CACHE_ENV)

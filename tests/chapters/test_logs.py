@@ -351,6 +351,18 @@ def test_chapter_two_cuts_each_clock_to_its_own_longest_still_span(tmp_path):
     assert len(cut.data_for("odom")) == 50 * 75 and len(cut.data_for("imu")) < 100 * (75 - 29)
 
 
+def test_a_vibration_run_on_two_clocks_is_refused_naming_the_fix(tmp_path):
+    pytest.importorskip("rosbags")
+    from imuchar_helpers.chapters.quick import prepare
+
+    manifest = prepare(_two_topic_bag(tmp_path), tmp_path / "quick", echo=lambda line: None)
+    entry = {"id": "two", "csv": str(tmp_path / "two.bag"), "layout": "two.layout.toml", "kind": "sine"}
+    manifest.write_text("[[runs]]\n" + "".join(f"{key} = {json.dumps(value)}\n" for key, value in entry.items()))
+    with pytest.raises(ImucharError, match=r"run 'two' is a sine run whose devices are on 2 clocks .*imu; odom.*"
+                                           r"devices = \[\"...\"\]"):
+        load_chapter_still(manifest, "two", "03_sine_sweep")
+
+
 def test_quick_keeps_earlier_runs_and_quotes_every_name(tmp_path):
     from imuchar_helpers.chapters.quick import prepare
 

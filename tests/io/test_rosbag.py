@@ -201,6 +201,70 @@ def test_two_imu_topics_without_topic_is_an_error_listing_both(tmp_path):
     assert topics["/imu/a"].count == 30 and topics["/imu/a"].is_imu
 
 
+def _two_device_layout(tmp_path, layout_topic: str = ""):
+    """Devices imu (the layout's topic, or the bag's only other one) and odom (its own topic /imu/b)."""
+    odom = ROSBAG_IMU_LAYOUT.replace("{device}", "odom").split("\n", 3)[3]  # odom's sensor tables
+    text = IMU_LAYOUT.format(extra=layout_topic) + '\n[devices.odom]\ntopic = "/imu/b"\n' + odom
+    path = tmp_path / "two.toml"
+    path.write_text(text)
+    return load_layout(path)
+
+
+def test_a_device_topic_leaves_the_layouts_topic_as_written(tmp_path):
+    both = _two_device_layout(tmp_path, 'topic = "/imu/a"')
+    assert both.topic == "/imu/a" and both.device_topics == {"odom": "/imu/b"}
+    assert both.clock_groups() == (("imu",), ("odom",)) and both.clock_groups(["odom"]) == (("odom",),)
+    alone = _two_device_layout(tmp_path)
+    assert alone.topic is None and alone.device_topics == {"odom": "/imu/b"}  # not odom's topic
+    assert layout(tmp_path).clock_groups() == (("imu",),)
+
+
+def test_devices_on_two_topics_are_read_each_on_its_own_clock(tmp_path):
+    from imuchar_helpers.io.recording import read_parts
+    from imuchar_helpers.io.records import RunParts
+
+    a, b = messages(30, fs=100.0), messages(12, fs=50.0, seed=1, t0=1_700_000_000_001_000_000)
+    path = write_bag(tmp_path / "run.bag", {"/imu/a": a, "/imu/b": b})
+    lay = _two_device_layout(tmp_path, 'topic = "/imu/a"')
+    data = read_parts(path, lay)
+    assert isinstance(data, RunParts) and data.devices == ("imu", "odom") and len(data.parts) == 2
+    imu, odom = data.data_for("imu"), data.data_for("odom")
+    np.testing.assert_allclose(imu.time_s, [m[1] / 1e9 for m in a], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(odom.time_s, [m[1] / 1e9 for m in b], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(data.values("odom", "gyro"), np.degrees([m[2] for m in b]), rtol=1e-15)
+    assert odom.sample_rate_hz == pytest.approx(50.0, rel=1e-6) and imu.sample_rate_hz == pytest.approx(100.0, rel=1e-6)
+    assert data.axes("odom", "accel") == ("x", "y", "z") and data.sha256 == imu.sha256
+    with pytest.raises(AttributeError):
+        data.time_s  # no one time base: code that needs one fails rather than mixing clocks
+    one, _ = read(path, lay, devices=["odom"])  # one device, one clock: a RunData as before
+    only = read_parts(path, lay, devices=["odom"])
+    assert not isinstance(only, RunParts)
+    np.testing.assert_array_equal(only.time_s, one.time_s)
+    single = read_parts(path, layout(tmp_path, 'topic = "/imu/a"'))
+    assert not isinstance(single, RunParts) and len(single) == 30
+
+
+def test_two_topics_of_one_bag_are_two_cache_entries(tmp_path):
+    from imuchar_helpers.io.cache import cached_run
+    from imuchar_helpers.io.recording import read_parts
+
+    path = write_bag(tmp_path / "run.bag", {"/imu/a": messages(30, fs=100.0), "/imu/b": messages(12, fs=50.0)})
+    lay = _two_device_layout(tmp_path, 'topic = "/imu/a"')
+    root = tmp_path / "cache"
+
+    def through_cache(path, layout, devices=None):
+        return cached_run(path, layout, devices=devices, root=root)
+
+    first = read_parts(path, lay, read=through_cache)
+    assert len(list(root.rglob("meta.json"))) == 2
+    again = read_parts(path, lay, read=through_cache)
+    assert len(list(root.rglob("meta.json"))) == 2
+    for device in ("imu", "odom"):
+        np.testing.assert_array_equal(again.data_for(device).time_s, first.data_for(device).time_s)
+        np.testing.assert_array_equal(again.values(device, "gyro"), first.values(device, "gyro"))
+    assert len(again.data_for("odom")) == 12
+
+
 @pytest.mark.parametrize("extra, column, pattern", [
     ('topic = "/imu/dta"', None, r"topic '/imu/dta' .* is not in the bag; did you mean '/imu/data'\?"),
     ("", "angular_velocity.w", r"column 'angular_velocity.w' .* is not a numeric field of /imu/data"),
