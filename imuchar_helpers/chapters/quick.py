@@ -120,8 +120,13 @@ def _entry_lines(entry: dict) -> list[str]:
     return lines + [""]
 
 
-def earlier_runs(manifest: Path, *, replacing: set[str], echo=print) -> list[dict]:
-    """The runs of an earlier quick manifest to keep: those not being replaced whose recording and layout remain."""
+def earlier_runs(manifest: Path, *, replacing: set[str], echo=print, recording: tuple[str, str] | None = None
+                 ) -> list[dict]:
+    """The runs of an earlier quick manifest to keep: those not being replaced whose recording and layout remain.
+
+    ``recording`` (its ``csv`` and ``layout``) replaces every earlier run of the same recording through the same
+    layout too, whatever its id (an earlier make quick wrote one run per device of a bag with several IMU topics).
+    """
     if not manifest.is_file():
         return []
     try:
@@ -132,6 +137,8 @@ def earlier_runs(manifest: Path, *, replacing: set[str], echo=print) -> list[dic
     kept = []
     for entry in entries if isinstance(entries, list) else []:
         if not isinstance(entry, dict) or entry.get("id") in replacing:
+            continue
+        if recording is not None and (entry.get("csv"), entry.get("layout")) == recording:
             continue
         csv, layout = entry.get("csv"), entry.get("layout")
         if (isinstance(csv, str) and isinstance(layout, str) and Path(csv).exists()
@@ -227,7 +234,8 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     entry["chapters"] = chapters
     entries = [entry]
     manifest = out / "runs.toml"
-    kept = earlier_runs(manifest, replacing={e["id"] for e in entries}, echo=echo)
+    kept = earlier_runs(manifest, replacing={e["id"] for e in entries}, echo=echo,
+                        recording=(source.as_posix(), layout_path.name))
     lines = ["# Written by make quick: each recording's run(s), the static chapters their still part allows. Edit and "
              "rebuild with",
              f"#   make report RUNS={comment_text(str(manifest))} OUT={comment_text(str(out))}", ""]

@@ -271,6 +271,11 @@ def test_a_bag_with_two_imu_topics_is_one_run_with_both_devices_each_on_its_own_
     assert table.loc[("imu", "gyro", "x"), "n"] == 4000 and table.loc[("odom", "gyro", "x"), "n"] == 2000
     names = [name for name, *_ in st.clock_parts(data)]
     assert names == ["receive time (imu)", "receive time (odom)"]
+    # an earlier make quick's runs of this bag, one per device, are replaced by the one run, not kept beside it
+    earlier = manifest.read_text().replace('id = "two"', 'id = "two-imu"\ndevices = ["imu"]')
+    manifest.write_text(earlier + earlier.replace('"two-imu"', '"two-odom"').replace('["imu"]', '["odom"]'))
+    assert [r.id for r in load_manifest(manifest)] == ["two-imu", "two-odom"]
+    assert [r.id for r in load_manifest(prepare(bag, tmp_path / "quick", echo=lambda line: None))] == ["two"]
 
 
 def test_the_devices_of_a_two_topic_bag_are_analysed_side_by_side_in_chapter_two(tmp_path):
