@@ -478,3 +478,37 @@ def test_a_stated_rate_is_the_measured_curves_rate(sampling):
     np.testing.assert_allclose(stated.tau_s, true.tau_s, rtol=1e-12)
     # resampling reads the clock: the stated rate rescales it to within its jitter (without it, 22 % off)
     np.testing.assert_allclose(stated.adev, true.adev, rtol=1e-3 if sampling == "resample" else 1e-9)
+
+
+def _clock(device: str, fs: float, seconds: float, sigma: float, seed: int):
+    """One device's record on its own clock (white gyro noise ``sigma`` deg/s)."""
+    from imuchar_helpers.io.reading import RunData
+
+    rng = np.random.default_rng(seed)
+    n = int(fs * seconds)
+    columns = pd.MultiIndex.from_tuples([(device, "gyro", a) for a in "xyz"], names=["device", "sensor", "axis"])
+    frame = pd.DataFrame(sigma * rng.standard_normal((n, 3)), columns=columns)
+    return RunData(source=Path("two.bag"), time_s=1000.0 + np.arange(n) / fs, channels=frame, sample_rate_hz=fs,
+                   rate_source="mean header-stamp step")
+
+
+def test_a_run_on_two_clocks_simulates_and_measures_each_device_at_its_own_rate():
+    from types import SimpleNamespace
+
+    from imuchar_helpers.io.records import RunParts
+
+    data = RunParts((_clock("imu", 20.0, 1200.0, 0.01, 1), _clock("odom", 10.0, 1200.0, 0.02, 2)))
+    settings = mr.chapter_settings(data, "all", 0.0, 0.0, 3, "fit")
+    assert settings.for_device("imu") == pytest.approx((1200.0, 20.0))
+    assert settings.for_device("odom") == pytest.approx((1200.0, 10.0))
+    assert "**imu**" in settings.sentence() and "at 10 Hz" in settings.sentence()
+    assert mr.chapter_settings(data, "all", 0.0, 5.0, 3, "fit").for_device("odom") == pytest.approx((1200.0, 5.0))
+    ctx = SimpleNamespace(data=data, run=SimpleNamespace(datasheets={}))
+    imu, odom = mr.device_models(ctx, settings, None)
+    assert imu.adev.tau_s[0] == pytest.approx(1 / 20.0) and odom.adev.tau_s[0] == pytest.approx(1 / 10.0)
+    # white noise: N = σ/√fs of each device's own rate, in deg/√h
+    assert odom.params["measured"].arw_deg_rt_hr[0] == pytest.approx(60 * 0.02 / math.sqrt(10.0), rel=0.1)
+    assert imu.params["measured"].arw_deg_rt_hr[0] == pytest.approx(60 * 0.01 / math.sqrt(20.0), rel=0.1)
+    table = mv.std_comparison_table([imu, odom], {"imu": {}, "odom": {}}, data)
+    implied = table["measured: ARW from std (deg/√h)"]
+    assert implied.loc[("odom", "x")] == pytest.approx(60 * 0.02 / math.sqrt(10.0), rel=0.05)
