@@ -152,7 +152,7 @@ class ChapterContext:
 
     @property
     def devices(self) -> tuple[str, ...]:
-        """The run's devices, in layout order."""
+        """The run's devices, in layout order (clock by clock on a run of several clocks)."""
         return self.data.devices
 
     def ros_topic(self, device: str | None = None) -> str | None:
