@@ -9,6 +9,12 @@ Cramér-Rao bound's length (:func:`imuchar_helpers.analysis.noise_model.precisio
 any unbiased estimator's relative spread of that term, beside the measured N, falls to ``PRECISION``), nine times the
 τ where the term meets the white-noise line (so the curve reaches it with a few averages), and ``SHORT_RECORD_S``.
 
+The model published **and drawn** on a short record is the one the curve supports (:func:`short_record_model`): white
+noise N alone, fitted where the curve follows −½ inside its 68 % band at every point
+(:func:`imuchar_helpers.analysis.noise_model.fit_white_noise`), not the full selection, whose longer-τ terms the
+record does not resolve and whose curve need not stay in the band; the τ below and above that span are not drawn
+through, and the chapter says what lies there.
+
 The bound is evaluated on the spectrum below ``fs_eval`` = min(fs, ``MAX_BINS`` / T) Hz: the bins above it are
 white-noise dominated and carry almost no information on the low-frequency terms, so the length found is that
 of the full-rate record to within a few per cent, at a fixed cost.
@@ -19,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from imuchar_helpers.analysis.noise_model import precision_limit
+from imuchar_helpers.analysis.noise_model import fit_white_noise, precision_limit
 from imuchar_helpers.terms import Term, TermSet
 
 #: Below this length, s, the record is a short one: only N is published as resolved.
@@ -128,6 +134,27 @@ def short_record_terms(terms: TermSet, *, duration_s: float, fs: float) -> TermS
     return dataclasses.replace(terms, terms={**terms.terms, **changes})
 
 
+def short_record_model(model, one, *, fs: float, rate_unit: str, duration_s: float) -> tuple:
+    """(the model a record publishes and draws, the white region it holds on or None).
+
+    On a short record, white noise N alone on the widest span of ``model``'s fitted range where it stays inside the
+    curve's band (:func:`~imuchar_helpers.analysis.noise_model.fit_white_noise`), its ``selected_by`` saying so;
+    on a long record, or where no such span exists, ``model`` itself and None.
+    """
+    if not is_short(duration_s):
+        return model, None
+    found = fit_white_noise(one, model, fs=fs, rate_unit=rate_unit)
+    if found is None:
+        return model, None
+    white, region = found
+    why = (f"short record ({length_text(duration_s)}): white noise N alone, by the same GLS on τ = "
+           f"{region.low_tau_s:.4g}–{region.high_tau_s:.4g} s, the widest span of the fitted range where N/√τ lies "
+           f"inside the curve's 68 % band at every point; the selection over every candidate ({model.selected_by}) "
+           f"chose {region.selection} on τ = {region.selection_tau_s[0]:.4g}–{region.selection_tau_s[1]:.4g} s, "
+           "whose longer-τ terms the record does not resolve: not published")
+    return dataclasses.replace(white, selected_by=why), region
+
+
 def banner_markdown(duration_s: float, fs: float) -> str:
     """The chapter's note on a short record (empty on a long one)."""
     if not is_short(duration_s):
@@ -136,4 +163,6 @@ def banner_markdown(duration_s: float, fs: float) -> str:
             f"reaches τ of {length_text(duration_s / 9)} at most with a few averages: this chapter publishes the "
             "white-noise level N (angle or velocity random walk) with its interval, and reports bias instability, "
             "random walk and ramp as *not resolved*, each with its upper bound and the record length that would "
-            "resolve it. The exports are marked as short-record estimates: their random-walk fields are upper bounds.")
+            "resolve it. The model drawn is white noise alone, over the τ where the curve follows −½ inside its "
+            "band; what lies either side is said per axis below. The exports are marked as short-record estimates: "
+            "their random-walk fields are upper bounds.")

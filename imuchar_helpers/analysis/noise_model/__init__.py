@@ -10,7 +10,8 @@ measured curve. The estimator, its tuning history, its known limits and its refe
 Modules: ``results`` (the frozen results), ``covariance`` (the Allan estimates' covariance), ``problem`` (one
 channel's fit), ``selection`` (candidates and scores), ``intervals`` (values and intervals), ``quality`` (fit
 quality), ``limits`` (model-free limits and trust applied), ``fitting`` (:func:`fit_selected_model`), ``bounding``
-(:func:`overbound`), ``views`` (sentences), ``methods`` (the report's methods note). The closed forms are in
+(:func:`overbound`), ``views`` (sentences), ``methods`` (the report's methods note), ``white_region``
+(:func:`fit_white_noise`: white noise alone where a short record's curve follows −½). The closed forms are in
 :mod:`~imuchar_helpers.analysis.noise_shapes`, the LSB detection in :mod:`~imuchar_helpers.analysis.resolution`.
 """
 
@@ -29,14 +30,15 @@ from imuchar_helpers.analysis.noise_model.problem import (
 from imuchar_helpers.analysis.noise_model.quality import ADEQUATE_P_VALUE, MISFIT_Z, residuals_on
 from imuchar_helpers.analysis.noise_model.results import CandidateFit, FitQuality, NoiseModel, Overbound
 from imuchar_helpers.analysis.noise_model.selection import RAMP_PENALTY, TAU_C_PENALTY, VARIANCE_PENALTY
+from imuchar_helpers.analysis.noise_model.white_region import MIN_WHITE_POINTS, WhiteRegion, fit_white_noise
 from imuchar_helpers.analysis.noise_shapes import ar1_white_level, gauss_markov_avar, precision_limit
 from imuchar_helpers.analysis.resolution import NOISE_LSB_WARNING, Resolution, detect_resolution
 
 __all__ = [
     "ADEQUATE_P_VALUE", "DISCREPANCY_CHI2_RATIO", "EXACT_LAW_MAX_RATIO", "FIT_POINTS_PER_DECADE", "GM_TAU_C_MAX_SHARE",
-    "GM_TAU_C_MIN_SHARE", "MEAN_CORRECTION_MAX_SD", "MIN_FIT_EDF", "MISFIT_Z", "NOISE_LSB_WARNING", "N_RATIO_POWER",
-    "RAMP_PENALTY", "REAL_PARTS_PATH", "TAU_C_PENALTY", "VALIDATION_PATH", "VARIANCE_PENALTY",
-    "CandidateFit", "FitQuality", "NoiseModel", "Overbound", "Resolution",
-    "ar1_white_level", "detect_resolution", "fit_selected_model", "gauss_markov_avar", "methods_note", "overbound",
-    "precision_limit", "residuals_on",
+    "GM_TAU_C_MIN_SHARE", "MEAN_CORRECTION_MAX_SD", "MIN_FIT_EDF", "MIN_WHITE_POINTS", "MISFIT_Z", "NOISE_LSB_WARNING",
+    "N_RATIO_POWER", "RAMP_PENALTY", "REAL_PARTS_PATH", "TAU_C_PENALTY", "VALIDATION_PATH", "VARIANCE_PENALTY",
+    "CandidateFit", "FitQuality", "NoiseModel", "Overbound", "Resolution", "WhiteRegion",
+    "ar1_white_level", "detect_resolution", "fit_selected_model", "fit_white_noise", "gauss_markov_avar",
+    "methods_note", "overbound", "precision_limit", "residuals_on",
 ]

@@ -28,7 +28,7 @@ from imuchar_helpers.chapters.allan.terms import (
     slope_published,
 )
 from imuchar_helpers.chapters.cleaning import CleanedRun, clean_run
-from imuchar_helpers.chapters.short_record import short_record_terms
+from imuchar_helpers.chapters.short_record import short_record_model, short_record_terms
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.io.reading import RATE_OVERRIDE, RunData
 from imuchar_helpers.terms import TermSet
@@ -59,6 +59,11 @@ class SensorAllan:
     despiked: bool
     publish: str = "model"
     fit_tau_s: tuple | None = None
+    white: tuple = ()  # per axis on a short record: the WhiteRegion its published white model holds on, or None
+
+    def white_region(self, i: int):
+        """Axis ``i``'s :class:`~imuchar_helpers.analysis.noise_model.WhiteRegion` (short records), else None."""
+        return self.white[i] if i < len(self.white) else None
 
     def axis(self, i: int) -> AllanResult:
         """The 1-D Allan result of axis ``i``."""
@@ -169,6 +174,11 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     slope = tuple(slope_method(r, rate_unit=units) for r in one)
     fit = tuple(fit_noise_model(r, rate_unit=units) for r in one)
     model = tuple(fit_selected_model(r, fs=fs, rate_unit=RATE_UNIT[sensor], tau_range_s=fit_range) for r in fit_one)
+    duration_s = rate.shape[0] / fs
+    # A short record publishes and draws white noise N alone, where the curve follows −½ (short_record_model).
+    white = tuple(short_record_model(m, r, fs=fs, rate_unit=RATE_UNIT[sensor], duration_s=duration_s)
+                  for m, r in zip(model, fit_one))
+    model, white = tuple(w[0] for w in white), tuple(w[1] for w in white)
     if dense is not result:
         model = tuple(residuals_on(m, r) for m, r in zip(model, one))
     bound = tuple(overbound(r, m) for r, m in zip(fit_one, model))
@@ -179,11 +189,11 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
                         else selected_terms(m, s, resolved=dominant_symbols(m, r)))
     selected = tuple(selected)
     # A short record publishes N alone; B, K and R are bounds, with the record that would resolve them.
-    selected = tuple(short_record_terms(t, duration_s=rate.shape[0] / fs, fs=fs) for t in selected)
+    selected = tuple(short_record_terms(t, duration_s=duration_s, fs=fs) for t in selected)
     return SensorAllan(device, sensor, axes, result, slope, fit, model, selected, bound,
                        tuple(overbound_terms(b, t) for b,
                              t in zip(bound, selected)), resolution, fs, sampling, spikes, robust,
-                       publish, None if fit_tau_s is None else tuple(float(x) for x in fit_tau_s))
+                       publish, None if fit_tau_s is None else tuple(float(x) for x in fit_tau_s), white)
 
 
 def _fit_range(fit_tau_s) -> tuple[float, float]:

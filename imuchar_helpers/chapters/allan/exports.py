@@ -27,15 +27,25 @@ def _fit_line(analysis: SensorAllan) -> str:
     return f"{SENSOR_WORD[analysis.sensor]}: " + ", ".join(parts)
 
 
+def _axis_model(analysis: SensorAllan, i: int) -> str:
+    """"x N+B+K", or on a short record "x N on tau = 0.05-0.8 s (selection N+K not published)"."""
+    axis, model, region = analysis.axes[i], analysis.model[i], analysis.white_region(i)
+    if region is None:
+        return f"{axis} {model_name(model)}"
+    return (f"{axis} {model_name(model)} on tau = {region.low_tau_s:.3g}-{region.high_tau_s:.3g} s (selection "
+            f"{region.selection} not published)")
+
+
 def export_header(run_id: str, analyses: list[SensorAllan], *, what: str) -> list[str]:
     """Comment lines for an export: the run, the model, whether it fits per axis, and which terms not to trust."""
-    per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(f"{axis} {model_name(m)}" for axis,
-                                                                 m in zip(a.axes, a.model))
+    per_axis = "; ".join(f"{SENSOR_WORD[a.sensor]} " + ", ".join(_axis_model(a, i) for i in range(len(a.axes)))
                          for a in analyses)
     n_candidates = max((len(m.candidates) for a in analyses for m in a.model), default=0)
-    lines = [f"Run: {run_id}. {what}",
-             f"Model: the selected noise model per axis (lowest information criterion among {n_candidates} candidates; "
-             f"see the Allan chapter): {per_axis}.",
+    white = any(a.white_region(i) is not None for a in analyses for i in range(len(a.axes)))
+    how = ("white noise N alone where the curve follows -1/2 inside its 68 % band (a short record; see the Allan "
+           "chapter)" if white else f"the selected noise model per axis (lowest information criterion among "
+           f"{n_candidates} candidates; see the Allan chapter)")
+    lines = [f"Run: {run_id}. {what}", f"Model: {how}: {per_axis}.",
              "Fit: " + "; ".join(_fit_line(a) for a in analyses) + "."]
     duration = min((record_s(a) for a in analyses), default=None)
     if duration is not None and is_short(duration):

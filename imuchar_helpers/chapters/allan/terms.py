@@ -167,6 +167,9 @@ def sensor_metrics(analyses: dict) -> dict:
             entry["noise_model"]["published"] = {
                 "source": "slope" if why else "model", "reason": why, "publish": analysis.publish,
                 "fit_tau_s": None if analysis.fit_tau_s is None else list(analysis.fit_tau_s)}
+            region = analysis.white_region(i)
+            if region is not None:  # a short record: the white model's span, and what lies either side
+                entry["noise_model"]["short_record"] = region.to_dict()
             r = analysis.resolution[i]
             entry["resolution"] = {"lsb": plain(r.lsb) if r.lsb is not None else None, "unit": r.unit,
                                    "levels": int(r.levels),

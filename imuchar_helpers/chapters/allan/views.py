@@ -11,9 +11,11 @@ import pandas as pd
 from imuchar_helpers.analysis.noise_model import methods_note
 from imuchar_helpers.analysis.noise_terms import report_terms, verdict
 from imuchar_helpers.analysis.windowed import block_mean_std
+from imuchar_helpers.chapters.allan.analysis import record_s
 from imuchar_helpers.chapters.allan.checks import cell_text, disagreements, distrust, fit_words, tau_ranges_text
 from imuchar_helpers.chapters.allan.names import SENSOR_WORD, TERM_WORD, TERMS
 from imuchar_helpers.chapters.allan.terms import inflation_text, publish_reason
+from imuchar_helpers.chapters.short_record import is_short, length_text
 from imuchar_helpers.io.reading import RunData
 
 #: Terms every table shows; Q and R only where some axis resolves them.
@@ -280,9 +282,47 @@ def publish_notes(analyses: dict) -> list[str]:
     return notes
 
 
+def _white_note(region, words: str, duration_s: float) -> str:
+    """What a short record's white model explains on one axis, and what lies either side of it."""
+    text = (f"white noise N alone explains τ = {region.low_tau_s:.3g}–{region.high_tau_s:.3g} s, where N/√τ lies "
+            "inside the curve's 68 % band at every point: its N is published, and drawn over that span only.")
+    if region.below_first:
+        side = "under" if region.filter_below else "over"
+        what = ("the sensor's own low-pass filter and decimation" if region.filter_below
+                else "fast noise (quantization or the output chain) that a short record does not separate")
+        text += (f" Below {region.low_tau_s:.3g} s the curve is not white noise: it lies {side} the white line "
+                 f"({100 * abs(region.below_first):.0f} % at τ = {region.first_tau_s:.3g} s), {what}, which no term "
+                 "here models; nothing is drawn there.")
+    if region.above_last:
+        text += (f" Above {region.high_tau_s:.3g} s it rises over the white line ({1 + region.above_last:.2g}× at "
+                 f"τ = {region.last_tau_s:.3g} s): bias instability, random walk or ramp, which a "
+                 f"{length_text(duration_s)} record does not resolve (their upper bounds, and the record that would "
+                 "resolve them, are in the table below).")
+    return (f"{words}: {text} The selection over every candidate chose {region.selection} on τ = "
+            f"{region.selection_tau_s[0]:.3g}–{region.selection_tau_s[1]:.3g} s; it is not published.")
+
+
+def short_record_notes(analyses: dict) -> list[str]:
+    """One sentence per axis of a short record: the τ its white model explains, and what lies below and above."""
+    notes = []
+    for (device, sensor), analysis in analyses.items():
+        duration_s = record_s(analysis)
+        if not is_short(duration_s):
+            continue
+        for i, axis in enumerate(analysis.axes):
+            region, words = analysis.white_region(i), f"{device} {SENSOR_WORD[sensor]} {axis}"
+            if region is not None:
+                notes.append(_white_note(region, words, duration_s))
+            else:
+                notes.append(f"{words}: no span of the curve follows white noise alone inside its band; the model "
+                             f"drawn is the selection's ({analysis.model[i].terms.name}), and only N is published.")
+    return notes
+
+
 def warnings_markdown(analyses: dict) -> str:
     """Blockquotes for every axis whose model does not fit and every resolution warning ('' when there are none)."""
-    lines = [f"> **The model does not fit.** {note}" for note in adequacy_notes(analyses)]
+    lines = [f"> **Short record.** {note}" for note in short_record_notes(analyses)]
+    lines += [f"> **The model does not fit.** {note}" for note in adequacy_notes(analyses)]
     lines += [f"> **Published from the slope method.** {note}" for note in publish_notes(analyses)]
     for (device, sensor), analysis in analyses.items():
         for axis, r in zip(analysis.axes, analysis.resolution):
