@@ -12,6 +12,10 @@ how much, so that the chapter can say so.
 The search is cheap: for every span of at least ``MIN_WHITE_POINTS`` points, the white level is the EDF-weighted
 mean of ln(σ²τ) (each point's ln σ̂² has variance ≈ 2/ν); the spans whose line stays in the band are tried, widest
 (in log τ) first, by the GLS fit itself, and the first whose fitted N/√τ stays in the band is kept.
+
+Known limit (``docs/methods/noise-model.md``, short records): on 62 s records made the way a PX4's are, N's bias is
+about +1 % and its spread 5–9 %, but the GLS interval covers the truth in only 41–54 % of records, since which span
+is widest is itself random and the interval does not carry that.
 """
 
 from __future__ import annotations
