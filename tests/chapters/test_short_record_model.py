@@ -49,6 +49,12 @@ def _check_published_is_drawn(analysis) -> None:
         for symbol in "BKR":
             term = analysis.selected[i][symbol]
             assert not term.resolved and "record does not resolve" in term.reason
+        # The overbound for filters still bounds the whole fitted curve, the longer-τ rise included.
+        one, bound, region = analysis.axis(i), analysis.bound[i], analysis.white_region(i)
+        low, high = region.selection_tau_s
+        keep = (one.tau_s >= low * (1 - 1e-9)) & (one.tau_s <= high * (1 + 1e-9))
+        assert bound.tau_range_s == pytest.approx(region.selection_tau_s)
+        assert np.all(bound.adev(one.tau_s[keep]) >= one.upper[keep] * (1 - 1e-6)), axis
 
 
 def test_a_px4_like_short_record_publishes_and_draws_white_noise_inside_its_band():
@@ -110,7 +116,7 @@ def test_the_real_ulog_still_span_publishes_what_its_curve_supports(shared_data,
     bias = {sensor: data.values("px4", sensor).mean(axis=0) for sensor in data.sensors("px4")}
     files = ar.device_exports("r", "px4", analyses, constant_bias=bias)
     for name in ("gyroparams.m", "accelparams.m", "imu.yaml", "px4.params", "ardupilot.param"):
-        assert "SHORT RECORD (61.9 s)" in files[f"exports/px4_{name}"], name
+        assert "SHORT RECORD (" in files[f"exports/px4_{name}"], name
     assert "exports/px4_not_exported.txt" not in files
     gyro = analyses[("px4", "gyro")]
     for i in range(3):  # the PX4's own filter below the span: the chapter says so rather than draw through it

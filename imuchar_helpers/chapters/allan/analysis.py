@@ -9,6 +9,7 @@ sensors work as three-axis ones do.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -181,7 +182,10 @@ def analyse_sensor(time_s: np.ndarray, values: np.ndarray, *, device: str, senso
     model, white = tuple(w[0] for w in white), tuple(w[1] for w in white)
     if dense is not result:
         model = tuple(residuals_on(m, r) for m, r in zip(model, one))
-    bound = tuple(overbound(r, m) for r, m in zip(fit_one, model))
+    # A short record's overbound bounds the whole fitted curve (the selection's range), not the white span alone:
+    # a filter must not be told less than the longer-τ rise the record shows, resolved or not.
+    bound = tuple(overbound(r, m if w is None else dataclasses.replace(m, tau_range_s=w.selection_tau_s))
+                  for r, m, w in zip(fit_one, model, white))
     selected = []
     for m, s, r in zip(model, slope, fit_one):
         why = publish_reason(m, publish)
