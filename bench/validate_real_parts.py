@@ -5,8 +5,8 @@ the fitted range, the trust level and the model's largest misfit against the mea
 (over the fitted points with at least 10 degrees of freedom), N against the −½ line at τ = 1 s, B against the
 flat floor's limit (floor / 0.6643, the floor the curve's minimum where its EDF is at least 20), the overbound's
 N against the published N and its tightness; the same for the slope method and for the PyPI package
-``allan-variance`` (relative-error weighted NNLS of the five IEEE 952 terms on its own curve), when installed
-(``pip install allan-variance==1.0``; the bench skips it otherwise: it is not a dependency of the project).
+``allan-variance`` (relative-error weighted NNLS of the five IEEE 952 terms on its own curve; pinned in the lock
+as the peer of the tests and of ``make validate``, skipped where it is not installed).
 Then the agreement of the three ADIS units per axis: the spread (max/min − 1) of N and of B.
 
 Usage::

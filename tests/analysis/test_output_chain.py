@@ -122,3 +122,19 @@ def test_real_adis16405_gyro(adis_gyro, axis):
     if "K" in bound.terms and "K" in model.terms:
         assert bound.terms["K"].value <= 3.0 * model.terms["K"].value
     assert math.isfinite(bound.tightness)
+
+
+def test_ours_is_no_worse_than_the_peer_on_an_output_chain():
+    """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the IEEE 952 terms) on the same 1 h
+    Bartlett-chain record: our N is no farther from the truth than the peer's, whose white term reads the filtered
+    first τ (a bias of −5 % on this chain in ``make validate``), and our B is within 15 %. On B one record says
+    little (both are within a few per cent); the Monte Carlo compares their spreads.
+    """
+    allan_variance = pytest.importorskip("allan_variance")
+    N, B = 0.3 / 60, 8.0 * DEG_H
+    rate = bartlett_chain(1.0, N=N, B=B, lsb=0.01, seed=7)
+    model = fit_selected_model(_one(rate), fs=100.0)
+    tau, avar = allan_variance.compute_avar(rate, 0.01)
+    peer, _ = allan_variance.estimate_parameters(tau, avar)
+    assert abs(model.terms["N"].value / N - 1) <= abs(peer["white"] / N - 1)
+    assert model.terms["B"].value == pytest.approx(B, rel=0.15)
