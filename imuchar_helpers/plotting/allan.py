@@ -422,8 +422,13 @@ def _draw_model_curves(ax, one: AllanResult, model, bound, kind: str, resolved) 
         else:
             color = _GM_COLORS[(int(name[2:]) - 1) % len(_GM_COLORS) if name[2:].isdigit() else 0]
         ax.loglog(tau, curve, ls="--", lw=1.2, color=color, label=_component_label(name, kind))
-    ax.loglog(tau[fitted], model.adev(tau[fitted]), color="#ff7f0e", lw=1.8, label="selected model")
-    ax.loglog(tau[fitted], bound.adev(tau[fitted]), color="#7f3fbf", lw=1.5, ls="-.", label="overbound (for filters)")
+    white_only = str(getattr(model, "selected_by", "")).startswith("short record")
+    ax.loglog(tau[fitted], model.adev(tau[fitted]), color="#ff7f0e", lw=1.8,
+              label="published model: white noise alone" if white_only else "selected model")
+    low_b, high_b = getattr(bound, "tau_range_s", model.tau_range_s)  # the overbound bounds its own range
+    bounded = (tau >= low_b * (1 - 1e-9)) & (tau <= high_b * (1 + 1e-9))
+    ax.loglog(tau[bounded], bound.adev(tau[bounded]), color="#7f3fbf", lw=1.5, ls="-.",
+              label="overbound (for filters)")
     low_fit, high_fit = model.tau_range_s
     outside = "τ not fitted (outside the model's range)"
     if low_fit > one.tau_s[0] * (1 + 1e-9):
