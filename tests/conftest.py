@@ -23,6 +23,19 @@ def shared_data() -> Path:
     return SHARED_DATA
 
 
+def read_adis16405(unit: int, columns: tuple) -> np.ndarray:
+    """Columns of a real ADIS16405 unit's record in ``../shared/data/adis16405_replicates`` (gyro deg/s at 1–3,
+    accelerometer g at 4–6), as read there; the test skips where the record is absent.
+    """
+    import gzip
+
+    path = SHARED_DATA / "adis16405_replicates" / f"adis16405_imu{unit}_100Hz.csv.gz"
+    if not path.exists():
+        pytest.skip(f"{path} is absent (real ADIS16405 record, read from ../shared/data only)")
+    with gzip.open(path, "rt") as f:
+        return np.loadtxt(f, delimiter=",", comments="#", skiprows=2, usecols=columns, ndmin=2)
+
+
 @pytest.fixture(scope="session")
 def samsung_gyro_rad_s() -> np.ndarray:
     """The real phone record's measured gyro (x, y, z), rad/s, read from the project's copy through its layout."""

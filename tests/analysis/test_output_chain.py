@@ -6,9 +6,7 @@ limits, the overbound's scaling, and a real ADIS16405 record from ``../shared/da
 
 from __future__ import annotations
 
-import gzip
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +19,8 @@ from imuchar_helpers.analysis.noise_model import NoiseModel, fit_selected_model,
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
 from imuchar_helpers.terms import Term, TermSet
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+from conftest import read_adis16405
+
 DEG_H = 1.0 / 3600.0
 
 
@@ -90,16 +89,9 @@ def test_overbound_is_well_scaled_when_one_term_is_1e9_of_another():
 # --------------------------------------------------------------------------- a real ADIS16405
 
 
-ADIS = SHARED / "adis16405_replicates" / "adis16405_imu2_100Hz.csv.gz"
-
-
 @pytest.fixture(scope="module")
 def adis_gyro():
-    if not ADIS.exists():
-        pytest.skip(f"{ADIS} is absent (real ADIS16405 record, read from ../shared/data only)")
-    with gzip.open(ADIS, "rt") as f:
-        data = np.loadtxt(f, delimiter=",", comments="#", skiprows=2, usecols=(1, 2, 3))
-    return data
+    return read_adis16405(2, (1, 2, 3))
 
 
 @pytest.mark.parametrize("axis", [0, 1])

@@ -7,9 +7,7 @@ read from ``../shared/data`` (skipped where absent).
 
 from __future__ import annotations
 
-import gzip
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +21,8 @@ from imuchar_helpers.analysis.periodic_lines import find_periodic_lines
 from imuchar_helpers.errors import ImucharError
 from imuchar_helpers.metrics import NoiseModelMetric
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+from conftest import read_adis16405
+
 FS = 100.0
 DEG_H = 1.0 / 3600.0
 
@@ -115,16 +114,9 @@ def test_a_line_outside_the_band_is_refused():
         fit_selected_model(result, fs=FS, lines=["fast"])
 
 
-ADIS = SHARED / "adis16405_replicates" / "adis16405_imu3_100Hz.csv.gz"
-
-
 @pytest.fixture(scope="module")
 def adis_accel():
-    if not ADIS.exists():
-        pytest.skip(f"{ADIS} is absent (real ADIS16405 record, read from ../shared/data only)")
-    with gzip.open(ADIS, "rt") as f:
-        data = np.loadtxt(f, delimiter=",", comments="#", skiprows=2, usecols=(4,))
-    return data[:, None] * 9.80665  # g to m/s²
+    return read_adis16405(3, (4,)) * 9.80665  # g to m/s²
 
 
 @pytest.mark.shared
