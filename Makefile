@@ -84,8 +84,8 @@ pdf: report ## the whole companion (front page and every chapter) as OUT/report.
 test: $(STAMP) $(REPLICA_STAMP) ## run the whole test suite, notebook execution included
 	@$(PY) -m pytest -q --durations=25
 
-test-fast: $(STAMP) ## the tests without notebook execution or make subprocesses (under a minute)
-	@$(PY) -m pytest -q -m "not notebook and not slow"
+test-fast: $(STAMP) ## the tests without notebook execution, make subprocesses or long runs (slow), on 2 processes: under a minute
+	@$(PY) -m pytest -q -n 2 -m "not notebook and not slow"
 
 lint: $(STAMP) ## check the code with ruff (pyflakes, pycodestyle, isort, pydocstyle, complexity; pyproject.toml)
 	@$(VENV)/bin/ruff check .

@@ -25,6 +25,7 @@ dependencies:
   - rosbags=0.11.9
   - pyulog=1.3.0
   - pytest=9.2.0
+  - pytest-xdist=3.8.0
   - ruff=0.17.5
   - hypothesis=6.170.40
   - pip:

@@ -87,6 +87,7 @@ def test_nbs14_generated_set_matches_the_shared_copy_and_its_reference_table():
 
 
 @pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.slow
 def test_nbs14_1000pt_overlapping_matches_published(engine):
     """NIST SP 1065 p. 108: OADEV 2.922319e-01 / 9.159953e-02 / 3.241343e-02 at τ = 1, 10, 100 s."""
     result = allan_deviation(_nbs14_frequency(), 1.0, taus=[1, 10, 100], engine=engine)
@@ -407,6 +408,7 @@ def test_chi2_bounds_bracket_and_shrink_with_edf():
 # --------------------------------------------------------------------------- plotting
 
 
+@pytest.mark.slow
 def test_plot_allan_and_contributions(tmp_path):
     from matplotlib.figure import Figure
 

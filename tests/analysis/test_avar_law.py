@@ -71,6 +71,7 @@ def test_chi2_log_bias_is_digamma_form():
     assert float(avar_law.chi2_log_bias(2.0)) == pytest.approx(float(scipy.special.digamma(1.0)))
 
 
+@pytest.mark.slow
 def test_the_law_does_not_depend_on_the_blas_thread_count():
     """A build gives the same bytes on any machine: the eigenvalues' last bits do not reach the value."""
     import os

@@ -47,6 +47,7 @@ def _round_trip(program, fields, sensor, seed=11, n=N_SAMPLES):
 
 @pytest.mark.parametrize("sensor", ["gyro", "accel"])
 @pytest.mark.parametrize("program", WITH_WALK + ["ros"])
+@pytest.mark.slow
 def test_round_trip_recovers_the_measured_model(program, sensor):
     fields = program_fields(program, TRUTH["gyro"], TRUTH["accel"], FS)
     n, k, _ = _round_trip(program, fields, sensor)

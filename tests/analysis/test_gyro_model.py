@@ -451,6 +451,7 @@ def test_response_demo_shows_gain_phase_lsb_and_range():
     assert demo.step_output_deg_s[-1] == pytest.approx(1.0, abs=demo.resolution_deg_s)
 
 
+@pytest.mark.slow
 def test_figures_render(tmp_path):
     import matplotlib
 

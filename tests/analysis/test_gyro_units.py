@@ -74,6 +74,7 @@ def test_evidence_has_every_unit():
 
 
 @pytest.mark.shared
+@pytest.mark.slow
 def test_real_px4_and_bag_gyros_are_judged_right(shared_data, tmp_path):
     """Both move at first (the PX4 board until about 7 s, the Phidgets turned by hand throughout): the std-based
     check called their correct rad/s wrong; the difference-based noise does not.

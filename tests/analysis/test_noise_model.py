@@ -71,6 +71,7 @@ def test_gauss_markov_avar_limits_and_simulation():
 # --------------------------------------------------------------------------- the estimator on seeded records
 
 
+@pytest.mark.slow
 def test_white_flicker_random_walk_is_selected_and_recovered():
     """1 h at 100 Hz, K strong enough to show: N, B, K selected, N within 2 %, B within 20 %, K within 40 %."""
     N, B, K = 0.15 / 60, 5.0 * DEG_H, 100.0 / 216000
@@ -103,6 +104,7 @@ def test_published_value_is_the_mean_unbiased_one_inside_its_median_interval():
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.slow
 def test_a_ramp_that_dominates_the_long_end_is_found_under_the_stricter_test(seed):
     """R such that its σ² at T/3 is 100× the random walk's: selected (RAMP_PENALTY, a 1 % test) and within 35 %."""
     from imuchar_helpers.analysis.noise_model import RAMP_PENALTY, VARIANCE_PENALTY
@@ -128,6 +130,7 @@ def test_default_candidates_have_a_ramp_only_over_a_random_walk():
     assert all("N" in terms for terms, _ in specs)
 
 
+@pytest.mark.slow
 def test_points_under_two_degrees_of_freedom_are_not_fitted_but_get_residuals():
     """The last τ (EDF ≈ 1, near half the record) stays out of the fit; it still has a residual."""
     from imuchar_helpers.analysis.noise_model import MIN_FIT_EDF
@@ -156,6 +159,7 @@ def test_a_gauss_markov_at_the_edge_of_its_range_loses_to_the_term_it_mimics():
     assert model.terms["K"].value == pytest.approx(K, rel=0.4)
 
 
+@pytest.mark.slow
 def test_gauss_markov_bump_is_found():
     """White noise plus a GM process (σ 20 deg/h, τc 10 s): one GM with τc within 50 %, N within 5 %."""
     N = 0.15 / 60
@@ -169,6 +173,7 @@ def test_gauss_markov_bump_is_found():
     assert "GM1" in model.components([1.0, 10.0])
 
 
+@pytest.mark.slow
 def test_white_noise_alone_gets_no_extra_terms_and_fits():
     for seed in (3, 4):
         _, model = _fit(_rate(0.5, seed=seed))
@@ -263,6 +268,7 @@ def test_continuous_data_have_no_lsb():
 # --------------------------------------------------------------------------- outside references
 
 
+@pytest.mark.slow
 def test_nist_1000_point_set_is_white_frequency_noise():
     """NIST SP 1065's 1000-point set: uniform white FM, OADEV 0.2922 at τ = 1 s (published); the model is N alone."""
     path = SHARED / "nbs14_1000pt" / "nbs14_1000pt_frequency.txt"
@@ -276,6 +282,7 @@ def test_nist_1000_point_set_is_white_frequency_noise():
     assert model.fit_quality.adequate
 
 
+@pytest.mark.slow
 def test_real_phone_gyro(samsung_gyro_rad_s):
     """Samsung S5 still on a table (real, 10 Hz, 6 h): the selected model's N agrees with the weighted fit within
     10 %.
@@ -300,6 +307,7 @@ def test_methods_note_carries_the_validation_table():
         assert "make validate" in note
 
 
+@pytest.mark.slow
 def test_metrics_follow_the_metrics_schema():
     """to_metrics / to_dict give objects the project's metrics.json schema accepts ($defs noise_model, overbound,
     resolution).
@@ -328,6 +336,7 @@ def test_an_unconstrained_interval_is_unbounded_not_an_overflow():
     assert exp_or_inf(800.0) == math.inf and 5.0 * exp_or_inf(-800.0) == 0.0
 
 
+@pytest.mark.slow
 def test_precision_limit_bounds_the_estimators_spread_and_grows_with_the_floor():
     """The Whittle bound on K: the fitted K's spread over 30 records is at or above it, and within 2× of it."""
     N, K, fs, hours = 0.15 / 60, 100.0 / 216000, FS, 0.5

@@ -12,6 +12,7 @@ from imuchar_helpers.errors import ImucharError
 FLOOR = 0.6643  # IEEE 952: σ = √(2 ln 2/π)·B
 
 
+@pytest.mark.slow
 def test_stream_is_kasdins_flicker_within_the_stated_error():
     """Same seeds (the same white noise): the docstring's numbers with a margin for fewer, shorter records."""
     n, fs = 1 << 20, 100.0
@@ -95,6 +96,7 @@ def test_streamed_record_without_flicker_is_the_whole_array_record_bit_for_bit()
     np.testing.assert_array_equal(one_axis.rate_deg_s[:, 0], whole.rate_deg_s[:, 2])
 
 
+@pytest.mark.slow
 def test_streamed_record_does_not_depend_on_the_block_size():
     model = GyroModel(PARAMS)
     a = model.simulate_static(3600.0, 50.0, seed=9, keep_components=False, stream_above=100, block_rows=1_000)

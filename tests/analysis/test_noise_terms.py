@@ -156,6 +156,7 @@ def test_white_noise_slope_and_recovery():
             assert term.upper is not None and term.upper > 0  # an honest upper bound, not a number
 
 
+@pytest.mark.slow
 def test_white_noise_never_yields_b_or_k():
     """Across 12 white-noise records, no method ever reports B, K, Q or R as resolved."""
     for seed in range(12):
@@ -307,6 +308,7 @@ def test_left_out_terms_are_reported_unresolved():
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(min_value=0, max_value=2**31), scale=st.floats(min_value=1e-4, max_value=1e4))
+@pytest.mark.slow
 def test_property_terms_scale_with_the_rate(seed, scale):
     """Multiplying the rate by c multiplies every coefficient and bound by c (both methods)."""
     rate = _record(300, N=1e-3, K=1e-5, seed=seed % 1000)

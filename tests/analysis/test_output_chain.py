@@ -38,6 +38,7 @@ def _one(rate, fs=100.0):
     return allan_deviation(rate, fs, taus="dense", noise_model="auto")
 
 
+@pytest.mark.slow
 def test_bartlett_output_chain_gives_n_on_the_white_line_and_b_under_the_floor():
     """1 h, Bartlett ×8 and decimation, quantized at 1 LSB ≈ 0.5 σ: N within 5 %, B within 15 %, and the short-τ
     region below the white line is left out or modelled, not read as flicker.
@@ -55,6 +56,7 @@ def test_bartlett_output_chain_gives_n_on_the_white_line_and_b_under_the_floor()
     assert model.trust.band_misfit <= BAND_TOLERANCE
 
 
+@pytest.mark.slow
 def test_published_terms_never_exceed_the_curves_limits():
     rate = bartlett_chain(0.5, N=0.3 / 60, B=8.0 * DEG_H, seed=4)
     result = _one(rate)
@@ -67,6 +69,7 @@ def test_published_terms_never_exceed_the_curves_limits():
     assert limits["B"] >= float(np.min(result.adev)) / BIAS_INSTABILITY_FACTOR
 
 
+@pytest.mark.slow
 def test_overbound_is_well_scaled_when_one_term_is_1e9_of_another():
     """An axis whose K is 1e-9 of its N (in σ at 1 s): the column-scaled programme inflates N by a few, not hundreds."""
     rng = np.random.default_rng(11)
@@ -95,6 +98,7 @@ def adis_gyro():
 
 
 @pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.slow
 def test_real_adis16405_gyro(adis_gyro, axis):
     """The Done-when criteria on one real unit: N within 8 % of the −½ line at 1 s, B ≤ floor/0.6643 (+10 %), the
     model within 25 % of the curve's band over a fitted range that covers 0.5–500 s, overbound densities ≤ 3×.
@@ -116,6 +120,7 @@ def test_real_adis16405_gyro(adis_gyro, axis):
     assert math.isfinite(bound.tightness)
 
 
+@pytest.mark.slow
 def test_ours_is_no_worse_than_the_peer_on_an_output_chain():
     """The PyPI ``allan-variance`` estimator (relative-error weighted NNLS of the IEEE 952 terms) on the same 1 h
     Bartlett-chain record: our N is no farther from the truth than the peer's, whose white term reads the filtered

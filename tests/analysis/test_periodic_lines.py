@@ -75,6 +75,7 @@ def test_a_short_or_constant_record_has_no_line():
         find_periodic_lines(np.zeros((10, 2)), FS)
 
 
+@pytest.mark.slow
 def test_the_model_carries_the_line_and_reads_the_noise_without_it():
     """White + flicker + a line (1 h): with the line the model follows the curve and N, B are the truth's; the line's
     amplitude comes back; without it the hump is read as noise terms and the model leaves the band.

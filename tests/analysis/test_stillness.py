@@ -140,6 +140,7 @@ def test_the_real_px4_bench_log_is_still_from_seven_seconds(shared_data):
 
 @pytest.mark.shared
 @pytest.mark.parametrize("name", ["phidgets_imu_upside_down.bag", "ros2_mcap_phidgets_upside_down"])
+@pytest.mark.slow
 def test_the_real_hand_turned_bag_moves_nearly_throughout(shared_data, name):
     still = _log(shared_data, name)
     assert still.moves and still.moving_s > 0.9 * still.duration_s

@@ -361,6 +361,7 @@ def test_psd_figure_draws_nyquist_and_warns_about_the_band(tmp_path):
     matplotlib.pyplot.close("all")
 
 
+@pytest.mark.slow
 def test_time_series_figures_render(plotting, tmp_path):
     rng = np.random.default_rng(13)
     t = jittered_time(3000, rng)

@@ -42,6 +42,7 @@ def analyses():
     return data, ar.analyse_run(data, taus="octave")
 
 
+@pytest.mark.slow
 def test_terms_recovered_and_reported_in_metrics(analyses):
     data, result = analyses
     metrics = ar.sensor_metrics(result)["devices"]["imu"]
@@ -84,6 +85,7 @@ def test_published_terms_are_the_selected_models(analyses):
         assert entry["bias_instability_deg_hr"]["value"] == pytest.approx(6.0, rel=0.35)
 
 
+@pytest.mark.slow
 def test_axis_agnostic_one_and_two_axis_sensors():
     """A one-axis gyro and a two-axis accelerometer go through the same code, with their own axis names."""
     rng = np.random.default_rng(5)
@@ -124,6 +126,7 @@ def test_inadequate_model_is_said_in_words(analyses):
     assert "does **not** fit on axis x" in ar.summary_markdown({("imu", "gyro"): bad}, {})
 
 
+@pytest.mark.slow
 def test_slope_and_model_disagreement_is_said_in_words():
     """White angle noise under white rate noise (the replica SBG's make-up): the slope method's N is biased up, the
     model's is not.
@@ -160,6 +163,7 @@ def test_sampling_treatments_differ_only_at_short_tau():
     np.testing.assert_allclose(ratio[1:], 1.0, rtol=0.03)
 
 
+@pytest.mark.slow
 def test_robust_option_removes_a_spike_from_the_curve():
     data = _run(n=36_000, seed=8)
     values = data.values("imu", "gyro")[:, :1].copy()  # the x axis alone: the one the spike is in
@@ -198,6 +202,7 @@ def _fixture(tmp_path, minutes=15, *, clock=1.0, stated_rate_hz=None):
 
 
 @pytest.mark.parametrize("sampling", ["index", "resample"])
+@pytest.mark.slow
 def test_a_stated_rate_sets_the_tau_axis_and_the_noise_model(tmp_path, sampling):
     """A layout's sample_rate_hz is the Allan deviation's rate, not the time column's (here on a clock 5 % fast)."""
     from imuchar_helpers.chapters.context import load_chapter_run
@@ -234,6 +239,7 @@ def test_the_times_are_rescaled_to_the_stated_rate_only_for_resampling():
     assert np.shares_memory(ar.on_stated_rate(t, None, "resample"), t)  # no stated rate: the times as they are
 
 
+@pytest.mark.slow
 def test_a_stated_rate_without_a_time_column(tmp_path):
     """No time column: the samples sit on the stated rate's grid, and τ starts at one step of it."""
     from imuchar_helpers.io.layout import load_layout

@@ -28,6 +28,7 @@ def _published(analysis):
     return {k: (t.value, t.lower, t.upper) for k, t in report_terms(analysis.selected[0]).items()}
 
 
+@pytest.mark.slow
 def test_dense_octave_and_a_users_grid_publish_the_same_terms(record):
     t, rate = record
     dense = ar.analyse_sensor(t, rate, device="imu", sensor="gyro", taus="dense")

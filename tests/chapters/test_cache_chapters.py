@@ -22,6 +22,7 @@ def _numbers(frame: pd.DataFrame) -> np.ndarray:
 
 
 @pytest.mark.parametrize("run_id", ["samsung-s5-static", "replica-static"])
+@pytest.mark.slow
 def test_chapter_numbers_from_the_cache_equal_those_from_the_csv(tmp_path, monkeypatch, run_id):
     monkeypatch.delenv("IMUCHAR_CACHE", raising=False)
     manifest = ROOT / "data/runs.toml"

@@ -53,6 +53,7 @@ def _value(text: str, name: str) -> str:
     return found[0]
 
 
+@pytest.mark.slow
 def test_every_program_is_written_in_both_variants(both):
     _, files = both
     for program, (name, _) in fx.FILES.items():
@@ -174,6 +175,7 @@ def test_filter_rate_changes_the_discrete_fields_only(both):
     assert "IMU.Frequency: 2.000000e+02" in files["exports/imu_orbslam3.yaml"]
 
 
+@pytest.mark.slow
 def test_single_sensor_and_single_axis_runs_write_what_applies_and_say_what_is_missing():
     analyses = _analyses(sensors=("gyro",), axes=("z",))
     files = ar.device_exports("fog", "imu", analyses, constant_bias={"gyro": [0.0]})

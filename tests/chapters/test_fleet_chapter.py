@@ -80,6 +80,7 @@ def lot_reports(tmp_path):
     return manifest, tmp_path / "reports", units
 
 
+@pytest.mark.slow
 def test_lot_analysis_names_the_noisy_unit(lot_reports):
     manifest, reports, units = lot_reports
     lot = fl.load_lot(manifest, LOT, reports)
@@ -151,6 +152,7 @@ def test_fleet_json_is_versioned_written_checked_and_read_back_typed(lot_reports
     ],
     ids=["verdict-code", "scale", "nan-alpha", "unknown-key"],
 )
+@pytest.mark.slow
 def test_a_bad_fleet_json_is_not_written_and_names_the_key(lot_reports, tmp_path, monkeypatch, change, pattern):
     lot, analysis, verdict = _lot_document(lot_reports)
     good = fl.fleet_json

@@ -124,6 +124,7 @@ def test_thresholds_from_the_layout_and_the_manifest(tmp_path):
 
 
 @pytest.mark.shared
+@pytest.mark.slow
 def test_still_spans_cut_the_real_ulog(shared_data, tmp_path):
     path = shared_data / "logformats" / "pyulog_sample.ulg"
     if not path.exists():
@@ -141,6 +142,7 @@ def test_still_spans_cut_the_real_ulog(shared_data, tmp_path):
 # --------------------------------------------------------------------------- short records
 
 
+@pytest.mark.slow
 def test_a_sixty_second_log_gets_n_with_its_interval_and_says_what_it_cannot_resolve():
     from imuchar_helpers.chapters import allan as ar
     from imuchar_helpers.chapters.short_record import banner_markdown
@@ -175,6 +177,7 @@ def test_the_record_that_would_resolve_a_random_walk_follows_the_whittle_bound()
 # --------------------------------------------------------------------------- exports know their source
 
 
+@pytest.mark.slow
 def test_nominal_rate_and_the_kalibr_topic():
     from imuchar_helpers.analysis.timing import nominal_rate_hz
     from imuchar_helpers.chapters import allan as ar
@@ -228,6 +231,7 @@ def _two_topic_bag(folder: Path) -> Path:
                                           "/odom/imu": messages(2000, fs=50.0, seed=2, t0=1_700_000_000_003_000_000)})
 
 
+@pytest.mark.slow
 def test_a_bag_with_two_imu_topics_is_one_run_with_both_devices_each_on_its_own_clock(tmp_path):
     pytest.importorskip("rosbags")
     from imuchar_helpers.chapters import static as st
@@ -278,6 +282,7 @@ def test_a_bag_with_two_imu_topics_is_one_run_with_both_devices_each_on_its_own_
     assert [r.id for r in load_manifest(prepare(bag, tmp_path / "quick", echo=lambda line: None))] == ["two"]
 
 
+@pytest.mark.slow
 def test_the_devices_of_a_two_topic_bag_are_analysed_side_by_side_in_chapter_two(tmp_path):
     pytest.importorskip("rosbags")
     from imuchar_helpers.chapters import allan as ar
@@ -311,6 +316,7 @@ def _turning_bag(folder: Path, seconds: int = 60) -> Path:
     return write_bag(folder / "turn.bag", {"/imu/data": turned, "/odom/imu": messages(50 * seconds, fs=50.0, seed=4)})
 
 
+@pytest.mark.slow
 def test_each_clock_of_a_run_gets_its_own_still_spans_cut_and_warning(tmp_path):
     pytest.importorskip("rosbags")
     from imuchar_helpers.chapters.context import ChapterContext
@@ -344,6 +350,7 @@ def test_each_clock_of_a_run_gets_its_own_still_spans_cut_and_warning(tmp_path):
         load_chapter_still(manifest, "turn", "02_allan_variance")
 
 
+@pytest.mark.slow
 def test_chapter_two_cuts_each_clock_to_its_own_longest_still_span(tmp_path):
     pytest.importorskip("rosbags")
     from imuchar_helpers.chapters.quick import prepare
@@ -427,6 +434,7 @@ def test_the_disagreement_sentence_needs_a_difference_its_intervals_and_the_meth
 
 
 @pytest.mark.parametrize("n_axes", [1, 2, 3])
+@pytest.mark.slow
 def test_allan_figures_fit_their_titles_and_legends_at_one_two_or_three_axes(n_axes):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 

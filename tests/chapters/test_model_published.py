@@ -73,6 +73,7 @@ def _printed(value: float) -> str:
 
 
 @pytest.mark.parametrize("record", ["phone", "adis"])
+@pytest.mark.slow
 def test_the_gyroparams_table_is_the_export(record, request):
     done = request.getfixturevalue(record)
     exported = _m_values(done.m_file)
@@ -90,6 +91,7 @@ def test_the_gyroparams_table_is_the_export(record, request):
 
 
 @pytest.mark.parametrize("record", ["phone", "adis"])
+@pytest.mark.slow
 def test_the_measured_simulation_is_the_published_model(record, request):
     done = request.getfixturevalue(record)
     (model,) = done.model.models

@@ -72,6 +72,7 @@ def test_run_ids_are_plain_folder_names(tmp_path):
     assert run_id_for(tmp_path / ".hidden.bag") == "hidden"
 
 
+@pytest.mark.slow
 def test_make_new_layout_takes_any_file_name(tmp_path):
     import subprocess
     import tomllib

@@ -66,6 +66,7 @@ def test_robust_replaces_every_injected_outlier_once_and_says_how_many():
     assert left.data is spiky and left.replaced == 0 and left.isolated == total
 
 
+@pytest.mark.slow
 def test_every_table_of_the_chapter_reads_the_cleaned_series():
     spiky, clean, injected = _spiky_run()
     cleaning = ar.clean_run(spiky, robust=True)
@@ -94,6 +95,7 @@ def test_every_table_of_the_chapter_reads_the_cleaned_series():
     assert "run = cleaning.data" in code[1] and "cleaned=cleaning" in "".join(code)
 
 
+@pytest.mark.slow
 def test_real_records_outliers(shared_data, tmp_path):
     """The ADIS16405 (Gaussian, quantized) has none; the phone's only ones are the excursions of its first minutes."""
     layout = tmp_path / "adis.toml"

@@ -57,6 +57,7 @@ def _check_published_is_drawn(analysis) -> None:
         assert np.all(bound.adev(one.tau_s[keep]) >= one.upper[keep] * (1 - 1e-6)), axis
 
 
+@pytest.mark.slow
 def test_a_px4_like_short_record_publishes_and_draws_white_noise_inside_its_band():
     from imuchar_helpers.chapters import allan as ar
 
@@ -76,6 +77,7 @@ def test_a_px4_like_short_record_publishes_and_draws_white_noise_inside_its_band
     assert metrics["short_record"]["white_tau_s"] == list(analysis.model[0].tau_range_s)
 
 
+@pytest.mark.slow
 def test_a_long_record_keeps_the_selected_model():
     from imuchar_helpers.analysis.allan import allan_deviation
     from imuchar_helpers.analysis.noise_model import fit_selected_model
@@ -87,6 +89,7 @@ def test_a_long_record_keeps_the_selected_model():
     assert short_record_model(model, one, fs=FS, rate_unit="deg/s", duration_s=3600.0) == (model, None)
 
 
+@pytest.mark.slow
 def test_no_white_span_keeps_the_selection_and_says_so():
     from imuchar_helpers.analysis.allan import allan_deviation
     from imuchar_helpers.analysis.noise_model import fit_selected_model, fit_white_noise
@@ -98,6 +101,7 @@ def test_no_white_span_keeps_the_selection_and_says_so():
 
 
 @pytest.mark.shared
+@pytest.mark.slow
 def test_the_real_ulog_still_span_publishes_what_its_curve_supports(shared_data, tmp_path):
     from imuchar_helpers.chapters import allan as ar
     from imuchar_helpers.chapters.context import load_chapter_still

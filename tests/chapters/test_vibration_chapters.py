@@ -136,6 +136,7 @@ def test_replica_runs_are_found_within_a_second_of_the_truth_and_named_from_the_
     assert segmentation.levels_grms == dict(zip(run.levels, run.levels_grms))
 
 
+@pytest.mark.slow
 def test_replica_statistics_reproduce_the_published_table_it_was_calibrated_to(replica_record):
     kind, run, data = replica_record
     segmentation = vr.segment_record(data, run)
@@ -510,6 +511,7 @@ def test_split_tests_without_a_quiet_stretch_fails_with_a_fix():
 # ---------------------------------------------------------------- figures
 
 
+@pytest.mark.slow
 def test_added_figures_draw_what_they_are_given(fixture_analysis):
     data, segmentation, tests, stats = fixture_analysis
     fig = plot_psd_by_test(vr.psd_by_test(tests, data.sample_rate_hz, sensor="accel", axis="x"),
@@ -728,6 +730,7 @@ def _subset(data: RunData, keep) -> RunData:
                    sample_rate_hz=data.sample_rate_hz, rate_source=data.rate_source)
 
 
+@pytest.mark.slow
 def test_any_number_of_axes_and_sensors_per_device(fixture_analysis, tmp_path):
     """alpha: gyro x and accel x; beta: gyro x and z, no accelerometer; gamma: an accelerometer only."""
     full, full_segmentation, _, full_stats = fixture_analysis

@@ -87,6 +87,7 @@ def test_a_changed_input_or_layout_gets_a_new_cache(tmp_path, layout):
     np.testing.assert_allclose(degrees.values("imu", "gyro"), np.radians(after.values("imu", "gyro")), rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_chunked_conversion_equals_the_whole_file_read(tmp_path, layout, monkeypatch):
     csv = _write_csv(tmp_path / "run.csv", 20_000, repeat_at=12_345)
     gz = _write_csv(tmp_path / "run.csv.gz", 20_000, repeat_at=12_345, gz=True)
@@ -126,6 +127,7 @@ def _convert_in_child(args):
     return float(np.asarray(data.channels.to_numpy()).sum())
 
 
+@pytest.mark.slow
 def test_concurrent_conversions_share_one_complete_cache(tmp_path, layout):
     csv = _write_csv(tmp_path / "run.csv", 50_000)
     root = tmp_path / "cache"
@@ -152,6 +154,7 @@ def test_the_real_phone_record_reads_the_same_through_the_cache(tmp_path):
 
 
 @pytest.mark.parametrize("final_newline", [True, False])
+@pytest.mark.slow
 def test_chunked_conversion_drops_a_truncated_last_line_as_the_reader_does(tmp_path, layout, monkeypatch,
                                                                            final_newline):
     monkeypatch.setattr(conversion, "IN_MEMORY_LIMIT_BYTES", 100)

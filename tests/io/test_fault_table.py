@@ -278,6 +278,7 @@ def read(reader: str, path: Path, layout: Path, folder: Path, monkeypatch):
 
 
 @pytest.mark.parametrize("fault, reader", CASES)
+@pytest.mark.slow
 def test_fault_table(tmp_path, monkeypatch, fault, reader):
     if reader in ("ros1", "ros2"):
         pytest.importorskip("rosbags")
@@ -309,6 +310,7 @@ def test_the_table_covers_every_reader_and_fault():
 
 
 @pytest.mark.parametrize("reader", ["csv", "chunked", "parquet"])
+@pytest.mark.slow
 def test_a_ten_minute_pause_inside_a_twenty_minute_record_is_not_a_66_hz_run(tmp_path, monkeypatch, reader):
     """20 minutes of samples at 100 Hz with a 10-minute pause after the first 10: the span's rate would be 66.7 Hz."""
     t = 1000.0 + np.arange(120_000) / 100.0

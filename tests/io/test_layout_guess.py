@@ -154,6 +154,7 @@ def test_every_guess_is_labelled(tmp_path):
 
 
 @pytest.mark.shared
+@pytest.mark.slow
 def test_bags_and_px4_logs_are_guessed(shared_data, tmp_path):
     folder = shared_data / "logformats"
     if not folder.is_dir():

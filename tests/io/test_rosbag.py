@@ -314,6 +314,7 @@ def _independent(path):
 
 @pytest.mark.shared
 @pytest.mark.parametrize("name", ["phidgets_imu_upside_down.bag", "ros2_mcap_phidgets_upside_down"])
+@pytest.mark.slow
 def test_real_bag_bias_and_std_match_rosbags_own_read(shared_data, tmp_path, name):
     path = shared_data / "logformats" / name
     if not path.exists():
@@ -335,6 +336,7 @@ def test_real_bag_bias_and_std_match_rosbags_own_read(shared_data, tmp_path, nam
 
 
 @pytest.mark.shared
+@pytest.mark.slow
 def test_real_ros1_and_ros2_bags_read_the_same(shared_data, tmp_path):
     folder = shared_data / "logformats"
     if not (folder / "phidgets_imu_upside_down.bag").exists():

@@ -54,6 +54,7 @@ def _files(folder: Path) -> set[str]:
 
 @pytest.mark.parametrize("which", ["project", "project-relative", "parent", "grandparent", "home", "home-tilde",
                                    "root", "data", "stranger", "link-to-report"])
+@pytest.mark.slow
 def test_make_clean_refuses_every_folder_the_build_did_not_make(scratch, which):
     project = scratch
     home = project.parents[1]

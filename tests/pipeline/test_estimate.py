@@ -5,6 +5,8 @@ from __future__ import annotations
 import gzip
 import textwrap
 
+import pytest
+
 from imuchar_helpers.io.cache import cached_run
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.pipeline.estimate import estimate, estimated_rows
@@ -12,6 +14,7 @@ from imuchar_helpers.pipeline.estimate import estimate, estimated_rows
 from conftest import SIMPLE_LAYOUT, write_simple_csv
 
 
+@pytest.mark.slow
 def test_rows_from_the_size_within_a_few_percent_and_exact_from_the_cache(tmp_path):
     csv = tmp_path / "run.csv"
     write_simple_csv(csv, n=20_000)

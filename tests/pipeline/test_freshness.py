@@ -158,6 +158,7 @@ def test_the_plan_rebuilds_a_deleted_run_folder_and_remerges_an_edited_metrics_f
     (lambda text: text.replace('"std_deg_s"', '"std_deg_s_typo"'), "std_deg_s_typo"),
     (lambda text: text.replace('"run_id": "b"', '"run_id": "a"'), "names run 'a', not 'b'"),
 ])
+@pytest.mark.slow
 def test_one_bad_metrics_file_is_an_error_row_and_the_index_is_always_rewritten(three, damage, expected):
     manifest, out = three
     for run in "abc":

@@ -15,6 +15,7 @@ from imuchar_helpers.thesis.replica import SBG_DATASHEET_ARW_DEG_RT_HR
 from conftest import ROOT
 
 
+@pytest.mark.slow
 def test_replica_sbg_white_noise_is_the_replicas_own():
     """The replica SBG: white rate noise 0.16 deg/√h under white angle noise; the published ARW is 0.16, not the
     slope's 0.24.
