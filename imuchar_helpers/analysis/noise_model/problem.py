@@ -171,10 +171,8 @@ class Problem:
             theta0.append(math.log(max(c, 1e-3 * cap)))
             lower.append(math.log(1e-10 * cap))
             upper.append(math.log(1e3 * cap))
-        gm_caps = []
         for variance, tau_c in start.gms:
             cap = float(np.min(self.avar / np.maximum(gm_shape(self.tau, tau_c, self.tau0), 1e-300)))
-            gm_caps.append(cap)
             theta0.append(math.log(max(variance, 1e-3 * cap)))
             lower.append(math.log(1e-10 * cap))
             upper.append(math.log(1e3 * cap))
