@@ -41,7 +41,10 @@ Other formats use the same tables (the readers are in :mod:`imuchar_helpers.io.r
   (:class:`~imuchar_helpers.io.records.RunParts`).
 * ``format = "ulog"`` (PX4 ``.ulg``): ``topic = "sensor_combined"`` (the default), ``instance = 0``
   for multi-instance topics; columns ``["gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"]``; time is the
-  ``timestamp`` field in µs (``[time] column = "timestamp_sample"`` picks another field).
+  ``timestamp`` field in µs (``[time] column = "timestamp_sample"`` picks another field). Several IMUs in one log:
+  ``topic = "sensor_gyro"`` and/or ``instance = 1`` in ``[devices.<name>]`` give a device its own topic instance
+  (what it leaves out is the layout's); each (topic, instance) is read on its own clock, all in one run, as a bag's
+  topics are.
 * any format: ``ros_topic = "/imu0"`` names the ROS topic the exports give (Kalibr's ``rostopic``; a bag's
   own topic otherwise); a ``[stillness]`` table overrides the still detector's thresholds
   (:data:`imuchar_helpers.units.STILLNESS_DEFAULTS`, e.g. ``gyro_spread_deg_s = 1.0``).
@@ -123,17 +126,37 @@ class Layout:
     time_source: str | None = None
     stillness: dict | None = None
     ros_topic: str | None = None
-    #: A rosbag layout's per-device topics (``topic`` in ``[devices.<name>]``): several IMUs in one bag.
+    #: A rosbag or ulog layout's per-device topics (``topic`` in ``[devices.<name>]``): several IMUs in one bag or log.
     device_topics: dict = field(default_factory=dict)
+    #: A ulog layout's per-device topic instances (``instance`` in ``[devices.<name>]``).
+    device_instances: dict = field(default_factory=dict)
+
+    def clock_of(self, device: str):
+        """The clock ``device`` is read on: a bag's topic (the device's own, else the layout's); a log's (topic,
+        instance), each the device's own, else the layout's (topic default ``sensor_combined``; instance None: the
+        topic's only one); None in every other layout.
+        """
+        if self.format == "ulog":
+            return (self.device_topics.get(device, self.topic or "sensor_combined"),
+                    self.device_instances.get(device, self.instance))
+        return self.device_topics.get(device, self.topic)
+
+    def clock_name(self, device: str) -> str:
+        """:meth:`clock_of` in words: ``"/imu/data"``, ``"sensor_gyro instance 1"`` (``""`` when not known)."""
+        clock = self.clock_of(device)
+        if isinstance(clock, tuple):
+            topic, instance = clock
+            return topic if instance is None else f"{topic} instance {instance}"
+        return clock or ""
 
     def clock_groups(self, devices=None) -> tuple[tuple[str, ...], ...]:
-        """``devices`` (default: all) grouped by clock: one group per topic a bag's devices are read from (a device's
-        own ``topic``, else the layout's), in the order they first appear; one group in every other layout.
+        """``devices`` (default: all) grouped by clock (:meth:`clock_of`): one group per topic a bag's devices are
+        read from, per (topic, instance) of a log's, in the order they first appear; one group in every other layout.
         """
         chosen = tuple(devices) if devices is not None else tuple(self.devices)
         groups: dict = {}
         for device in chosen:
-            groups.setdefault(self.device_topics.get(device, self.topic), []).append(device)
+            groups.setdefault(self.clock_of(device), []).append(device)
         return tuple(tuple(group) for group in groups.values()) if len(groups) > 1 else (chosen,)
 
     @property
@@ -174,7 +197,10 @@ def _delimiter(meta: dict, *, source: Path) -> str:
 
 
 def _check_unique(time_column, devices: dict, *, source: Path, device_topics: dict | None = None) -> None:
-    """A column mapped twice (by the same name or index) is an error; the reader also checks names against indices."""
+    """A column mapped twice (by the same name or index) is an error; the reader also checks names against indices.
+
+    ``device_topics``: the clock of each device that names its own (a bag's topic, a log's (topic, instance)).
+    """
     seen: dict = {}
     places = [("time", time_column)] if time_column is not None else []
     topics = device_topics or {}
@@ -230,8 +256,10 @@ def load_layout(path: str | Path) -> Layout:
     header, rate, delimiter, comment = _layout_table(meta, source=path)
     fmt, topic, instance = _format_keys(meta, source=path)
     time_column, time_unit, time_source = _time_table(doc, fmt, rate, source=path)
-    devices, device_topics = _devices(doc.get("devices"), fmt, source=path)  # [layout] topic stays as written
-    _check_unique(time_column, devices, source=path, device_topics=device_topics)
+    devices, device_topics, device_instances = _devices(doc.get("devices"), fmt, source=path)  # [layout] as written
+    own = {device: (device_topics.get(device, topic or "sensor_combined"), device_instances.get(device, instance))
+           if fmt == "ulog" else device_topics[device] for device in {**device_topics, **device_instances}}
+    _check_unique(time_column, devices, source=path, device_topics=own)
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):
         raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not "
@@ -256,6 +284,7 @@ def load_layout(path: str | Path) -> Layout:
         stillness=stillness_table(doc.get("stillness", {}), source=path, where="[stillness]"),
         ros_topic=_ros_topic(meta.get("ros_topic"), source=path),
         device_topics=device_topics,
+        device_instances=device_instances,
     )
 
 
@@ -324,33 +353,56 @@ def _time_table(doc: dict, fmt: str, rate, *, source: Path) -> tuple[Column | No
     return time_column, time_unit, time_source
 
 
-def _devices(devices_doc, fmt: str, *, source: Path) -> tuple[dict[str, dict[str, SensorColumns]], dict[str, str]]:
-    """[devices.*]: each device's sensors, and the topics of the devices that name one (rosbag layouts)."""
+def _devices(devices_doc, fmt: str, *, source: Path
+             ) -> tuple[dict[str, dict[str, SensorColumns]], dict[str, str], dict[str, int]]:
+    """[devices.*]: each device's sensors, and the topics and instances of the devices that name their own (rosbag
+    and ulog layouts).
+    """
     path = source
     if not isinstance(devices_doc, dict) or not devices_doc:
         raise ImucharError(f"{path}: the layout lists no devices; add a [devices.<name>.gyro] table with columns and "
                            "unit")
     devices: dict[str, dict[str, SensorColumns]] = {}
     device_topics: dict[str, str] = {}
+    device_instances: dict[str, int] = {}
+    own = ("topic", "instance") if fmt == "ulog" else ("topic",)
     for device, sensors in devices_doc.items():
         if not _DEVICE.fullmatch(device):
             raise ImucharError(f"{path}: device name {device!r} is not allowed; use letters, digits, space and . _ + - "
                                "( ), starting with a letter or digit, at most 40 characters")
-        if not isinstance(sensors, dict) or not set(sensors) - {"topic"}:
+        if not isinstance(sensors, dict) or not set(sensors) - {"topic", "instance"}:
             raise ImucharError(f"{path}: [devices.{device}] must hold a gyro and/or accel table with columns and unit")
-        check_keys(sensors, (*SENSORS, "topic"), source=path, where=f"[devices.{device}]")
+        if "instance" in sensors and fmt != "ulog":
+            raise ImucharError(f"{path}: instance in [devices.{device}] is for ulog layouts (a PX4 log with several "
+                               f"instances of a topic), not format = \"{fmt}\"; remove it")
+        check_keys(sensors, (*SENSORS, *own), source=path, where=f"[devices.{device}]")
         if "topic" in sensors:
-            topic = sensors["topic"]
-            if fmt != "rosbag":
-                raise ImucharError(f"{path}: topic in [devices.{device}] is for rosbag layouts (a bag with several IMU "
-                                   f"topics), not format = \"{fmt}\"; remove it")
-            if not isinstance(topic, str) or not topic:
-                raise ImucharError(f"{path}: topic in [devices.{device}] must be a topic name such as \"/imu/data\", "
-                                   f"not {topic!r}")
-            device_topics[device] = topic
+            device_topics[device] = _device_topic(sensors["topic"], device, fmt, source=path)
+        if "instance" in sensors:
+            device_instances[device] = _device_instance(sensors["instance"], device, source=path)
         devices[device] = {sensor: _sensor(spec, sensor, fmt, source=path, where=f"[devices.{device}.{sensor}]")
-                           for sensor, spec in sensors.items() if sensor != "topic"}
-    return devices, device_topics
+                           for sensor, spec in sensors.items() if sensor not in own}
+    return devices, device_topics, device_instances
+
+
+def _device_topic(topic, device: str, fmt: str, *, source: Path) -> str:
+    """``topic`` in ``[devices.<device>]``, checked: a bag's or a log's topic name."""
+    if fmt not in ("rosbag", "ulog"):
+        raise ImucharError(f"{source}: topic in [devices.{device}] is for rosbag and ulog layouts (several IMUs in "
+                           f"one bag or log), not format = \"{fmt}\"; remove it")
+    if not isinstance(topic, str) or not topic:
+        example = "/imu/data" if fmt == "rosbag" else "sensor_gyro"
+        raise ImucharError(f"{source}: topic in [devices.{device}] must be a topic name such as \"{example}\", "
+                           f"not {topic!r}")
+    return topic
+
+
+def _device_instance(instance, device: str, *, source: Path) -> int:
+    """``instance`` in ``[devices.<device>]`` of a ulog layout, checked: a topic instance number."""
+    if isinstance(instance, bool) or not isinstance(instance, int) or instance < 0:
+        raise ImucharError(f"{source}: instance in [devices.{device}] must be a topic instance number (0, 1, ...) "
+                           f"without quotes, not {instance!r}; fix it or remove it (the layout's instance is used)")
+    return instance
 
 
 def _sensor(spec, sensor: str, fmt: str, *, source: Path, where: str) -> SensorColumns:

@@ -16,8 +16,20 @@ A layout with ``format = "ulog"``::
 
 Time is the topic's ``timestamp`` field in µs since boot (``[time] column =
 "timestamp_sample"`` picks another field). ``sensor_gyro`` and ``sensor_accel``
-are separate topics with their own timestamps: read each through its own layout
-(fields ``x``, ``y``, ``z``), as a gyro-only and an accelerometer-only device.
+are separate topics with their own timestamps, one instance per IMU (fields
+``x``, ``y``, ``z``): a device may name its own ``topic`` and ``instance``::
+
+    [devices.gyro1]
+    topic = "sensor_gyro"
+    instance = 1
+    [devices.gyro1.gyro]
+    columns = ["x", "y", "z"]
+    unit = "rad/s"
+
+and each (topic, instance) is read on its own clock, never resampled
+(:func:`imuchar_helpers.io.recording.read_parts` gives one
+:class:`~imuchar_helpers.io.records.RunParts` of them; :func:`read_ulog` reads
+the devices of one).
 
 Decisions: samples out of timestamp order are sorted and counted (a warning),
 repeated timestamps kept and counted; the logger's own dropout records inside
@@ -114,20 +126,26 @@ def ulog_topics(path: str | Path) -> list[UlogTopic]:
     return [_topic(data) for data in _load(Path(path)).data_list]
 
 
-def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None) -> RunData:
-    """Read a PX4 ULog through ``layout`` into a :class:`RunData` in deg/s and m/s².
+def run_clock(path: Path, layout: Layout, devices: Sequence[str]) -> tuple[str, int | None]:
+    """The (topic, instance) ``devices`` are read from (:meth:`Layout.clock_of`: one for all of them)."""
+    clocks = {layout.clock_of(device) for device in devices}
+    if len(clocks) > 1:
+        listed = ", ".join(f"{d} on {layout.clock_name(d)}" for d in devices)
+        raise ImucharError(f"{path}: the devices of one record are on different topic instances ({listed}), each "
+                           "with its own clock; read them one at a time (imuchar_helpers.io.recording.read_parts, as "
+                           "the chapters do), or give each its own run (devices = [\"...\"] in the manifest)")
+    return clocks.pop() if clocks else (layout.topic or "sensor_combined", layout.instance)
 
-    Raises
-    ------
-    ImucharError
-        One line naming the file, the key (topic, instance, column) and the fix.
-    """
-    path = Path(path)
-    chosen = chosen_devices(path, layout, devices)
-    wanted = wanted_columns(layout, chosen)
-    where = f"layout {layout.path.name}"
-    topic = layout.topic or "sensor_combined"
-    log = _load(path, [topic])
+
+def _table(layout: Layout, devices: Sequence[str], own: dict) -> str:
+    """Where the group's topic (``own = layout.device_topics``) or instance is set: a device's table, else [layout]."""
+    named = [device for device in devices if device in own]
+    return f"[devices.{named[0]}]" if named else "[layout]"
+
+
+def _instance_data(path: Path, log, topic: str, instance: int | None, *, where: str, table: str,
+                   instance_table: str):
+    """The data of ``topic``'s ``instance`` (None: its only one) in ``log``; else an error naming those present."""
     instances = sorted((data for data in log.data_list if data.name == topic), key=lambda data: data.multi_id)
     if not instances:
         every = ulog_topics(path)
@@ -135,31 +153,23 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
         hint = suggest(topic, sorted({t.name for t in every}), otherwise="")
         listed = "; ".join(imu) if imu else ", ".join(sorted({t.name for t in every})) or "no topics"
         raise ImucharError(f"{path}: the log has no topic {topic!r} ({where}){'; ' + hint if hint else ''}; "
-                           f"its IMU topics are {listed}; set topic = \"...\" in [layout]")
-    if layout.instance is None:
+                           f"its IMU topics are {listed}; set topic = \"...\" in {table}")
+    if instance is None:
         if len(instances) > 1:
             listed = "; ".join(_topic(data).describe() for data in instances)
-            raise ImucharError(f"{path}: the log has {len(instances)} instances of {topic}: {listed}; "
-                               f"set instance = {instances[0].multi_id} (or another of them) in [layout] ({where})")
-        data = instances[0]
-    else:
-        match = [data for data in instances if data.multi_id == layout.instance]
-        if not match:
-            listed = "; ".join(_topic(data).describe() for data in instances)
-            raise ImucharError(f"{path}: {topic} has no instance {layout.instance} ({where}); it has {listed}; fix "
-                               "instance in [layout]")
-        data = match[0]
-    fields = data.data
-    time_field = layout.time_column or "timestamp"
-    for column in [time_field] + [column for *_, column, _ in wanted]:
-        if column not in fields:
-            hint = suggest(column, list(fields), otherwise=f"its fields are {', '.join(list(fields)[:16])}"
-                                                           f"{' ...' if len(fields) > 16 else ''}")
-            what = "[time] column" if column == time_field else "column"
-            raise ImucharError(f"{path}: {what} {column!r} ({where}) is not a field of {topic}; {hint}")
-    time_s = np.asarray(fields[time_field], dtype=np.float64) * layout.time_unit_to_s
-    if time_s.size < 2:
-        raise ImucharError(f"{path}: {topic} holds {time_s.size} sample(s); a run needs at least two samples")
+            raise ImucharError(f"{path}: the log has {len(instances)} instances of {topic}: {listed}; set instance "
+                               f"= {instances[0].multi_id} (or another of them) in {instance_table} ({where})")
+        return instances[0]
+    match = [data for data in instances if data.multi_id == instance]
+    if not match:
+        listed = "; ".join(_topic(data).describe() for data in instances)
+        raise ImucharError(f"{path}: {topic} has no instance {instance} ({where}); it has {listed}; fix "
+                           f"instance in {instance_table}")
+    return match[0]
+
+
+def _repairs(path: Path, log, time_s: np.ndarray, layout: Layout, time_field: str, label: str) -> list[str]:
+    """The warnings of a log read: corrupt, cut short, the logger's dropouts while the topic was logged."""
     repairs = []
     if log.file_corruption:
         repairs.append(f"{path}: the log is corrupt (pyulog found damaged messages and skipped them); samples around "
@@ -172,12 +182,49 @@ def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None
     dropouts = ([d.duration for d in log.dropouts if d.duration > 0 and start <= d.timestamp <= stop]
                 if time_field == "timestamp" else [])
     if dropouts:
-        repairs.append(f"{path}: the logger recorded {len(dropouts)} dropout(s) while {topic} was logged, "
+        repairs.append(f"{path}: the logger recorded {len(dropouts)} dropout(s) while {label} was logged, "
                        f"{sum(dropouts)} ms in all (largest {max(dropouts)} ms); their samples are missing and show as "
                        "gaps in the timing diagnostics")
+    return repairs
+
+
+def read_ulog(path: str | Path, layout: Layout, *, devices: Sequence[str] | None = None) -> RunData:
+    """Read a PX4 ULog through ``layout`` into a :class:`RunData` in deg/s and m/s².
+
+    ``devices`` (default: all the layout's) must share one (topic, instance): a layout whose devices name topic
+    instances of their own is read one clock at a time by :func:`imuchar_helpers.io.recording.read_parts`.
+
+    Raises
+    ------
+    ImucharError
+        One line naming the file, the key (topic, instance, column) and the fix.
+    """
+    path = Path(path)
+    chosen = chosen_devices(path, layout, devices)
+    wanted = wanted_columns(layout, chosen)
+    where = f"layout {layout.path.name}"
+    topic, instance = run_clock(path, layout, chosen)
+    log = _load(path, [topic])
+    table = _table(layout, chosen, layout.device_topics)
+    own_instance = any(device in layout.device_instances for device in chosen)
+    data = _instance_data(path, log, topic, instance, where=where, table=table,
+                          instance_table=_table(layout, chosen, layout.device_instances) if own_instance else table)
+    label = f"{topic} instance {instance}" if own_instance else topic
+    fields = data.data
+    time_field = layout.time_column or "timestamp"
+    for column in [time_field] + [column for *_, column, _ in wanted]:
+        if column not in fields:
+            hint = suggest(column, list(fields), otherwise=f"its fields are {', '.join(list(fields)[:16])}"
+                                                           f"{' ...' if len(fields) > 16 else ''}")
+            what = "[time] column" if column == time_field else "column"
+            raise ImucharError(f"{path}: {what} {column!r} ({where}) is not a field of {label}; {hint}")
+    time_s = np.asarray(fields[time_field], dtype=np.float64) * layout.time_unit_to_s
+    if time_s.size < 2:
+        raise ImucharError(f"{path}: {label} holds {time_s.size} sample(s); a run needs at least two samples")
+    repairs = _repairs(path, log, time_s, layout, time_field, label)
     columns = {(device, sensor, axis): np.asarray(fields[column], dtype=np.float64) * to_si for device, sensor, axis,
                column, to_si in wanted}
-    names = {(device, sensor, axis): f"field {column!r} of {topic}" for device, sensor, axis, column, _ in wanted}
-    return assemble(path, layout, time_s, columns, names=names, time_source=f"{topic} {time_field}",
+    names = {(device, sensor, axis): f"field {column!r} of {label}" for device, sensor, axis, column, _ in wanted}
+    return assemble(path, layout, time_s, columns, names=names, time_source=f"{label} {time_field}",
                     step_name=f"mean {time_field} step", repairs=repairs, unit=layout.time_unit,
-                    time_name=f"field {time_field!r} of {topic}", stamps=f"{time_field} field")
+                    time_name=f"field {time_field!r} of {label}", stamps=f"{time_field} field")
