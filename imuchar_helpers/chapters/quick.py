@@ -7,7 +7,8 @@ writes under the quick folder (default ``reports/quick``):
 * ``<run>.layout.toml``, the layout, to copy and edit for the next run;
 * ``runs.toml``, the manifest: this recording's run beside the earlier quick runs whose files
   remain, so the front page keeps them. A bag with several IMU topics is one run with one device
-  per topic, side by side, each read on its own clock (:class:`~imuchar_helpers.io.records.RunParts`).
+  per topic, side by side, each read on its own clock (:class:`~imuchar_helpers.io.records.RunParts`); so is a PX4 log
+  with several IMUs' raw topics, one device per topic instance (``gyro0``, ``gyro1``, ``accel0``, ...).
   Its ``chapters`` are the static chapters the still part's length allows (on every clock:
   :data:`imuchar_helpers.chapters.context.MIN_DURATION_S`); a robot's log (a bag or a ULog) gets
   ``still = "auto"``: the chapters use its still spans, each clock's own.
@@ -220,7 +221,7 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
     plans = []
     for part in data.parts:  # each clock on its own (a bag's IMU topics): its own still spans and length
         if len(data.parts) > 1:
-            topics = ", ".join(comment_text(layout.device_topics.get(d, layout.topic) or "") for d in part.devices)
+            topics = ", ".join(comment_text(layout.clock_name(d)) for d in part.devices)
             echo(f"# ---- device {', '.join(part.devices)} (topic {topics}, its own clock) ----")
         plans.append(_plan(path, part, layout, still=still, echo=echo))
     chapters = [c for c in plans[0] if all(c in plan for plan in plans)]  # what every clock allows

@@ -144,10 +144,7 @@ class Layout:
     def clock_name(self, device: str) -> str:
         """:meth:`clock_of` in words: ``"/imu/data"``, ``"sensor_gyro instance 1"`` (``""`` when not known)."""
         clock = self.clock_of(device)
-        if isinstance(clock, tuple):
-            topic, instance = clock
-            return topic if instance is None else f"{topic} instance {instance}"
-        return clock or ""
+        return _clock_text(*clock) if isinstance(clock, tuple) else clock or ""
 
     def clock_groups(self, devices=None) -> tuple[tuple[str, ...], ...]:
         """``devices`` (default: all) grouped by clock (:meth:`clock_of`): one group per topic a bag's devices are
@@ -163,6 +160,11 @@ class Layout:
     def time_unit_to_s(self) -> float | None:
         """The factor from the time column's unit to s, or None when the unit is not known."""
         return None if self.time_unit is None else TIME_UNITS_TO_S[self.time_unit]
+
+
+def _clock_text(topic: str, instance: int | None) -> str:
+    """A log's (topic, instance) in words."""
+    return topic if instance is None else f"{topic} instance {instance}"
 
 
 def _normalise_unit(unit: str) -> str:
@@ -196,10 +198,12 @@ def _delimiter(meta: dict, *, source: Path) -> str:
     return value
 
 
-def _check_unique(time_column, devices: dict, *, source: Path, device_topics: dict | None = None) -> None:
+def _check_unique(time_column, devices: dict, *, source: Path, device_topics: dict | None = None,
+                  of_clock: bool = False) -> None:
     """A column mapped twice (by the same name or index) is an error; the reader also checks names against indices.
 
-    ``device_topics``: the clock of each device that names its own (a bag's topic, a log's (topic, instance)).
+    ``device_topics``: the clock of each device that names its own (a bag's topic, a log's topic instance, which the
+    message names when ``of_clock``).
     """
     seen: dict = {}
     places = [("time", time_column)] if time_column is not None else []
@@ -209,7 +213,8 @@ def _check_unique(time_column, devices: dict, *, source: Path, device_topics: di
                for sensor, spec in sensors.items() for axis, column in zip(spec.axes, spec.columns)]
     for what, column in places:  # a bag's field is one quantity per topic
         if column in seen:
-            raise ImucharError(f"{source}: column {column!r} is mapped twice, as {seen[column]} and as {what}; "
+            shown = f"{column[1]!r} of {column[0]}" if of_clock and isinstance(column, tuple) else repr(column)
+            raise ImucharError(f"{source}: column {shown} is mapped twice, as {seen[column]} and as {what}; "
                                "each column holds one quantity: fix the layout's column map")
         seen[column] = what
 
@@ -257,9 +262,10 @@ def load_layout(path: str | Path) -> Layout:
     fmt, topic, instance = _format_keys(meta, source=path)
     time_column, time_unit, time_source = _time_table(doc, fmt, rate, source=path)
     devices, device_topics, device_instances = _devices(doc.get("devices"), fmt, source=path)  # [layout] as written
-    own = {device: (device_topics.get(device, topic or "sensor_combined"), device_instances.get(device, instance))
-           if fmt == "ulog" else device_topics[device] for device in {**device_topics, **device_instances}}
-    _check_unique(time_column, devices, source=path, device_topics=own)
+    own = {device: _clock_text(device_topics.get(device, topic or "sensor_combined"), device_instances.get(
+           device, instance)) if fmt == "ulog" else device_topics[device] for device in {**device_topics,
+                                                                                          **device_instances}}
+    _check_unique(time_column, devices, source=path, device_topics=own, of_clock=fmt == "ulog")
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):
         raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not "

@@ -1,4 +1,6 @@
-"""Guessing a bag's and a PX4 log's layout from their topics (the IMU topics, their fields in REP 145's units)."""
+"""Guessing a bag's and a PX4 log's layout from their topics (the IMU topics, their fields in REP 145's units);
+one device per IMU topic of a bag, per raw IMU topic instance of a log.
+"""
 
 from __future__ import annotations
 
@@ -91,8 +93,14 @@ def _topic_devices(topics: list[str]) -> list[str]:
     return out
 
 
+#: PX4's raw IMU topics, one instance per sensor (``multi_id``), fields x, y, z: (topic, sensor, unit).
+RAW_IMU_TOPICS = (("sensor_gyro", "gyro", "rad/s"), ("sensor_accel", "accel", "m/s^2"))
+
+
 def guess_ulog(path: Path) -> LayoutGuess:
-    """The layout of a PX4 ULog: sensor_combined, else sensor_gyro."""
+    """The layout of a PX4 ULog: sensor_combined, unless the log holds several IMUs' raw topics (several instances of
+    sensor_gyro or sensor_accel) or no sensor_combined: then one device per raw topic instance, each on its own clock.
+    """
     topics = ulog_topics(path)
     imu = [t for t in topics if t.name in IMU_TOPICS]
     out = (
@@ -106,7 +114,13 @@ def guess_ulog(path: Path) -> LayoutGuess:
     )
     notes = [f"IMU topics: {'; '.join(t.describe() for t in imu) or 'none'}"]
     combined = sorted((t for t in imu if t.name == "sensor_combined"), key=lambda t: t.instance)
-    gyros = sorted((t for t in imu if t.name == "sensor_gyro"), key=lambda t: t.instance)
+    names = [name for name, *_ in RAW_IMU_TOPICS]
+    raw = [t for t in imu if t.name in names and set(AXES) <= set(t.fields)]
+    several = any(sum(t.name == name for t in raw) > 1 for name in names)
+    if raw and (several or not combined):
+        devices = _raw_devices(raw, out, notes, combined=bool(combined))
+        return LayoutGuess(path=path, format="ulog", toml="\n".join(out) + "\n", notes=tuple(notes),
+                           device_topics=devices)
     if combined:
         chosen = combined[0]
         out.append('topic = "sensor_combined"  # the gyro and accelerometer on one clock')
@@ -119,22 +133,39 @@ def guess_ulog(path: Path) -> LayoutGuess:
         notes.append(
             "sensor_combined: gyro_rad[0..2] in rad/s and accelerometer_m_s2[0..2] in m/s^2, by their field names"
         )
-    elif gyros:
-        chosen = gyros[0]
-        out.append(
-            'topic = "sensor_gyro"  # no sensor_combined; sensor_accel has its own clock: read it through a '
-            "layout of its own"
-        )
-        if len(gyros) > 1:
-            out.append(f"instance = {chosen.instance}  # GUESS: the first of {len(gyros)} instances; CHECK")
-        out += sensor_table(
-            "px4", "gyro", ['"x"', '"y"', '"z"'], list(AXES), "rad/s", "PX4's sensor_gyro, which is in rad/s"
-        )
-        notes.append("sensor_gyro: x, y, z in rad/s (PX4's convention)")
-    else:
-        raise ImucharError(
-            f"{path}: the log has no sensor_combined or sensor_gyro topic (its topics are "
-            f"{', '.join(sorted({t.name for t in topics}))}); write the layout by hand (format = "
-            '"ulog", topic, columns)'
-        )
-    return LayoutGuess(path=path, format="ulog", toml="\n".join(out) + "\n", notes=tuple(notes))
+        return LayoutGuess(path=path, format="ulog", toml="\n".join(out) + "\n", notes=tuple(notes))
+    raise ImucharError(
+        f"{path}: the log has no sensor_combined, sensor_gyro or sensor_accel topic with fields x, y, z (its topics "
+        f"are {', '.join(sorted({t.name for t in topics}))}); write the layout by hand (format = "
+        '"ulog", topic, columns)'
+    )
+
+
+def _raw_devices(raw: list, out: list[str], notes: list[str], *, combined: bool) -> tuple[tuple[str, str], ...]:
+    """One device per raw topic instance (``gyro0``, ``gyro1``, ..., ``accel0``, ...), appended to ``out`` and
+    ``notes``; returns (device, "topic instance N") of each.
+
+    A gyro and an accelerometer of one IMU are separate topics with separate timestamps, and a device is read on one
+    clock: so each is a device of its own (gyro-only, accelerometer-only), never resampled onto the other's stamps.
+    """
+    kinds = {name: (sensor, unit) for name, sensor, unit in RAW_IMU_TOPICS}
+    counts = {name: sum(t.name == name for t in raw) for name in kinds}
+    found = ", ".join(f"{counts[name]} instance(s) of {name}" for name in kinds if counts[name])
+    left_out = ("; sensor_combined left out (the samples of the one IMU PX4 selects again, averaged over its "
+                "integration interval)" if combined else "")
+    notes.append(f"raw IMU topics: {found}, one per IMU: one device per topic instance, each on its own clock"
+                 f"{left_out} (GUESS)")
+    out.append(f"# GUESS: one device per raw IMU topic instance ({found}), each on its own clock{left_out}")
+    devices = []
+    ordered = sorted(raw, key=lambda t: (list(kinds).index(t.name), t.instance))
+    for info in ordered:
+        sensor, unit = kinds[info.name]
+        device = f"{sensor}{info.instance}"
+        out += ["", f"[devices.{device}]",
+                f"topic = {quote(info.name)}  # GUESS: {comment_text(info.describe())}",
+                f"instance = {info.instance}"]
+        out += sensor_table(device, sensor, ['"x"', '"y"', '"z"'], list(AXES), unit,
+                            f"PX4's {info.name}, which is in {unit}")
+        notes.append(f"{device}: x, y, z of {info.describe()}, in {unit} (PX4's convention)")
+        devices.append((device, f"{info.name} instance {info.instance}"))
+    return tuple(devices)

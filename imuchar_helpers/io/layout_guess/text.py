@@ -27,7 +27,8 @@ class LayoutGuess:
     needs_rate : bool
         The recording has no time column and no rate was given: ``sample_rate_hz`` must be filled in.
     device_topics : tuple of (str, str)
-        A bag with several IMU topics: (device, topic) of each, one device per topic, all in one run.
+        A bag with several IMU topics: (device, topic) of each, one device per topic, all in one run; a log's
+        raw IMU topics: (device, "sensor_gyro instance 1") of each.
     """
 
     path: Path
