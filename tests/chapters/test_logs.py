@@ -482,3 +482,49 @@ def test_chapter_two_builds_on_a_sixty_second_log_and_says_so(tmp_path):
     assert "Short record (60 s)" in page and "ImucharWarning" not in page
     kalibr = (out / "r" / "exports" / "imu_imu.yaml").read_text()
     assert "# SHORT RECORD (60 s)" in kalibr and "update_rate: 200  # [Hz] nominal" in kalibr
+
+
+# --------------------------------------------------------------------------- several IMUs in one PX4 log
+
+
+@pytest.mark.slow
+@pytest.mark.notebook
+def test_a_px4_log_with_two_imus_builds_chapters_one_and_two_with_every_device_side_by_side(tmp_path):
+    pytest.importorskip("pyulog")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
+    from imuchar_helpers.chapters.quick import prepare
+    from imuchar_helpers.io.manifest import load_manifest
+    from imuchar_helpers.pipeline.execute import run_chapter
+
+    from test_ulog import four_sensor_log
+
+    lines = []  # IMU 0 at 200 Hz (gyro noise 1e-3 rad/s, accel 1e-2 m/s²), IMU 1 at 100 Hz with three times both
+    manifest = prepare(four_sensor_log(tmp_path, seconds=70.0), tmp_path / "quick", echo=lines.append)
+    assert any("device gyro1 (topic sensor_gyro instance 1, its own clock)" in line for line in lines)
+    (run,) = load_manifest(manifest)
+    assert (run.devices, run.still, run.chapters) == (None, "auto", ("01_static_bias", "02_allan_variance"))
+    out = tmp_path / "reports"
+    for chapter in run.chapters:
+        assert run_chapter(manifest, out, run.id, chapter)
+    static = json.loads((out / run.id / "metrics" / "01_static_bias.json").read_text())
+    parts = static["clock_parts"]
+    assert [(p["devices"], p["timing"]["n_samples"]) for p in parts] == [(["gyro0"], 14000), (["gyro1"], 7000),
+                                                                          (["accel0"], 14000), (["accel1"], 7000)]
+    devices = static["devices"]
+    for device, noise in (("gyro0", 1e-3), ("gyro1", 3e-3)):
+        stds = [devices[device]["gyro"][axis]["std_deg_s"] for axis in "xyz"]
+        np.testing.assert_allclose(stds, np.degrees(noise), rtol=0.05)
+    for device, noise in (("accel0", 1e-2), ("accel1", 3e-2)):
+        stds = [devices[device]["accel"][axis]["std_m_s2"] for axis in "xyz"]
+        np.testing.assert_allclose(stds, noise, rtol=0.05)
+    allan = json.loads((out / run.id / "metrics" / "02_allan_variance.json").read_text())
+    assert set(allan["devices"]) == {"gyro0", "gyro1", "accel0", "accel1"}
+    for device, noise, fs in (("gyro0", 1e-3, 200.0), ("gyro1", 3e-3, 100.0)):
+        N = np.degrees(noise) / np.sqrt(fs) * 60.0  # deg/√h, each IMU on its own rate
+        for axis in "xyz":
+            arw = allan["devices"][device]["gyro"][axis]["arw_deg_rt_hr"]
+            assert abs(np.log(arw["value"] / N)) <= 3 * np.log(arw["upper"] / arw["lower"]) / 2, (device, axis, arw)
+    for chapter in run.chapters:
+        page = (out / run.id / f"{chapter}.html").read_text()
+        assert all(f"{device}" in page for device in ("gyro0", "gyro1", "accel0", "accel1"))
+        assert "each on its own clock: gyro0 at 200 Hz" in page and "ImucharWarning" not in page
