@@ -5,8 +5,9 @@ The layout's ``format`` picks the reader: ``"csv"`` (:func:`imuchar_helpers.io.r
 ``"lvm"`` (:func:`imuchar_helpers.io.lvm.read_lvm`, below) and ``"parquet"``
 (:mod:`imuchar_helpers.io.parquet`). Every reader returns the same
 :class:`~imuchar_helpers.io.reading.RunData`: gyros in deg/s, accelerometers in m/s²,
-only the axes the layout maps. A run whose devices are on several clocks (a bag's devices on their own topics) is
-read one clock at a time by :func:`read_parts` into a :class:`~imuchar_helpers.io.records.RunParts`.
+only the axes the layout maps. A run whose devices are on several clocks (a bag's devices on their own topics, a
+PX4 log's on their own topic instances) is read one clock at a time by :func:`read_parts` into a
+:class:`~imuchar_helpers.io.records.RunParts`.
 """
 
 from __future__ import annotations
@@ -69,9 +70,9 @@ def read_parts(path: str | Path, layout: Layout, *, devices: Sequence[str] | Non
                read=None) -> RunData | RunParts:
     """``devices`` (default: all the layout's) read one clock at a time (:meth:`Layout.clock_groups`).
 
-    One clock (every format but a bag whose devices name topics of their own): the :class:`RunData` that
-    :func:`read_recording` gives for ``devices``, unchanged. Several: a :class:`RunParts` of one record per
-    clock, each read on its own stamps through ``read(path, layout, devices=group)`` (default
+    One clock (every format but a bag or log whose devices name topics, or instances, of their own): the
+    :class:`RunData` that :func:`read_recording` gives for ``devices``, unchanged. Several: a :class:`RunParts` of
+    one record per clock, each read on its own stamps through ``read(path, layout, devices=group)`` (default
     :func:`read_recording`; the chapters pass the cache's reader, which keeps one entry per group).
     """
     read = read or read_recording

@@ -1,5 +1,6 @@
 """What every non-CSV reader shares: devices chosen, field paths, time put in order, a RunData assembled; and
-:class:`RunParts`, a run whose devices are on several clocks (a bag's IMU topics), one :class:`RunData` per clock.
+:class:`RunParts`, a run whose devices are on several clocks (a bag's IMU topics, a log's topic instances), one
+:class:`RunData` per clock.
 
 The CSV reader (:mod:`imuchar_helpers.io.reading`) finds its lines itself;
 the bag, ULog, LVM and Parquet readers hand their columns here, and every
@@ -171,8 +172,9 @@ def assemble(source: Path, layout: Layout, time_s: np.ndarray, columns: Mapping[
 class RunParts:
     """A run whose devices are on several clocks: one :class:`RunData` per clock, each with its own stamps.
 
-    A bag whose devices are on different topics (``topic`` in ``[devices.<name>]``) is read one topic at a time
-    (:func:`imuchar_helpers.io.recording.read_parts`); the devices of one topic share its clock and its part. The
+    A bag whose devices are on different topics (``topic`` in ``[devices.<name>]``), or a PX4 log whose devices are
+    on different topic instances (``topic``, ``instance``), is read one clock at a time
+    (:func:`imuchar_helpers.io.recording.read_parts`); the devices of one clock share its part. The
     samples are never resampled onto a common time base (that would change the noise the Allan deviation
     measures): whatever is computed per device reads :meth:`data_for` that device, and whatever needs one time base
     (timing, stillness, cutting, cleaning) runs once per part. It offers the device accessors of :class:`RunData`
