@@ -60,11 +60,13 @@ def bias_std_metrics(table: pd.DataFrame) -> dict:
 
 
 def side_by_side(table: pd.DataFrame, *, digits: int = 5) -> pd.DataFrame:
-    """Table 1 layout: rows sensor/axis, columns device × (bias, std), formatted as ``mean ± std``."""
+    """Table 1 layout: rows sensor/axis, columns device × (bias, std), formatted as ``mean ± std``; "—" where a
+    device does not carry the row's sensor or axis.
+    """
     cells = {}
     for (device, sensor, axis), row in table.iterrows():
         cells.setdefault(device, {})[(sensor, axis,
                                       row["unit"])] = f"{row['bias']:.{digits}f} ± {row['std']:.{digits}f}"
-    frame = pd.DataFrame(cells)
+    frame = pd.DataFrame(cells).fillna("—")
     frame.index = pd.MultiIndex.from_tuples(frame.index, names=["sensor", "axis", "unit"])
     return frame

@@ -327,6 +327,7 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
         read = functools.partial(cached_run, root=root) if root else read_recording
         data = read_parts(run.csv, layout, devices=run.devices, read=read)
     repairs = [str(w.message) for w in caught if issubclass(w.category, ImucharWarning)]
+    data = _clocks_for(data, chapter)
     several = len(data.parts) > 1
     parts, selections = [], []
     for part in data.parts:
@@ -337,6 +338,22 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
         repairs += found
     data = RunParts(tuple(parts)) if several else parts[0]
     return run, layout, data, tuple(repairs), tuple(selections) if several else selections[0]
+
+
+#: The chapters about gyros alone: on a run of several clocks, those whose devices carry no gyro are left out.
+GYRO_CHAPTERS = ("05_gyro_model",)
+
+
+def _clocks_for(data: RunData | RunParts, chapter: str) -> RunData | RunParts:
+    """The clocks of ``data`` that ``chapter`` analyses: for a gyro chapter, those whose devices carry a gyro (a PX4
+    log's accelerometer topics are on clocks of their own); every clock otherwise, or when none carries a gyro.
+    """
+    if chapter not in GYRO_CHAPTERS or len(data.parts) == 1:
+        return data
+    kept = tuple(part for part in data.parts if any("gyro" in part.sensors(device) for device in part.devices))
+    if not kept or len(kept) == len(data.parts):
+        return data
+    return kept[0] if len(kept) == 1 else RunParts(kept)
 
 
 def _checked_part(run: Run, layout: Layout, data: RunData, chapter: str, *, source: str

@@ -33,7 +33,7 @@ import warnings
 from pathlib import Path
 
 from imuchar_helpers.analysis.stillness import StillThresholds, spans_text
-from imuchar_helpers.chapters.context import MIN_DURATION_S
+from imuchar_helpers.chapters.context import GYRO_CHAPTERS, MIN_DURATION_S
 from imuchar_helpers.chapters.still import ONE_SPAN_CHAPTERS, select_still
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.config import comment_text, toml_string
@@ -93,7 +93,21 @@ def chapters_for(duration_s: float, *, has_gyro: bool, longest_s: float | None =
     for chapter in CHAPTERS_BY_KIND["static"]:
         need, _ = MIN_DURATION_S.get(chapter, (0.0, ""))
         length = longest_s if chapter in ONE_SPAN_CHAPTERS else duration_s
-        if length >= need and (has_gyro or chapter != "05_gyro_model"):
+        if length >= need and (has_gyro or chapter not in GYRO_CHAPTERS):
+            chosen.append(chapter)
+    return chosen
+
+
+def allowed_by_every_clock(plans: list[list[str]], gyros: list[bool]) -> list[str]:
+    """The chapters of a run of several clocks, from each clock's ``plans`` (:func:`chapters_for`): those every clock
+    allows, and the gyro-model chapter where every clock that carries a gyro (``gyros``) allows it (it analyses
+    those clocks alone).
+    """
+    order = [c for c in CHAPTERS_BY_KIND["static"] if any(c in plan for plan in plans)]
+    chosen = []
+    for chapter in order:
+        judges = [plan for plan, gyro in zip(plans, gyros) if gyro] if chapter in GYRO_CHAPTERS else plans
+        if judges and all(chapter in plan for plan in judges):
             chosen.append(chapter)
     return chosen
 
@@ -224,10 +238,11 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
             topics = ", ".join(comment_text(layout.clock_name(d)) for d in part.devices)
             echo(f"# ---- device {', '.join(part.devices)} (topic {topics}, its own clock) ----")
         plans.append(_plan(path, part, layout, still=still, echo=echo))
-    chapters = [c for c in plans[0] if all(c in plan for plan in plans)]  # what every clock allows
+    chapters = allowed_by_every_clock(plans, [any("gyro" in part.sensors(d) for d in part.devices)
+                                              for part in data.parts])
     if len(plans) > 1:
         echo(f"# ---- one run, devices {', '.join(data.devices)} side by side; chapters {', '.join(chapters)} "
-             "(those every device's record allows)")
+             "(those every device's record allows; the gyro model, those of every gyro's)")
     entry = {"id": run_id, "title": f"{path.name} (make quick)", "csv": source.as_posix(),
              "layout": layout_path.name, "kind": "static"}
     if still != "all":

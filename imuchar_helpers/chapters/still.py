@@ -80,6 +80,16 @@ def _device_axes(data: RunData) -> dict:
                      for sensor in data.sensors(device)} for device in data.devices}
 
 
+def _sensors_words(data: RunData) -> str:
+    """Which sensors the detector watched, in words: "neither the gyro nor the accelerometer moved" for a record
+    that carries both, "the gyro did not move" for one that carries only a gyro.
+    """
+    carried = {sensor for device in data.devices for sensor in data.sensors(device)}
+    if carried >= {"gyro", "accel"}:
+        return "neither the gyro nor the accelerometer moved"
+    return f"the {'gyro' if 'gyro' in carried else 'accelerometer'} did not move"
+
+
 def select_still(data: RunData, *, still, thresholds: StillThresholds, source: str) -> StillSelection:
     """The part of ``data`` a static run's chapters use (see the module), with the reason in words."""
     stillness = detect_stillness(data.time_s, _device_axes(data), data.sample_rate_hz, thresholds=thresholds)
@@ -88,8 +98,8 @@ def select_still(data: RunData, *, still, thresholds: StillThresholds, source: s
         if stillness.spans_s:
             spans = stillness.spans_s
             why = (f"still = \"auto\": the {len(spans)} still span(s) the detector found, {spans_text(spans)} "
-                   f"({sum(b - a for a, b in spans):.1f} of {duration:.1f} s), where neither the gyro nor the "
-                   "accelerometer moved beyond the thresholds")
+                   f"({sum(b - a for a, b in spans):.1f} of {duration:.1f} s), where {_sensors_words(data)} "
+                   "beyond the thresholds")
         else:
             spans = ((0.0, duration),)
             why = (f"still = \"auto\", but the detector found no still span of at least {thresholds.min_still_s:g} s: "

@@ -1,4 +1,5 @@
-"""One chapter: the cheap checks, the notebook executed by papermill into a staging folder and rendered by
+"""One chapter: the cheap checks (the recording read into the cache the chapter opens, so a file its reader refuses
+fails in a second, before a kernel starts), the notebook executed by papermill into a staging folder and rendered by
 nbconvert, its files moved into place, and its outcome recorded.
 
 A chapter that fails, from any exception, prints one line naming the run, the chapter and the reason,
@@ -8,22 +9,27 @@ records it for the index, keeps ``<chapter>.failed.ipynb``, writes the full trac
 
 from __future__ import annotations
 
+import functools
 import logging
+import os
 import re
 import shutil
 import sys
 import time
 import traceback
+import warnings
 from contextvars import ContextVar
 from pathlib import Path
 
 import imuchar_helpers.progress as progress
-from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.errors import ImucharError, ImucharWarning
+from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
 from imuchar_helpers.io.chapter_options import chapter_parameters
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest, notebook_of
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text
 from imuchar_helpers.io.reading import check_source
+from imuchar_helpers.io.recording import read_parts
 from imuchar_helpers.pipeline.kernels import kernel_manager_class, stop_kernels
 from imuchar_helpers.pipeline.messages import ChapterFailure, describe_failure, log_traceback, say
 from imuchar_helpers.pipeline.paths import NOTEBOOKS, TEMPLATES, display_path, done_stamp, inputs_stamp, log_path
@@ -111,7 +117,7 @@ def build_recorded(run_dir: Path, chapter: str, label: str, work, *, log: Path |
 
 def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run:
     """The cheap checks before a kernel starts: the manifest entry, its layout, the CSV's path, the chapters it
-    needs.
+    needs, and the file read into the cache.
     """
     run = find_run(load_manifest(runs_path), run_id, source=runs_path)
     if chapter not in run.chapters:
@@ -124,7 +130,21 @@ def _precheck(runs_path: Path, out_root: Path, run_id: str, chapter: str) -> Run
         if need in run.chapters and read_status(out_root / run_id, need)["status"] != "ok":
             raise ImucharError(f"{chapter} needs {need} of run '{run_id}', which did not build; "
                                "fix that chapter first (see its reason)")
+    if not run.csv.is_dir():  # a ROS 2 bag's folder is read by its chapters directly, never cached
+        _read_into_cache(run, layout, out_root)
     return run
+
+
+def _read_into_cache(run: Run, layout, out_root: Path) -> None:
+    """Read the run's file into the cache its chapters open (``$IMUCHAR_CACHE``, else ``OUT/.cache``).
+
+    A file the reader refuses raises its one-line error here, before a kernel starts; a good one is
+    converted once, and the chapter memory-maps it. The read's warnings are the chapter's to show.
+    """
+    root = Path(os.environ.get(CACHE_ENV) or default_root(out_root / run.id))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ImucharWarning)
+        read_parts(run.csv, layout, devices=run.devices, read=functools.partial(cached_run, root=root))
 
 
 def _execute(run: Run, runs_path: Path, out_root: Path, chapter: str) -> None:

@@ -528,3 +528,27 @@ def test_a_px4_log_with_two_imus_builds_chapters_one_and_two_with_every_device_s
         page = (out / run.id / f"{chapter}.html").read_text()
         assert all(f"{device}" in page for device in ("gyro0", "gyro1", "accel0", "accel1"))
         assert "each on its own clock: gyro0 at 200 Hz" in page and "ImucharWarning" not in page
+
+
+@pytest.mark.slow
+def test_a_px4_log_with_two_imus_gets_the_gyro_model_on_its_gyros_clocks(tmp_path):
+    pytest.importorskip("pyulog")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
+    from imuchar_helpers.chapters.context import load_chapter_still
+    from imuchar_helpers.chapters.quick import allowed_by_every_clock, prepare
+    from imuchar_helpers.io.manifest import load_manifest
+
+    from test_ulog import four_sensor_log
+
+    lines = []
+    manifest = prepare(four_sensor_log(tmp_path, seconds=610.0), tmp_path / "quick", echo=lines.append)
+    (run,) = load_manifest(manifest)
+    assert run.chapters == ("01_static_bias", "02_allan_variance", "05_gyro_model"), lines
+    _, _, data, _, stills = load_chapter_still(manifest, run.id, "05_gyro_model")
+    assert data.devices == ("gyro0", "gyro1") and len(stills) == 2, "the accelerometers' clocks are left out"
+    assert load_chapter_still(manifest, run.id, "02_allan_variance")[2].devices == ("gyro0", "gyro1", "accel0",
+                                                                                  "accel1")
+    static = ["01_static_bias", "02_allan_variance", "05_gyro_model"]
+    assert allowed_by_every_clock([static, static[:2]], [True, False]) == static
+    assert allowed_by_every_clock([static[:2], static], [True, True]) == static[:2], "every gyro's clock must allow it"
+    assert allowed_by_every_clock([static[:2], static[:2]], [False, False]) == static[:2]

@@ -39,7 +39,10 @@ def test_sentences_for_a_one_axis_gyro_an_accelerometer_only_device_and_a_downwa
     assert f"the z axis carries gravity and reads {acc_z:+.4f} m/s²" in text and acc_z < 0, "the sign stays"
     assert "**tilt** accelerometer: std is" in text and "no mapped axis carries gravity" in text
     assert "quieter" not in text, "one gyro: nothing to compare"
-    assert list(side_by_side(table).columns) == ["fog", "acc", "tilt"]
+    frame = side_by_side(table)
+    assert list(frame.columns) == ["fog", "acc", "tilt"]
+    assert frame.loc[("gyro", "z", "deg/s"), "acc"] == "—" and frame.loc[("accel", "y", "m/s^2"), "tilt"] == "—"
+    assert not frame.isna().any().any(), "a sensor a device does not carry is a dash, never NaN"
 
 
 def test_two_gyros_are_compared_on_the_axes_both_carry():
@@ -112,3 +115,23 @@ def test_the_figure_shows_the_static_part_and_says_the_motion_is_clipped():
     still = plot_raw_and_debiased(t[~moving], x[~moving][:, None], device="px4", sensor="gyro", unit="deg/s")
     assert "static part" not in still.axes[0].get_title()
     matplotlib.pyplot.close("all")
+
+
+def test_the_still_part_names_the_sensors_the_detector_watched():
+    from pathlib import Path
+
+    from imuchar_helpers.analysis.stillness import StillThresholds
+    from imuchar_helpers.chapters.still import select_still
+    from imuchar_helpers.io.reading import RunData
+
+    n, fs = 6000, 100.0
+    both = _channels({("imu", "gyro", "x"): (0.1, 0.01), ("imu", "accel", "z"): (9.81, 0.005)}, n=n)
+    words = {}
+    for name, channels in {"both": both, "gyro": both.loc[:, both.columns.get_level_values("sensor") == "gyro"],
+                           "accel": both.loc[:, both.columns.get_level_values("sensor") == "accel"]}.items():
+        data = RunData(source=Path(f"{name}.csv"), time_s=np.arange(n) / fs, channels=channels, sample_rate_hz=fs,
+                       rate_source="time column")
+        words[name] = select_still(data, still="auto", thresholds=StillThresholds(), source=name).why
+    assert "where neither the gyro nor the accelerometer moved beyond the thresholds" in words["both"]
+    assert "where the gyro did not move beyond the thresholds" in words["gyro"], words["gyro"]
+    assert "where the accelerometer did not move beyond the thresholds" in words["accel"], words["accel"]

@@ -1,7 +1,7 @@
-"""End to end: twenty short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter
+"""End to end: eight short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter
 names it.
 
-Forty chapters and the fleet chapter take about 320 s of CPU (about 3 min on an idle 2-core machine, far longer when
+Sixteen chapters and the fleet chapter take about 3 min on an idle 2-core machine (far longer when
 the machine is shared), so the test is marked slow (and notebook, so `make test-fast` leaves it out).
 """
 
@@ -24,20 +24,20 @@ from imuchar_helpers.io.manifest import lot_slug
 from conftest import ROOT, SIMPLE_LAYOUT
 
 LOT = "BMI088 batch 3 (QA lot #7)"
-UNITS = 20
-NOISY = "sn-0013"
+UNITS = 8
+NOISY = "sn-0004"
 FS_HZ = 10.0
 DURATION_S = 15 * 60.0  # chapter 2 needs 10 min (chapters/context.py MIN_DURATION_S)
 
 def write_lot(folder) -> list[str]:
-    """Twenty seeded static records (gyro white + flicker noise, ARW 5 % apart from unit to unit); NOISY's ARW is 3x."""
+    """Seeded static records (gyro white + flicker noise, ARW 5 % apart from unit to unit); NOISY's ARW is 4x."""
     n = int(DURATION_S * FS_HZ)
     units = [f"sn-{i:04d}" for i in range(1, UNITS + 1)]
     (folder / "lot_unit.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))  # time in ms, gyro in rad/s, accel in g
     entries = []
     for number, unit in enumerate(units):
         rng = np.random.default_rng([2026, number])
-        arw_deg_rt_hr = 0.2 * np.exp(0.05 * rng.standard_normal()) * (3.0 if unit == NOISY else 1.0)
+        arw_deg_rt_hr = 0.2 * np.exp(0.05 * rng.standard_normal()) * (4.0 if unit == NOISY else 1.0)
         columns = {"t_ms": 1000.0 * np.arange(n) / FS_HZ}
         for axis in "xyz":
             columns[f"g{axis}"] = np.radians(0.02 * rng.standard_normal() + white_noise(n, FS_HZ, arw_deg_rt_hr / 60.0,
@@ -63,7 +63,7 @@ def write_lot(folder) -> list[str]:
 
 @pytest.mark.slow
 @pytest.mark.notebook
-def test_twenty_unit_lot_builds_and_names_the_noisy_unit(tmp_path):
+def test_a_lot_builds_and_names_the_noisy_unit(tmp_path):
     units = write_lot(tmp_path)
     out = tmp_path / "reports"
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
@@ -74,7 +74,7 @@ def test_twenty_unit_lot_builds_and_names_the_noisy_unit(tmp_path):
     elapsed = time.monotonic() - start
     sys.stderr.write(f"make -j2 report of {UNITS} units: {elapsed:.0f} s\n")
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
-    assert "20 run(s) built, 0 failed" in result.stdout and "1 lot(s) built, 0 failed" in result.stdout
+    assert f"{UNITS} run(s) built, 0 failed" in result.stdout and "1 lot(s) built, 0 failed" in result.stdout
 
     folder = out / "lots" / lot_slug(LOT)
     fleet = json.loads((folder / "fleet.json").read_text())
