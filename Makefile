@@ -97,6 +97,7 @@ bench: $(STAMP) ## benchmarks (speed ratios measured in one run)
 	@$(PY) bench/bench_allan.py
 	@$(PY) bench/bench_windowed.py
 	@$(PY) bench/bench_noise_model.py
+	@$(PY) bench/bench_imports.py
 
 validate: $(STAMP) ## Monte Carlo of the noise model (bias, spread, coverage, Whittle bound), then known records through the build
 	@status=0; $(PY) bench/validate_noise_model.py || status=1; $(PY) bench/validate_real_parts.py || status=1; $(PY) bench/validate_report.py || status=1; exit $$status

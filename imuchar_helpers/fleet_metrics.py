@@ -5,7 +5,7 @@ The fleet chapter (``notebooks/06_fleet``, :func:`imuchar_helpers.chapters.fleet
 :data:`FLEET_FORMAT_VERSION` (fleet.json's own version, apart from the metrics format); the front page
 (:func:`imuchar_helpers.pipeline.fleet.lots_section`) reads it back through :func:`read_fleet`. Both check it
 against ``imuchar_helpers/data/fleet.schema.json`` with the metrics contract's one check
-(:func:`imuchar_helpers.metrics.check_against`).
+(:func:`imuchar_helpers.json_contract.check_against`).
 
 Layout of the document::
 
@@ -33,8 +33,9 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.json_contract import check_against, schema_validator
 from imuchar_helpers.metric_records import JsonRecord
-from imuchar_helpers.metrics import check_against, load_json, schema_validator
+from imuchar_helpers.metrics import load_json
 
 __all__ = ["FLEET_FORMAT_VERSION", "FLEET_SCHEMA_PATH", "FLEET_WRITE_FIX", "StaleFleetError", "ToleranceMetric",
            "LotTermMetric", "FleetVerdict", "FleetMetrics", "validate_fleet", "check_fleet_written", "read_fleet"]

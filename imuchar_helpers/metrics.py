@@ -9,7 +9,7 @@ written. Every reader goes through this module: :func:`read_metrics` or
 :meth:`RunMetrics.from_json` check the format version, validate the document against
 ``imuchar_helpers/data/metrics.schema.json`` and return frozen records (the smaller
 ones in :mod:`imuchar_helpers.metric_records`), parsed once, so no module walks the
-nested dicts by hand. The one check (:func:`check_against`) also serves fleet.json's
+nested dicts by hand. The one check (:func:`~imuchar_helpers.json_contract.check_against`) also serves fleet.json's
 contract (:mod:`imuchar_helpers.fleet_metrics`).
 
 Layout of the document (optional parts in brackets)::
@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
@@ -52,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from imuchar_helpers.errors import ImucharError
+from imuchar_helpers.json_contract import check_against, skip_iri_grammar
 from imuchar_helpers.metric_records import (
     AllanSettings,
     CandidateMetric,
@@ -96,6 +96,7 @@ def schema() -> dict:
 
 @lru_cache(maxsize=2)
 def _validator(partial: bool):
+    skip_iri_grammar()
     import jsonschema
 
     document = copy.deepcopy(schema())
@@ -103,30 +104,6 @@ def _validator(partial: bool):
         document["required"] = ["format_version"]
         document["properties"]["source"].pop("required", None)  # a chapter may note only the sha256 it read
     return jsonschema.Draft202012Validator(document)
-
-
-@lru_cache(maxsize=4)
-def schema_validator(path: str | Path):
-    """A draft 2020-12 validator of the JSON Schema at ``path`` (package data), built once."""
-    import jsonschema
-
-    return jsonschema.Draft202012Validator(json.loads(Path(path).read_text(encoding="utf-8")))
-
-
-def check_against(document: Any, validator, *, where: str, fix: str) -> None:
-    """Raise one ImucharError line naming the first key of ``document`` that ``validator`` rejects, or its first NaN.
-
-    The one check behind every contract of the report's files (metrics, fleet.json): ``where`` names the file,
-    ``fix`` what to do about it.
-    """
-    import jsonschema
-
-    error = jsonschema.exceptions.best_match(validator.iter_errors(document))
-    if error is not None:
-        raise ImucharError(f"{where}: at {_subscripts(error.absolute_path)}: {error.message}; {fix}")
-    bad = _non_finite(document)
-    if bad is not None:
-        raise ImucharError(f"{where}: at {_subscripts(bad)}: a NaN or infinite number; write null for a missing value")
 
 
 def validate(document: Any, *, where: str = "metrics.json", partial: bool = False, fix: str = _FIX) -> None:
@@ -174,23 +151,6 @@ def check_written(document: Any, *, where: str, partial: bool = False) -> None:
     file, the key and :data:`WRITE_FIX`, and nothing is written.
     """
     validate(document, where=where, partial=partial, fix=WRITE_FIX)
-
-
-def _subscripts(path) -> str:
-    """``['devices']['imu']['gyro']`` (unambiguous with keys such as "1/8 g_rms"), or "the top level"."""
-    return "".join(f"[{p!r}]" for p in path) or "the top level"
-
-
-def _non_finite(value, path=()):
-    """The path of the first NaN or infinity in a parsed document, or None."""
-    if isinstance(value, float):
-        return None if math.isfinite(value) else path
-    items = value.items() if isinstance(value, Mapping) else enumerate(value) if isinstance(value, list) else ()
-    for key, item in items:
-        found = _non_finite(item, (*path, key))
-        if found is not None:
-            return found
-    return None
 
 
 def load_json(path: str | Path, *, fix: str = _FIX) -> Any:

@@ -13,7 +13,8 @@ from pathlib import Path
 from conftest import ROOT
 
 PACKAGE = ROOT / "imuchar_helpers"
-FOUNDATION = {"errors", "units", "metrics", "metric_records", "fleet_metrics", "progress", "plugins", "terms"}
+FOUNDATION = {"errors", "units", "metrics", "metric_records", "fleet_metrics", "json_contract", "progress", "plugins",
+              "terms"}
 #: layer -> the layers its modules may import (besides their own, the standard library and third-party packages).
 ALLOWED = {
     "foundation": set(),

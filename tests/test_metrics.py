@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import json
 import subprocess
+import sys
 
 import jsonschema
 import numpy as np
@@ -262,3 +263,22 @@ def test_the_replica_static_run_matches_its_golden_snapshot(built_reports):
     found = differences(got, want)
     assert not found, ("replica-static metrics differ from tests/golden/replica-static.metrics.json (if the change is "
                        "intended, run make golden and commit the file):\n  " + "\n  ".join(found))
+
+
+def test_the_metrics_check_loads_no_iri_grammar_and_still_rejects_a_bad_file():
+    """The optional IRI grammar of jsonschema (1.5 s of import in every chapter's kernel) is skipped; the schema
+    check works as before (no schema here names an IRI format).
+    """
+    code = ("import sys\n"
+            "from imuchar_helpers.errors import ImucharError\n"
+            "from imuchar_helpers.metrics import FORMAT_VERSION, validate\n"
+            "validate({'format_version': FORMAT_VERSION}, partial=True)\n"
+            "try:\n"
+            "    validate({'format_version': FORMAT_VERSION, 'sample_rate_hz': 'fast'}, partial=True)\n"
+            "except ImucharError as exc:\n"
+            "    print('rejected:', exc)\n"
+            "print('grammar loaded:', sys.modules.get('rfc3987_syntax') is not None)\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    assert "rejected: metrics.json: at ['sample_rate_hz']: 'fast' is not of type" in result.stdout
+    assert "grammar loaded: False" in result.stdout

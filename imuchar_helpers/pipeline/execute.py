@@ -30,6 +30,7 @@ from imuchar_helpers.io.manifest import Run, find_run, load_manifest, notebook_o
 from imuchar_helpers.io.outputs import atomic_write_bytes, atomic_write_text
 from imuchar_helpers.io.reading import check_source
 from imuchar_helpers.io.recording import read_parts
+from imuchar_helpers.json_contract import skip_iri_grammar
 from imuchar_helpers.pipeline.kernels import kernel_manager_class, stop_kernels
 from imuchar_helpers.pipeline.messages import ChapterFailure, describe_failure, log_traceback, say
 from imuchar_helpers.pipeline.paths import NOTEBOOKS, TEMPLATES, display_path, done_stamp, inputs_stamp, log_path
@@ -163,6 +164,7 @@ def execute_notebook(chapter: str, run_dir: Path, parameters: dict, *, label: st
     ImucharError (the notebook's own one line) or ChapterFailure (any other exception, with
     its cell); the executed notebook of a failure is kept as ``<chapter>.failed.ipynb``.
     """
+    skip_iri_grammar()  # nbformat validates with jsonschema: 1.5 s of grammar no notebook needs
     import papermill  # the notebook tools load only in a chapter's process
 
     staging = run_dir / ".staging" / chapter
@@ -240,6 +242,7 @@ def _remove_staging(staging: Path) -> None:
 
 def render_html(notebook: Path) -> str:
     """The executed notebook as one self-contained HTML page (images embedded, code folded, no CDN)."""
+    skip_iri_grammar()
     import nbformat
     from nbconvert import HTMLExporter
 
