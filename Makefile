@@ -81,8 +81,9 @@ pdf: report ## the whole companion (front page and every chapter) as OUT/report.
 	  else echo "make pdf needs Debian's chromium: sudo apt-get install chromium"; exit 2; fi; }
 	@"$$PY" -m imuchar_helpers.pipeline pdf
 
-test: $(STAMP) $(REPLICA_STAMP) ## run the whole test suite, notebook execution included
-	@$(PY) -m pytest -q --durations=25
+test: $(STAMP) $(REPLICA_STAMP) ## the whole test suite: all but notebook execution on 2 processes, then the notebook tests (each a build of its own on the cores) one at a time
+	@$(PY) -m pytest -q -n 2 -m "not notebook" --durations=10
+	@$(PY) -m pytest -q -m notebook --durations=15
 
 test-fast: $(STAMP) ## the tests without notebook execution, make subprocesses or long runs (slow), on 2 processes: under a minute
 	@$(PY) -m pytest -q -n 2 -m "not notebook and not slow"

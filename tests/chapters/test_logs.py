@@ -541,7 +541,9 @@ def test_a_px4_log_with_two_imus_gets_the_gyro_model_on_its_gyros_clocks(tmp_pat
     from test_ulog import four_sensor_log
 
     lines = []
-    manifest = prepare(four_sensor_log(tmp_path, seconds=610.0), tmp_path / "quick", echo=lines.append)
+    # 610 s (the gyro model needs 600 s) at a tenth of the rates: the clocks, not the samples, are what is tested
+    manifest = prepare(four_sensor_log(tmp_path, seconds=610.0, rates_hz=(20.0, 10.0)), tmp_path / "quick",
+                       echo=lines.append)
     (run,) = load_manifest(manifest)
     assert run.chapters == ("01_static_bias", "02_allan_variance", "05_gyro_model"), lines
     _, _, data, _, stills = load_chapter_still(manifest, run.id, "05_gyro_model")

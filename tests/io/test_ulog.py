@@ -297,17 +297,19 @@ def test_a_missing_topic_or_instance_names_the_device_those_present_and_the_fix(
     assert "\n" not in str(error.value)
 
 
-def four_sensor_log(tmp_path, seconds=10.0, name="px4.ulg"):
-    """A log as PX4 writes it with raw sensors: sensor_combined (the first IMU, 250 Hz) and two IMUs' sensor_gyro
-    and sensor_accel (IMU 0 at 200 Hz, IMU 1 at 100 Hz with three times the noise).
+def four_sensor_log(tmp_path, seconds=10.0, name="px4.ulg", *, rates_hz=(200.0, 100.0)):
+    """A log as PX4 writes it with raw sensors: sensor_combined (the first IMU, at 1.25 times its rate) and two IMUs'
+    sensor_gyro and sensor_accel (IMU 0 at ``rates_hz[0]``, 200 Hz by default; IMU 1 at ``rates_hz[1]``, 100 Hz, with
+    three times the noise).
     """
-    n0, n1 = int(200 * seconds), int(100 * seconds)
+    fs0, fs1 = rates_hz
+    n0, n1 = int(fs0 * seconds), int(fs1 * seconds)
     return write_ulog(tmp_path / name, {
-        ("sensor_combined", 0): samples(int(250 * seconds)),
-        ("sensor_gyro", 0): raw(n0, fs=200.0, noise=1e-3, seed=1),
-        ("sensor_gyro", 1): raw(n1, fs=100.0, noise=3e-3, seed=2, t0_us=1_002_000),
-        ("sensor_accel", 0): raw(n0, fs=200.0, noise=1e-2, seed=3, offset=(0.0, 0.0, -9.81), t0_us=1_001_000),
-        ("sensor_accel", 1): raw(n1, fs=100.0, noise=3e-2, seed=4, offset=(0.0, 0.0, -9.81), t0_us=1_004_000),
+        ("sensor_combined", 0): samples(int(1.25 * fs0 * seconds), step_us=round(1e6 / (1.25 * fs0))),
+        ("sensor_gyro", 0): raw(n0, fs=fs0, noise=1e-3, seed=1),
+        ("sensor_gyro", 1): raw(n1, fs=fs1, noise=3e-3, seed=2, t0_us=1_002_000),
+        ("sensor_accel", 0): raw(n0, fs=fs0, noise=1e-2, seed=3, offset=(0.0, 0.0, -9.81), t0_us=1_001_000),
+        ("sensor_accel", 1): raw(n1, fs=fs1, noise=3e-2, seed=4, offset=(0.0, 0.0, -9.81), t0_us=1_004_000),
     })
 
 

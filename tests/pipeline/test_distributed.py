@@ -30,7 +30,8 @@ def test_a_two_worker_cluster_builds_the_same_bytes_as_one_machine(tmp_path):
     from imuchar_helpers.pipeline.report import merge_metrics
 
     write_simple_csv(tmp_path / "run.csv", n=13_000)  # 650 s at 20 Hz: long enough for chapters 02 and 05
-    (tmp_path / "simple.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))
+    # the gyros alone: what is compared is the build's bytes, and each accelerometer axis would add a model fit
+    (tmp_path / "simple.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT).split("[devices.imu.accel]")[0])
     manifest = tmp_path / "runs.toml"
     manifest.write_text('[[runs]]\nid = "r"\ncsv = "run.csv"\nlayout = "simple.toml"\nkind = "static"\n'
                         'chapters = ["01_static_bias", "02_allan_variance", "05_gyro_model"]\n')

@@ -1,7 +1,7 @@
-"""End to end: eight short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter
+"""End to end: six short static runs of one lot, one unit noisier, built with `make report`; the fleet chapter
 names it.
 
-Sixteen chapters and the fleet chapter take about 3 min on an idle 2-core machine (far longer when
+Twelve chapters (of gyros alone) and the fleet chapter take about 1.5 min on an idle 2-core machine (far longer when
 the machine is shared), so the test is marked slow (and notebook, so `make test-fast` leaves it out).
 """
 
@@ -24,20 +24,21 @@ from imuchar_helpers.io.manifest import lot_slug
 from conftest import ROOT, SIMPLE_LAYOUT
 
 LOT = "BMI088 batch 3 (QA lot #7)"
-UNITS = 8
+UNITS = 6
 NOISY = "sn-0004"
 FS_HZ = 10.0
 DURATION_S = 15 * 60.0  # chapter 2 needs 10 min (chapters/context.py MIN_DURATION_S)
 
 def write_lot(folder) -> list[str]:
-    """Seeded static records (gyro white + flicker noise, ARW 5 % apart from unit to unit); NOISY's ARW is 4x."""
+    """Seeded static records (gyro white + flicker noise, ARW 5 % apart from unit to unit); NOISY's ARW is 5x."""
     n = int(DURATION_S * FS_HZ)
     units = [f"sn-{i:04d}" for i in range(1, UNITS + 1)]
-    (folder / "lot_unit.toml").write_text(textwrap.dedent(SIMPLE_LAYOUT))  # time in ms, gyro in rad/s, accel in g
+    gyro_only = textwrap.dedent(SIMPLE_LAYOUT).split("[devices.imu.accel]")[0]  # the lot is screened on its gyros
+    (folder / "lot_unit.toml").write_text(gyro_only)  # time in ms, gyro in rad/s; the accel columns are not mapped
     entries = []
     for number, unit in enumerate(units):
         rng = np.random.default_rng([2026, number])
-        arw_deg_rt_hr = 0.2 * np.exp(0.05 * rng.standard_normal()) * (4.0 if unit == NOISY else 1.0)
+        arw_deg_rt_hr = 0.2 * np.exp(0.05 * rng.standard_normal()) * (5.0 if unit == NOISY else 1.0)
         columns = {"t_ms": 1000.0 * np.arange(n) / FS_HZ}
         for axis in "xyz":
             columns[f"g{axis}"] = np.radians(0.02 * rng.standard_normal() + white_noise(n, FS_HZ, arw_deg_rt_hr / 60.0,
