@@ -367,6 +367,11 @@ def peer_markdown(outcomes: list[dict]) -> list[str]:
     return lines
 
 
+
+def _percent(value: float) -> str:
+    """A share as "12.3%", or "—" where there is none (a term the Whittle bound does not cover, such as a line)."""
+    return f"{value:.1%}" if math.isfinite(value) else "—"
+
 def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures: list[str]) -> str:
     lines = [
         "# Noise-model validation (Monte Carlo)",
@@ -393,7 +398,7 @@ def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures
         for row in outcome["rows"]:
             lines.append(
                 f"| {outcome['case'].name} | {row['term']} | {row['resolved']:.0%} | {row['bias']:+.1%} | "
-                f"{row['spread']:.1%} | {row['limit']:.1%} | {row['coverage']:.0%} |"
+                f"{row['spread']:.1%} | {_percent(row['limit'])} | {row['coverage']:.0%} |"
             )
     lines += ["", "Acceptance checks (share of records):", ""]
     for outcome in outcomes:
