@@ -344,13 +344,18 @@ def load_chapter_still(manifest: str | Path, run_id: str, chapter: str, *, cache
 GYRO_CHAPTERS = ("05_gyro_model",)
 
 
+def carries_gyro(data: RunData | RunParts) -> bool:
+    """Whether any device of ``data`` (a record, or one clock of a run) carries a gyro."""
+    return any("gyro" in data.sensors(device) for device in data.devices)
+
+
 def _clocks_for(data: RunData | RunParts, chapter: str) -> RunData | RunParts:
     """The clocks of ``data`` that ``chapter`` analyses: for a gyro chapter, those whose devices carry a gyro (a PX4
     log's accelerometer topics are on clocks of their own); every clock otherwise, or when none carries a gyro.
     """
     if chapter not in GYRO_CHAPTERS or len(data.parts) == 1:
         return data
-    kept = tuple(part for part in data.parts if any("gyro" in part.sensors(device) for device in part.devices))
+    kept = tuple(part for part in data.parts if carries_gyro(part))
     if not kept or len(kept) == len(data.parts):
         return data
     return kept[0] if len(kept) == 1 else RunParts(kept)

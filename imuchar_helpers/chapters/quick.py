@@ -33,7 +33,7 @@ import warnings
 from pathlib import Path
 
 from imuchar_helpers.analysis.stillness import StillThresholds, spans_text
-from imuchar_helpers.chapters.context import GYRO_CHAPTERS, MIN_DURATION_S
+from imuchar_helpers.chapters.context import GYRO_CHAPTERS, MIN_DURATION_S, carries_gyro
 from imuchar_helpers.chapters.still import ONE_SPAN_CHAPTERS, select_still
 from imuchar_helpers.errors import ImucharError, ImucharWarning
 from imuchar_helpers.io.config import comment_text, toml_string
@@ -175,7 +175,6 @@ def _read(source: Path, layout, devices, echo):
 def _plan(path: Path, data, layout, *, still: str, echo) -> list[str]:
     """The chapters of one run, from its still part's length; echoes the still spans found."""
     duration = float(data.time_s[-1] - data.time_s[0])
-    has_gyro = any("gyro" in data.sensors(device) for device in data.devices)
     used, longest = duration, duration
     if still == "auto" and len(data) >= 2:
         selection = select_still(data, still="auto", thresholds=StillThresholds.from_overrides(layout.stillness or {}),
@@ -186,7 +185,7 @@ def _plan(path: Path, data, layout, *, still: str, echo) -> list[str]:
         echo(f"# ---- still: {spans_text(moving.spans_s)} ({used:.1f} of {duration:.1f} s; moving "
              f"{moving.moving_s:.1f} s, largest rate {moving.largest_rate_deg_s:.3g} deg/s); the run uses still = "
              "\"auto\"")
-    chapters = chapters_for(used, has_gyro=has_gyro, longest_s=longest)
+    chapters = chapters_for(used, has_gyro=carries_gyro(data), longest_s=longest)
     if not chapters:
         need = MIN_DURATION_S["01_static_bias"][0]
         raise ImucharError(f"{path}: the record lasts {duration:.3g} s; the static chapters need at least {need:g} s; "
@@ -238,8 +237,7 @@ def prepare(path: str | Path, out: str | Path, *, rate_hz: float | None = None, 
             topics = ", ".join(comment_text(layout.clock_name(d)) for d in part.devices)
             echo(f"# ---- device {', '.join(part.devices)} (topic {topics}, its own clock) ----")
         plans.append(_plan(path, part, layout, still=still, echo=echo))
-    chapters = allowed_by_every_clock(plans, [any("gyro" in part.sensors(d) for d in part.devices)
-                                              for part in data.parts])
+    chapters = allowed_by_every_clock(plans, [carries_gyro(part) for part in data.parts])
     if len(plans) > 1:
         echo(f"# ---- one run, devices {', '.join(data.devices)} side by side; chapters {', '.join(chapters)} "
              "(those every device's record allows; the gyro model, those of every gyro's)")

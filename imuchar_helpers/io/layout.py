@@ -262,15 +262,11 @@ def load_layout(path: str | Path) -> Layout:
     fmt, topic, instance = _format_keys(meta, source=path)
     time_column, time_unit, time_source = _time_table(doc, fmt, rate, source=path)
     devices, device_topics, device_instances = _devices(doc.get("devices"), fmt, source=path)  # [layout] as written
-    own = {device: _clock_text(device_topics.get(device, topic or "sensor_combined"), device_instances.get(
-           device, instance)) if fmt == "ulog" else device_topics[device] for device in {**device_topics,
-                                                                                          **device_instances}}
-    _check_unique(time_column, devices, source=path, device_topics=own, of_clock=fmt == "ulog")
     notes = doc.get("columns", {})
     if not isinstance(notes, dict):
         raise ImucharError(f"{path}: [columns] must be a table of column notes like gyro_x = \"rad/s, x axis\", not "
                            f"{notes!r}")
-    return Layout(
+    layout = Layout(
         path=path,
         name=str(meta.get("name", path.stem)),
         description=str(meta.get("description", "")),
@@ -292,6 +288,9 @@ def load_layout(path: str | Path) -> Layout:
         device_topics=device_topics,
         device_instances=device_instances,
     )
+    own = {device: layout.clock_name(device) for device in (*device_topics, *device_instances)}
+    _check_unique(time_column, devices, source=path, device_topics=own, of_clock=fmt == "ulog")
+    return layout
 
 
 def _layout_table(meta: dict, *, source: Path) -> tuple[bool, float | None, str, str | None]:

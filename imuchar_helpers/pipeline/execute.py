@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import logging
-import os
 import re
 import shutil
 import sys
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import imuchar_helpers.progress as progress
 from imuchar_helpers.errors import ImucharError, ImucharWarning
-from imuchar_helpers.io.cache import CACHE_ENV, cached_run, default_root
+from imuchar_helpers.io.cache import cached_run, default_root
 from imuchar_helpers.io.chapter_options import chapter_parameters
 from imuchar_helpers.io.layout import load_layout
 from imuchar_helpers.io.manifest import Run, find_run, load_manifest, notebook_of
@@ -140,12 +139,13 @@ def _read_into_cache(run: Run, layout, out_root: Path) -> None:
     """Read the run's file into the cache its chapters open (``$IMUCHAR_CACHE``, else ``OUT/.cache``).
 
     A file the reader refuses raises its one-line error here, before a kernel starts; a good one is
-    converted once, and the chapter memory-maps it. The read's warnings are the chapter's to show.
+    converted once, and the chapter memory-maps it. The read's warnings are the chapter's to show, and so is the
+    entry's CRC check (the chapter makes it on opening).
     """
-    root = Path(os.environ.get(CACHE_ENV) or default_root(out_root / run.id))
+    read = functools.partial(cached_run, root=default_root(out_root / run.id), check=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ImucharWarning)
-        read_parts(run.csv, layout, devices=run.devices, read=functools.partial(cached_run, root=root))
+        read_parts(run.csv, layout, devices=run.devices, read=read)
 
 
 def _execute(run: Run, runs_path: Path, out_root: Path, chapter: str) -> None:

@@ -52,12 +52,14 @@ def locked(lock_path: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def cached_run(path: str | Path, layout: Layout, *, devices=None, root: str | Path) -> RunData:
+def cached_run(path: str | Path, layout: Layout, *, devices=None, root: str | Path, check: bool = True) -> RunData:
     """:func:`read_run` through the cache in ``root``: convert on first use, then memory-map.
 
     The returned :class:`RunData` holds read-only memory maps (``time_s`` and
     the channels' single block); the read warnings of the conversion are
     issued again as :class:`ImucharWarning`, as ``read_run`` issues them.
+    ``check=False`` skips the CRC pass over the entry's arrays (:func:`load`), for a caller that only needs the
+    entry to exist (the build's check before a chapter's kernel, which checks it again).
 
     Raises
     ------
@@ -81,7 +83,7 @@ def cached_run(path: str | Path, layout: Layout, *, devices=None, root: str | Pa
                     cache_store.clean_temporaries(root)
                     convert(path, layout, devices, folder)
         try:
-            return load(folder, source=path)
+            return load(folder, source=path, check=check)
         except CacheCorrupt as exc:
             if attempt == 2:
                 raise ImucharError(f"{folder}: the read-once cache fails its check again right after it was written "
