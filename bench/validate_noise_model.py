@@ -106,19 +106,41 @@ def output_chain(case: "Case", n: int, fs: float, seed: int) -> np.ndarray:
     """
     import scipy.signal
 
-    factor = 8 if case.chain == "bartlett8" else 4
+    factor, (b, a) = chain_filter(case.chain, fs)
     fast = Case(case.name, Q=case.Q, N=case.N, B=case.B, K=case.K, gm_sigma=case.gm_sigma, gm_tau_c=case.gm_tau_c,
                 line_amp=case.line_amp, line_freq=case.line_freq).record(n * factor + 64, fs * factor, seed)
-    if case.chain == "bartlett8":
-        h = scipy.signal.windows.bartlett(17)[1:-1]
-        out = scipy.signal.lfilter(h / h.sum(), 1.0, fast)
-    elif case.chain == "butter4":
-        b, a = scipy.signal.butter(2, (fs / 4.0) / (fs * factor / 2.0))
-        out = scipy.signal.lfilter(b, a, fast)
-    else:
-        raise ValueError(f"unknown output chain {case.chain!r}")
-    out = out[64::factor][:n]
+    out = scipy.signal.lfilter(b, a, fast)[64::factor][:n]
     return np.round(out / case.lsb) * case.lsb if case.lsb else out
+
+
+def chain_filter(chain: str, fs: float) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+    """``(factor, (b, a))``: an output chain's decimation factor and its low-pass filter at the internal rate."""
+    import scipy.signal
+
+    if chain == "bartlett8":
+        h = scipy.signal.windows.bartlett(17)[1:-1]
+        return 8, (h / h.sum(), np.array([1.0]))
+    if chain == "butter4":
+        return 4, scipy.signal.butter(2, (fs / 4.0) / (fs * 4 / 2.0))
+    raise ValueError(f"unknown output chain {chain!r}")
+
+
+def chain_white_gain(chain: str, fs: float) -> float:
+    """The output's low-frequency white level over the internal one, N²_out/N²: 1 plus what decimation aliases.
+
+    White noise of N² (units²·s) at the internal rate D·fs, filtered by h and decimated by D, has at the output
+    a spectrum near 0 Hz of N²·Σ_k |H(k·fs)|² (k over every alias of 0 Hz): in the time domain
+    D·(r[0] + 2 Σ_l r[l·D]) with r the filter's autocorrelation. The Bartlett FIR (two 8-sample boxcars
+    convolved) has double zeros at every k·fs, so its gain is 1; the Butterworth's is 1.0031 (N +0.16 %).
+    """
+    import scipy.signal
+
+    factor, (b, a) = chain_filter(chain, fs)
+    impulse = np.zeros(max(4096, 64 * factor))
+    impulse[0] = 1.0
+    h = scipy.signal.lfilter(b, a, impulse)
+    r = np.correlate(h, h, "full")[h.size - 1:]
+    return float(factor * (r[0] + 2.0 * r[factor::factor].sum()))
 
 
 CASES = (
@@ -169,8 +191,10 @@ def _rows(tallies: dict, peer_ratios: dict, limit: dict, seeds: int) -> list[dic
 
 
 def _truth(case: Case, fs: float) -> dict[str, float]:
-    # A quantized output adds the register's white q²/12 per sample (N² += q²τ0/12): the white level a filter sees.
-    n_out = math.sqrt(case.N**2 + case.lsb**2 / (12.0 * fs)) if case.lsb else case.N
+    # The white level a filter sees at the output: the internal N² with what the chain's decimation aliases onto
+    # 0 Hz (chain_white_gain), plus the register's rounding, white at q²/12 per sample (N² += q²τ0/12).
+    gain = chain_white_gain(case.chain, fs) if case.chain else 1.0
+    n_out = math.sqrt(gain * case.N**2 + case.lsb**2 / (12.0 * fs))
     return {"Q": case.Q, "N": n_out, "B": case.B, "K": case.K}
 
 

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from imuchar_helpers.analysis.allan import AllanResult, allan_deviation, chi2_bounds
 from imuchar_helpers.analysis.noise import flicker_noise, random_walk_noise, white_noise
+from imuchar_helpers.analysis.noise_model import fit_selected_model
 from imuchar_helpers.analysis.noise_terms import (
     BIAS_INSTABILITY_FACTOR,
     analysis_range,
@@ -222,6 +223,10 @@ def test_filter_hump_is_left_out():
 
     'auto' drops the hump: N comes out right (the boxcar keeps the white
     level beyond its length) and the rising part is not taken for a random walk.
+    Past the hump a 1 h record at 20 Hz knows N to about 6 %: on 16 seeds the weighted fit's N was
+    −4.5 ± 7.1 % and the selected model's −2.3 ± 6.4 % (with the range starting where the −½ slope holds for a
+    quarter decade; −5.4 ± 4.9 % and −5.6 ± 6.5 % from the first point past the hump near −½), so one seed is
+    held to 10 %.
     """
     density = 1e-3
     raw = _record(3600, N=density, seed=4)
@@ -234,7 +239,10 @@ def test_filter_hump_is_left_out():
     assert terms["N"].value == pytest.approx(density, rel=0.05)
     assert not terms["K"].resolved
     fit = fit_noise_model(result, rate_unit="deg/s")
-    assert fit["N"].value == pytest.approx(density, rel=0.05)
+    assert fit["N"].value == pytest.approx(density, rel=0.10)
+    model = fit_selected_model(result, fs=FS)
+    assert "rises to a maximum" in model.selected_by and model.tau_range_s[0] > 2.0
+    assert model.terms["N"].value == pytest.approx(density, rel=0.10)
     whole, note = analysis_range(result, tau_range_s=None)
     assert note is None and whole.tau_s.size == result.tau_s.size
     explicit, note = analysis_range(result, tau_range_s=(1.0, 100.0))

@@ -17,6 +17,7 @@ from imuchar_helpers.analysis.noise import flicker_noise, white_noise
 from imuchar_helpers.analysis.noise_limits import BAND_TOLERANCE, curve_limits
 from imuchar_helpers.analysis.noise_model import NoiseModel, fit_selected_model, overbound
 from imuchar_helpers.analysis.noise_terms import BIAS_INSTABILITY_FACTOR
+from imuchar_helpers.analysis.periodic_lines import find_periodic_lines
 from imuchar_helpers.terms import Term, TermSet
 
 from conftest import read_adis16405
@@ -54,6 +55,31 @@ def test_bartlett_output_chain_gives_n_on_the_white_line_and_b_under_the_floor()
     assert b is None or b.value == pytest.approx(B, rel=0.15) or model.gauss_markov
     assert model.trust.level in ("fits", "approximate"), model.trust
     assert model.trust.band_misfit <= BAND_TOLERANCE
+
+
+def butterworth_chain(hours, *, N, fs=100.0, factor=4, lsb=None, seed=0):
+    """White noise made at ``factor``×fs, a 2nd-order Butterworth at fs/4 (a consumer part's DLPF), decimated."""
+    rng = np.random.default_rng(seed)
+    fast = white_noise(int(hours * 3600 * fs) * factor, fs * factor, N, rng=rng)
+    b, a = scipy.signal.butter(2, (fs / 4.0) / (fs * factor / 2.0))
+    out = scipy.signal.lfilter(b, a, fast)[64::factor]
+    return np.round(out / lsb) * lsb if lsb else out
+
+
+@pytest.mark.slow
+def test_an_iir_hump_is_left_out_to_where_the_white_line_holds():
+    """A 2nd-order Butterworth makes σ(2τ0) > σ(τ0); one sample past that peak the slope is still about −0.36.
+    The range starts where the −½ slope holds for a quarter decade (here 0.06–0.07 s), and N, the white level
+    there (the filter passes 0.31 % more of it than 1 at 0 Hz through its aliases), is within 1 %.
+    """
+    N = 1.5 / 60
+    rate = butterworth_chain(1.0, N=N, seed=5)
+    result = _one(rate)
+    assert result.adev[1] > result.adev[0]
+    model = fit_selected_model(result, fs=100.0)
+    assert 0.05 <= model.tau_range_s[0] <= 0.1, model.selected_by
+    assert "rises to a maximum" in model.selected_by
+    assert model.terms["N"].value == pytest.approx(N * math.sqrt(1.0031), rel=0.01)
 
 
 @pytest.mark.slow
@@ -135,3 +161,22 @@ def test_ours_is_no_worse_than_the_peer_on_an_output_chain():
     peer, _ = allan_variance.estimate_parameters(tau, avar)
     assert abs(model.terms["N"].value / N - 1) <= abs(peer["white"] / N - 1)
     assert model.terms["B"].value == pytest.approx(B, rel=0.15)
+
+
+@pytest.mark.slow
+def test_a_model_that_fails_its_own_test_is_not_kept():
+    """Unit 3's accelerometer z: its curve flattens from 200 to 800 s before it rises. On the fullest model's
+    covariance N+B+K (with Q and the filter's process) scores best, but on its own covariance it fails its χ² test
+    (p ≈ 1e-5) and runs up to 1.9× above the curve near 1000 s; every candidate is then refitted on its own
+    covariance, and the one chosen there (a slow Gauss-Markov process beside the walk) stays within the band. The
+    axis carries a periodic line near 0.54 Hz, found in the spectrum as the chapter does.
+    """
+    rate = read_adis16405(3, (6,))[:, 0] * 9.80665
+    result = _one(rate)
+    model = fit_selected_model(result, fs=100.0, rate_unit="m/s²", lines=find_periodic_lines(rate, 100.0))
+    assert "failed its own test of fit" in model.selected_by
+    assert model.fit_quality.adequate, model.fit_quality
+    assert model.trust.band_misfit <= BAND_TOLERANCE, model.trust
+    assert any(g.tau_c_s > 50.0 for g in model.gauss_markov), model.gauss_markov
+    chosen = next(c for c in model.candidates if c.selected)
+    assert chosen.criterion == min(c.criterion for c in model.candidates)

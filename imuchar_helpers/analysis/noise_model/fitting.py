@@ -11,7 +11,6 @@ import numpy as np
 
 from imuchar_helpers.analysis.allan import AllanResult
 from imuchar_helpers.analysis.noise_model.intervals import (
-    final_fit,
     gauss_markov_terms,
     line_terms,
     power_law_terms,
@@ -23,9 +22,9 @@ from imuchar_helpers.analysis.noise_model.quality import quality_on_range
 from imuchar_helpers.analysis.noise_model.results import CandidateFit, NoiseModel, term_units
 from imuchar_helpers.analysis.noise_model.selection import (
     candidate_name,
+    choose,
     common_covariance,
     parse_candidates,
-    score_candidates,
 )
 from imuchar_helpers.analysis.noise_model.views import selection_sentence
 from imuchar_helpers.analysis.noise_shapes import line_shape
@@ -98,10 +97,8 @@ def fit_selected_model(
     problem, every = fit_problems(one, fs, freqs)
     units = term_units(rate_unit)
     common = common_covariance(problem, int(max_gauss_markov))
-    scored = score_candidates(problem, specs, common)
-    best_index = int(np.argmin([s[0] for s in scored]))
-    _, fit, terms, n_gm, k = scored[best_index]
-    final = final_fit(problem, fit, terms, n_gm, one.confidence)
+    scored, best_index, final, rescored_from = choose(problem, specs, common, one.confidence)
+    _, _, terms, n_gm, k = scored[best_index]
     tau0 = 1.0 / fs
     model_terms = power_law_terms(final, terms, units)
     gm_terms, filter_terms, short = gauss_markov_terms(final, len(terms), n_gm, units, tau0, float(one.tau_s[0]))
@@ -115,7 +112,8 @@ def fit_selected_model(
         for i, (crit, f, t, g, kk) in enumerate(scored)
     )
     dropped = len(model_terms) < len(terms) or len(gm_terms) + len(filter_terms) < n_gm
-    selected_by = selection_sentence(candidate_fits, problem.tau.size, dropped=dropped, range_note=range_note)
+    selected_by = selection_sentence(candidate_fits, problem.tau.size, dropped=dropped, range_note=range_note,
+                                     rescored_from=rescored_from)
     fitted_one = fitted_range(one)
     shape = white_level_shape(fitted_one, model_terms, filter_terms, white_fitted, tau0)
     model_terms, gm_terms, clipped = clip_to_curve(fitted_one, model_terms, gm_terms, shape)

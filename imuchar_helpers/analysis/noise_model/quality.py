@@ -23,6 +23,24 @@ ADEQUATE_P_VALUE = 0.01
 #: |normalised residual| above this, on consecutive points, marks a misfit τ range.
 MISFIT_Z = 2.0
 
+
+def p_value(final) -> float:
+    """The χ² test's p-value of a final fit (``intervals.FinalFit``) on its own covariance."""
+    return float(scipy.stats.chi2.sf(final.chi2, final.dof))
+
+
+#: The selected model is rescored on every candidate's own covariance where its χ² p-value is under this
+#: (``selection.own_scores``): at the 1 % adequacy level, one record in a hundred that the model describes would
+#: be rescored by chance (on the independent-sample families a slow Gauss-Markov process then took the long end
+#: from K in 2 of 100); a misspecified winner fails far beyond it (p = 10⁻⁵ on the real accelerometer that needed it).
+RESCORE_P_VALUE = 1e-3
+
+
+def fails_clearly(final) -> bool:
+    """Whether a final fit fails its own χ² test of fit beyond chance (p < ``RESCORE_P_VALUE``)."""
+    return p_value(final) < RESCORE_P_VALUE
+
+
 def measure_fit_quality(full: AllanResult, one: AllanResult, model: np.ndarray, edf: np.ndarray, chi2: float,
                         dof: int) -> FitQuality:
     """χ², dof, p-value and adequacy, the normalised residuals on ``full``'s τ and the misfit τ ranges."""

@@ -1,7 +1,9 @@
-"""The candidates and the choice between them: penalties, the default set, the common covariance and the scores.
+"""The candidates and the choice between them: penalties, the default set, the pilot's covariance and the scores.
 
 Every candidate is scored on one covariance (that of the fullest power-law model) by χ² plus a penalty per
-parameter, a likelihood-ratio test at the 5 % level per term (1 % for the ramp); ``docs/methods/noise-model.md``.
+parameter, a likelihood-ratio test at the 5 % level per term (1 % for the ramp). Where the winner fails its own
+test of fit, every candidate is refitted on its own covariance and scored by its Gaussian deviance there, χ² plus
+the log-determinant of that covariance (:func:`own_scores`); ``docs/methods/noise-model.md``.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import numpy as np
 import scipy.stats
 
 from imuchar_helpers.analysis.noise_model.covariance import Covariance
+from imuchar_helpers.analysis.noise_model.intervals import FinalFit, final_fit
 from imuchar_helpers.analysis.noise_model.problem import Fit, Problem, discrepancy_variance, nnls, nonzero_fit
+from imuchar_helpers.analysis.noise_model.quality import fails_clearly, p_value
 from imuchar_helpers.analysis.noise_terms import TERM_NAMES
 from imuchar_helpers.errors import ImucharError
 
@@ -27,6 +31,10 @@ VARIANCE_PENALTY = float(scipy.stats.chi2.ppf(0.90, 1))
 RAMP_PENALTY = float(scipy.stats.chi2.ppf(0.98, 1))
 #: Penalty of a GM correlation time (an interior parameter, absent under the null): the 95 % point of χ²₁.
 TAU_C_PENALTY = float(scipy.stats.chi2.ppf(0.95, 1))
+
+
+#: The model discrepancy is estimated on the fitted points with at least this many equivalent degrees of freedom.
+DISCREPANCY_MIN_EDF = 10.0
 
 
 def penalty(terms: tuple, n_gm: int) -> float:
@@ -92,10 +100,13 @@ def common_covariance(problem: Problem, max_gauss_markov: int) -> Covariance:
     # model's χ² exceeds its degrees of freedom, a variance ε² per point that brings χ²/dof to 1 is added (a
     # method-of-moments random effect, DerSimonian and Laird 1986), so that no τ range's sampling precision alone
     # decides the fit; on a record the model describes, ε² = 0 and nothing changes.
+    # It is read from the points with at least DISCREPANCY_MIN_EDF degrees of freedom: below, ln σ̂² has a long
+    # lower tail that the normal approximation understates, and one low last point is not a model's misfit.
     for _ in range(2):
         cov = problem.covariance(nonzero_fit(pilot))
-        eps2 = discrepancy_variance(problem.log_residual(pilot, cov), cov.log_cov,
-                                    problem.tau.size - len(pilot_terms) - 2 * pilot_gm - len(problem.line_freqs))
+        precise = cov.edf >= DISCREPANCY_MIN_EDF
+        eps2 = discrepancy_variance(problem.log_residual(pilot, cov)[precise], cov.log_cov[np.ix_(precise, precise)],
+                                    int(precise.sum()) - len(pilot_terms) - 2 * pilot_gm - len(problem.line_freqs))
         if eps2 <= problem.discrepancy * 1.05:
             break
         problem.discrepancy = eps2
@@ -122,3 +133,50 @@ def score_candidates(problem: Problem, specs: list, common: Covariance) -> list[
             f"use a longer record or fewer terms"
         )
     return scored
+
+
+def log_determinant(problem: Problem, cov: Covariance) -> float:
+    """Ln det of a log-scale covariance of the fit (the sampling covariance plus the model discrepancy)."""
+    lower = np.linalg.cholesky(cov.log_cov + problem.discrepancy * np.eye(problem.tau.size))
+    return float(2.0 * np.sum(np.log(np.diag(lower))))
+
+
+def own_scores(problem: Problem, scored: list, common: Covariance, confidence: float) -> list[tuple]:
+    """``(criterion, final, terms, n_gm, k)``: each candidate refitted on its own covariance and scored there.
+
+    The criterion is the Gaussian deviance of ln σ̂² under the candidate, χ² + ln det Σ(θ̂), less the pilot's
+    ln det Σ (a constant, so that it reads on χ²'s scale), plus its penalty.
+    A candidate's covariance depends on its terms (the EDF and the correlations follow the model's noise type at
+    each τ), so χ² on another model's covariance can misrank two candidates: on a real accelerometer axis whose
+    curve flattens between 200 and 800 s before it rises, the pilot's covariance ranked N+B+K above N+B+K with a
+    slow Gauss-Markov process (χ² 33 against 28), whose own covariances give 52 against 28, the first model then
+    running 1.5–1.9× above the curve for half a decade. The log-determinant is the part of the likelihood a χ²
+    on a changing covariance leaves out: without it a model could win by widening its own errors.
+    """
+    out, reference = [], log_determinant(problem, common)
+    for _, fit, terms, n_gm, k in scored:
+        final = final_fit(problem, fit, terms, n_gm, confidence)
+        deviance = final.fit.chi2 + log_determinant(problem, final.cov) - reference
+        out.append((deviance + penalty(terms, n_gm), final, terms, n_gm, k))
+    return out
+
+
+def choose(problem: Problem, specs: list, common: Covariance,
+           confidence: float) -> tuple[list, int, FinalFit, tuple | None]:
+    """``(scored, best, final, rescored_from)``: every candidate scored, the winner's index and its final fit.
+
+    The candidates are scored on ``common``; where the winner, refitted on its own covariance, fails its test of
+    fit beyond chance (``quality.RESCORE_P_VALUE``), all are scored again on their own (:func:`own_scores`), and
+    ``rescored_from`` is the first winner's name and p-value (else None).
+    """
+    scored = score_candidates(problem, specs, common)
+    best = int(np.argmin([s[0] for s in scored]))
+    _, fit, terms, n_gm, _ = scored[best]
+    final = final_fit(problem, fit, terms, n_gm, confidence)
+    if not fails_clearly(final):
+        return scored, best, final, None
+    rescored_from = (candidate_name(terms, n_gm), p_value(final))
+    rescored = own_scores(problem, scored, common, confidence)
+    best = int(np.argmin([s[0] for s in rescored]))
+    final = rescored[best][1]
+    return [(crit, f.fit, t, g, k) for crit, f, t, g, k in rescored], best, final, rescored_from

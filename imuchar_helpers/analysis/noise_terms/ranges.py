@@ -29,9 +29,16 @@ def output_chain_edge(tau, slope, slope_se, n_reliable: int) -> int | None:
     """
     if n_reliable < 3 or slope[0] <= -0.5 + OUTPUT_CHAIN_SLOPE_TOLERANCE:
         return None
+    return white_line_start(tau, slope, slope_se, n_reliable, 1)
+
+
+def white_line_start(tau, slope, slope_se, n_reliable: int, start: int) -> int | None:
+    """The first reliable index from ``start`` on where the slope stays within ``OUTPUT_CHAIN_SLOPE_TOLERANCE`` (or
+    two standard errors) of −½ over ``OUTPUT_CHAIN_SPAN_DECADES`` (None: nowhere).
+    """
     log_tau = np.log10(tau)
     near = np.abs(slope + 0.5) <= np.maximum(OUTPUT_CHAIN_SLOPE_TOLERANCE, 2.0 * slope_se)
-    for i in range(1, n_reliable):
+    for i in range(start, n_reliable):
         if not near[i]:
             continue
         j = i
@@ -58,10 +65,14 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
         fall at the shortest τ (local slope above −½ + ``SLOPE_TOLERANCE``),
         rises to a maximum and then falls along −½ (all on reliable points)
         shows correlated samples (an internal low-pass or decimation filter,
-        or a Kalman filter's output), not an IEEE 952 term. The points up to
-        the first reliable one past the maximum whose local slope is within
-        the tolerance of −½ are left out. A curve that falls from the start,
-        or only rises (random walk), is kept whole.
+        or a Kalman filter's output), not an IEEE 952 term. The points before
+        the first reliable one past the maximum from which the slope stays
+        within ``OUTPUT_CHAIN_SLOPE_TOLERANCE`` of −½ for a quarter decade are
+        left out (where no such stretch exists, those before the first within
+        ``SLOPE_TOLERANCE``). A curve whose first τ lie below the white line
+        and fall slower than −½ (:func:`output_chain_edge`) is cut by the same
+        rule. A curve that falls from the start, or only rises (random walk),
+        is kept whole.
 
     Returns
     -------
@@ -93,12 +104,16 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
                 )
                 return subset(one, keep), note
         falls_at_once = slope[0] <= -0.5 + SLOPE_TOLERANCE
-        peak = int(np.argmax(one.adev[:n_reliable])) if n_reliable else 0
-        # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points).
-        falling = np.flatnonzero((np.arange(n_reliable) > peak) & (np.abs(slope[:n_reliable] + 0.5) <= SLOPE_TOLERANCE))
-        if falls_at_once or peak == 0 or falling.size == 0:
+        # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points). The range
+        # starts where the −½ slope holds as the output chain's edge asks (a 2nd-order IIR low-pass makes such a
+        # hump; its slope is −0.36 one sample past the peak, where the filter still bends the curve).
+        first = white_line_start(tau, slope, slope_se, n_reliable, peak + 1) if peak > 0 else None
+        if first is None:  # no quarter decade on the line: the first point past the peak near −½, as before
+            falling = np.flatnonzero((np.arange(n_reliable) > peak)
+                                     & (np.abs(slope[:n_reliable] + 0.5) <= SLOPE_TOLERANCE))
+            first = int(falling[0]) if falling.size else None
+        if falls_at_once or peak == 0 or first is None:
             return one, None
-        first = int(falling[0])
         keep = np.arange(tau.size) >= first
         note = (
             f"τ < {tau[min(first, tau.size - 1)]:.4g} s left out: σ rises to a maximum at τ = {tau[peak]:.4g} s, "
