@@ -121,7 +121,8 @@ def chain_filter(chain: str, fs: float) -> tuple[int, tuple[np.ndarray, np.ndarr
         h = scipy.signal.windows.bartlett(17)[1:-1]
         return 8, (h / h.sum(), np.array([1.0]))
     if chain == "butter4":
-        return 4, scipy.signal.butter(2, (fs / 4.0) / (fs * 4 / 2.0))
+        factor = 4
+        return factor, scipy.signal.butter(2, (fs / 4.0) / (fs * factor / 2.0))
     raise ValueError(f"unknown output chain {chain!r}")
 
 
@@ -391,10 +392,10 @@ def peer_markdown(outcomes: list[dict]) -> list[str]:
     return lines
 
 
-
 def _percent(value: float) -> str:
     """A share as "12.3%", or "—" where there is none (a term the Whittle bound does not cover, such as a line)."""
     return f"{value:.1%}" if math.isfinite(value) else "—"
+
 
 def markdown(outcomes: list[dict], seeds: int, hours: float, fs: float, failures: list[str]) -> str:
     lines = [
@@ -445,6 +446,14 @@ README_START = "<!-- noise-model-validation: written by make validate -->"
 README_END = "<!-- end noise-model-validation -->"
 
 
+def main_table(text: str) -> list[str]:
+    """The lines of the first markdown table of ``text`` (the bias, spread and coverage table; not the peer's)."""
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("|")), len(lines))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return lines[start:end]
+
+
 def _update_readme(path: Path, text: str) -> None:
     """Replace the table between the README's markers (left alone when the markers are absent)."""
     if not path.exists():
@@ -453,7 +462,7 @@ def _update_readme(path: Path, text: str) -> None:
     if README_START not in readme or README_END not in readme:
         print(f"{path}: no noise-model-validation markers; README not updated")
         return
-    table = "\n".join(line for line in text.splitlines() if line.startswith("|"))
+    table = "\n".join(main_table(text))
     head, rest = readme.split(README_START, 1)
     _, tail = rest.split(README_END, 1)
     path.write_text(f"{head}{README_START}\n{table}\n{README_END}{tail}", encoding="utf-8")

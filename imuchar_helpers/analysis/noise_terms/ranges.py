@@ -107,13 +107,15 @@ def analysis_range(result: AllanResult, *, channel=None, tau_range_s="auto") -> 
         # A hump: the curve does not fall at first, peaks, then falls along −½ (all on reliable points). The range
         # starts where the −½ slope holds as the output chain's edge asks (a 2nd-order IIR low-pass makes such a
         # hump; its slope is −0.36 one sample past the peak, where the filter still bends the curve).
-        first = white_line_start(tau, slope, slope_se, n_reliable, peak + 1) if peak > 0 else None
+        if falls_at_once or peak == 0:
+            return one, None
+        first = white_line_start(tau, slope, slope_se, n_reliable, peak + 1)
         if first is None:  # no quarter decade on the line: the first point past the peak near −½, as before
             falling = np.flatnonzero((np.arange(n_reliable) > peak)
                                      & (np.abs(slope[:n_reliable] + 0.5) <= SLOPE_TOLERANCE))
-            first = int(falling[0]) if falling.size else None
-        if falls_at_once or peak == 0 or first is None:
-            return one, None
+            if falling.size == 0:
+                return one, None
+            first = int(falling[0])
         keep = np.arange(tau.size) >= first
         note = (
             f"τ < {tau[min(first, tau.size - 1)]:.4g} s left out: σ rises to a maximum at τ = {tau[peak]:.4g} s, "
